@@ -1,0 +1,281 @@
+//! Structured diagnostics: every user mistake is a [`Diagnostic`] with a code,
+//! a plain message, labelled spans and, where a fix is known, a help line.
+//!
+//! Hosts get the structured form (see [`Diagnostic`]); the CLI renders it with
+//! miette through [`Report`], which carries the source text of every file a
+//! label points into.
+
+use super::span::{SourceMap, Span};
+use miette::{LabeledSpan, NamedSource, SourceSpan};
+use std::fmt;
+
+/// How bad a diagnostic is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+/// A label: a span and what to say about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Label {
+    pub span: Span,
+    pub message: String,
+}
+
+/// One diagnostic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    pub severity: Severity,
+    /// Stable code, e.g. `shoal::unit::mismatch`.
+    pub code: &'static str,
+    /// One line a scientist understands.
+    pub message: String,
+    /// The first label is the primary one.
+    pub labels: Vec<Label>,
+    pub help: Option<String>,
+}
+
+impl Diagnostic {
+    /// An error with a primary label.
+    pub fn error(
+        code: &'static str,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) -> Self {
+        Diagnostic {
+            severity: Severity::Error,
+            code,
+            message: message.into(),
+            labels: vec![Label {
+                span,
+                message: label.into(),
+            }],
+            help: None,
+        }
+    }
+    /// A warning with a primary label.
+    pub fn warning(
+        code: &'static str,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) -> Self {
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(code, message, span, label)
+        }
+    }
+    /// Adds a secondary label.
+    pub fn with_label(mut self, span: Span, message: impl Into<String>) -> Self {
+        self.labels.push(Label {
+            span,
+            message: message.into(),
+        });
+        self
+    }
+    /// Sets the help line.
+    pub fn with_help(mut self, help: impl Into<String>) -> Self {
+        self.help = Some(help.into());
+        self
+    }
+    /// The primary span.
+    pub fn span(&self) -> Span {
+        self.labels.first().map(|l| l.span).unwrap_or_default()
+    }
+    /// True for errors.
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+}
+
+/// A collection of diagnostics gathered during one compilation.
+#[derive(Clone, Debug, Default)]
+pub struct Diagnostics {
+    pub items: Vec<Diagnostic>,
+}
+
+impl Diagnostics {
+    /// Records one.
+    pub fn push(&mut self, d: Diagnostic) {
+        // The same mistake reached twice (e.g. through two uses) is reported once.
+        if !self
+            .items
+            .iter()
+            .any(|x| x.code == d.code && x.span() == d.span() && x.message == d.message)
+        {
+            self.items.push(d);
+        }
+    }
+    /// True when any error was recorded.
+    pub fn has_errors(&self) -> bool {
+        self.items.iter().any(Diagnostic::is_error)
+    }
+    /// Errors only.
+    pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.items.iter().filter(|d| d.is_error())
+    }
+}
+
+/// A diagnostic bound to its source texts, printable by miette.
+#[derive(Debug)]
+pub struct Report {
+    diag: Diagnostic,
+    source: NamedSource<String>,
+    labels: Vec<LabeledSpan>,
+    related: Vec<Report>,
+}
+
+impl Report {
+    /// Binds a diagnostic to the sources. Labels in files other than the
+    /// primary one become related reports, so every label is shown in its own file.
+    pub fn new(diag: &Diagnostic, sources: &SourceMap) -> Report {
+        let primary = diag.span().file;
+        let file = sources.get(primary);
+        let mut labels = Vec::new();
+        let mut related = Vec::new();
+        for l in &diag.labels {
+            if l.span.file == primary {
+                labels.push(LabeledSpan::new_with_span(
+                    Some(l.message.clone()),
+                    to_source_span(l.span),
+                ));
+            } else {
+                let note = Diagnostic {
+                    severity: diag.severity,
+                    code: diag.code,
+                    message: format!("see {}", sources.get(l.span.file).name),
+                    labels: vec![l.clone()],
+                    help: None,
+                };
+                related.push(Report::new(&note, sources));
+            }
+        }
+        Report {
+            diag: diag.clone(),
+            source: NamedSource::new(file.name.clone(), file.text.to_string()),
+            labels,
+            related,
+        }
+    }
+}
+
+fn to_source_span(s: Span) -> SourceSpan {
+    SourceSpan::new(s.start.into(), s.len())
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.diag.message)
+    }
+}
+
+impl std::error::Error for Report {}
+
+impl miette::Diagnostic for Report {
+    fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        Some(Box::new(self.diag.code))
+    }
+    fn severity(&self) -> Option<miette::Severity> {
+        Some(match self.diag.severity {
+            Severity::Error => miette::Severity::Error,
+            Severity::Warning => miette::Severity::Warning,
+        })
+    }
+    fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        self.diag
+            .help
+            .as_ref()
+            .map(|h| Box::new(h) as Box<dyn fmt::Display>)
+    }
+    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
+        Some(&self.source)
+    }
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
+        Some(Box::new(self.labels.iter().cloned()))
+    }
+    fn related<'a>(&'a self) -> Option<Box<dyn Iterator<Item = &'a dyn miette::Diagnostic> + 'a>> {
+        if self.related.is_empty() {
+            None
+        } else {
+            Some(Box::new(
+                self.related.iter().map(|r| r as &dyn miette::Diagnostic),
+            ))
+        }
+    }
+}
+
+/// Renders diagnostics as text without colour (for tests and non-terminals).
+pub fn render_plain(diags: &[Diagnostic], sources: &SourceMap) -> String {
+    let handler =
+        miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor());
+    let mut out = String::new();
+    for d in diags {
+        let r = Report::new(d, sources);
+        let _ = handler.render_report(&mut out, &r);
+    }
+    out
+}
+
+/// Renders diagnostics for a terminal (colour when stderr is a tty).
+pub fn render_terminal(diags: &[Diagnostic], sources: &SourceMap) -> String {
+    use std::io::IsTerminal;
+    let theme = if std::io::stderr().is_terminal() {
+        miette::GraphicalTheme::unicode()
+    } else {
+        miette::GraphicalTheme::unicode_nocolor()
+    };
+    let handler = miette::GraphicalReportHandler::new_themed(theme);
+    let mut out = String::new();
+    for d in diags {
+        let _ = handler.render_report(&mut out, &Report::new(d, sources));
+    }
+    out
+}
+
+/// Edit distance, for "did you mean" suggestions.
+pub fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// The closest candidate to `name`, if it is close enough to be a likely typo.
+pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let lower = name.to_lowercase();
+    let mut best: Option<(usize, &str)> = None;
+    for c in candidates {
+        let d = levenshtein(&lower, &c.to_lowercase());
+        let limit = (name.chars().count().max(c.chars().count()) / 3).max(1);
+        if d <= limit && best.is_none_or(|(bd, bc)| d < bd || (d == bd && c < bc)) {
+            best = Some((d, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suggestions_find_typos_not_strangers() {
+        assert_eq!(suggest("Edd", ["Ed", "Eu", "Lu"]), Some("Ed"));
+        assert_eq!(
+            suggest("positon", ["position", "look_at"]),
+            Some("position")
+        );
+        assert_eq!(suggest("zzzzzz", ["position", "look_at"]), None);
+        assert_eq!(levenshtein("kitten", "sitting"), 3);
+    }
+}

@@ -1,0 +1,945 @@
+//! Parsing: source text → [`ast::Module`], with syntax errors as diagnostics.
+//!
+//! The grammar lives in `grammar/shoal.pest`; this file turns pest's pairs into
+//! the syntax tree and pest's errors into plain-language messages.
+
+use super::ast::*;
+use super::diagnostics::{Diagnostic, suggest};
+use super::span::{FileId, Span};
+use pest::Parser as _;
+use pest::iterators::Pair;
+use std::sync::Arc;
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../grammar/shoal.pest"]
+struct ShoalParser;
+
+/// Nesting deeper than this is refused: it protects the recursive parser and
+/// evaluator from stack overflow on hostile input.
+pub const MAX_NESTING: usize = 64;
+
+/// Parses a whole file.
+pub fn parse_module(text: &str, file: FileId) -> Result<Module, Diagnostic> {
+    check_nesting(text, file)?;
+    let mut pairs =
+        ShoalParser::parse(Rule::file, text).map_err(|e| syntax_error(e, text, file))?;
+    let root = pairs.next().expect("file rule");
+    let b = Builder { file };
+    let items = root
+        .into_inner()
+        .filter(|p| p.as_rule() != Rule::EOI)
+        .map(|p| b.item(p))
+        .collect();
+    Ok(Module { items })
+}
+
+/// Parses a lone expression (a `--set` override value).
+pub fn parse_expr(text: &str, file: FileId) -> Result<Expr, Diagnostic> {
+    check_nesting(text, file)?;
+    // Parse as the value of a param so the same rules apply.
+    let wrapped = format!("param __override = {text}");
+    let offset = "param __override = ".len();
+    let shifted = FileId(file.0);
+    let mut pairs = ShoalParser::parse(Rule::file, &wrapped).map_err(|e| {
+        let mut d = syntax_error(e, &wrapped, shifted);
+        for l in &mut d.labels {
+            l.span.start = l.span.start.saturating_sub(offset).min(text.len());
+            l.span.end = l
+                .span
+                .end
+                .saturating_sub(offset)
+                .min(text.len())
+                .max(l.span.start);
+        }
+        d
+    })?;
+    let root = pairs.next().expect("file rule");
+    let b = Builder { file };
+    let mut items: Vec<Item> = root
+        .into_inner()
+        .filter(|p| p.as_rule() != Rule::EOI)
+        .map(|p| b.item(p))
+        .collect();
+    match items.pop() {
+        Some(Item::Param { mut value, .. }) if items.is_empty() => {
+            shift_expr(&mut value, offset);
+            Ok(value)
+        }
+        _ => Err(Diagnostic::error(
+            "shoal::syntax::override",
+            "an override value must be a single expression",
+            Span::new(file, 0, text.len()),
+            "not one expression",
+        )),
+    }
+}
+
+/// Rejects absurd bracket nesting before the recursive descent sees it.
+fn check_nesting(text: &str, file: FileId) -> Result<(), Diagnostic> {
+    let mut depth = 0usize;
+    for (i, c) in text.char_indices() {
+        match c {
+            '(' | '[' | '{' => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Err(Diagnostic::error(
+                        "shoal::syntax::too_deep",
+                        format!("brackets nested more than {MAX_NESTING} deep"),
+                        Span::new(file, i, i + 1),
+                        "too deep",
+                    )
+                    .with_help("flatten the expression with `let` definitions"));
+                }
+            }
+            ')' | ']' | '}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+fn shift_expr(e: &mut Expr, offset: usize) {
+    fn sh(s: &mut Span, o: usize) {
+        s.start = s.start.saturating_sub(o);
+        s.end = s.end.saturating_sub(o);
+    }
+    sh(&mut e.span, offset);
+    match &mut e.kind {
+        ExprKind::Number { unit: Some(u), .. } => {
+            sh(&mut u.span, offset);
+            for f in &mut u.factors {
+                sh(&mut f.2, offset);
+            }
+        }
+        ExprKind::Number { .. } | ExprKind::Str(_) | ExprKind::Date(_) => {}
+        ExprKind::Name(i) => sh(&mut i.span, offset),
+        ExprKind::Member { base, field } => {
+            shift_expr(base, offset);
+            sh(&mut field.span, offset);
+        }
+        ExprKind::Call { callee, args } => {
+            shift_expr(callee, offset);
+            for a in args {
+                if let Some(n) = &mut a.name {
+                    sh(&mut n.span, offset);
+                }
+                shift_expr(&mut a.value, offset);
+            }
+        }
+        ExprKind::Neg(x) => shift_expr(x, offset),
+        ExprKind::Binary { lhs, rhs, .. } => {
+            shift_expr(lhs, offset);
+            shift_expr(rhs, offset);
+        }
+        ExprKind::Tuple(xs) | ExprKind::List(xs) => {
+            xs.iter_mut().for_each(|x| shift_expr(x, offset))
+        }
+        ExprKind::Record(fs) => {
+            for (n, x) in fs {
+                sh(&mut n.span, offset);
+                shift_expr(x, offset);
+            }
+        }
+        ExprKind::TypedRecord { kind, body } => {
+            sh(&mut kind.span, offset);
+            sh(&mut body.span, offset);
+        }
+        ExprKind::Range { start, end, step } => {
+            shift_expr(start, offset);
+            shift_expr(end, offset);
+            if let Some(s) = step {
+                shift_expr(s, offset);
+            }
+        }
+        ExprKind::Pair(a, b) => {
+            shift_expr(a, offset);
+            shift_expr(b, offset);
+        }
+    }
+}
+
+const BLOCK_WORDS: [&str; 15] = [
+    "import", "param", "let", "fn", "table", "bands", "sun", "moon", "sky", "surface", "medium",
+    "bottom", "object", "sensor", "render",
+];
+
+/// Turns a pest error into a diagnostic a scientist can act on.
+fn syntax_error(e: pest::error::Error<Rule>, text: &str, file: FileId) -> Diagnostic {
+    let pos = match e.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    let (expected, _unexpected) = match &e.variant {
+        pest::error::ErrorVariant::ParsingError {
+            positives,
+            negatives,
+        } => (positives.clone(), negatives.clone()),
+        pest::error::ErrorVariant::CustomError { .. } => (vec![], vec![]),
+    };
+    let rest = &text[pos.min(text.len())..];
+    let word: String = rest
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    let found = describe_found(rest);
+    let end = pos
+        + rest.chars().next().map_or(0, |c| {
+            if word.is_empty() {
+                c.len_utf8()
+            } else {
+                word.len()
+            }
+        });
+    let span = Span::new(file, pos, end.max(pos));
+
+    // A top-level word that is not a block keyword: the commonest slip.
+    let at_item_start = expected
+        .iter()
+        .any(|r| matches!(r, Rule::file | Rule::EOI | Rule::kw_import | Rule::kw_sun));
+    if at_item_start && !word.is_empty() {
+        let mut d = Diagnostic::error(
+            "shoal::syntax::unknown_block",
+            format!("`{word}` does not start a block"),
+            span,
+            "expected a block keyword",
+        );
+        d = match suggest(&word, BLOCK_WORDS) {
+            Some(s) => d.with_help(format!("did you mean `{s}`?")),
+            None => d.with_help(format!("a scene is made of: {}", BLOCK_WORDS.join(", "))),
+        };
+        return d;
+    }
+    if rest.is_empty() {
+        if let Some(open) = unclosed_bracket(text) {
+            return Diagnostic::error(
+                "shoal::syntax::unclosed",
+                format!("`{}` is never closed", &text[open..open + 1]),
+                Span::new(file, open, open + 1),
+                "opened here",
+            )
+            .with_label(span, "the file ends here");
+        }
+    }
+    let mut names: Vec<&str> = expected.iter().filter_map(|r| describe_rule(*r)).collect();
+    names.sort();
+    names.dedup();
+    let message = if names.is_empty() {
+        format!("unexpected {found}")
+    } else {
+        format!("expected {}, found {found}", join_or(&names))
+    };
+    let mut d = Diagnostic::error("shoal::syntax::unexpected", message, span, "here");
+    if rest.starts_with('=') && names.contains(&"an expression") {
+        d = d.with_help("a value is missing before `=`, or a statement above is incomplete");
+    } else if rest.starts_with(',') && expected.contains(&Rule::field_stmt) {
+        d = d.with_help("statements in a block are not separated by commas");
+    }
+    d
+}
+
+fn describe_found(rest: &str) -> String {
+    match rest.chars().next() {
+        None => "the end of the file".to_string(),
+        Some(c) if c.is_alphanumeric() || c == '_' => {
+            let w: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            format!("`{w}`")
+        }
+        Some('\n') => "the end of the line".to_string(),
+        Some(c) => format!("`{c}`"),
+    }
+}
+
+fn unclosed_bracket(text: &str) -> Option<usize> {
+    let mut stack = Vec::new();
+    let mut in_str = false;
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        if in_str {
+            if c == b'\\' {
+                i += 1;
+            } else if c == b'"' {
+                in_str = false;
+            }
+        } else if c == b'/' && bytes.get(i + 1) == Some(&b'/') {
+            while i < bytes.len() && bytes[i] != b'\n' {
+                i += 1;
+            }
+        } else {
+            match c {
+                b'"' => in_str = true,
+                b'(' | b'[' | b'{' => stack.push(i),
+                b')' | b']' | b'}' => {
+                    stack.pop();
+                }
+                _ => {}
+            }
+        }
+        i += 1;
+    }
+    stack.last().copied()
+}
+
+fn join_or(names: &[&str]) -> String {
+    match names {
+        [] => String::new(),
+        [a] => a.to_string(),
+        [rest @ .., last] => format!("{} or {last}", rest.join(", ")),
+    }
+}
+
+fn describe_rule(r: Rule) -> Option<&'static str> {
+    Some(match r {
+        Rule::expr | Rule::arith | Rule::postfix_expr | Rule::quantity | Rule::number_lit => {
+            "an expression"
+        }
+        Rule::ident | Rule::name => "a name",
+        Rule::string => "a string",
+        Rule::body => "`{`",
+        Rule::field_stmt | Rule::field_path | Rule::constituent_stmt | Rule::layer_stmt => {
+            "a statement"
+        }
+        Rule::kw_import
+        | Rule::kw_param
+        | Rule::kw_let
+        | Rule::kw_fn
+        | Rule::kw_table
+        | Rule::kw_bands => "a block keyword",
+        Rule::kw_sun
+        | Rule::kw_moon
+        | Rule::kw_sky
+        | Rule::kw_surface
+        | Rule::kw_medium
+        | Rule::kw_bottom => "a block keyword",
+        Rule::kw_object | Rule::kw_sensor | Rule::kw_render => "a block keyword",
+        Rule::EOI => "the end of the file",
+        Rule::table_cell => "a number",
+        Rule::table_col => "a column `name: unit`",
+        Rule::unit_ann | Rule::unit_atom | Rule::known_unit_atom => "a unit",
+        Rule::fn_param => "a parameter",
+        Rule::arg => "an argument",
+        Rule::typed_record => "a record",
+        Rule::module_path => "a module path",
+        Rule::formula_vars => "`(`",
+        Rule::call_args | Rule::tuple_or_paren => "`(`",
+        Rule::range_tail => "`..`",
+        Rule::kw_step => "`step`",
+        Rule::kw_x => "`x`",
+        Rule::kw_as => "`as`",
+        _ => return None,
+    })
+}
+
+struct Builder {
+    file: FileId,
+}
+
+impl Builder {
+    fn span(&self, p: &Pair<Rule>) -> Span {
+        let s = p.as_span();
+        Span::new(self.file, s.start(), s.end())
+    }
+
+    fn ident(&self, p: Pair<Rule>) -> Ident {
+        Ident {
+            name: p.as_str().to_string(),
+            span: self.span(&p),
+        }
+    }
+
+    fn item(&self, p: Pair<Rule>) -> Item {
+        let span = self.span(&p);
+        let rule = p.as_rule();
+        let mut inner = p.into_inner();
+        let kw = inner.next().expect("keyword");
+        let kw_span = self.span(&kw);
+        match rule {
+            Rule::import_item => {
+                let t = inner.next().expect("import target");
+                let target = match t.as_rule() {
+                    Rule::string => {
+                        ImportTarget::File(unescape(t.clone().into_inner().as_str()), self.span(&t))
+                    }
+                    _ => ImportTarget::Std(t.into_inner().map(|i| self.ident(i)).collect()),
+                };
+                let alias = inner
+                    .find(|x| x.as_rule() == Rule::ident)
+                    .map(|i| self.ident(i));
+                Item::Import {
+                    target,
+                    alias,
+                    span,
+                }
+            }
+            Rule::param_item => {
+                let name = self.ident(inner.next().unwrap());
+                let value = self.expr(inner.next().unwrap());
+                Item::Param { name, value, span }
+            }
+            Rule::let_item => {
+                let name = self.ident(inner.next().unwrap());
+                let mut vars = Vec::new();
+                let mut next = inner.next().unwrap();
+                if next.as_rule() == Rule::formula_vars {
+                    vars = next.into_inner().map(|v| self.ident(v)).collect();
+                    next = inner.next().unwrap();
+                }
+                Item::Let {
+                    name,
+                    vars,
+                    value: self.rhs(next),
+                    span,
+                }
+            }
+            Rule::fn_item => {
+                let name = self.ident(inner.next().unwrap());
+                let mut params = Vec::new();
+                let mut body = None;
+                for x in inner {
+                    match x.as_rule() {
+                        Rule::fn_param => params.push(self.fn_param(x)),
+                        _ => body = Some(self.rhs(x)),
+                    }
+                }
+                Item::Fn(Arc::new(FnDef {
+                    name,
+                    params,
+                    body: body.expect("fn body"),
+                    span,
+                }))
+            }
+            Rule::table_item => {
+                let name = self.ident(inner.next().unwrap());
+                let x = self.table_col(inner.next().unwrap());
+                let mut columns = Vec::new();
+                let mut cells = Vec::new();
+                for c in inner {
+                    match c.as_rule() {
+                        Rule::table_col => columns.push(self.table_col(c)),
+                        _ => {
+                            let s = self.span(&c);
+                            let v = c
+                                .as_str()
+                                .replace('_', "")
+                                .parse::<f64>()
+                                .unwrap_or(f64::NAN);
+                            cells.push((v, s));
+                        }
+                    }
+                }
+                Item::Table(Arc::new(TableDef {
+                    name,
+                    x,
+                    columns,
+                    cells,
+                    span,
+                }))
+            }
+            _ => {
+                let kind = match rule {
+                    Rule::bands_item => BlockKind::Bands,
+                    Rule::sun_item => BlockKind::Sun,
+                    Rule::moon_item => BlockKind::Moon,
+                    Rule::sky_item => BlockKind::Sky,
+                    Rule::surface_item => BlockKind::Surface,
+                    Rule::medium_item => BlockKind::Medium,
+                    Rule::bottom_item => BlockKind::Bottom,
+                    Rule::object_item => BlockKind::Object,
+                    Rule::sensor_item => BlockKind::Sensor,
+                    _ => BlockKind::Render,
+                };
+                let mut block = Block {
+                    kind,
+                    keyword_span: kw_span,
+                    name: None,
+                    value: None,
+                    body: None,
+                    span,
+                };
+                for x in inner {
+                    match x.as_rule() {
+                        Rule::ident => block.name = Some(self.ident(x)),
+                        Rule::body => block.body = Some(self.body(x)),
+                        _ => block.value = Some(self.rhs(x)),
+                    }
+                }
+                Item::Block(block)
+            }
+        }
+    }
+
+    fn fn_param(&self, p: Pair<Rule>) -> FnParam {
+        let mut inner = p.into_inner();
+        let name = self.ident(inner.next().unwrap());
+        let mut ty = None;
+        let mut default = None;
+        for x in inner {
+            match x.as_rule() {
+                Rule::type_ann => {
+                    let t = x.into_inner().next().unwrap();
+                    ty = Some(match t.as_rule() {
+                        Rule::unit_ann => TypeAnn::Unit(self.unit(t)),
+                        _ => TypeAnn::Named(self.ident(t)),
+                    });
+                }
+                _ => default = Some(self.expr(x)),
+            }
+        }
+        FnParam { name, ty, default }
+    }
+
+    fn table_col(&self, p: Pair<Rule>) -> TableCol {
+        let mut inner = p.into_inner();
+        let name = self.ident(inner.next().unwrap());
+        let unit = self.unit(inner.next().unwrap());
+        TableCol { name, unit }
+    }
+
+    fn body(&self, p: Pair<Rule>) -> Body {
+        let span = self.span(&p);
+        Body {
+            stmts: p.into_inner().map(|s| self.stmt(s)).collect(),
+            span,
+        }
+    }
+
+    fn stmt(&self, p: Pair<Rule>) -> Stmt {
+        let span = self.span(&p);
+        let rule = p.as_rule();
+        let mut inner = p.into_inner();
+        match rule {
+            Rule::constituent_stmt => {
+                inner.next(); // keyword
+                let name = self.ident(inner.next().unwrap());
+                let v = inner.next().unwrap();
+                let value = if v.as_rule() == Rule::body {
+                    let kind = Ident {
+                        name: "constituent".into(),
+                        span: name.span,
+                    };
+                    let bspan = self.span(&v);
+                    Expr {
+                        kind: ExprKind::TypedRecord {
+                            kind,
+                            body: self.body(v),
+                        },
+                        span: bspan,
+                    }
+                } else {
+                    self.expr(v)
+                };
+                Stmt::Constituent { name, value, span }
+            }
+            Rule::layer_stmt => {
+                inner.next();
+                let range = self.expr(inner.next().unwrap());
+                let body = self.body(inner.next().unwrap());
+                Stmt::Layer { range, body, span }
+            }
+            _ => {
+                let path = inner
+                    .next()
+                    .unwrap()
+                    .into_inner()
+                    .map(|i| self.ident(i))
+                    .collect();
+                let mut vars = Vec::new();
+                let mut next = inner.next().unwrap();
+                if next.as_rule() == Rule::formula_vars {
+                    vars = next.into_inner().map(|v| self.ident(v)).collect();
+                    next = inner.next().unwrap();
+                }
+                Stmt::Field {
+                    path,
+                    vars,
+                    value: self.rhs(next),
+                    span,
+                }
+            }
+        }
+    }
+
+    fn rhs(&self, p: Pair<Rule>) -> Expr {
+        if p.as_rule() == Rule::typed_record {
+            let span = self.span(&p);
+            let mut inner = p.into_inner();
+            let kind = self.ident(inner.next().unwrap());
+            let body = self.body(inner.next().unwrap());
+            return Expr {
+                kind: ExprKind::TypedRecord { kind, body },
+                span,
+            };
+        }
+        self.expr(p)
+    }
+
+    fn expr(&self, p: Pair<Rule>) -> Expr {
+        let span = self.span(&p);
+        let mut inner = p.into_inner();
+        let first = self.arith(inner.next().unwrap());
+        match inner.next() {
+            None => first,
+            Some(tail) if tail.as_rule() == Rule::range_tail => {
+                let mut t = tail.into_inner();
+                let end = self.arith(t.next().unwrap());
+                let step = t
+                    .find(|x| x.as_rule() == Rule::arith)
+                    .map(|s| Box::new(self.arith(s)));
+                Expr {
+                    kind: ExprKind::Range {
+                        start: Box::new(first),
+                        end: Box::new(end),
+                        step,
+                    },
+                    span,
+                }
+            }
+            Some(tail) => {
+                let second = self.arith(tail.into_inner().nth(1).unwrap());
+                Expr {
+                    kind: ExprKind::Pair(Box::new(first), Box::new(second)),
+                    span,
+                }
+            }
+        }
+    }
+
+    /// Operator precedence: `^` (right-assoc.) > unary `-` > `* /` > `+ -`,
+    /// so `-2^2` is −4 as in mathematics.
+    fn arith(&self, p: Pair<Rule>) -> Expr {
+        let mut operands: Vec<Operand> = Vec::new();
+        let mut ops: Vec<BinOp> = Vec::new();
+        let mut negs: Vec<usize> = Vec::new();
+        for x in p.into_inner() {
+            match x.as_rule() {
+                Rule::neg => negs.push(x.as_span().start()),
+                Rule::postfix_expr => operands.push(Operand {
+                    expr: self.postfix(x),
+                    negs: std::mem::take(&mut negs),
+                }),
+                Rule::add => ops.push(BinOp::Add),
+                Rule::sub => ops.push(BinOp::Sub),
+                Rule::mul => ops.push(BinOp::Mul),
+                Rule::div => ops.push(BinOp::Div),
+                Rule::pow => ops.push(BinOp::Pow),
+                _ => {}
+            }
+        }
+        climb(operands, ops, self.file)
+    }
+
+    fn postfix(&self, p: Pair<Rule>) -> Expr {
+        let mut inner = p.into_inner();
+        let mut e = self.primary(inner.next().unwrap());
+        for x in inner {
+            let end = x.as_span().end();
+            let span = Span::new(self.file, e.span.start, end);
+            e = match x.as_rule() {
+                Rule::member => {
+                    let field = self.ident(x.into_inner().next().unwrap());
+                    Expr {
+                        kind: ExprKind::Member {
+                            base: Box::new(e),
+                            field,
+                        },
+                        span,
+                    }
+                }
+                _ => {
+                    let args = x.into_inner().map(|a| self.arg(a)).collect();
+                    Expr {
+                        kind: ExprKind::Call {
+                            callee: Box::new(e),
+                            args,
+                        },
+                        span,
+                    }
+                }
+            };
+        }
+        e
+    }
+
+    fn arg(&self, p: Pair<Rule>) -> Arg {
+        let mut inner: Vec<Pair<Rule>> = p.into_inner().collect();
+        let value = self.expr(inner.pop().unwrap());
+        let name = inner.pop().map(|n| self.ident(n));
+        Arg { name, value }
+    }
+
+    fn primary(&self, p: Pair<Rule>) -> Expr {
+        let span = self.span(&p);
+        let kind = match p.as_rule() {
+            Rule::quantity => {
+                let mut inner = p.into_inner();
+                let num = inner.next().unwrap();
+                let value = num
+                    .as_str()
+                    .replace('_', "")
+                    .parse::<f64>()
+                    .unwrap_or(f64::NAN);
+                let unit = inner.next().map(|u| self.unit(u));
+                ExprKind::Number { value, unit }
+            }
+            Rule::string => ExprKind::Str(unescape(p.into_inner().as_str())),
+            Rule::date_lit => ExprKind::Date(p.as_str().to_string()),
+            Rule::ident => ExprKind::Name(self.ident(p)),
+            Rule::list => ExprKind::List(p.into_inner().map(|x| self.expr(x)).collect()),
+            Rule::tuple_or_paren => {
+                let mut xs: Vec<Expr> = p.into_inner().map(|x| self.expr(x)).collect();
+                if xs.len() == 1 {
+                    let mut e = xs.pop().unwrap();
+                    e.span = span;
+                    return e;
+                }
+                ExprKind::Tuple(xs)
+            }
+            Rule::record_lit => ExprKind::Record(
+                p.into_inner()
+                    .map(|f| {
+                        let mut i = f.into_inner();
+                        let n = self.ident(i.next().unwrap());
+                        (n, self.expr(i.next().unwrap()))
+                    })
+                    .collect(),
+            ),
+            r => unreachable!("primary {r:?}"),
+        };
+        Expr { kind, span }
+    }
+
+    /// A unit as written: `W/m^2/sr/nm`, `/nm`, `mg/m^3`, `1/m`.
+    fn unit(&self, p: Pair<Rule>) -> UnitExpr {
+        let span = self.span(&p);
+        let mut factors = Vec::new();
+        let mut sign = 1;
+        for x in p.into_inner().flat_map(|x| {
+            // unit_first / unit_rest wrap an atom; unwrap one level.
+            match x.as_rule() {
+                Rule::unit_first | Rule::unit_rest => x.into_inner().collect::<Vec<_>>(),
+                _ => vec![x],
+            }
+        }) {
+            match x.as_rule() {
+                Rule::unit_div => sign = -1,
+                Rule::unit_mul => sign = 1,
+                Rule::unit_atom | Rule::known_unit_atom => {
+                    let mut i = x.into_inner();
+                    let n = i.next().unwrap();
+                    let exp: i32 = i.next().map_or(1, |e| e.as_str()[1..].parse().unwrap_or(1));
+                    factors.push((n.as_str().to_string(), sign * exp, self.span(&n)));
+                    sign = 1;
+                }
+                _ => {}
+            }
+        }
+        if factors.is_empty() {
+            // `1/...` spelt with the digit one: no factor.
+            factors.push(("1".into(), 1, span));
+        }
+        UnitExpr { factors, span }
+    }
+}
+
+/// An operand with the start offsets of the unary minuses written before it.
+struct Operand {
+    expr: Expr,
+    negs: Vec<usize>,
+}
+
+impl Operand {
+    /// Applies the pending negations.
+    fn finish(self, file: FileId) -> Expr {
+        let end = self.expr.span.end;
+        self.negs.iter().rev().fold(self.expr, |acc, &start| Expr {
+            kind: ExprKind::Neg(Box::new(acc)),
+            span: Span::new(file, start, end),
+        })
+    }
+}
+
+/// Shunting-yard over the flat operand/operator list.
+fn climb(operands: Vec<Operand>, ops: Vec<BinOp>, file: FileId) -> Expr {
+    fn prec(op: BinOp) -> u8 {
+        match op {
+            BinOp::Add | BinOp::Sub => 1,
+            BinOp::Mul | BinOp::Div => 2,
+            BinOp::Pow => 3,
+        }
+    }
+    let apply = |out: &mut Vec<Operand>, op: BinOp| {
+        let rhs = out.pop().unwrap().finish(file);
+        let lhs = out.pop().unwrap();
+        // A power binds tighter than the minus written before its base.
+        let (lhs, negs) = if op == BinOp::Pow {
+            (lhs.expr, lhs.negs)
+        } else {
+            (lhs.finish(file), Vec::new())
+        };
+        let span = lhs.span.to(rhs.span);
+        let expr = Expr {
+            kind: ExprKind::Binary {
+                op,
+                lhs: Box::new(lhs),
+                rhs: Box::new(rhs),
+            },
+            span,
+        };
+        out.push(Operand { expr, negs });
+    };
+    let mut out: Vec<Operand> = Vec::new();
+    let mut stack: Vec<BinOp> = Vec::new();
+    let mut it = operands.into_iter();
+    out.push(it.next().expect("operand"));
+    for op in ops {
+        while let Some(&top) = stack.last() {
+            if prec(top) > prec(op) || (prec(top) == prec(op) && op != BinOp::Pow) {
+                stack.pop();
+                apply(&mut out, top);
+            } else {
+                break;
+            }
+        }
+        stack.push(op);
+        out.push(it.next().expect("operand"));
+    }
+    while let Some(op) = stack.pop() {
+        apply(&mut out, op);
+    }
+    out.pop().unwrap().finish(file)
+}
+
+fn unescape(s: &str) -> String {
+    let mut out = String::new();
+    let mut chars = s.chars();
+    while let Some(c) = chars.next() {
+        if c == '\\' {
+            match chars.next() {
+                Some('n') => out.push('\n'),
+                Some('t') => out.push('\t'),
+                Some(o) => out.push(o),
+                None => {}
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Module {
+        parse_module(s, FileId(0)).unwrap_or_else(|d| panic!("{}: {:?}", d.message, d.labels))
+    }
+
+    fn value_of(s: &str) -> Expr {
+        match parse(&format!("param p = {s}")).items.pop().unwrap() {
+            Item::Param { value, .. } => value,
+            _ => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn units_bind_to_numbers() {
+        let e = value_of("0.4 /m * exp(-0.014 /nm * (λ - 440 nm))");
+        let ExprKind::Binary {
+            op: BinOp::Mul,
+            lhs,
+            ..
+        } = e.kind
+        else {
+            panic!("{e:?}")
+        };
+        let ExprKind::Number {
+            value,
+            unit: Some(u),
+        } = lhs.kind
+        else {
+            panic!("{lhs:?}")
+        };
+        assert_eq!(value, 0.4);
+        assert_eq!(u.factors[0].0, "m");
+        assert_eq!(u.factors[0].1, -1);
+        let e = value_of("1.5e-3 W/m^2/sr/nm");
+        let ExprKind::Number { unit: Some(u), .. } = e.kind else {
+            panic!("{e:?}")
+        };
+        let f: Vec<_> = u.factors.iter().map(|f| (f.0.as_str(), f.1)).collect();
+        assert_eq!(f, vec![("W", 1), ("m", -2), ("sr", -1), ("nm", -1)]);
+    }
+
+    #[test]
+    fn spaced_slash_divides() {
+        let e = value_of("1 / g");
+        assert!(matches!(e.kind, ExprKind::Binary { op: BinOp::Div, .. }));
+        let e = value_of("1 /g");
+        assert!(matches!(e.kind, ExprKind::Number { unit: Some(_), .. }));
+    }
+
+    #[test]
+    fn ranges_pairs_and_precedence() {
+        assert!(matches!(
+            value_of("400 nm .. 700 nm step 10 nm").kind,
+            ExprKind::Range { step: Some(_), .. }
+        ));
+        assert!(matches!(value_of("256 x 256").kind, ExprKind::Pair(..)));
+        let e = value_of("1 + 2 * 3 ^ 2");
+        let ExprKind::Binary {
+            op: BinOp::Add,
+            rhs,
+            ..
+        } = e.kind
+        else {
+            panic!()
+        };
+        assert!(matches!(rhs.kind, ExprKind::Binary { op: BinOp::Mul, .. }));
+        let e = value_of("-2 ^ 2");
+        assert!(matches!(e.kind, ExprKind::Neg(_)));
+    }
+
+    #[test]
+    fn blocks_and_statements() {
+        let m = parse(
+            "bands 400 nm .. 700 nm step 10 nm\n\
+             sun { position = ephemeris(2006-07-15T14:30Z, lat = 43.27 deg, lon = -77.60 deg) }\n\
+             medium harbor {\n base = water.pure\n constituent cdom { a(λ) = 0.4 /m }\n layer 0 m .. 2 m { cdom.a = 1 /m }\n}\n\
+             sensor cam = camera { fov = 8 deg  resolution = 256 x 256 }\n",
+        );
+        assert_eq!(m.items.len(), 4);
+    }
+
+    #[test]
+    fn syntax_errors_are_plain() {
+        let d = parse_module("sensr cam = camera {}", FileId(0)).unwrap_err();
+        assert_eq!(d.code, "shoal::syntax::unknown_block");
+        assert_eq!(d.help.as_deref(), Some("did you mean `sensor`?"));
+        let d = parse_module("sun { zenith = }", FileId(0)).unwrap_err();
+        assert_eq!(d.code, "shoal::syntax::unexpected");
+        let d = parse_module("sun { zenith = (1 ", FileId(0)).unwrap_err();
+        assert_eq!(d.code, "shoal::syntax::unclosed");
+    }
+
+    #[test]
+    fn deep_nesting_is_refused() {
+        let s = format!("param p = {}1{}", "(".repeat(500), ")".repeat(500));
+        assert_eq!(
+            parse_module(&s, FileId(0)).unwrap_err().code,
+            "shoal::syntax::too_deep"
+        );
+    }
+
+    #[test]
+    fn override_expression_spans_point_into_the_override() {
+        let e = parse_expr("8 m/s", FileId(3)).unwrap();
+        assert_eq!((e.span.start, e.span.end), (0, 5));
+        let d = parse_expr("8 m/s +", FileId(3)).unwrap_err();
+        assert!(d.span().start <= 7);
+    }
+}

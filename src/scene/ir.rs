@@ -1,0 +1,354 @@
+//! The scene graph: the plain-data intermediate representation between the
+//! language front end and the renderer.
+//!
+//! Everything here is canonical and evaluated: every formula of the source has
+//! already been sampled onto the scene's band grid (and, where it varies with
+//! depth, onto a depth grid of homogeneous slabs), so the backend never parses
+//! or interprets anything. Units are fixed and stated on each field: lengths in
+//! metres, angles in degrees, wavelengths in nanometres, spectral irradiance in
+//! W m⁻² nm⁻¹, spectral radiance in W m⁻² sr⁻¹ nm⁻¹.
+//!
+//! World frame: x east, y north, z up, z = 0 the mean water surface. Depth is
+//! positive downward (`depth = -z`).
+//!
+//! All collections are `Vec` or `BTreeMap`, so serialising a scene is
+//! deterministic: the same source always gives the same bytes.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A byte range in one source file, kept so later stages (plan, renderer) can
+/// point diagnostics back at the text that caused them.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct SrcRef {
+    /// Path (or module name, for the stdlib) of the file.
+    pub file: String,
+    /// Byte offset of the start.
+    pub start: usize,
+    /// Byte offset one past the end.
+    pub end: usize,
+}
+
+/// A compiled scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// Shoal version that produced this IR.
+    pub version: String,
+    pub bands: Bands,
+    pub sun: Option<Sun>,
+    pub sky: Option<Sky>,
+    pub surface: Surface,
+    pub medium: Medium,
+    pub bottom: Option<Bottom>,
+    pub objects: Vec<Object>,
+    pub sensors: Vec<Sensor>,
+    pub render: RenderSettings,
+    /// Effective value of every `param`, printed back as Shoal text.
+    pub params: BTreeMap<String, String>,
+    /// Warnings the compiler raised (placeholders, sun below horizon, ...).
+    pub warnings: Vec<String>,
+}
+
+/// The spectral grid. Bands are contiguous or not; each has a centre and a
+/// width, and band-integrated quantities are value × width.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bands {
+    /// Band centres in nm, strictly increasing.
+    pub center_nm: Vec<f64>,
+    /// Band widths in nm (the grid step; for a single band, 1 nm).
+    pub width_nm: Vec<f64>,
+}
+
+impl Bands {
+    /// Number of bands.
+    pub fn len(&self) -> usize {
+        self.center_nm.len()
+    }
+    /// True when the grid has no band (never for a compiled scene).
+    pub fn is_empty(&self) -> bool {
+        self.center_nm.is_empty()
+    }
+}
+
+/// The sun (or, later, the moon): a disk source.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sun {
+    /// Zenith angle of the disk centre, degrees (may exceed 90: below horizon).
+    pub zenith_deg: f64,
+    /// Azimuth of the sun, degrees clockwise from north (toward which the sun is seen).
+    pub azimuth_deg: f64,
+    /// Angular radius of the disk, degrees.
+    pub half_angle_deg: f64,
+    /// Spectral irradiance on a plane normal to the beam, W m⁻² nm⁻¹, per band.
+    pub irradiance: Vec<f64>,
+    /// Where the position came from, for the report.
+    pub origin: String,
+    pub src: SrcRef,
+}
+
+/// Angular distribution of sky radiance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SkyModel {
+    /// L(θ) = L0.
+    Uniform,
+    /// L(θ) = L0 (1 + 2 cos θ) / 3 (normalised to L0 at the mean over the hemisphere's projected solid angle... see optics::sky).
+    Cardioidal,
+    /// CIE standard clear sky relative distribution, depending on the sun position.
+    CieClear,
+}
+
+/// Sky dome: equal-solid-angle homogeneous quads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sky {
+    pub model: SkyModel,
+    /// Spectral radiance scale, W m⁻² sr⁻¹ nm⁻¹, per band (the model's L0).
+    pub radiance: Vec<f64>,
+    /// Number of zenith rings and azimuth sectors.
+    pub quads: [u32; 2],
+    pub src: SrcRef,
+}
+
+/// Wave height spectrum of a wind sea.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WaveSpectrum {
+    /// Fetch-limited JONSWAP (Hasselmann et al. 1973).
+    Jonswap {
+        wind_mps: f64,
+        fetch_m: f64,
+        gamma: f64,
+    },
+    /// Fully developed Pierson–Moskowitz.
+    PiersonMoskowitz { wind_mps: f64 },
+}
+
+/// A resolved height field synthesised by FFT.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeightField {
+    pub spectrum: WaveSpectrum,
+    /// Wind direction, degrees clockwise from north (where the wind blows toward).
+    pub wind_dir_deg: f64,
+    /// Patch size in metres (x, y); the field tiles periodically.
+    pub extent_m: [f64; 2],
+    /// Grid resolution (x, y), powers of two not required.
+    pub grid: [u32; 2],
+    /// Seed of the random phases.
+    pub seed: u64,
+    /// Water depth for finite-depth dispersion, metres; None = deep water.
+    pub depth_m: Option<f64>,
+}
+
+/// The air/water interface.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Surface {
+    /// Refractive index of water relative to air, per band.
+    pub n_water: Vec<f64>,
+    /// Resolved waves, if any.
+    pub heightfield: Option<HeightField>,
+    /// Wind speed for the Cox–Munk sub-grid slope distribution, m/s; 0 = none
+    /// (a flat facet). With a height field, the sub-grid part carries only the
+    /// slope variance beyond the grid's resolution.
+    pub subgrid_wind_mps: f64,
+    pub src: SrcRef,
+}
+
+/// A phase function (normalised: ∫ β̃ dΩ = 1, units 1/sr).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Phase {
+    Isotropic,
+    /// Henyey–Greenstein with asymmetry g in (−1, 1).
+    HenyeyGreenstein {
+        g: f64,
+    },
+    /// alpha·HG(g1) + (1 − alpha)·HG(g2).
+    TwoTermHg {
+        alpha: f64,
+        g1: f64,
+        g2: f64,
+    },
+    /// Fournier–Forand, parameterised by its backscatter fraction bb/b.
+    FournierForand {
+        bb_ratio: f64,
+    },
+    /// Pure water: β̃ ∝ 1 + 0.835 cos²ψ.
+    Water,
+    /// Exact Rayleigh: 3/(16π)(1 + cos²ψ).
+    Rayleigh,
+    /// A tabulated function of scattering angle (renormalised by the renderer).
+    Tabulated {
+        name: String,
+        angles_deg: Vec<f64>,
+        values: Vec<f64>,
+    },
+}
+
+/// One scatterer in a slab: its scattering coefficient and phase function.
+/// The mixture's phase function is Σ (b_i / b) β̃_i per band.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scatterer {
+    pub name: String,
+    pub phase: Phase,
+    /// Scattering coefficient, 1/m, per band.
+    pub b: Vec<f64>,
+}
+
+/// A homogeneous horizontal slab of water.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Slab {
+    /// Depth of the top, m (≥ 0).
+    pub top_m: f64,
+    /// Depth of the bottom, m; None = unbounded.
+    pub bottom_m: Option<f64>,
+    /// Total absorption coefficient, 1/m, per band.
+    pub a: Vec<f64>,
+    /// Scatterers; total b is their sum.
+    pub scatterers: Vec<Scatterer>,
+}
+
+impl Slab {
+    /// Total scattering coefficient in one band.
+    pub fn b(&self, band: usize) -> f64 {
+        self.scatterers.iter().map(|s| s.b[band]).sum()
+    }
+    /// Beam attenuation c = a + b in one band.
+    pub fn c(&self, band: usize) -> f64 {
+        self.a[band] + self.b(band)
+    }
+}
+
+/// The water column: slabs ordered from the surface down, contiguous.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Medium {
+    pub name: String,
+    pub slabs: Vec<Slab>,
+    pub src: SrcRef,
+}
+
+/// The sea floor: a Lambertian reflector at constant depth (bathymetry rasters later).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bottom {
+    pub depth_m: f64,
+    /// Lambertian reflectance (albedo) per band, in [0, 1].
+    pub reflectance: Vec<f64>,
+    pub src: SrcRef,
+}
+
+/// Surface material of an object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Material {
+    Lambertian { reflectance: Vec<f64> },
+}
+
+/// A mesh object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Object {
+    pub name: String,
+    /// Resolved path of the glTF/GLB file.
+    pub mesh: String,
+    pub material: Material,
+    pub src: SrcRef,
+}
+
+/// A radiometric quantity a radiometer can report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Quantity {
+    /// Downwelling plane irradiance.
+    Ed,
+    /// Upwelling plane irradiance.
+    Eu,
+    /// Downwelling scalar irradiance.
+    Eod,
+    /// Upwelling scalar irradiance.
+    Eou,
+    /// Upwelling (nadir-viewing) radiance.
+    Lu,
+}
+
+impl Quantity {
+    /// All quantities, in report order.
+    pub const ALL: [Quantity; 5] = [
+        Quantity::Ed,
+        Quantity::Eu,
+        Quantity::Eod,
+        Quantity::Eou,
+        Quantity::Lu,
+    ];
+    /// The name used in the language and the outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Ed => "Ed",
+            Quantity::Eu => "Eu",
+            Quantity::Eod => "Eod",
+            Quantity::Eou => "Eou",
+            Quantity::Lu => "Lu",
+        }
+    }
+}
+
+/// A sensor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Sensor {
+    /// A pinhole camera.
+    Camera {
+        name: String,
+        position_m: [f64; 3],
+        look_at_m: [f64; 3],
+        up: [f64; 3],
+        /// Horizontal field of view, degrees.
+        fov_deg: f64,
+        /// Width, height in pixels.
+        resolution: [u32; 2],
+        src: SrcRef,
+    },
+    /// A profiling radiometer at a horizontal position.
+    Radiometer {
+        name: String,
+        at_m: [f64; 2],
+        /// Depths, m, positive downward, increasing.
+        depths_m: Vec<f64>,
+        measure: Vec<Quantity>,
+        src: SrcRef,
+    },
+}
+
+impl Sensor {
+    /// The sensor's name.
+    pub fn name(&self) -> &str {
+        match self {
+            Sensor::Camera { name, .. } | Sensor::Radiometer { name, .. } => name,
+        }
+    }
+}
+
+/// Preset trading time for error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quality {
+    Draft,
+    Standard,
+    Final,
+}
+
+/// Which pass-2 integrator renders sensors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Photon map + ray march (the method of Goodenough et al.).
+    PhotonMap,
+    /// Brute-force Monte Carlo reference.
+    Path,
+}
+
+/// Render settings from the `render` block (the CLI may override them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RenderSettings {
+    /// Photons to shoot; None = from the quality preset.
+    pub photons: Option<u64>,
+    pub quality: Quality,
+    pub seed: u64,
+    pub integrator: Integrator,
+}

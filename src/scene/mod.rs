@@ -1,0 +1,2 @@
+//! The scene graph (IR) and the effects plan.
+pub mod ir;
