@@ -1,3 +1,76 @@
 //! Shoal: spectral photon-map simulation of light in coastal waters.
+//!
+//! The embedding API: compile a scene from text with a host-supplied file
+//! resolver and parameter overrides, get the scene graph and structured
+//! diagnostics back.
 pub mod lang;
+pub mod optics;
 pub mod scene;
+
+use lang::diagnostics::Diagnostic;
+pub use lang::eval::{FileResolver, FsResolver, NoFiles};
+use lang::span::SourceMap;
+use std::path::{Path, PathBuf};
+
+/// The result of compiling a scene.
+pub struct Compiled {
+    /// The scene graph, when there were no errors.
+    pub scene: Option<scene::ir::Scene>,
+    /// Errors and warnings, in the order found.
+    pub diagnostics: Vec<Diagnostic>,
+    /// The source texts the diagnostics point into.
+    pub sources: SourceMap,
+    /// Every file read (main file and imports): (name, text), for hashes and watching.
+    pub files: Vec<(String, String)>,
+}
+
+impl Compiled {
+    /// True when compilation reported an error.
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+    /// All diagnostics rendered as plain text.
+    pub fn render_diagnostics(&self) -> String {
+        lang::diagnostics::render_plain(&self.diagnostics, &self.sources)
+    }
+}
+
+/// Compiles scene text. `name` labels diagnostics; `dir` is where relative
+/// imports are looked up (through `resolver`); `overrides` are `(param, expression)`.
+pub fn compile_source(
+    name: &str,
+    text: &str,
+    dir: Option<PathBuf>,
+    resolver: &dyn FileResolver,
+    overrides: &[(String, String)],
+) -> Compiled {
+    let mut ev = lang::eval::Evaluator::new(resolver);
+    ev.set_overrides(overrides);
+    let scene = match ev.load_main(name, text, dir) {
+        Some(main) => {
+            ev.check_override_names(main);
+            let s = lang::lower::lower(&mut ev, main);
+            if ev.diags.has_errors() { None } else { s }
+        }
+        None => None,
+    };
+    Compiled { scene, diagnostics: ev.diags.items, sources: ev.sources, files: ev.files_read }
+}
+
+/// Compiles a scene file from disk.
+pub fn compile_file(path: &Path, overrides: &[(String, String)]) -> Compiled {
+    match std::fs::read_to_string(path) {
+        Ok(text) => compile_source(&path.to_string_lossy(), &text, path.parent().map(Path::to_path_buf), &FsResolver, overrides),
+        Err(e) => {
+            let mut sources = SourceMap::default();
+            let f = sources.add(path.to_string_lossy(), "");
+            let d = Diagnostic::error(
+                "shoal::io::read",
+                format!("cannot read {}: {e}", path.display()),
+                lang::span::Span::new(f, 0, 0),
+                "this file",
+            );
+            Compiled { scene: None, diagnostics: vec![d], sources, files: Vec::new() }
+        }
+    }
+}

@@ -267,4 +267,6 @@ pub enum ExprKind {
     },
     /// `256 x 256`
     Pair(Box<Expr>, Box<Expr>),
+    /// `(λ, z) => expr`
+    Lambda { vars: Vec<Ident>, body: Box<Expr> },
 }

@@ -1,6 +1,11 @@
-//! The Shoal language: parse → resolve → check → lower.
+//! The Shoal language: parse → resolve/evaluate (with dimensions) → lower to the scene graph.
 pub mod ast;
+pub mod builtins;
 pub mod diagnostics;
+pub mod eval;
+pub mod lower;
 pub mod span;
+pub mod stdlib;
 pub mod syntax;
 pub mod units;
+pub mod value;

@@ -155,6 +155,12 @@ fn shift_expr(e: &mut Expr, offset: usize) {
             shift_expr(a, offset);
             shift_expr(b, offset);
         }
+        ExprKind::Lambda { vars, body } => {
+            for v in vars {
+                sh(&mut v.span, offset);
+            }
+            shift_expr(body, offset);
+        }
     }
 }
 
@@ -689,6 +695,11 @@ impl Builder {
             Rule::date_lit => ExprKind::Date(p.as_str().to_string()),
             Rule::ident => ExprKind::Name(self.ident(p)),
             Rule::list => ExprKind::List(p.into_inner().map(|x| self.expr(x)).collect()),
+            Rule::lambda => {
+                let mut i = p.into_inner();
+                let vars = i.next().unwrap().into_inner().map(|v| self.ident(v)).collect();
+                ExprKind::Lambda { vars, body: Box::new(self.expr(i.next().unwrap())) }
+            }
             Rule::tuple_or_paren => {
                 let mut xs: Vec<Expr> = p.into_inner().map(|x| self.expr(x)).collect();
                 if xs.len() == 1 {

@@ -1,0 +1,670 @@
+//! Built-in functions, values and words of the language: arithmetic with
+//! dimensions, elementary functions lifted over formulas, phase-function and
+//! wave-spectrum constructors, tables as functions, and the bare words
+//! (`Ed`, `standard`, ...) that fields of the scene accept.
+
+use super::ast::{BinOp, Ident};
+use super::diagnostics::{suggest, Diagnostic};
+use super::eval::Evaluator;
+use super::span::Span;
+use super::units::Dim;
+use super::value::*;
+use crate::scene::ir;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// Arguments of a call as written: (name if named, value, span).
+pub struct ArgList {
+    pub items: Vec<(Option<Ident>, Value, Span)>,
+    pub span: Span,
+}
+
+/// Arguments bound to a builtin's parameters.
+pub struct Bound {
+    pub args: BTreeMap<&'static str, (Value, Span)>,
+    pub span: Span,
+    pub name: &'static str,
+}
+
+impl Bound {
+    /// The argument, if given.
+    pub fn get(&self, n: &str) -> Option<&(Value, Span)> {
+        self.args.get(n)
+    }
+    /// A required argument (presence is checked by `bind`).
+    pub fn req(&self, n: &str) -> &(Value, Span) {
+        &self.args[n]
+    }
+    /// A constant dimensionless number, with an optional default.
+    pub fn num(&self, n: &str, dim: Dim, default: Option<f64>) -> R<f64> {
+        match self.get(n) {
+            None => default.ok_or_else(|| missing(self.name, n, self.span)),
+            Some((Value::Num(v, d), _)) if *d == dim => Ok(*v),
+            Some((v, s)) => Err(Diagnostic::error(
+                "shoal::unit::mismatch",
+                format!("`{}` expects {dim} for `{n}`, found {}", self.name, v.type_name()),
+                *s,
+                format!("this is {}", v.type_name()),
+            )
+            .into()),
+        }
+    }
+}
+
+fn missing(f: &str, n: &str, span: Span) -> Fail {
+    Diagnostic::error("shoal::call::missing_arg", format!("`{f}` needs the argument `{n}`"), span, format!("`{n}` is missing"))
+        .into()
+}
+
+/// A builtin parameter: name and whether it must be given.
+pub struct Param(pub &'static str, pub bool);
+
+/// A builtin function.
+pub struct Builtin {
+    pub name: &'static str,
+    pub params: &'static [Param],
+    pub doc: &'static str,
+    pub f: fn(&mut Evaluator, Bound) -> R<Value>,
+}
+
+/// Binds positional and named arguments to parameters, with diagnostics for
+/// unknown, duplicate, missing and surplus arguments.
+pub fn bind(name: &'static str, params: &'static [Param], args: ArgList, callee: Span) -> R<Bound> {
+    let mut out: BTreeMap<&'static str, (Value, Span)> = BTreeMap::new();
+    let mut pos = 0;
+    for (n, v, s) in args.items {
+        let p = match n {
+            Some(id) => match params.iter().find(|p| p.0 == id.name) {
+                Some(p) => p.0,
+                None => {
+                    let mut d = Diagnostic::error(
+                        "shoal::call::unknown_arg",
+                        format!("`{name}` has no parameter `{}`", id.name),
+                        id.span,
+                        "unknown parameter",
+                    );
+                    d = match suggest(&id.name, params.iter().map(|p| p.0)) {
+                        Some(sug) => d.with_help(format!("did you mean `{sug}`?")),
+                        None => d.with_help(format!("`{name}` takes: {}", names(params))),
+                    };
+                    return Err(d.into());
+                }
+            },
+            None => match params.get(pos) {
+                Some(p) => {
+                    pos += 1;
+                    p.0
+                }
+                None => {
+                    return Err(Diagnostic::error(
+                        "shoal::call::arity",
+                        format!("`{name}` takes at most {} argument(s)", params.len()),
+                        s,
+                        "one too many",
+                    )
+                    .with_label(callee, format!("`{name}({})`", names(params)))
+                    .into())
+                }
+            },
+        };
+        if out.insert(p, (v, s)).is_some() {
+            return Err(Diagnostic::error("shoal::call::duplicate_arg", format!("`{p}` is given twice"), s, "again").into());
+        }
+    }
+    for p in params {
+        if p.1 && !out.contains_key(p.0) {
+            return Err(Diagnostic::error(
+                "shoal::call::missing_arg",
+                format!("`{name}` needs the argument `{}`", p.0),
+                args.span,
+                format!("`{}` is missing", p.0),
+            )
+            .with_help(format!("`{name}` takes: {}", names(params)))
+            .into());
+        }
+    }
+    Ok(Bound { args: out, span: args.span, name })
+}
+
+fn names(params: &[Param]) -> String {
+    params.iter().map(|p| if p.1 { p.0.to_string() } else { format!("{}?", p.0) }).collect::<Vec<_>>().join(", ")
+}
+
+// ------------------------------------------------------------------ arithmetic
+
+fn as_field(v: &Value) -> Option<Field> {
+    match v {
+        Value::Num(x, d) => {
+            let x = *x;
+            Some(Field { dim: *d, uses_lambda: false, uses_z: false, f: Arc::new(move |_, _| Ok(x)) })
+        }
+        Value::Field(f) => Some(f.clone()),
+        _ => None,
+    }
+}
+
+/// Combines two numeric values (constants or formulas) pointwise.
+fn lift2(a: &Value, b: &Value, dim: Dim, op: fn(f64, f64) -> f64) -> Option<Value> {
+    if let (Value::Num(x, _), Value::Num(y, _)) = (a, b) {
+        return Some(Value::Num(op(*x, *y), dim));
+    }
+    let fa = as_field(a)?;
+    let fb = as_field(b)?;
+    let (ga, gb) = (fa.f.clone(), fb.f.clone());
+    Some(Value::Field(Field {
+        dim,
+        uses_lambda: fa.uses_lambda || fb.uses_lambda,
+        uses_z: fa.uses_z || fb.uses_z,
+        f: Arc::new(move |l, z| Ok(op(ga(l, z)?, gb(l, z)?))),
+    }))
+}
+
+/// Applies a one-argument function pointwise.
+pub fn lift1(a: &Value, dim: Dim, op: fn(f64) -> f64) -> Option<Value> {
+    match a {
+        Value::Num(x, _) => Some(Value::Num(op(*x), dim)),
+        Value::Field(f) => {
+            let g = f.f.clone();
+            Some(Value::Field(Field { dim, uses_lambda: f.uses_lambda, uses_z: f.uses_z, f: Arc::new(move |l, z| Ok(op(g(l, z)?))) }))
+        }
+        _ => None,
+    }
+}
+
+fn not_numeric(v: &Value, span: Span, what: &str) -> Fail {
+    Diagnostic::error(
+        "shoal::type::mismatch",
+        format!("{what} needs numbers, found {}", v.type_name()),
+        span,
+        format!("this is {}", v.type_name()),
+    )
+    .into()
+}
+
+/// `-x`
+pub fn negate(v: Value, span: Span) -> R<Value> {
+    match &v {
+        Value::Vector(xs, d) => Ok(Value::Vector(xs.iter().map(|x| -x).collect(), *d)),
+        _ => {
+            let d = v.num_dim().ok_or_else(|| not_numeric(&v, span, "`-`"))?;
+            lift1(&column_field(v.clone()), d, |x| -x).ok_or_else(|| not_numeric(&v, span, "`-`"))
+        }
+    }
+}
+
+/// A table column used where a number is expected is a formula of its x (λ or z).
+fn column_field(v: Value) -> Value {
+    if let Value::Column(t, i) = &v {
+        if t.x_dim == Dim::LENGTH {
+            let t = t.clone();
+            let i = *i;
+            return Value::Field(Field {
+                dim: t.columns[i].1,
+                uses_lambda: true,
+                uses_z: false,
+                f: Arc::new(move |l, _| interp(&t, i, l, Span::default()).map_err(Box::new)),
+            });
+        }
+    }
+    v
+}
+
+/// `a op b` with dimension rules: + and − need equal units; ^ needs a
+/// dimensionless exponent, and an integer constant one when the base has units.
+pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
+    let a = column_field(a);
+    let b = column_field(b);
+    if let (Value::Vector(x, dx), Value::Vector(y, dy)) = (&a, &b) {
+        if matches!(op, BinOp::Add | BinOp::Sub) && x.len() == y.len() {
+            if dx != dy {
+                return Err(super::eval::mismatch("vectors", *dx, sa, *dy, sb).into());
+            }
+            let s = if op == BinOp::Add { 1.0 } else { -1.0 };
+            return Ok(Value::Vector(x.iter().zip(y).map(|(p, q)| p + s * q).collect(), *dx));
+        }
+    }
+    if let (Value::Vector(x, dx), Value::Num(k, dk)) | (Value::Num(k, dk), Value::Vector(x, dx)) = (&a, &b) {
+        if op == BinOp::Mul {
+            return Ok(Value::Vector(x.iter().map(|v| v * k).collect(), dx.mul(*dk)));
+        }
+    }
+    let da = a.num_dim().ok_or_else(|| not_numeric(&a, sa, &format!("`{}`", op.symbol())))?;
+    let db = b.num_dim().ok_or_else(|| not_numeric(&b, sb, &format!("`{}`", op.symbol())))?;
+    let r = match op {
+        BinOp::Add | BinOp::Sub => {
+            if da != db {
+                let verb = if op == BinOp::Add { "cannot add" } else { "cannot subtract" };
+                return Err(Diagnostic::error("shoal::unit::mismatch", format!("{verb} {db} and {da}"), sb, format!("this is {db}"))
+                    .with_label(sa, format!("this is {da}"))
+                    .with_help("both sides of + and − need the same unit")
+                    .into());
+            }
+            if op == BinOp::Add { lift2(&a, &b, da, |x, y| x + y) } else { lift2(&a, &b, da, |x, y| x - y) }
+        }
+        BinOp::Mul => lift2(&a, &b, da.mul(db), |x, y| x * y),
+        BinOp::Div => lift2(&a, &b, da.div(db), |x, y| x / y),
+        BinOp::Pow => {
+            if !db.is_none() {
+                return Err(Diagnostic::error("shoal::unit::exponent", format!("an exponent must be dimensionless, found {db}"), sb, format!("this is {db}"))
+                    .into());
+            }
+            if da.is_none() {
+                lift2(&a, &b, Dim::NONE, f64::powf)
+            } else {
+                match &b {
+                    Value::Num(n, _) if n.fract() == 0.0 && n.abs() <= 12.0 => {
+                        let n = *n;
+                        lift2(&a, &b, da.powi(n as i32), |x, y| x.powi(y as i32))
+                    }
+                    _ => {
+                        return Err(Diagnostic::error(
+                            "shoal::unit::power",
+                            format!("{da} can only be raised to a constant integer power"),
+                            sb,
+                            "not a constant integer",
+                        )
+                        .with_label(sa, format!("this is {da}"))
+                        .with_help("divide by a reference first, e.g. (chl / (1 mg/m^3))^0.62")
+                        .into())
+                    }
+                }
+            }
+        }
+    };
+    r.ok_or_else(|| not_numeric(&a, sa, "arithmetic"))
+}
+
+// ------------------------------------------------------------------ tables
+
+/// Linear interpolation in a table column; outside the table is an error.
+pub fn interp(t: &Table, col: usize, x: f64, span: Span) -> Result<f64, Diagnostic> {
+    let xs = &t.x;
+    let ys = &t.columns[col].2;
+    let (lo, hi) = (xs[0], xs[xs.len() - 1]);
+    // Tolerate rounding at the ends.
+    let eps = 1e-9 * (hi - lo).abs();
+    if !(x >= lo - eps && x <= hi + eps) {
+        let s = t.x_scale;
+        return Err(Diagnostic::error(
+            "shoal::table::range",
+            format!(
+                "`{}` covers {} {:.6}..{:.6} (in its unit); {:.6} is outside",
+                t.qualified,
+                t.def.x.name.name,
+                lo / s,
+                hi / s,
+                x / s
+            ),
+            span,
+            "evaluated outside the table here",
+        )
+        .with_help("tables are not extrapolated: choose bands inside the table, or another model"));
+    }
+    let x = x.clamp(lo, hi);
+    let i = xs.partition_point(|v| *v <= x).clamp(1, xs.len() - 1);
+    let (x0, x1, y0, y1) = (xs[i - 1], xs[i], ys[i - 1], ys[i]);
+    Ok(y0 + (y1 - y0) * (x - x0) / (x1 - x0))
+}
+
+/// `table(x)` or `table.col(x)`.
+pub fn table_call(t: Arc<Table>, col: usize, args: ArgList, callee: Span) -> R<Value> {
+    if args.items.len() != 1 || args.items[0].0.is_some() {
+        return Err(Diagnostic::error("shoal::call::arity", "a table takes one positional argument", args.span, "one argument")
+            .into());
+    }
+    let (_, v, s) = args.items.into_iter().next().unwrap();
+    let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, "a table lookup"))?;
+    if d != t.x_dim {
+        return Err(Diagnostic::error(
+            "shoal::unit::mismatch",
+            format!("`{}` is indexed by {}, found {d}", t.qualified, t.x_dim),
+            s,
+            format!("this is {d}"),
+        )
+        .with_label(callee, format!("indexed by {}", t.x_dim))
+        .into());
+    }
+    let dim = t.columns[col].1;
+    match column_field(v) {
+        Value::Num(x, _) => Ok(Value::Num(interp(&t, col, x, s)?, dim)),
+        Value::Field(f) => {
+            let g = f.f.clone();
+            Ok(Value::Field(Field {
+                dim,
+                uses_lambda: f.uses_lambda,
+                uses_z: f.uses_z,
+                f: Arc::new(move |l, z| interp(&t, col, g(l, z)?, s).map_err(Box::new)),
+            }))
+        }
+        other => Err(not_numeric(&other, s, "a table lookup")),
+    }
+}
+
+// ------------------------------------------------------------------ functions
+
+fn math1(ev: &mut Evaluator, b: Bound, op: fn(f64) -> f64, angle_ok: bool, out: Dim) -> R<Value> {
+    let _ = ev;
+    let (v, s) = b.req("x").clone();
+    let v = column_field(v);
+    let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, b.name))?;
+    if !(d.is_none() || (angle_ok && d == Dim::ANGLE)) {
+        let want = if angle_ok { "an angle or a dimensionless number" } else { "a dimensionless number" };
+        return Err(Diagnostic::error(
+            "shoal::unit::mismatch",
+            format!("`{}` needs {want}, found {d}", b.name),
+            s,
+            format!("this is {d}"),
+        )
+        .with_help("divide by a reference value to make it dimensionless")
+        .into());
+    }
+    lift1(&v, out, op).ok_or_else(|| not_numeric(&v, s, b.name))
+}
+
+macro_rules! math_fn {
+    ($fname:ident, $op:expr, $angle:expr, $out:expr) => {
+        fn $fname(ev: &mut Evaluator, b: Bound) -> R<Value> {
+            math1(ev, b, $op, $angle, $out)
+        }
+    };
+}
+math_fn!(f_exp, f64::exp, false, Dim::NONE);
+math_fn!(f_ln, f64::ln, false, Dim::NONE);
+math_fn!(f_log10, f64::log10, false, Dim::NONE);
+math_fn!(f_sin, f64::sin, true, Dim::NONE);
+math_fn!(f_cos, f64::cos, true, Dim::NONE);
+math_fn!(f_tan, f64::tan, true, Dim::NONE);
+math_fn!(f_asin, f64::asin, false, Dim::ANGLE);
+math_fn!(f_acos, f64::acos, false, Dim::ANGLE);
+math_fn!(f_atan, f64::atan, false, Dim::ANGLE);
+
+fn f_sqrt(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let (v, s) = b.req("x").clone();
+    let v = column_field(v);
+    let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, "sqrt"))?;
+    if d.0.iter().any(|e| e % 2 != 0) {
+        return Err(Diagnostic::error("shoal::unit::sqrt", format!("the square root of {d} has no unit"), s, format!("this is {d}")).into());
+    }
+    lift1(&v, Dim(d.0.map(|e| e / 2)), f64::sqrt).ok_or_else(|| not_numeric(&v, s, "sqrt"))
+}
+
+fn f_abs(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let (v, s) = b.req("x").clone();
+    let v = column_field(v);
+    let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, "abs"))?;
+    lift1(&v, d, f64::abs).ok_or_else(|| not_numeric(&v, s, "abs"))
+}
+
+fn minmax(b: Bound, op: fn(f64, f64) -> f64) -> R<Value> {
+    let (x, sx) = b.req("a").clone();
+    let (y, sy) = b.req("b").clone();
+    let (x, y) = (column_field(x), column_field(y));
+    let dx = x.num_dim().ok_or_else(|| not_numeric(&x, sx, b.name))?;
+    let dy = y.num_dim().ok_or_else(|| not_numeric(&y, sy, b.name))?;
+    if dx != dy {
+        return Err(super::eval::mismatch("the arguments", dx, sx, dy, sy).into());
+    }
+    lift2(&x, &y, dx, op).ok_or_else(|| not_numeric(&x, sx, b.name))
+}
+fn f_min(_: &mut Evaluator, b: Bound) -> R<Value> {
+    minmax(b, f64::min)
+}
+fn f_max(_: &mut Evaluator, b: Bound) -> R<Value> {
+    minmax(b, f64::max)
+}
+
+fn range_check(v: f64, lo: f64, hi: f64, incl: bool, what: &str, s: Span) -> R<()> {
+    let ok = if incl { v >= lo && v <= hi } else { v > lo && v < hi };
+    if ok && v.is_finite() {
+        Ok(())
+    } else {
+        let (l, r) = if incl { ('[', ']') } else { ('(', ')') };
+        Err(Diagnostic::error("shoal::range::value", format!("{what} must be in {l}{lo}, {hi}{r}, found {v}"), s, "out of range").into())
+    }
+}
+
+fn f_hg(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let g = b.num("g", Dim::NONE, None)?;
+    range_check(g, -1.0, 1.0, false, "the HG asymmetry g", b.req("g").1)?;
+    Ok(Value::Phase(ir::Phase::HenyeyGreenstein { g }))
+}
+
+fn f_two_term_hg(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let alpha = b.num("alpha", Dim::NONE, None)?;
+    let g1 = b.num("g1", Dim::NONE, None)?;
+    let g2 = b.num("g2", Dim::NONE, None)?;
+    range_check(alpha, 0.0, 1.0, true, "the weight alpha", b.req("alpha").1)?;
+    range_check(g1, -1.0, 1.0, false, "g1", b.req("g1").1)?;
+    range_check(g2, -1.0, 1.0, false, "g2", b.req("g2").1)?;
+    Ok(Value::Phase(ir::Phase::TwoTermHg { alpha, g1, g2 }))
+}
+
+fn f_ff(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let r = b.num("bb_ratio", Dim::NONE, None)?;
+    // FF with a physical slope parameter covers bb/b up to 0.5 (isotropic).
+    range_check(r, 0.0, 0.5, false, "the backscatter ratio bb/b", b.req("bb_ratio").1)?;
+    Ok(Value::Phase(ir::Phase::FournierForand { bb_ratio: r }))
+}
+
+/// `tabulated_phase(table.column)`: a phase function from a table of angle.
+fn f_tabulated(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let (v, s) = b.req("table").clone();
+    let (t, col) = match &v {
+        Value::Column(t, i) => (t.clone(), *i),
+        Value::Table(t) if t.columns.len() == 1 => (t.clone(), 0),
+        _ => {
+            return Err(Diagnostic::error("shoal::type::mismatch", format!("expected a table column, found {}", v.type_name()), s, "not a table")
+                .into())
+        }
+    };
+    if t.x_dim != Dim::ANGLE || t.columns[col].1 != Dim::PER_SR {
+        return Err(Diagnostic::error(
+            "shoal::unit::mismatch",
+            format!("a phase table maps an angle to 1/sr; `{}` maps {} to {}", t.qualified, t.x_dim, t.columns[col].1),
+            s,
+            "wrong units",
+        )
+        .into());
+    }
+    let deg = 180.0 / std::f64::consts::PI;
+    if t.columns[col].2.iter().any(|v| !(*v >= 0.0) || !v.is_finite()) {
+        return Err(Diagnostic::error("shoal::range::value", "a phase function cannot be negative", s, "negative values").into());
+    }
+    Ok(Value::Phase(ir::Phase::Tabulated {
+        name: t.qualified.clone(),
+        angles_deg: t.x.iter().map(|a| a * deg).collect(),
+        values: t.columns[col].2.clone(),
+    }))
+}
+
+fn record(kind: &str, span: Span, fields: Vec<(&str, Value, Span)>) -> Value {
+    let mut r = Record { kind: Some(Ident { name: kind.into(), span }), fields: BTreeMap::new(), origin: None, span };
+    for (n, v, s) in fields {
+        r.fields.insert(n.to_string(), RecField { value: v, name_span: s, value_span: s });
+    }
+    Value::Record(r)
+}
+
+fn pass_through(kind: &'static str, b: Bound) -> Value {
+    let span = b.span;
+    let fields = b.args.into_iter().map(|(k, (v, s))| (k, v, s)).collect();
+    record(kind, span, fields)
+}
+
+fn f_ephemeris(_: &mut Evaluator, b: Bound) -> R<Value> {
+    if !matches!(b.req("time").0, Value::Date(_)) {
+        let (v, s) = b.req("time");
+        return Err(Diagnostic::error("shoal::type::mismatch", format!("`ephemeris` needs a date-time, found {}", v.type_name()), *s, "not a date")
+            .with_help("write e.g. ephemeris(2006-07-15T14:30Z, lat = 43.27 deg, lon = -77.60 deg)")
+            .into());
+    }
+    let lat = b.num("lat", Dim::ANGLE, None)?;
+    let lon = b.num("lon", Dim::ANGLE, None)?;
+    let deg = 180.0 / std::f64::consts::PI;
+    range_check(lat * deg, -90.0, 90.0, true, "latitude (deg)", b.req("lat").1)?;
+    range_check(lon * deg, -180.0, 180.0, true, "longitude (deg)", b.req("lon").1)?;
+    Ok(pass_through("ephemeris", b))
+}
+
+fn f_jonswap(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let w = b.num("wind", Dim::SPEED, None)?;
+    range_check(w, 0.0, 60.0, false, "wind speed (m/s)", b.req("wind").1)?;
+    let f = b.num("fetch", Dim::LENGTH, None)?;
+    range_check(f, 0.0, 1e7, false, "fetch (m)", b.req("fetch").1)?;
+    if let Some((_, s)) = b.get("gamma") {
+        let g = b.num("gamma", Dim::NONE, None)?;
+        range_check(g, 1.0, 10.0, true, "the peak enhancement gamma", *s)?;
+    }
+    Ok(pass_through("jonswap", b))
+}
+
+fn f_pm(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let w = b.num("wind", Dim::SPEED, None)?;
+    range_check(w, 0.0, 60.0, false, "wind speed (m/s)", b.req("wind").1)?;
+    Ok(pass_through("pierson_moskowitz", b))
+}
+
+fn f_lambertian(_: &mut Evaluator, b: Bound) -> R<Value> {
+    Ok(pass_through("lambertian", b))
+}
+
+fn f_mesh(_: &mut Evaluator, b: Bound) -> R<Value> {
+    if !matches!(b.req("path").0, Value::Text(_)) {
+        let (v, s) = b.req("path");
+        return Err(Diagnostic::error("shoal::type::mismatch", format!("`mesh` needs a file path, found {}", v.type_name()), *s, "not text").into());
+    }
+    Ok(pass_through("mesh", b))
+}
+
+fn sky_model(kind: &'static str, b: Bound) -> Value {
+    let span = b.span;
+    let (v, s) = b.req("radiance").clone();
+    record("sky_model", span, vec![("model", Value::Keyword(kind), span), ("radiance", v, s)])
+}
+fn f_uniform_sky(_: &mut Evaluator, b: Bound) -> R<Value> {
+    Ok(sky_model("uniform", b))
+}
+fn f_cardioidal_sky(_: &mut Evaluator, b: Bound) -> R<Value> {
+    Ok(sky_model("cardioidal", b))
+}
+fn f_cie_clear_sky(_: &mut Evaluator, b: Bound) -> R<Value> {
+    Ok(sky_model("cie_clear", b))
+}
+
+/// `placeholder("why", value)`: a value not backed by shipped data. Returns
+/// the value and warns wherever it is used.
+fn f_placeholder(ev: &mut Evaluator, b: Bound) -> R<Value> {
+    let why = match &b.req("reason").0 {
+        Value::Text(t) => t.clone(),
+        _ => "no source".into(),
+    };
+    ev.diags.push(
+        Diagnostic::warning("shoal::data::placeholder", format!("placeholder value: {why}"), b.span, "placeholder used here")
+            .with_help("replace it with measured data before trusting the results"),
+    );
+    Ok(b.req("value").0.clone())
+}
+
+/// Quan & Fry (1995) refractive index of seawater relative to air, as a formula of λ.
+fn f_quan_fry(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let t_k = b.num("temperature", Dim::TEMPERATURE, None)?;
+    let s = b.num("salinity", Dim::NONE, None)?;
+    let t_c = t_k - 273.15;
+    let s_psu = s * 1e3;
+    range_check(t_c, -2.0, 40.0, true, "temperature (°C)", b.req("temperature").1)?;
+    range_check(s_psu, 0.0, 45.0, true, "salinity (psu)", b.req("salinity").1)?;
+    Ok(Value::Field(Field {
+        dim: Dim::NONE,
+        uses_lambda: true,
+        uses_z: false,
+        f: Arc::new(move |l, _| Ok(crate::optics::water::quan_fry_index(l * 1e9, t_c, s_psu))),
+    }))
+}
+
+macro_rules! builtin {
+    ($name:expr, [$($p:expr),*], $doc:expr, $f:expr) => {
+        Builtin { name: $name, params: &[$($p),*], doc: $doc, f: $f }
+    };
+}
+
+/// Every builtin function.
+pub static BUILTINS: &[Builtin] = &[
+    builtin!("exp", [Param("x", true)], "e^x of a dimensionless number", f_exp),
+    builtin!("ln", [Param("x", true)], "natural logarithm", f_ln),
+    builtin!("log10", [Param("x", true)], "decimal logarithm", f_log10),
+    builtin!("sqrt", [Param("x", true)], "square root (halves the unit's exponents)", f_sqrt),
+    builtin!("abs", [Param("x", true)], "absolute value", f_abs),
+    builtin!("min", [Param("a", true), Param("b", true)], "smaller of two quantities of one unit", f_min),
+    builtin!("max", [Param("a", true), Param("b", true)], "larger of two quantities of one unit", f_max),
+    builtin!("sin", [Param("x", true)], "sine of an angle", f_sin),
+    builtin!("cos", [Param("x", true)], "cosine of an angle", f_cos),
+    builtin!("tan", [Param("x", true)], "tangent of an angle", f_tan),
+    builtin!("asin", [Param("x", true)], "arc sine, an angle", f_asin),
+    builtin!("acos", [Param("x", true)], "arc cosine, an angle", f_acos),
+    builtin!("atan", [Param("x", true)], "arc tangent, an angle", f_atan),
+    builtin!("hg", [Param("g", true)], "Henyey–Greenstein phase function, −1 < g < 1", f_hg),
+    builtin!("two_term_hg", [Param("alpha", true), Param("g1", true), Param("g2", true)], "alpha·HG(g1) + (1−alpha)·HG(g2)", f_two_term_hg),
+    builtin!("fournier_forand", [Param("bb_ratio", true)], "Fournier–Forand phase function with backscatter ratio bb/b", f_ff),
+    builtin!("tabulated_phase", [Param("table", true)], "phase function from a table of angle → 1/sr (renormalised)", f_tabulated),
+    builtin!("ephemeris", [Param("time", true), Param("lat", true), Param("lon", true), Param("elevation", false)], "sun position from date, time and place (NREL SPA)", f_ephemeris),
+    builtin!("jonswap", [Param("wind", true), Param("fetch", true), Param("gamma", false), Param("direction", false)], "fetch-limited JONSWAP wave spectrum", f_jonswap),
+    builtin!("pierson_moskowitz", [Param("wind", true), Param("direction", false)], "fully developed Pierson–Moskowitz wave spectrum", f_pm),
+    builtin!("lambertian", [Param("reflectance", true)], "Lambertian material", f_lambertian),
+    builtin!("mesh", [Param("path", true), Param("material", false)], "a glTF/GLB mesh object", f_mesh),
+    builtin!("uniform_sky", [Param("radiance", true)], "sky of uniform radiance", f_uniform_sky),
+    builtin!("cardioidal_sky", [Param("radiance", true)], "cardioidal sky L(θ) = L0(1 + 2 cos θ)/3", f_cardioidal_sky),
+    builtin!("cie_clear_sky", [Param("radiance", true)], "CIE standard clear sky scaled to zenith radiance", f_cie_clear_sky),
+    builtin!("placeholder", [Param("reason", true), Param("value", true)], "a value without shipped data; warns on use", f_placeholder),
+    builtin!("quan_fry_index", [Param("temperature", true), Param("salinity", true)], "Quan & Fry (1995) index of seawater, a formula of λ", f_quan_fry),
+];
+
+/// Bare words and their groups (a `--set` must keep the group).
+pub const KEYWORDS: &[(&str, &str)] = &[
+    ("Ed", "quantity"),
+    ("Eu", "quantity"),
+    ("Eod", "quantity"),
+    ("Eou", "quantity"),
+    ("Lu", "quantity"),
+    ("draft", "quality"),
+    ("standard", "quality"),
+    ("final", "quality"),
+    ("photon_map", "integrator"),
+    ("path", "integrator"),
+    ("flat", "waves"),
+];
+
+/// The group of a keyword.
+pub fn keyword_group(k: &str) -> &'static str {
+    KEYWORDS.iter().find(|(n, _)| *n == k).map_or("", |(_, g)| g)
+}
+
+/// Built-in values that are not functions.
+fn prelude_value(name: &str) -> Option<Value> {
+    Some(match name {
+        "isotropic" => Value::Phase(ir::Phase::Isotropic),
+        "rayleigh" => Value::Phase(ir::Phase::Rayleigh),
+        "water_phase" => Value::Phase(ir::Phase::Water),
+        "pi" => Value::Num(std::f64::consts::PI, Dim::NONE),
+        _ => return None,
+    })
+}
+
+/// A name of the prelude (functions, values, words).
+pub fn prelude(name: &str) -> Option<Value> {
+    if let Some(b) = BUILTINS.iter().find(|b| b.name == name) {
+        return Some(Value::Func(Func::Builtin(b)));
+    }
+    if let Some((k, _)) = KEYWORDS.iter().find(|(n, _)| *n == name) {
+        return Some(Value::Keyword(k));
+    }
+    prelude_value(name)
+}
+
+/// All prelude names (for suggestions).
+pub fn prelude_names() -> impl Iterator<Item = &'static str> {
+    BUILTINS
+        .iter()
+        .map(|b| b.name)
+        .chain(KEYWORDS.iter().map(|k| k.0))
+        .chain(["isotropic", "rayleigh", "water_phase", "pi", "std"])
+}

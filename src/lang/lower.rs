@@ -1,0 +1,1394 @@
+//! Lowering: evaluated blocks → the scene graph ([`ir::Scene`]).
+//!
+//! Each block is checked against its schema (known fields, their types and
+//! units, valid ranges), every formula is sampled onto the band grid (and onto
+//! a depth grid where it varies with depth), and values are converted from
+//! canonical SI to the scene graph's display units.
+
+use super::ast::*;
+use super::diagnostics::{suggest, Diagnostic};
+use super::eval::{Env, Evaluator};
+use super::span::Span;
+use super::units::Dim;
+use super::value::*;
+use crate::scene::ir;
+use std::collections::{BTreeMap, BTreeSet};
+
+const NM: f64 = 1e-9;
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// Mean angular radius of the solar disk: 959.63″ (IAU 2015 nominal solar
+/// radius, 695 700 km, seen from 1 au, 149 597 870.7 km).
+pub const SUN_HALF_ANGLE_DEG: f64 = 959.63 / 3600.0;
+
+/// Lowers the main module. Returns None when errors were reported.
+pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
+    let blocks: Vec<Block> = ev.modules[main]
+        .ast
+        .items
+        .iter()
+        .filter_map(|i| if let Item::Block(b) = i { Some(b.clone()) } else { None })
+        .collect();
+    let env = ev.module_env(main);
+    let mut cx = Lower { ev, env, src_name: String::new() };
+    cx.src_name = cx.ev.sources.get(cx.ev.modules[main].file).name.clone();
+    cx.check_singletons(&blocks);
+    let first = |k: BlockKind| blocks.iter().find(|b| b.kind == k);
+
+    let bands = match first(BlockKind::Bands) {
+        Some(b) => cx.bands(b),
+        None => {
+            let span = Span::new(cx.ev.modules[main].file, 0, 0);
+            cx.err(
+                Diagnostic::error("shoal::scene::missing_block", "the scene has no `bands`", span, "expected a `bands` line")
+                    .with_help("add e.g. `bands 400 nm .. 700 nm step 10 nm`"),
+            );
+            None
+        }
+    };
+    let bands = bands?;
+    let bottom = first(BlockKind::Bottom).and_then(|b| cx.bottom(b, &bands));
+    let sun = first(BlockKind::Sun).and_then(|b| cx.sun(b, &bands));
+    let sky = first(BlockKind::Sky).and_then(|b| cx.sky(b, &bands));
+    let medium = match first(BlockKind::Medium) {
+        Some(b) => cx.medium(b, &bands, bottom.as_ref().map(|b| b.depth_m)),
+        None => {
+            let span = Span::new(cx.ev.modules[main].file, 0, 0);
+            cx.err(
+                Diagnostic::error("shoal::scene::missing_block", "the scene has no `medium`", span, "expected a water column")
+                    .with_help("add e.g. `medium sea { base = water.sea }` after `import std.water`"),
+            );
+            None
+        }
+    };
+    let surface = cx.surface(first(BlockKind::Surface), &bands, medium.as_ref().map(|m| &m.1));
+    let mut sensors = Vec::new();
+    for b in blocks.iter().filter(|b| b.kind == BlockKind::Sensor) {
+        if let Some(s) = cx.sensor(b) {
+            sensors.push(s);
+        }
+    }
+    let mut objects = Vec::new();
+    for b in blocks.iter().filter(|b| b.kind == BlockKind::Object) {
+        if let Some(o) = cx.object(b, &bands) {
+            objects.push(o);
+        }
+    }
+    let render = cx.render(first(BlockKind::Render));
+    if sun.is_none() && sky.is_none() && !cx.ev.diags.has_errors() {
+        let span = blocks.first().map_or(Span::default(), |b| b.keyword_span);
+        cx.ev.diags.push(
+            Diagnostic::warning("shoal::scene::no_light", "the scene has neither `sun` nor `sky`: everything will be dark", span, "no light source")
+                .with_help("add a `sun { .. }` or `sky { .. }` block"),
+        );
+    }
+    let params = cx.params(main);
+    if cx.ev.diags.has_errors() {
+        return None;
+    }
+    let warnings = cx.ev.diags.items.iter().filter(|d| !d.is_error()).map(|d| d.message.clone()).collect();
+    Some(ir::Scene {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        bands,
+        sun,
+        sky,
+        surface: surface?,
+        medium: medium?.0,
+        bottom,
+        objects,
+        sensors,
+        render: render?,
+        params,
+        warnings,
+    })
+}
+
+struct Lower<'a, 'r> {
+    ev: &'a mut Evaluator<'r>,
+    env: Env,
+    src_name: String,
+}
+
+/// A record being checked against a schema: tracks which fields were read so
+/// the rest can be reported as unknown, with suggestions.
+struct Fields {
+    rec: Record,
+    what: String,
+    used: BTreeSet<&'static str>,
+}
+
+impl Fields {
+    fn new(rec: Record, what: impl Into<String>) -> Fields {
+        Fields { rec, what: what.into(), used: BTreeSet::new() }
+    }
+    fn get(&mut self, name: &'static str) -> Option<RecField> {
+        self.used.insert(name);
+        self.rec.fields.get(name).cloned()
+    }
+}
+
+impl<'a, 'r> Lower<'a, 'r> {
+    fn err(&mut self, d: Diagnostic) {
+        self.ev.diags.push(d);
+    }
+
+    fn fail(&mut self, f: Fail) {
+        self.ev.report(f);
+    }
+
+    fn src(&self, span: Span) -> ir::SrcRef {
+        ir::SrcRef { file: self.ev.sources.get(span.file).name.clone(), start: span.start, end: span.end }
+    }
+
+    fn check_singletons(&mut self, blocks: &[Block]) {
+        let mut seen: BTreeMap<BlockKind, Span> = BTreeMap::new();
+        let mut names: BTreeMap<String, Span> = BTreeMap::new();
+        for b in blocks {
+            if matches!(b.kind, BlockKind::Sensor | BlockKind::Object) {
+                if let Some(n) = &b.name {
+                    if let Some(prev) = names.insert(n.name.clone(), n.span) {
+                        self.err(
+                            Diagnostic::error("shoal::name::duplicate", format!("two sensors or objects are named `{}`", n.name), n.span, "used again here")
+                                .with_label(prev, "first used here")
+                                .with_help("outputs are named after sensors, so names must be unique"),
+                        );
+                    }
+                }
+                continue;
+            }
+            if let Some(prev) = seen.insert(b.kind, b.keyword_span) {
+                let what = if b.kind == BlockKind::Medium { " (one water column per scene)" } else { "" };
+                self.err(
+                    Diagnostic::error(
+                        "shoal::scene::duplicate_block",
+                        format!("the scene has two `{}` blocks{what}", b.kind.keyword()),
+                        b.keyword_span,
+                        "second one",
+                    )
+                    .with_label(prev, "first one")
+                    .with_help("merge them into one block"),
+                );
+            }
+        }
+    }
+
+    /// Evaluates a block body as a typed record named after the block.
+    fn body_record(&mut self, b: &Block) -> Option<Record> {
+        let body = b.body.as_ref()?;
+        let kind = Ident { name: b.kind.keyword().to_string(), span: b.keyword_span };
+        match self.ev.typed_record(&kind, body, &self.env.clone(), b.span) {
+            Ok(Value::Record(r)) => Some(r),
+            Ok(_) => None,
+            Err(e) => {
+                self.fail(e);
+                None
+            }
+        }
+    }
+
+    /// Reports fields the schema did not read.
+    fn finish(&mut self, f: Fields, schema: &[&str]) {
+        for (name, field) in &f.rec.fields {
+            if !f.used.contains(name.as_str()) {
+                let mut d = Diagnostic::error(
+                    "shoal::field::unknown",
+                    format!("{} has no field `{name}`", f.what),
+                    field.name_span,
+                    "unknown field",
+                );
+                d = match suggest(name, schema.iter().copied()) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help(format!("{} takes: {}", f.what, schema.join(", "))),
+                };
+                self.err(d);
+            }
+        }
+    }
+
+    fn missing(&mut self, f: &Fields, name: &str, hint: &str) {
+        let span = f.rec.kind.as_ref().map_or(f.rec.span, |k| k.span);
+        let mut d = Diagnostic::error(
+            "shoal::field::missing",
+            format!("{} needs `{name}`", f.what),
+            span,
+            format!("`{name}` is missing"),
+        );
+        if !hint.is_empty() {
+            d = d.with_help(hint.to_string());
+        }
+        self.err(d);
+    }
+
+    fn type_err(&mut self, field: &RecField, name: &str, want: &str) {
+        self.err(
+            Diagnostic::error(
+                "shoal::type::mismatch",
+                format!("`{name}` must be {want}, found {}", field.value.type_name()),
+                field.value_span,
+                format!("this is {}", field.value.type_name()),
+            )
+            .with_label(field.name_span, format!("{want} expected")),
+        );
+    }
+
+    fn unit_err(&mut self, field: &RecField, name: &str, want: Dim, found: Dim, meaning: &str) {
+        self.err(
+            Diagnostic::error(
+                "shoal::unit::mismatch",
+                format!("`{name}` {meaning} expected {want}, found {found}"),
+                field.value_span,
+                format!("this is {found}"),
+            )
+            .with_label(field.name_span, format!("{want} expected")),
+        );
+    }
+
+    // ------------------------------------------------------------ typed getters
+
+    /// A constant quantity in canonical units.
+    fn quantity(&mut self, f: &mut Fields, name: &'static str, dim: Dim, meaning: &str) -> Option<(f64, Span)> {
+        let field = f.get(name)?;
+        match &field.value {
+            Value::Num(v, d) if *d == dim => Some((*v, field.value_span)),
+            Value::Num(_, d) => {
+                let d = *d;
+                self.unit_err(&field, name, dim, d, meaning);
+                None
+            }
+            _ => {
+                self.type_err(&field, name, &format!("a constant quantity in {dim}"));
+                None
+            }
+        }
+    }
+
+    fn required_quantity(&mut self, f: &mut Fields, name: &'static str, dim: Dim, meaning: &str, hint: &str) -> Option<(f64, Span)> {
+        if !f.rec.fields.contains_key(name) {
+            f.used.insert(name);
+            self.missing(f, name, hint);
+            return None;
+        }
+        self.quantity(f, name, dim, meaning)
+    }
+
+    /// A non-negative integer count.
+    fn count(&mut self, v: &Value, span: Span, name: &str, min: u64) -> Option<u64> {
+        match v {
+            Value::Num(x, d) if d.is_none() && x.fract() == 0.0 && *x >= min as f64 && *x <= 9.007e15 => Some(*x as u64),
+            Value::Num(x, d) if d.is_none() => {
+                self.err(Diagnostic::error(
+                    "shoal::range::value",
+                    format!("`{name}` must be a whole number ≥ {min}, found {x}"),
+                    span,
+                    "not a valid count",
+                ));
+                None
+            }
+            other => {
+                self.err(Diagnostic::error(
+                    "shoal::type::mismatch",
+                    format!("`{name}` must be a whole number, found {}", other.type_name()),
+                    span,
+                    "not a count",
+                ));
+                None
+            }
+        }
+    }
+
+    fn pair_counts(&mut self, field: &RecField, name: &str) -> Option<[u32; 2]> {
+        match &field.value {
+            Value::Pair(a, b) => {
+                let x = self.count(a, field.value_span, name, 1)?;
+                let y = self.count(b, field.value_span, name, 1)?;
+                if x > 65536 || y > 65536 {
+                    self.err(Diagnostic::error("shoal::range::value", format!("`{name}` is too large (at most 65536 each)"), field.value_span, "too large"));
+                    return None;
+                }
+                Some([x as u32, y as u32])
+            }
+            _ => {
+                self.type_err(field, name, "a pair of counts like `256 x 256`");
+                None
+            }
+        }
+    }
+
+    fn pair_lengths(&mut self, field: &RecField, name: &str) -> Option<[f64; 2]> {
+        match &field.value {
+            Value::Pair(a, b) => match (&**a, &**b) {
+                (Value::Num(x, dx), Value::Num(y, dy)) if *dx == Dim::LENGTH && *dy == Dim::LENGTH && *x > 0.0 && *y > 0.0 => {
+                    Some([*x, *y])
+                }
+                _ => {
+                    self.type_err(field, name, "two positive lengths like `200 m x 200 m`");
+                    None
+                }
+            },
+            _ => {
+                self.type_err(field, name, "two lengths like `200 m x 200 m`");
+                None
+            }
+        }
+    }
+
+    /// Samples a numeric value (constant, formula of λ, table column of λ) on the bands.
+    fn spectrum_of(&mut self, v: &Value, span: Span, name: &str, dim: Dim, scale: f64, bands: &ir::Bands) -> Option<Vec<f64>> {
+        let field = match v {
+            Value::Num(x, d) if *d == dim => return Some(vec![x / scale; bands.len()]),
+            Value::Field(f) if f.dim == dim => {
+                if f.uses_z {
+                    self.err(
+                        Diagnostic::error("shoal::formula::depth", format!("`{name}` cannot vary with depth"), span, "this formula uses z")
+                            .with_help("only water-column properties may depend on z"),
+                    );
+                    return None;
+                }
+                f.clone()
+            }
+            Value::Column(t, i) if t.columns[*i].1 == dim && t.x_dim == Dim::LENGTH => {
+                let t = t.clone();
+                let i = *i;
+                Field {
+                    dim,
+                    uses_lambda: true,
+                    uses_z: false,
+                    f: std::sync::Arc::new(move |l, _| super::builtins::interp(&t, i, l, span).map_err(Box::new)),
+                }
+            }
+            other => {
+                let found = other.num_dim().map_or(other.type_name(), |d| d.to_string());
+                let d = if other.num_dim().is_some() {
+                    Diagnostic::error("shoal::unit::mismatch", format!("`{name}` expected {dim}, found {found}"), span, format!("this is {found}"))
+                } else {
+                    Diagnostic::error(
+                        "shoal::type::mismatch",
+                        format!("`{name}` must be a spectrum in {dim}, found {found}"),
+                        span,
+                        format!("this is {found}"),
+                    )
+                };
+                self.err(d);
+                return None;
+            }
+        };
+        let mut out = Vec::with_capacity(bands.len());
+        for &c in &bands.center_nm {
+            match field.at(c * NM, 0.0) {
+                Ok(x) if x.is_finite() => out.push(x / scale),
+                Ok(x) => {
+                    self.err(Diagnostic::error(
+                        "shoal::formula::not_finite",
+                        format!("`{name}` is {x} at {c} nm"),
+                        span,
+                        "this formula is not finite there",
+                    ));
+                    return None;
+                }
+                Err(d) => {
+                    self.err(*d);
+                    return None;
+                }
+            }
+        }
+        Some(out)
+    }
+
+    fn spectrum(&mut self, f: &mut Fields, name: &'static str, dim: Dim, scale: f64, bands: &ir::Bands) -> Option<Vec<f64>> {
+        let field = f.get(name)?;
+        self.spectrum_of(&field.value, field.value_span, name, dim, scale, bands)
+    }
+
+    fn in_unit_interval(&mut self, v: &[f64], bands: &ir::Bands, name: &str, span: Span) -> bool {
+        if let Some(i) = v.iter().position(|x| !(0.0..=1.0).contains(x)) {
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!("`{name}` must be in [0, 1]; it is {} at {} nm", v[i], bands.center_nm[i]),
+                span,
+                "out of range",
+            ));
+            return false;
+        }
+        true
+    }
+
+    fn vector(&mut self, f: &mut Fields, name: &'static str, len: usize, dim: Dim) -> Option<Vec<f64>> {
+        let field = f.get(name)?;
+        match &field.value {
+            Value::Vector(v, d) if v.len() == len && *d == dim => Some(v.clone()),
+            _ => {
+                let want = if len == 3 { format!("a vector (x, y, z) in {dim}") } else { format!("a pair (x, y) in {dim}") };
+                self.type_err(&field, name, &want);
+                None
+            }
+        }
+    }
+
+    fn keyword(&mut self, f: &mut Fields, name: &'static str, group: &str) -> Option<(&'static str, Span)> {
+        let field = f.get(name)?;
+        match &field.value {
+            Value::Keyword(k) if super::builtins::keyword_group(k) == group => Some((k, field.value_span)),
+            _ => {
+                let opts: Vec<&str> = super::builtins::KEYWORDS.iter().filter(|k| k.1 == group).map(|k| k.0).collect();
+                self.type_err(&field, name, &format!("one of {}", opts.join(", ")));
+                None
+            }
+        }
+    }
+
+    // ------------------------------------------------------------ blocks
+
+    fn bands(&mut self, b: &Block) -> Option<ir::Bands> {
+        let e = b.value.as_ref()?;
+        let v = match self.ev.eval(e, &self.env.clone()) {
+            Ok(v) => v,
+            Err(f) => {
+                self.fail(f);
+                return None;
+            }
+        };
+        let bad = |s: &mut Self, msg: &str| {
+            s.err(
+                Diagnostic::error("shoal::bands::invalid", msg.to_string(), e.span, "here")
+                    .with_help("write `bands 400 nm .. 700 nm step 10 nm`, `bands [440 nm, 550 nm]` or `bands 550 nm`"),
+            );
+            None
+        };
+        let (centers, width): (Vec<f64>, Option<f64>) = match &v {
+            Value::Num(x, d) if *d == Dim::LENGTH => (vec![*x], None),
+            Value::Range { start, end, step: Some(st), dim } if *dim == Dim::LENGTH => {
+                let n = ((end - start) / st + 1e-9).floor() as usize + 1;
+                if n > 10_000 {
+                    return bad(self, "more than 10 000 bands");
+                }
+                ((0..n).map(|i| start + i as f64 * st).collect(), Some(*st))
+            }
+            Value::Range { step: None, .. } => return bad(self, "a band range needs a `step`"),
+            Value::List(xs) => {
+                let mut c = Vec::new();
+                for (x, s) in xs {
+                    match x {
+                        Value::Num(v, d) if *d == Dim::LENGTH => c.push(*v),
+                        _ => {
+                            self.err(Diagnostic::error("shoal::unit::mismatch", "each band must be a wavelength", *s, "not a length"));
+                            return None;
+                        }
+                    }
+                }
+                (c, None)
+            }
+            other if other.num_dim().is_some() => {
+                let d = other.num_dim().unwrap_or_default();
+                self.err(Diagnostic::error("shoal::unit::mismatch", format!("bands are wavelengths (a length), found {d}"), e.span, format!("this is {d}")));
+                return None;
+            }
+            _ => return bad(self, &format!("bands must be wavelengths, found {}", v.type_name())),
+        };
+        if centers.is_empty() {
+            return bad(self, "no bands");
+        }
+        let nm: Vec<f64> = centers.iter().map(|c| (c / NM * 1e6).round() / 1e6).collect();
+        if nm.windows(2).any(|w| w[1] <= w[0]) {
+            return bad(self, "band wavelengths must increase");
+        }
+        if nm.iter().any(|c| !(200.0..=2500.0).contains(c)) {
+            return bad(self, "band wavelengths must lie in 200–2500 nm");
+        }
+        let widths = match width {
+            Some(w) => vec![w / NM; nm.len()],
+            None if nm.len() == 1 => vec![1.0],
+            None => (0..nm.len())
+                .map(|i| {
+                    let lo = if i > 0 { (nm[i] - nm[i - 1]) / 2.0 } else { (nm[1] - nm[0]) / 2.0 };
+                    let hi = if i + 1 < nm.len() { (nm[i + 1] - nm[i]) / 2.0 } else { lo };
+                    lo + hi
+                })
+                .collect(),
+        };
+        Some(ir::Bands { center_nm: nm, width_nm: widths })
+    }
+
+    fn sun(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sun> {
+        let rec = self.body_record(b)?;
+        let mut f = Fields::new(rec, "`sun`");
+        let schema = ["position", "zenith", "azimuth", "irradiance", "half_angle"];
+        let (zenith, azimuth, origin) = if let Some(pos) = f.get("position") {
+            for clash in ["zenith", "azimuth"] {
+                if let Some(c) = f.rec.fields.get(clash) {
+                    self.err(
+                        Diagnostic::error("shoal::field::conflict", format!("`sun` has both `position` and `{clash}`"), c.name_span, "conflicts")
+                            .with_label(pos.name_span, "position given here"),
+                    );
+                }
+            }
+            f.used.insert("zenith");
+            f.used.insert("azimuth");
+            match &pos.value {
+                Value::Record(r) if r.kind_name() == "ephemeris" => self.ephemeris(r, pos.value_span)?,
+                _ => {
+                    self.type_err(&pos, "position", "an `ephemeris(..)`");
+                    return None;
+                }
+            }
+        } else {
+            let z = self.required_quantity(&mut f, "zenith", Dim::ANGLE, "(the sun's zenith angle)", "give `zenith = 30 deg` or `position = ephemeris(..)`");
+            let a = self.quantity(&mut f, "azimuth", Dim::ANGLE, "(the sun's azimuth)").map_or(0.0, |x| x.0);
+            let (z, zs) = z?;
+            if !(0.0..=180.0).contains(&(z * DEG)) {
+                self.err(Diagnostic::error("shoal::range::value", "the zenith angle must be in [0°, 180°]", zs, "out of range"));
+                return None;
+            }
+            (z * DEG, a * DEG, "zenith angle".to_string())
+        };
+        let irr_field = f.rec.fields.get("irradiance").cloned();
+        let irradiance = match irr_field {
+            Some(_) => self.spectrum(&mut f, "irradiance", Dim::spectral_irradiance(), 1e9, bands),
+            None => {
+                f.used.insert("irradiance");
+                self.missing(&f, "irradiance", "e.g. `irradiance = std.solar.extraterrestrial`");
+                None
+            }
+        };
+        let half = self.quantity(&mut f, "half_angle", Dim::ANGLE, "(the disk's angular radius)").map(|x| x.0 * DEG);
+        let span = b.keyword_span;
+        self.finish(f, &schema);
+        let irradiance = irradiance?;
+        if let Some(i) = irradiance.iter().position(|x| *x < 0.0) {
+            self.err(Diagnostic::error("shoal::range::value", format!("the sun's irradiance is negative at {} nm", bands.center_nm[i]), span, "negative"));
+        }
+        if zenith >= 90.0 {
+            self.ev.diags.push(
+                Diagnostic::warning("shoal::sun::below_horizon", format!("the sun is below the horizon (zenith {zenith:.2}°): no sun photons"), span, "this sun")
+                    .with_help("the sky (if any) still lights the scene"),
+            );
+        }
+        Some(ir::Sun {
+            zenith_deg: zenith,
+            azimuth_deg: azimuth.rem_euclid(360.0),
+            half_angle_deg: half.unwrap_or(SUN_HALF_ANGLE_DEG),
+            irradiance,
+            origin,
+            src: self.src(span),
+        })
+    }
+
+    fn ephemeris(&mut self, r: &Record, span: Span) -> Option<(f64, f64, String)> {
+        let get = |n: &str| r.fields.get(n).map(|f| f.value.clone());
+        let Some(Value::Date(t)) = get("time") else { return None };
+        let Some(Value::Num(lat, _)) = get("lat") else { return None };
+        let Some(Value::Num(lon, _)) = get("lon") else { return None };
+        let elev = match get("elevation") {
+            Some(Value::Num(e, d)) if d == Dim::LENGTH => e,
+            Some(_) => {
+                self.err(Diagnostic::error("shoal::unit::mismatch", "`elevation` must be a length", span, "not a length"));
+                return None;
+            }
+            None => 0.0,
+        };
+        match crate::optics::sun::sun_position(&t, lat * DEG, lon * DEG, elev) {
+            Ok((z, a)) => Some((z, a, format!("ephemeris {t} lat {:.4}° lon {:.4}°", lat * DEG, lon * DEG))),
+            Err(e) => {
+                self.err(Diagnostic::error("shoal::sun::ephemeris", format!("cannot compute the sun position: {e}"), span, "here"));
+                None
+            }
+        }
+    }
+
+    fn sky(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sky> {
+        let rec = self.body_record(b)?;
+        let mut f = Fields::new(rec, "`sky`");
+        let schema = ["radiance", "quads"];
+        let rad = f.get("radiance");
+        let quads = match f.get("quads") {
+            Some(q) => self.pair_counts(&q, "quads"),
+            None => Some([8, 16]),
+        };
+        let span = b.keyword_span;
+        let Some(rad) = rad else {
+            self.missing(&f, "radiance", "e.g. `radiance = std.sky.cardioidal(0.05 W/m^2/sr/nm)`");
+            self.finish(f, &schema);
+            return None;
+        };
+        self.finish(f, &schema);
+        let (model, value, vspan) = match &rad.value {
+            Value::Record(r) if r.kind_name() == "sky_model" => {
+                let m = match r.fields.get("model").map(|x| &x.value) {
+                    Some(Value::Keyword("cardioidal")) => ir::SkyModel::Cardioidal,
+                    Some(Value::Keyword("cie_clear")) => ir::SkyModel::CieClear,
+                    _ => ir::SkyModel::Uniform,
+                };
+                let v = r.fields.get("radiance")?;
+                (m, v.value.clone(), v.value_span)
+            }
+            other => (ir::SkyModel::Uniform, other.clone(), rad.value_span),
+        };
+        let radiance = self.spectrum_of(&value, vspan, "radiance", Dim::spectral_radiance(), 1e9, bands)?;
+        if radiance.iter().any(|x| *x < 0.0) {
+            self.err(Diagnostic::error("shoal::range::value", "sky radiance cannot be negative", vspan, "negative"));
+            return None;
+        }
+        Some(ir::Sky { model, radiance, quads: quads?, src: self.src(span) })
+    }
+
+    fn surface(&mut self, b: Option<&Block>, bands: &ir::Bands, n_water: Option<&Vec<f64>>) -> Option<ir::Surface> {
+        let n = n_water.cloned().unwrap_or_else(|| vec![1.34; bands.len()]);
+        let Some(b) = b else {
+            return Some(ir::Surface { n_water: n, heightfield: None, subgrid_wind_mps: 0.0, src: ir::SrcRef::default() });
+        };
+        let rec = self.body_record(b)?;
+        let mut f = Fields::new(rec, "`surface`");
+        let schema = ["waves", "extent", "grid", "seed", "wind"];
+        let wind = self.quantity(&mut f, "wind", Dim::SPEED, "(wind speed for the Cox–Munk sub-grid slopes)");
+        let mut heightfield = None;
+        let mut spec_wind = 0.0;
+        if let Some(w) = f.get("waves") {
+            match &w.value {
+                Value::Keyword("flat") => {}
+                Value::Record(r) if matches!(r.kind_name(), "jonswap" | "pierson_moskowitz") => {
+                    let num = |n: &str| match r.fields.get(n).map(|x| &x.value) {
+                        Some(Value::Num(v, _)) => Some(*v),
+                        _ => None,
+                    };
+                    let wind_mps = num("wind").unwrap_or(0.0);
+                    spec_wind = wind_mps;
+                    let spectrum = if r.kind_name() == "jonswap" {
+                        ir::WaveSpectrum::Jonswap { wind_mps, fetch_m: num("fetch").unwrap_or(1e4), gamma: num("gamma").unwrap_or(3.3) }
+                    } else {
+                        ir::WaveSpectrum::PiersonMoskowitz { wind_mps }
+                    };
+                    let dir = num("direction").unwrap_or(0.0) * DEG;
+                    let extent = match f.get("extent") {
+                        Some(x) => self.pair_lengths(&x, "extent"),
+                        None => Some([200.0, 200.0]),
+                    };
+                    let grid = match f.get("grid") {
+                        Some(x) => self.pair_counts(&x, "grid"),
+                        None => Some([256, 256]),
+                    };
+                    let seed = match f.get("seed") {
+                        Some(x) => self.count(&x.value, x.value_span, "seed", 0),
+                        None => Some(1),
+                    };
+                    if let (Some(extent), Some(grid), Some(seed)) = (extent, grid, seed) {
+                        heightfield = Some(ir::HeightField { spectrum, wind_dir_deg: dir, extent_m: extent, grid, seed, depth_m: None });
+                    }
+                }
+                _ => self.type_err(&w, "waves", "a wave spectrum such as `jonswap(wind = 5 m/s, fetch = 15 km)` or `flat`"),
+            }
+        }
+        for k in ["extent", "grid", "seed"] {
+            if heightfield.is_none() {
+                if let Some(x) = f.rec.fields.get(k) {
+                    let s = x.name_span;
+                    f.used.insert(if k == "extent" { "extent" } else if k == "grid" { "grid" } else { "seed" });
+                    self.ev.diags.push(Diagnostic::warning("shoal::field::unused", format!("`{k}` has no effect without `waves`"), s, "ignored"));
+                }
+            }
+        }
+        let span = b.keyword_span;
+        self.finish(f, &schema);
+        let subgrid = match wind {
+            Some((w, s)) => {
+                if !(0.0..=60.0).contains(&w) {
+                    self.err(Diagnostic::error("shoal::range::value", "wind speed must be in [0, 60] m/s", s, "out of range"));
+                    return None;
+                }
+                w
+            }
+            None => spec_wind,
+        };
+        Some(ir::Surface { n_water: n, heightfield, subgrid_wind_mps: subgrid, src: self.src(span) })
+    }
+
+    fn bottom(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Bottom> {
+        let rec = self.body_record(b)?;
+        let mut f = Fields::new(rec, "`bottom`");
+        let schema = ["depth", "reflectance"];
+        let depth = self.required_quantity(&mut f, "depth", Dim::LENGTH, "(depth of the sea floor)", "e.g. `depth = 10 m`");
+        let rfield = f.rec.fields.get("reflectance").cloned();
+        let refl = match &rfield {
+            Some(_) => self.spectrum(&mut f, "reflectance", Dim::NONE, 1.0, bands),
+            None => {
+                f.used.insert("reflectance");
+                self.missing(&f, "reflectance", "e.g. `reflectance = 0.2` or `std.bottoms.sand`");
+                None
+            }
+        };
+        self.finish(f, &schema);
+        let (depth, ds) = depth?;
+        if !(depth > 0.0 && depth <= 1.2e4) {
+            self.err(Diagnostic::error("shoal::range::value", format!("bottom depth must be in (0, 12000] m, found {depth} m"), ds, "out of range"));
+            return None;
+        }
+        let refl = refl?;
+        if !self.in_unit_interval(&refl, bands, "reflectance", rfield.map_or(b.span, |r| r.value_span)) {
+            return None;
+        }
+        Some(ir::Bottom { depth_m: depth, reflectance: refl, src: self.src(b.keyword_span) })
+    }
+
+    fn object(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Object> {
+        let name = b.name.as_ref()?.name.clone();
+        let e = b.value.as_ref()?;
+        let v = match self.ev.eval(e, &self.env.clone()) {
+            Ok(v) => v,
+            Err(f) => {
+                self.fail(f);
+                return None;
+            }
+        };
+        let Value::Record(r) = &v else {
+            self.err(Diagnostic::error("shoal::type::mismatch", format!("an object is a `mesh(..)`, found {}", v.type_name()), e.span, "not a mesh"));
+            return None;
+        };
+        if r.kind_name() != "mesh" {
+            self.err(Diagnostic::error("shoal::type::mismatch", format!("an object is a `mesh(..)`, found {}", v.type_name()), e.span, "not a mesh"));
+            return None;
+        }
+        let Some(Value::Text(path)) = r.fields.get("path").map(|f| f.value.clone()) else { return None };
+        let material = match r.fields.get("material") {
+            Some(m) => match &m.value {
+                Value::Record(mr) if mr.kind_name() == "lambertian" => {
+                    let rf = mr.fields.get("reflectance")?;
+                    let refl = self.spectrum_of(&rf.value, rf.value_span, "reflectance", Dim::NONE, 1.0, bands)?;
+                    if !self.in_unit_interval(&refl, bands, "reflectance", rf.value_span) {
+                        return None;
+                    }
+                    ir::Material::Lambertian { reflectance: refl }
+                }
+                _ => {
+                    self.type_err(m, "material", "a material such as `lambertian(0.2)`");
+                    return None;
+                }
+            },
+            None => ir::Material::Lambertian { reflectance: vec![0.2; bands.len()] },
+        };
+        let dir = self.ev.modules[0].dir.clone().unwrap_or_default();
+        let full = dir.join(&path);
+        Some(ir::Object { name, mesh: full.to_string_lossy().into_owned(), material, src: self.src(b.span) })
+    }
+
+    fn sensor(&mut self, b: &Block) -> Option<ir::Sensor> {
+        let name = b.name.as_ref()?.name.clone();
+        let e = b.value.as_ref()?;
+        let v = match self.ev.eval(e, &self.env.clone()) {
+            Ok(v) => v,
+            Err(f) => {
+                self.fail(f);
+                return None;
+            }
+        };
+        let rec = match v {
+            Value::Record(r) if matches!(r.kind_name(), "camera" | "radiometer") => r,
+            Value::Record(r) if r.kind.is_some() => {
+                let k = r.kind.clone().unwrap();
+                let mut d = Diagnostic::error("shoal::sensor::kind", format!("unknown sensor kind `{}`", k.name), k.span, "not a sensor kind");
+                d = match suggest(&k.name, ["camera", "radiometer"]) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help("sensors are `camera { .. }` or `radiometer { .. }` (a pushbroom scanner is planned)"),
+                };
+                self.err(d);
+                return None;
+            }
+            other => {
+                self.err(Diagnostic::error("shoal::type::mismatch", format!("a sensor is `camera {{ .. }}` or `radiometer {{ .. }}`, found {}", other.type_name()), e.span, "not a sensor"));
+                return None;
+            }
+        };
+        let src = self.src(b.span);
+        if rec.kind_name() == "camera" {
+            let mut f = Fields::new(rec, "a camera");
+            let schema = ["position", "look_at", "up", "fov", "resolution"];
+            let pos = self.vector(&mut f, "position", 3, Dim::LENGTH);
+            let look = self.vector(&mut f, "look_at", 3, Dim::LENGTH);
+            let up = if f.rec.fields.contains_key("up") { self.vector(&mut f, "up", 3, Dim::NONE) } else { Some(vec![0.0, 0.0, 1.0]) };
+            for (n, hint) in [("position", "e.g. `position = (0 m, 0 m, 1500 m)`"), ("look_at", "e.g. `look_at = (0 m, 0 m, 0 m)`"), ("fov", "e.g. `fov = 30 deg`"), ("resolution", "e.g. `resolution = 256 x 256`")] {
+                if !f.rec.fields.contains_key(n) {
+                    self.missing(&f, n, hint);
+                }
+            }
+            let fov = self.quantity(&mut f, "fov", Dim::ANGLE, "(horizontal field of view)");
+            let res = f.get("resolution").and_then(|r| self.pair_counts(&r, "resolution"));
+            self.finish(f, &schema);
+            let (pos, look, up) = (pos?, look?, up?);
+            let (fov, fs) = fov?;
+            if !(fov * DEG > 0.0 && fov * DEG < 179.0) {
+                self.err(Diagnostic::error("shoal::range::value", "the field of view must be in (0°, 179°)", fs, "out of range"));
+                return None;
+            }
+            if pos == look {
+                self.err(Diagnostic::error("shoal::camera::degenerate", "the camera looks at its own position", src_span(b), "position = look_at"));
+                return None;
+            }
+            let dir: Vec<f64> = (0..3).map(|i| look[i] - pos[i]).collect();
+            let cross = [dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0]];
+            if cross.iter().map(|c| c * c).sum::<f64>() < 1e-20 * dir.iter().map(|c| c * c).sum::<f64>().max(1e-300) {
+                self.err(
+                    Diagnostic::error("shoal::camera::degenerate", "the camera's `up` is parallel to its view direction", src_span(b), "choose another `up`")
+                        .with_help("for a camera looking straight down, set e.g. `up = (0, 1, 0)`"),
+                );
+                return None;
+            }
+            return Some(ir::Sensor::Camera {
+                name,
+                position_m: [pos[0], pos[1], pos[2]],
+                look_at_m: [look[0], look[1], look[2]],
+                up: [up[0], up[1], up[2]],
+                fov_deg: fov * DEG,
+                resolution: res?,
+                src,
+            });
+        }
+        let mut f = Fields::new(rec, "a radiometer");
+        let schema = ["at", "depths", "measure"];
+        let at = if f.rec.fields.contains_key("at") { self.vector(&mut f, "at", 2, Dim::LENGTH) } else { Some(vec![0.0, 0.0]) };
+        let depths = match f.get("depths") {
+            Some(d) => self.depth_list(&d),
+            None => {
+                self.missing(&f, "depths", "e.g. `depths = 0 m .. 10 m step 1 m`");
+                None
+            }
+        };
+        let measure = match f.get("measure") {
+            Some(m) => self.measure_list(&m),
+            None => Some(ir::Quantity::ALL.to_vec()),
+        };
+        self.finish(f, &schema);
+        let at = at?;
+        Some(ir::Sensor::Radiometer { name, at_m: [at[0], at[1]], depths_m: depths?, measure: measure?, src })
+    }
+
+    fn depth_list(&mut self, d: &RecField) -> Option<Vec<f64>> {
+        let mut out = Vec::new();
+        match &d.value {
+            Value::Range { start, end, step: Some(st), dim } if *dim == Dim::LENGTH => {
+                let n = ((end - start) / st + 1e-9).floor() as usize + 1;
+                if n > 100_000 {
+                    self.err(Diagnostic::error("shoal::range::value", "more than 100 000 depths", d.value_span, "too many"));
+                    return None;
+                }
+                out.extend((0..n).map(|i| start + i as f64 * st));
+            }
+            Value::Num(x, dim) if *dim == Dim::LENGTH => out.push(*x),
+            Value::List(xs) => {
+                for (x, s) in xs {
+                    match x {
+                        Value::Num(v, dim) if *dim == Dim::LENGTH => out.push(*v),
+                        other => {
+                            self.err(Diagnostic::error("shoal::unit::mismatch", format!("a depth must be a length, found {}", other.type_name()), *s, "not a length"));
+                            return None;
+                        }
+                    }
+                }
+            }
+            _ => {
+                self.type_err(d, "depths", "depths (a list or a range with `step`, in m)");
+                return None;
+            }
+        }
+        if out.is_empty() {
+            self.err(Diagnostic::error("shoal::range::value", "a radiometer needs at least one depth", d.value_span, "empty"));
+            return None;
+        }
+        if out.iter().any(|z| *z < 0.0) {
+            self.err(Diagnostic::error("shoal::range::value", "depths are positive downward from the surface (≥ 0 m)", d.value_span, "negative depth"));
+            return None;
+        }
+        if out.windows(2).any(|w| w[1] <= w[0]) {
+            self.err(Diagnostic::error("shoal::range::order", "depths must increase", d.value_span, "not increasing").with_help("list depths from shallow to deep"));
+            return None;
+        }
+        Some(out)
+    }
+
+    fn measure_list(&mut self, m: &RecField) -> Option<Vec<ir::Quantity>> {
+        let Value::List(xs) = &m.value else {
+            self.type_err(m, "measure", "a list such as `[Ed, Eu, Lu]`");
+            return None;
+        };
+        let mut out = Vec::new();
+        for (x, s) in xs {
+            let q = match x {
+                Value::Keyword(k) => ir::Quantity::ALL.iter().copied().find(|q| q.name() == *k),
+                _ => None,
+            };
+            match q {
+                Some(q) if !out.contains(&q) => out.push(q),
+                Some(_) => self.err(Diagnostic::error("shoal::name::duplicate", "this quantity is listed twice", *s, "again")),
+                None => {
+                    self.err(Diagnostic::error("shoal::type::mismatch", format!("`measure` lists Ed, Eu, Eod, Eou, Lu; found {}", x.type_name()), *s, "not a quantity"));
+                    return None;
+                }
+            }
+        }
+        out.sort();
+        Some(out)
+    }
+
+    fn render(&mut self, b: Option<&Block>) -> Option<ir::RenderSettings> {
+        let mut out = ir::RenderSettings { photons: None, quality: ir::Quality::Standard, seed: 1, integrator: ir::Integrator::PhotonMap };
+        let Some(b) = b else { return Some(out) };
+        let rec = self.body_record(b)?;
+        let mut f = Fields::new(rec, "`render`");
+        let schema = ["photons", "quality", "seed", "integrator"];
+        let mut ok = true;
+        if let Some(p) = f.get("photons") {
+            match self.count(&p.value, p.value_span, "photons", 1) {
+                Some(n) => out.photons = Some(n),
+                None => ok = false,
+            }
+        }
+        if let Some(s) = f.get("seed") {
+            match self.count(&s.value, s.value_span, "seed", 0) {
+                Some(n) => out.seed = n,
+                None => ok = false,
+            }
+        }
+        if f.rec.fields.contains_key("quality") {
+            match self.keyword(&mut f, "quality", "quality") {
+                Some((k, _)) => {
+                    out.quality = match k {
+                        "draft" => ir::Quality::Draft,
+                        "final" => ir::Quality::Final,
+                        _ => ir::Quality::Standard,
+                    }
+                }
+                None => ok = false,
+            }
+        }
+        if f.rec.fields.contains_key("integrator") {
+            match self.keyword(&mut f, "integrator", "integrator") {
+                Some(("path", _)) => out.integrator = ir::Integrator::Path,
+                Some(_) => {}
+                None => ok = false,
+            }
+        }
+        self.finish(f, &schema);
+        ok.then_some(out)
+    }
+
+    fn params(&mut self, main: usize) -> BTreeMap<String, String> {
+        let mut out = BTreeMap::new();
+        for name in self.ev.param_names(main) {
+            if let Ok(Some(v)) = self.ev.global(main, &name, Span::default()) {
+                out.insert(name, display_value(&v));
+            }
+        }
+        out
+    }
+
+    // ------------------------------------------------------------ medium
+
+    fn medium(&mut self, b: &Block, bands: &ir::Bands, bottom: Option<f64>) -> Option<(ir::Medium, Vec<f64>)> {
+        let name = b.name.as_ref().map_or("water".to_string(), |n| n.name.clone());
+        let body = b.body.as_ref()?;
+        let env = self.env.clone();
+        let mut base: Option<(Record, Span)> = None;
+        let mut n_override: Option<(Value, Span)> = None;
+        let mut constituents: Vec<(Ident, Record, Span)> = Vec::new();
+        let mut layers: Vec<(f64, f64, Span, &Body)> = Vec::new();
+        let mut ok = true;
+        for st in &body.stmts {
+            match st {
+                Stmt::Field { path, vars, value, .. } if path.len() == 1 && matches!(path[0].name.as_str(), "base" | "n") => {
+                    match self.ev.eval_formula(vars, value, &env) {
+                        Ok(v) => {
+                            if path[0].name == "n" {
+                                n_override = Some((v, value.span));
+                            } else {
+                                match v {
+                                    Value::Record(r) if r.kind_name() == "water" => base = Some((r, value.span)),
+                                    other => {
+                                        self.err(Diagnostic::error(
+                                            "shoal::type::mismatch",
+                                            format!("`base` must be a water such as `water.sea`, found {}", other.type_name()),
+                                            value.span,
+                                            "not a water",
+                                        ));
+                                        ok = false;
+                                    }
+                                }
+                            }
+                        }
+                        Err(e) => {
+                            self.fail(e);
+                            ok = false;
+                        }
+                    }
+                }
+                Stmt::Field { path, .. } => {
+                    let mut d = Diagnostic::error("shoal::field::unknown", format!("`medium` has no field `{}`", path[0].name), path[0].span, "unknown field");
+                    d = match suggest(&path[0].name, ["base", "n"]) {
+                        Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                        None => d.with_help("a medium holds `base = ..`, `n = ..`, `constituent NAME = ..` and `layer A .. B { .. }`"),
+                    };
+                    self.err(d);
+                    ok = false;
+                }
+                Stmt::Constituent { name, value, span } => match self.ev.eval(value, &env) {
+                    Ok(Value::Record(r)) if r.kind_name() == "constituent" => {
+                        if let Some(prev) = constituents.iter().find(|c| c.0.name == name.name) {
+                            self.err(
+                                Diagnostic::error("shoal::name::duplicate", format!("constituent `{}` is defined twice", name.name), name.span, "again")
+                                    .with_label(prev.0.span, "first here"),
+                            );
+                            ok = false;
+                        } else {
+                            constituents.push((name.clone(), r, *span));
+                        }
+                    }
+                    Ok(other) => {
+                        self.err(Diagnostic::error(
+                            "shoal::type::mismatch",
+                            format!("a constituent must be a `constituent` record, found {}", other.type_name()),
+                            value.span,
+                            "not a constituent",
+                        ).with_help("use e.g. `particles.chlorophyll(2 mg/m^3)` or `constituent x { a(λ) = .. }`"));
+                        ok = false;
+                    }
+                    Err(e) => {
+                        self.fail(e);
+                        ok = false;
+                    }
+                },
+                Stmt::Layer { range, body, span } => match self.ev.eval(range, &env) {
+                    Ok(Value::Range { start, end, step: None, dim }) if dim == Dim::LENGTH => {
+                        if start < 0.0 {
+                            self.err(Diagnostic::error("shoal::layer::range", "layer depths are positive downward (≥ 0 m)", range.span, "negative depth"));
+                            ok = false;
+                        } else if end <= start {
+                            self.err(Diagnostic::error("shoal::layer::range", "a layer needs a positive thickness", range.span, "empty layer"));
+                            ok = false;
+                        } else {
+                            layers.push((start, end, range.span, body));
+                            let _ = span;
+                        }
+                    }
+                    Ok(_) => {
+                        self.err(Diagnostic::error("shoal::layer::range", "a layer is a depth range like `0 m .. 2 m`", range.span, "not a depth range"));
+                        ok = false;
+                    }
+                    Err(e) => {
+                        self.fail(e);
+                        ok = false;
+                    }
+                },
+            }
+        }
+        layers.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for w in layers.windows(2) {
+            if w[1].0 < w[0].1 {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::layer::overlap",
+                        format!("layers overlap between {} m and {} m", w[1].0, w[0].1.min(w[1].1)),
+                        w[1].2,
+                        "this layer",
+                    )
+                    .with_label(w[0].2, "overlaps this one")
+                    .with_help("make one layer end where the next begins"),
+                );
+                ok = false;
+            }
+        }
+        let Some((base, base_span)) = base else {
+            let span = b.name.as_ref().map_or(b.keyword_span, |n| n.span);
+            self.err(
+                Diagnostic::error("shoal::field::missing", "`medium` needs `base`", span, "`base` is missing")
+                    .with_help("e.g. `base = water.sea` after `import std.water`"),
+            );
+            return None;
+        };
+        if !ok {
+            return None;
+        }
+        // Refractive index: the base's, unless overridden.
+        let n_value = match &n_override {
+            Some((v, s)) => Some((v.clone(), *s)),
+            None => base.fields.get("n").map(|f| (f.value.clone(), f.value_span)),
+        };
+        let n = match n_value {
+            Some((v, s)) => self.spectrum_of(&v, s, "n", Dim::NONE, 1.0, bands)?,
+            None => {
+                self.err(Diagnostic::error("shoal::field::missing", "the base water has no refractive index `n`", base_span, "no `n`"));
+                return None;
+            }
+        };
+        if let Some(i) = n.iter().position(|x| !(1.0..=2.0).contains(x)) {
+            self.err(Diagnostic::error("shoal::range::value", format!("the water's index must be in [1, 2]; it is {} at {} nm", n[i], bands.center_nm[i]), base_span, "out of range"));
+            return None;
+        }
+        // Depth intervals: from the surface to the bottom (or unbounded), cut at layer edges.
+        let mut cuts: Vec<f64> = vec![0.0];
+        for l in &layers {
+            cuts.push(l.0);
+            cuts.push(l.1);
+        }
+        if let Some(d) = bottom {
+            cuts.push(d);
+            cuts.retain(|c| *c <= d);
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
+        let mut slabs = Vec::new();
+        for i in 0..cuts.len() {
+            let top = cuts[i];
+            let bot = cuts.get(i + 1).copied();
+            if bot.is_none() && bottom.is_some() {
+                break;
+            }
+            let mid = bot.map_or(top + 1.0, |b| 0.5 * (top + b));
+            let layer = layers.iter().find(|l| mid >= l.0 && mid < l.1);
+            let parts = self.layer_constituents(&constituents, layer.map(|l| l.3))?;
+            let mut s = self.slabs(&base, &parts, top, bot, bands)?;
+            slabs.append(&mut s);
+        }
+        Some((ir::Medium { name, slabs, src: self.src(b.span) }, n))
+    }
+
+    /// Constituents with a layer's overrides applied.
+    fn layer_constituents(&mut self, cons: &[(Ident, Record, Span)], layer: Option<&Body>) -> Option<Vec<(String, Record)>> {
+        let mut out: Vec<(String, Record)> = cons.iter().map(|(n, r, _)| (n.name.clone(), r.clone())).collect();
+        let Some(body) = layer else { return Some(out) };
+        let env = self.env.clone();
+        for st in &body.stmts {
+            let Stmt::Field { path, vars, value, .. } = st else {
+                self.err(Diagnostic::error("shoal::layer::statement", "a layer holds `constituent.field = value` overrides", st.span(), "not allowed in a layer"));
+                return None;
+            };
+            if path.len() != 2 {
+                self.err(
+                    Diagnostic::error("shoal::layer::statement", "a layer override names a constituent and a field", path[0].span, "expected `constituent.field`")
+                        .with_help("e.g. `phyto.chl = 4 mg/m^3`"),
+                );
+                return None;
+            }
+            let Some(idx) = out.iter().position(|(n, _)| *n == path[0].name) else {
+                let names: Vec<&str> = out.iter().map(|(n, _)| n.as_str()).collect();
+                let mut d = Diagnostic::error("shoal::name::unknown", format!("the medium has no constituent `{}`", path[0].name), path[0].span, "unknown constituent");
+                if let Some(s) = suggest(&path[0].name, names.iter().copied()) {
+                    d = d.with_help(format!("did you mean `{s}`?"));
+                }
+                self.err(d);
+                return None;
+            };
+            let v = match self.ev.eval_formula(vars, value, &env) {
+                Ok(v) => v,
+                Err(e) => {
+                    self.fail(e);
+                    return None;
+                }
+            };
+            let rec = out[idx].1.clone();
+            let field = &path[1];
+            let is_arg = rec.origin.as_ref().is_some_and(|o| o.args.contains_key(&field.name));
+            if is_arg {
+                match self.ev.remake(&rec, field, v, value.span) {
+                    Ok(Value::Record(r)) => out[idx].1 = r,
+                    Ok(_) => return None,
+                    Err(e) => {
+                        self.fail(e);
+                        return None;
+                    }
+                }
+            } else if matches!(field.name.as_str(), "a" | "b" | "phase") {
+                let mut r = rec;
+                r.fields.insert(field.name.clone(), RecField { value: v, name_span: field.span, value_span: value.span });
+                out[idx].1 = r;
+            } else {
+                let mut cands: Vec<String> = vec!["a".into(), "b".into(), "phase".into()];
+                if let Some(o) = &rec.origin {
+                    cands.extend(o.args.keys().cloned());
+                }
+                let mut d = Diagnostic::error(
+                    "shoal::field::unknown",
+                    format!("constituent `{}` has no field or argument `{}`", path[0].name, field.name),
+                    field.span,
+                    "unknown",
+                );
+                if let Some(s) = suggest(&field.name, cands.iter().map(String::as_str)) {
+                    d = d.with_help(format!("did you mean `{s}`?"));
+                }
+                self.err(d);
+                return None;
+            }
+        }
+        Some(out)
+    }
+
+    /// Builds the homogeneous slabs of one depth interval; formulas of z are
+    /// sampled at the centres of up to 64 sub-slabs (≤ 0.25 m thick where the
+    /// interval allows), unbounded intervals to 200 m in geometric steps.
+    fn slabs(&mut self, base: &Record, parts: &[(String, Record)], top: f64, bot: Option<f64>, bands: &ir::Bands) -> Option<Vec<ir::Slab>> {
+        let mut comps: Vec<(String, Option<RecField>, Option<RecField>, Option<RecField>)> = Vec::new();
+        comps.push(("water".into(), base.fields.get("a").cloned(), base.fields.get("b").cloned(), base.fields.get("phase").cloned()));
+        for (n, r) in parts {
+            for k in r.fields.keys() {
+                if !matches!(k.as_str(), "a" | "b" | "phase") {
+                    let f = &r.fields[k];
+                    let mut d = Diagnostic::error("shoal::field::unknown", format!("a constituent has no field `{k}`"), f.name_span, "unknown field");
+                    if let Some(s) = suggest(k, ["a", "b", "phase"]) {
+                        d = d.with_help(format!("did you mean `{s}`?"));
+                    }
+                    self.err(d);
+                    return None;
+                }
+            }
+            comps.push((n.clone(), r.fields.get("a").cloned(), r.fields.get("b").cloned(), r.fields.get("phase").cloned()));
+        }
+        let depth_varying = comps.iter().any(|(_, a, b, _)| [a, b].iter().any(|f| matches!(f, Some(RecField { value: Value::Field(x), .. }) if x.uses_z)));
+        let edges: Vec<(f64, Option<f64>)> = if !depth_varying {
+            vec![(top, bot)]
+        } else {
+            match bot {
+                Some(b) => {
+                    let n = (((b - top) / 0.25).ceil() as usize).clamp(1, 64);
+                    (0..n).map(|i| (top + (b - top) * i as f64 / n as f64, Some(top + (b - top) * (i + 1) as f64 / n as f64))).collect()
+                }
+                None => {
+                    let mut e = Vec::new();
+                    let mut z = top;
+                    let mut dz = 0.25f64;
+                    while z < top.max(200.0) && e.len() < 63 {
+                        e.push((z, Some(z + dz)));
+                        z += dz;
+                        dz *= 1.15;
+                    }
+                    e.push((z, None));
+                    e
+                }
+            }
+        };
+        let mut out = Vec::new();
+        for (t, b) in edges {
+            let zc = b.map_or(t, |b| 0.5 * (t + b));
+            let mut a_tot = vec![0.0; bands.len()];
+            let mut scatterers = Vec::new();
+            for (name, a, bf, ph) in &comps {
+                if let Some(a) = a {
+                    let v = self.iop(a, "a", zc, bands)?;
+                    for (x, y) in a_tot.iter_mut().zip(&v) {
+                        *x += y;
+                    }
+                }
+                if let Some(bf) = bf {
+                    let v = self.iop(bf, "b", zc, bands)?;
+                    if v.iter().any(|x| *x > 0.0) {
+                        let phase = match ph {
+                            Some(RecField { value: Value::Phase(p), .. }) => p.clone(),
+                            Some(p) => {
+                                self.type_err(p, "phase", "a phase function such as `hg(0.9)`");
+                                return None;
+                            }
+                            None => {
+                                self.err(Diagnostic::error(
+                                    "shoal::field::missing",
+                                    format!("constituent `{name}` scatters but has no `phase`"),
+                                    bf.name_span,
+                                    "scattering given here",
+                                ).with_help("add e.g. `phase = hg(0.9)` or `phase = particles.petzold`"));
+                                return None;
+                            }
+                        };
+                        scatterers.push(ir::Scatterer { name: name.clone(), phase, b: v });
+                    }
+                }
+            }
+            out.push(ir::Slab { top_m: t, bottom_m: b, a: a_tot, scatterers });
+        }
+        Some(out)
+    }
+
+    /// Samples an absorption/scattering coefficient at depth `z` on the bands.
+    fn iop(&mut self, f: &RecField, name: &str, z: f64, bands: &ir::Bands) -> Option<Vec<f64>> {
+        let field = match &f.value {
+            Value::Field(x) if x.dim == Dim::PER_LENGTH => x.clone(),
+            other => {
+                let v = self.spectrum_of(other, f.value_span, name, Dim::PER_LENGTH, 1.0, bands)?;
+                return self.non_negative(v, name, f, bands);
+            }
+        };
+        let mut v = Vec::with_capacity(bands.len());
+        for &c in &bands.center_nm {
+            match field.at(c * NM, z) {
+                Ok(x) if x.is_finite() => v.push(x),
+                Ok(x) => {
+                    self.err(Diagnostic::error("shoal::formula::not_finite", format!("`{name}` is {x} at {c} nm, {z} m"), f.value_span, "not finite"));
+                    return None;
+                }
+                Err(d) => {
+                    self.err(*d);
+                    return None;
+                }
+            }
+        }
+        self.non_negative(v, name, f, bands)
+    }
+
+    fn non_negative(&mut self, v: Vec<f64>, name: &str, f: &RecField, bands: &ir::Bands) -> Option<Vec<f64>> {
+        if let Some(i) = v.iter().position(|x| *x < 0.0) {
+            let what = if name == "a" { "absorption" } else { "scattering" };
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!("{what} cannot be negative; `{name}` is {:.4e} /m at {} nm", v[i], bands.center_nm[i]),
+                f.value_span,
+                "negative here",
+            ));
+            return None;
+        }
+        Some(v)
+    }
+}
+
+fn src_span(b: &Block) -> Span {
+    b.name.as_ref().map_or(b.keyword_span, |n| n.span)
+}
+
+/// Prints a value back as Shoal text (canonical units), for reports.
+pub fn display_value(v: &Value) -> String {
+    fn num(x: f64, d: Dim) -> String {
+        if d.is_none() { format!("{x}") } else { format!("{x} {}", dim_unit(d)) }
+    }
+    match v {
+        Value::Num(x, d) => num(*x, *d),
+        Value::Field(f) => format!("<formula in {}>", dim_unit(f.dim)),
+        Value::Text(t) => format!("{t:?}"),
+        Value::Date(d) => d.to_string(),
+        Value::Vector(xs, d) => format!("({})", xs.iter().map(|x| num(*x, *d)).collect::<Vec<_>>().join(", ")),
+        Value::List(xs) => format!("[{}]", xs.iter().map(|(x, _)| display_value(x)).collect::<Vec<_>>().join(", ")),
+        Value::Range { start, end, step, dim } => {
+            let mut s = format!("{} .. {}", num(*start, *dim), num(*end, *dim));
+            if let Some(st) = step {
+                s.push_str(&format!(" step {}", num(*st, *dim)));
+            }
+            s
+        }
+        Value::Pair(a, b) => format!("{} x {}", display_value(a), display_value(b)),
+        Value::Phase(p) => match p {
+            ir::Phase::HenyeyGreenstein { g } => format!("hg({g})"),
+            ir::Phase::TwoTermHg { alpha, g1, g2 } => format!("two_term_hg({alpha}, {g1}, {g2})"),
+            ir::Phase::FournierForand { bb_ratio } => format!("fournier_forand(bb_ratio = {bb_ratio})"),
+            ir::Phase::Isotropic => "isotropic".into(),
+            ir::Phase::Rayleigh => "rayleigh".into(),
+            ir::Phase::Water => "water_phase".into(),
+            ir::Phase::Tabulated { name, .. } => format!("tabulated_phase({name})"),
+        },
+        Value::Keyword(k) => k.to_string(),
+        other => other.type_name(),
+    }
+}
+
+/// A canonical unit string for a dimension, in the language's own syntax.
+fn dim_unit(d: Dim) -> String {
+    let names = ["m", "kg", "s", "K", "rad"];
+    let mut num = Vec::new();
+    let mut den = String::new();
+    for (i, &e) in d.0.iter().enumerate() {
+        match e.cmp(&0) {
+            std::cmp::Ordering::Greater => num.push(if e == 1 { names[i].to_string() } else { format!("{}^{e}", names[i]) }),
+            std::cmp::Ordering::Less => den.push_str(&if e == -1 { format!("/{}", names[i]) } else { format!("/{}^{}", names[i], -e) }),
+            _ => {}
+        }
+    }
+    format!("{}{den}", num.join("·"))
+}

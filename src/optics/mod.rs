@@ -1,0 +1,3 @@
+//! Optical models: pure functions, no rendering.
+pub mod sun;
+pub mod water;
