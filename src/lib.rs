@@ -5,6 +5,8 @@
 //! diagnostics back.
 pub mod lang;
 pub mod optics;
+pub mod output;
+pub mod render;
 pub mod scene;
 
 use lang::diagnostics::Diagnostic;
@@ -54,13 +56,24 @@ pub fn compile_source(
         }
         None => None,
     };
-    Compiled { scene, diagnostics: ev.diags.items, sources: ev.sources, files: ev.files_read }
+    Compiled {
+        scene,
+        diagnostics: ev.diags.items,
+        sources: ev.sources,
+        files: ev.files_read,
+    }
 }
 
 /// Compiles a scene file from disk.
 pub fn compile_file(path: &Path, overrides: &[(String, String)]) -> Compiled {
     match std::fs::read_to_string(path) {
-        Ok(text) => compile_source(&path.to_string_lossy(), &text, path.parent().map(Path::to_path_buf), &FsResolver, overrides),
+        Ok(text) => compile_source(
+            &path.to_string_lossy(),
+            &text,
+            path.parent().map(Path::to_path_buf),
+            &FsResolver,
+            overrides,
+        ),
         Err(e) => {
             let mut sources = SourceMap::default();
             let f = sources.add(path.to_string_lossy(), "");
@@ -70,7 +83,12 @@ pub fn compile_file(path: &Path, overrides: &[(String, String)]) -> Compiled {
                 lang::span::Span::new(f, 0, 0),
                 "this file",
             );
-            Compiled { scene: None, diagnostics: vec![d], sources, files: Vec::new() }
+            Compiled {
+                scene: None,
+                diagnostics: vec![d],
+                sources,
+                files: Vec::new(),
+            }
         }
     }
 }

@@ -4,7 +4,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "shoal", version, about = "Spectral photon-map simulation of light in coastal waters")]
+#[command(
+    name = "shoal",
+    version,
+    about = "Spectral photon-map simulation of light in coastal waters"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -24,6 +28,13 @@ enum Emit {
     Plan,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum QualityArg {
+    Draft,
+    Standard,
+    Final,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Check scene files and print diagnostics (exit 0 clean, 1 on errors)
@@ -39,6 +50,27 @@ enum Cmd {
         emit: Emit,
         #[command(flatten)]
         sets: Sets,
+    },
+    /// Render a scene: radiometer profiles (JSON + CSV) and report.json into DIR
+    Render {
+        file: PathBuf,
+        /// Output directory
+        #[arg(short = 'o', long = "out", default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (results are identical for any count)
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Quality preset
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
@@ -86,7 +118,15 @@ fn run(cli: Cli) -> ExitCode {
                 match compile(f, &sets) {
                     Ok(c) => {
                         let warns = c.diagnostics.len();
-                        eprintln!("{}: ok{}", f.display(), if warns > 0 { format!(" ({warns} warning(s))") } else { String::new() });
+                        eprintln!(
+                            "{}: ok{}",
+                            f.display(),
+                            if warns > 0 {
+                                format!(" ({warns} warning(s))")
+                            } else {
+                                String::new()
+                            }
+                        );
                     }
                     Err(_) => bad = true,
                 }
@@ -116,11 +156,95 @@ fn run(cli: Cli) -> ExitCode {
             }
             Err(code) => code,
         },
+        Cmd::Render {
+            file,
+            out,
+            sets,
+            seed,
+            threads,
+            quality,
+            photons,
+        } => {
+            if let Some(t) = threads {
+                if t == 0 {
+                    eprintln!("error: --threads must be at least 1");
+                    return ExitCode::from(1);
+                }
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global();
+            }
+            let c = match compile(&file, &sets) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let scene = c.scene.as_ref().expect("scene without errors");
+            let q = quality.map(|q| match q {
+                QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+                QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+                QualityArg::Final => shoal::scene::ir::Quality::Final,
+            });
+            let opts = shoal::render::RenderOptions {
+                photons,
+                seed,
+                quality: q,
+            };
+            match render_to(scene, &c.files, &opts, &out) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
         Cmd::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
             ExitCode::SUCCESS
         }
     }
+}
+
+/// Renders and writes every output atomically; a failure leaves earlier outputs intact.
+fn render_to(
+    scene: &shoal::scene::ir::Scene,
+    files: &[(String, String)],
+    opts: &shoal::render::RenderOptions,
+    out: &std::path::Path,
+) -> Result<(), String> {
+    use shoal::output::atomic::write_atomic_bytes;
+    let t0 = std::time::Instant::now();
+    let result = shoal::render::render(scene, opts)?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let p = out.join(name);
+        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    };
+    for r in &result.radiometers {
+        let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+        write(&format!("{}.json", r.sensor), json.as_bytes())?;
+        write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
+    }
+    let total = t0.elapsed().as_secs_f64();
+    let report = shoal::output::report::build(scene, files, &result, total);
+    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    write("report.json", json.as_bytes())?;
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    for p in &result.passes {
+        let state = if p.ran {
+            format!("ran ({:.2} s)", p.time_s)
+        } else {
+            "skipped".into()
+        };
+        eprintln!("  {:<22} {state:<14} {}", p.name, p.reason);
+    }
+    eprintln!(
+        "rendered {} photons in {total:.2} s → {}",
+        result.budget.shot,
+        out.display()
+    );
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -135,7 +259,9 @@ fn main() -> ExitCode {
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(c) => c,
         Err(_) => {
-            eprintln!("internal error: shoal panicked; please report this with the scene that caused it");
+            eprintln!(
+                "internal error: shoal panicked; please report this with the scene that caused it"
+            );
             ExitCode::from(2)
         }
     }

@@ -268,5 +268,8 @@ pub enum ExprKind {
     /// `256 x 256`
     Pair(Box<Expr>, Box<Expr>),
     /// `(λ, z) => expr`
-    Lambda { vars: Vec<Ident>, body: Box<Expr> },
+    Lambda {
+        vars: Vec<Ident>,
+        body: Box<Expr>,
+    },
 }

@@ -4,7 +4,7 @@
 //! (`Ed`, `standard`, ...) that fields of the scene accept.
 
 use super::ast::{BinOp, Ident};
-use super::diagnostics::{suggest, Diagnostic};
+use super::diagnostics::{Diagnostic, suggest};
 use super::eval::Evaluator;
 use super::span::Span;
 use super::units::Dim;
@@ -42,7 +42,11 @@ impl Bound {
             Some((Value::Num(v, d), _)) if *d == dim => Ok(*v),
             Some((v, s)) => Err(Diagnostic::error(
                 "shoal::unit::mismatch",
-                format!("`{}` expects {dim} for `{n}`, found {}", self.name, v.type_name()),
+                format!(
+                    "`{}` expects {dim} for `{n}`, found {}",
+                    self.name,
+                    v.type_name()
+                ),
                 *s,
                 format!("this is {}", v.type_name()),
             )
@@ -52,8 +56,13 @@ impl Bound {
 }
 
 fn missing(f: &str, n: &str, span: Span) -> Fail {
-    Diagnostic::error("shoal::call::missing_arg", format!("`{f}` needs the argument `{n}`"), span, format!("`{n}` is missing"))
-        .into()
+    Diagnostic::error(
+        "shoal::call::missing_arg",
+        format!("`{f}` needs the argument `{n}`"),
+        span,
+        format!("`{n}` is missing"),
+    )
+    .into()
 }
 
 /// A builtin parameter: name and whether it must be given.
@@ -103,12 +112,18 @@ pub fn bind(name: &'static str, params: &'static [Param], args: ArgList, callee:
                         "one too many",
                     )
                     .with_label(callee, format!("`{name}({})`", names(params)))
-                    .into())
+                    .into());
                 }
             },
         };
         if out.insert(p, (v, s)).is_some() {
-            return Err(Diagnostic::error("shoal::call::duplicate_arg", format!("`{p}` is given twice"), s, "again").into());
+            return Err(Diagnostic::error(
+                "shoal::call::duplicate_arg",
+                format!("`{p}` is given twice"),
+                s,
+                "again",
+            )
+            .into());
         }
     }
     for p in params {
@@ -123,11 +138,25 @@ pub fn bind(name: &'static str, params: &'static [Param], args: ArgList, callee:
             .into());
         }
     }
-    Ok(Bound { args: out, span: args.span, name })
+    Ok(Bound {
+        args: out,
+        span: args.span,
+        name,
+    })
 }
 
 fn names(params: &[Param]) -> String {
-    params.iter().map(|p| if p.1 { p.0.to_string() } else { format!("{}?", p.0) }).collect::<Vec<_>>().join(", ")
+    params
+        .iter()
+        .map(|p| {
+            if p.1 {
+                p.0.to_string()
+            } else {
+                format!("{}?", p.0)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 // ------------------------------------------------------------------ arithmetic
@@ -136,7 +165,12 @@ fn as_field(v: &Value) -> Option<Field> {
     match v {
         Value::Num(x, d) => {
             let x = *x;
-            Some(Field { dim: *d, uses_lambda: false, uses_z: false, f: Arc::new(move |_, _| Ok(x)) })
+            Some(Field {
+                dim: *d,
+                uses_lambda: false,
+                uses_z: false,
+                f: Arc::new(move |_, _| Ok(x)),
+            })
         }
         Value::Field(f) => Some(f.clone()),
         _ => None,
@@ -165,7 +199,12 @@ pub fn lift1(a: &Value, dim: Dim, op: fn(f64) -> f64) -> Option<Value> {
         Value::Num(x, _) => Some(Value::Num(op(*x), dim)),
         Value::Field(f) => {
             let g = f.f.clone();
-            Some(Value::Field(Field { dim, uses_lambda: f.uses_lambda, uses_z: f.uses_z, f: Arc::new(move |l, z| Ok(op(g(l, z)?))) }))
+            Some(Value::Field(Field {
+                dim,
+                uses_lambda: f.uses_lambda,
+                uses_z: f.uses_z,
+                f: Arc::new(move |l, z| Ok(op(g(l, z)?))),
+            }))
         }
         _ => None,
     }
@@ -220,33 +259,63 @@ pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
                 return Err(super::eval::mismatch("vectors", *dx, sa, *dy, sb).into());
             }
             let s = if op == BinOp::Add { 1.0 } else { -1.0 };
-            return Ok(Value::Vector(x.iter().zip(y).map(|(p, q)| p + s * q).collect(), *dx));
+            return Ok(Value::Vector(
+                x.iter().zip(y).map(|(p, q)| p + s * q).collect(),
+                *dx,
+            ));
         }
     }
-    if let (Value::Vector(x, dx), Value::Num(k, dk)) | (Value::Num(k, dk), Value::Vector(x, dx)) = (&a, &b) {
+    if let (Value::Vector(x, dx), Value::Num(k, dk)) | (Value::Num(k, dk), Value::Vector(x, dx)) =
+        (&a, &b)
+    {
         if op == BinOp::Mul {
-            return Ok(Value::Vector(x.iter().map(|v| v * k).collect(), dx.mul(*dk)));
+            return Ok(Value::Vector(
+                x.iter().map(|v| v * k).collect(),
+                dx.mul(*dk),
+            ));
         }
     }
-    let da = a.num_dim().ok_or_else(|| not_numeric(&a, sa, &format!("`{}`", op.symbol())))?;
-    let db = b.num_dim().ok_or_else(|| not_numeric(&b, sb, &format!("`{}`", op.symbol())))?;
+    let da = a
+        .num_dim()
+        .ok_or_else(|| not_numeric(&a, sa, &format!("`{}`", op.symbol())))?;
+    let db = b
+        .num_dim()
+        .ok_or_else(|| not_numeric(&b, sb, &format!("`{}`", op.symbol())))?;
     let r = match op {
         BinOp::Add | BinOp::Sub => {
             if da != db {
-                let verb = if op == BinOp::Add { "cannot add" } else { "cannot subtract" };
-                return Err(Diagnostic::error("shoal::unit::mismatch", format!("{verb} {db} and {da}"), sb, format!("this is {db}"))
-                    .with_label(sa, format!("this is {da}"))
-                    .with_help("both sides of + and − need the same unit")
-                    .into());
+                let verb = if op == BinOp::Add {
+                    "cannot add"
+                } else {
+                    "cannot subtract"
+                };
+                return Err(Diagnostic::error(
+                    "shoal::unit::mismatch",
+                    format!("{verb} {db} and {da}"),
+                    sb,
+                    format!("this is {db}"),
+                )
+                .with_label(sa, format!("this is {da}"))
+                .with_help("both sides of + and − need the same unit")
+                .into());
             }
-            if op == BinOp::Add { lift2(&a, &b, da, |x, y| x + y) } else { lift2(&a, &b, da, |x, y| x - y) }
+            if op == BinOp::Add {
+                lift2(&a, &b, da, |x, y| x + y)
+            } else {
+                lift2(&a, &b, da, |x, y| x - y)
+            }
         }
         BinOp::Mul => lift2(&a, &b, da.mul(db), |x, y| x * y),
         BinOp::Div => lift2(&a, &b, da.div(db), |x, y| x / y),
         BinOp::Pow => {
             if !db.is_none() {
-                return Err(Diagnostic::error("shoal::unit::exponent", format!("an exponent must be dimensionless, found {db}"), sb, format!("this is {db}"))
-                    .into());
+                return Err(Diagnostic::error(
+                    "shoal::unit::exponent",
+                    format!("an exponent must be dimensionless, found {db}"),
+                    sb,
+                    format!("this is {db}"),
+                )
+                .into());
             }
             if da.is_none() {
                 lift2(&a, &b, Dim::NONE, f64::powf)
@@ -265,7 +334,7 @@ pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
                         )
                         .with_label(sa, format!("this is {da}"))
                         .with_help("divide by a reference first, e.g. (chl / (1 mg/m^3))^0.62")
-                        .into())
+                        .into());
                     }
                 }
             }
@@ -298,7 +367,9 @@ pub fn interp(t: &Table, col: usize, x: f64, span: Span) -> Result<f64, Diagnost
             span,
             "evaluated outside the table here",
         )
-        .with_help("tables are not extrapolated: choose bands inside the table, or another model"));
+        .with_help(
+            "tables are not extrapolated: choose bands inside the table, or another model",
+        ));
     }
     let x = x.clamp(lo, hi);
     let i = xs.partition_point(|v| *v <= x).clamp(1, xs.len() - 1);
@@ -309,11 +380,18 @@ pub fn interp(t: &Table, col: usize, x: f64, span: Span) -> Result<f64, Diagnost
 /// `table(x)` or `table.col(x)`.
 pub fn table_call(t: Arc<Table>, col: usize, args: ArgList, callee: Span) -> R<Value> {
     if args.items.len() != 1 || args.items[0].0.is_some() {
-        return Err(Diagnostic::error("shoal::call::arity", "a table takes one positional argument", args.span, "one argument")
-            .into());
+        return Err(Diagnostic::error(
+            "shoal::call::arity",
+            "a table takes one positional argument",
+            args.span,
+            "one argument",
+        )
+        .into());
     }
     let (_, v, s) = args.items.into_iter().next().unwrap();
-    let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, "a table lookup"))?;
+    let d = v
+        .num_dim()
+        .ok_or_else(|| not_numeric(&v, s, "a table lookup"))?;
     if d != t.x_dim {
         return Err(Diagnostic::error(
             "shoal::unit::mismatch",
@@ -348,7 +426,11 @@ fn math1(ev: &mut Evaluator, b: Bound, op: fn(f64) -> f64, angle_ok: bool, out: 
     let v = column_field(v);
     let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, b.name))?;
     if !(d.is_none() || (angle_ok && d == Dim::ANGLE)) {
-        let want = if angle_ok { "an angle or a dimensionless number" } else { "a dimensionless number" };
+        let want = if angle_ok {
+            "an angle or a dimensionless number"
+        } else {
+            "a dimensionless number"
+        };
         return Err(Diagnostic::error(
             "shoal::unit::mismatch",
             format!("`{}` needs {want}, found {d}", b.name),
@@ -383,7 +465,13 @@ fn f_sqrt(_: &mut Evaluator, b: Bound) -> R<Value> {
     let v = column_field(v);
     let d = v.num_dim().ok_or_else(|| not_numeric(&v, s, "sqrt"))?;
     if d.0.iter().any(|e| e % 2 != 0) {
-        return Err(Diagnostic::error("shoal::unit::sqrt", format!("the square root of {d} has no unit"), s, format!("this is {d}")).into());
+        return Err(Diagnostic::error(
+            "shoal::unit::sqrt",
+            format!("the square root of {d} has no unit"),
+            s,
+            format!("this is {d}"),
+        )
+        .into());
     }
     lift1(&v, Dim(d.0.map(|e| e / 2)), f64::sqrt).ok_or_else(|| not_numeric(&v, s, "sqrt"))
 }
@@ -414,12 +502,22 @@ fn f_max(_: &mut Evaluator, b: Bound) -> R<Value> {
 }
 
 fn range_check(v: f64, lo: f64, hi: f64, incl: bool, what: &str, s: Span) -> R<()> {
-    let ok = if incl { v >= lo && v <= hi } else { v > lo && v < hi };
+    let ok = if incl {
+        v >= lo && v <= hi
+    } else {
+        v > lo && v < hi
+    };
     if ok && v.is_finite() {
         Ok(())
     } else {
         let (l, r) = if incl { ('[', ']') } else { ('(', ')') };
-        Err(Diagnostic::error("shoal::range::value", format!("{what} must be in {l}{lo}, {hi}{r}, found {v}"), s, "out of range").into())
+        Err(Diagnostic::error(
+            "shoal::range::value",
+            format!("{what} must be in {l}{lo}, {hi}{r}, found {v}"),
+            s,
+            "out of range",
+        )
+        .into())
     }
 }
 
@@ -442,7 +540,14 @@ fn f_two_term_hg(_: &mut Evaluator, b: Bound) -> R<Value> {
 fn f_ff(_: &mut Evaluator, b: Bound) -> R<Value> {
     let r = b.num("bb_ratio", Dim::NONE, None)?;
     // FF with a physical slope parameter covers bb/b up to 0.5 (isotropic).
-    range_check(r, 0.0, 0.5, false, "the backscatter ratio bb/b", b.req("bb_ratio").1)?;
+    range_check(
+        r,
+        0.0,
+        0.5,
+        false,
+        "the backscatter ratio bb/b",
+        b.req("bb_ratio").1,
+    )?;
     Ok(Value::Phase(ir::Phase::FournierForand { bb_ratio: r }))
 }
 
@@ -453,22 +558,40 @@ fn f_tabulated(_: &mut Evaluator, b: Bound) -> R<Value> {
         Value::Column(t, i) => (t.clone(), *i),
         Value::Table(t) if t.columns.len() == 1 => (t.clone(), 0),
         _ => {
-            return Err(Diagnostic::error("shoal::type::mismatch", format!("expected a table column, found {}", v.type_name()), s, "not a table")
-                .into())
+            return Err(Diagnostic::error(
+                "shoal::type::mismatch",
+                format!("expected a table column, found {}", v.type_name()),
+                s,
+                "not a table",
+            )
+            .into());
         }
     };
     if t.x_dim != Dim::ANGLE || t.columns[col].1 != Dim::PER_SR {
         return Err(Diagnostic::error(
             "shoal::unit::mismatch",
-            format!("a phase table maps an angle to 1/sr; `{}` maps {} to {}", t.qualified, t.x_dim, t.columns[col].1),
+            format!(
+                "a phase table maps an angle to 1/sr; `{}` maps {} to {}",
+                t.qualified, t.x_dim, t.columns[col].1
+            ),
             s,
             "wrong units",
         )
         .into());
     }
     let deg = 180.0 / std::f64::consts::PI;
-    if t.columns[col].2.iter().any(|v| !(*v >= 0.0) || !v.is_finite()) {
-        return Err(Diagnostic::error("shoal::range::value", "a phase function cannot be negative", s, "negative values").into());
+    if t.columns[col]
+        .2
+        .iter()
+        .any(|v| !(*v >= 0.0) || !v.is_finite())
+    {
+        return Err(Diagnostic::error(
+            "shoal::range::value",
+            "a phase function cannot be negative",
+            s,
+            "negative values",
+        )
+        .into());
     }
     Ok(Value::Phase(ir::Phase::Tabulated {
         name: t.qualified.clone(),
@@ -478,9 +601,24 @@ fn f_tabulated(_: &mut Evaluator, b: Bound) -> R<Value> {
 }
 
 fn record(kind: &str, span: Span, fields: Vec<(&str, Value, Span)>) -> Value {
-    let mut r = Record { kind: Some(Ident { name: kind.into(), span }), fields: BTreeMap::new(), origin: None, span };
+    let mut r = Record {
+        kind: Some(Ident {
+            name: kind.into(),
+            span,
+        }),
+        fields: BTreeMap::new(),
+        origin: None,
+        span,
+    };
     for (n, v, s) in fields {
-        r.fields.insert(n.to_string(), RecField { value: v, name_span: s, value_span: s });
+        r.fields.insert(
+            n.to_string(),
+            RecField {
+                value: v,
+                name_span: s,
+                value_span: s,
+            },
+        );
     }
     Value::Record(r)
 }
@@ -494,15 +632,34 @@ fn pass_through(kind: &'static str, b: Bound) -> Value {
 fn f_ephemeris(_: &mut Evaluator, b: Bound) -> R<Value> {
     if !matches!(b.req("time").0, Value::Date(_)) {
         let (v, s) = b.req("time");
-        return Err(Diagnostic::error("shoal::type::mismatch", format!("`ephemeris` needs a date-time, found {}", v.type_name()), *s, "not a date")
-            .with_help("write e.g. ephemeris(2006-07-15T14:30Z, lat = 43.27 deg, lon = -77.60 deg)")
-            .into());
+        return Err(Diagnostic::error(
+            "shoal::type::mismatch",
+            format!("`ephemeris` needs a date-time, found {}", v.type_name()),
+            *s,
+            "not a date",
+        )
+        .with_help("write e.g. ephemeris(2006-07-15T14:30Z, lat = 43.27 deg, lon = -77.60 deg)")
+        .into());
     }
     let lat = b.num("lat", Dim::ANGLE, None)?;
     let lon = b.num("lon", Dim::ANGLE, None)?;
     let deg = 180.0 / std::f64::consts::PI;
-    range_check(lat * deg, -90.0, 90.0, true, "latitude (deg)", b.req("lat").1)?;
-    range_check(lon * deg, -180.0, 180.0, true, "longitude (deg)", b.req("lon").1)?;
+    range_check(
+        lat * deg,
+        -90.0,
+        90.0,
+        true,
+        "latitude (deg)",
+        b.req("lat").1,
+    )?;
+    range_check(
+        lon * deg,
+        -180.0,
+        180.0,
+        true,
+        "longitude (deg)",
+        b.req("lon").1,
+    )?;
     Ok(pass_through("ephemeris", b))
 }
 
@@ -531,7 +688,13 @@ fn f_lambertian(_: &mut Evaluator, b: Bound) -> R<Value> {
 fn f_mesh(_: &mut Evaluator, b: Bound) -> R<Value> {
     if !matches!(b.req("path").0, Value::Text(_)) {
         let (v, s) = b.req("path");
-        return Err(Diagnostic::error("shoal::type::mismatch", format!("`mesh` needs a file path, found {}", v.type_name()), *s, "not text").into());
+        return Err(Diagnostic::error(
+            "shoal::type::mismatch",
+            format!("`mesh` needs a file path, found {}", v.type_name()),
+            *s,
+            "not text",
+        )
+        .into());
     }
     Ok(pass_through("mesh", b))
 }
@@ -539,7 +702,11 @@ fn f_mesh(_: &mut Evaluator, b: Bound) -> R<Value> {
 fn sky_model(kind: &'static str, b: Bound) -> Value {
     let span = b.span;
     let (v, s) = b.req("radiance").clone();
-    record("sky_model", span, vec![("model", Value::Keyword(kind), span), ("radiance", v, s)])
+    record(
+        "sky_model",
+        span,
+        vec![("model", Value::Keyword(kind), span), ("radiance", v, s)],
+    )
 }
 fn f_uniform_sky(_: &mut Evaluator, b: Bound) -> R<Value> {
     Ok(sky_model("uniform", b))
@@ -559,8 +726,13 @@ fn f_placeholder(ev: &mut Evaluator, b: Bound) -> R<Value> {
         _ => "no source".into(),
     };
     ev.diags.push(
-        Diagnostic::warning("shoal::data::placeholder", format!("placeholder value: {why}"), b.span, "placeholder used here")
-            .with_help("replace it with measured data before trusting the results"),
+        Diagnostic::warning(
+            "shoal::data::placeholder",
+            format!("placeholder value: {why}"),
+            b.span,
+            "placeholder used here",
+        )
+        .with_help("replace it with measured data before trusting the results"),
     );
     Ok(b.req("value").0.clone())
 }
@@ -571,8 +743,22 @@ fn f_quan_fry(_: &mut Evaluator, b: Bound) -> R<Value> {
     let s = b.num("salinity", Dim::NONE, None)?;
     let t_c = t_k - 273.15;
     let s_psu = s * 1e3;
-    range_check(t_c, -2.0, 40.0, true, "temperature (°C)", b.req("temperature").1)?;
-    range_check(s_psu, 0.0, 45.0, true, "salinity (psu)", b.req("salinity").1)?;
+    range_check(
+        t_c,
+        -2.0,
+        40.0,
+        true,
+        "temperature (°C)",
+        b.req("temperature").1,
+    )?;
+    range_check(
+        s_psu,
+        0.0,
+        45.0,
+        true,
+        "salinity (psu)",
+        b.req("salinity").1,
+    )?;
     Ok(Value::Field(Field {
         dim: Dim::NONE,
         uses_lambda: true,
@@ -589,33 +775,133 @@ macro_rules! builtin {
 
 /// Every builtin function.
 pub static BUILTINS: &[Builtin] = &[
-    builtin!("exp", [Param("x", true)], "e^x of a dimensionless number", f_exp),
+    builtin!(
+        "exp",
+        [Param("x", true)],
+        "e^x of a dimensionless number",
+        f_exp
+    ),
     builtin!("ln", [Param("x", true)], "natural logarithm", f_ln),
     builtin!("log10", [Param("x", true)], "decimal logarithm", f_log10),
-    builtin!("sqrt", [Param("x", true)], "square root (halves the unit's exponents)", f_sqrt),
+    builtin!(
+        "sqrt",
+        [Param("x", true)],
+        "square root (halves the unit's exponents)",
+        f_sqrt
+    ),
     builtin!("abs", [Param("x", true)], "absolute value", f_abs),
-    builtin!("min", [Param("a", true), Param("b", true)], "smaller of two quantities of one unit", f_min),
-    builtin!("max", [Param("a", true), Param("b", true)], "larger of two quantities of one unit", f_max),
+    builtin!(
+        "min",
+        [Param("a", true), Param("b", true)],
+        "smaller of two quantities of one unit",
+        f_min
+    ),
+    builtin!(
+        "max",
+        [Param("a", true), Param("b", true)],
+        "larger of two quantities of one unit",
+        f_max
+    ),
     builtin!("sin", [Param("x", true)], "sine of an angle", f_sin),
     builtin!("cos", [Param("x", true)], "cosine of an angle", f_cos),
     builtin!("tan", [Param("x", true)], "tangent of an angle", f_tan),
     builtin!("asin", [Param("x", true)], "arc sine, an angle", f_asin),
     builtin!("acos", [Param("x", true)], "arc cosine, an angle", f_acos),
     builtin!("atan", [Param("x", true)], "arc tangent, an angle", f_atan),
-    builtin!("hg", [Param("g", true)], "Henyey–Greenstein phase function, −1 < g < 1", f_hg),
-    builtin!("two_term_hg", [Param("alpha", true), Param("g1", true), Param("g2", true)], "alpha·HG(g1) + (1−alpha)·HG(g2)", f_two_term_hg),
-    builtin!("fournier_forand", [Param("bb_ratio", true)], "Fournier–Forand phase function with backscatter ratio bb/b", f_ff),
-    builtin!("tabulated_phase", [Param("table", true)], "phase function from a table of angle → 1/sr (renormalised)", f_tabulated),
-    builtin!("ephemeris", [Param("time", true), Param("lat", true), Param("lon", true), Param("elevation", false)], "sun position from date, time and place (NREL SPA)", f_ephemeris),
-    builtin!("jonswap", [Param("wind", true), Param("fetch", true), Param("gamma", false), Param("direction", false)], "fetch-limited JONSWAP wave spectrum", f_jonswap),
-    builtin!("pierson_moskowitz", [Param("wind", true), Param("direction", false)], "fully developed Pierson–Moskowitz wave spectrum", f_pm),
-    builtin!("lambertian", [Param("reflectance", true)], "Lambertian material", f_lambertian),
-    builtin!("mesh", [Param("path", true), Param("material", false)], "a glTF/GLB mesh object", f_mesh),
-    builtin!("uniform_sky", [Param("radiance", true)], "sky of uniform radiance", f_uniform_sky),
-    builtin!("cardioidal_sky", [Param("radiance", true)], "cardioidal sky L(θ) = L0(1 + 2 cos θ)/3", f_cardioidal_sky),
-    builtin!("cie_clear_sky", [Param("radiance", true)], "CIE standard clear sky scaled to zenith radiance", f_cie_clear_sky),
-    builtin!("placeholder", [Param("reason", true), Param("value", true)], "a value without shipped data; warns on use", f_placeholder),
-    builtin!("quan_fry_index", [Param("temperature", true), Param("salinity", true)], "Quan & Fry (1995) index of seawater, a formula of λ", f_quan_fry),
+    builtin!(
+        "hg",
+        [Param("g", true)],
+        "Henyey–Greenstein phase function, −1 < g < 1",
+        f_hg
+    ),
+    builtin!(
+        "two_term_hg",
+        [Param("alpha", true), Param("g1", true), Param("g2", true)],
+        "alpha·HG(g1) + (1−alpha)·HG(g2)",
+        f_two_term_hg
+    ),
+    builtin!(
+        "fournier_forand",
+        [Param("bb_ratio", true)],
+        "Fournier–Forand phase function with backscatter ratio bb/b",
+        f_ff
+    ),
+    builtin!(
+        "tabulated_phase",
+        [Param("table", true)],
+        "phase function from a table of angle → 1/sr (renormalised)",
+        f_tabulated
+    ),
+    builtin!(
+        "ephemeris",
+        [
+            Param("time", true),
+            Param("lat", true),
+            Param("lon", true),
+            Param("elevation", false)
+        ],
+        "sun position from date, time and place (NREL SPA)",
+        f_ephemeris
+    ),
+    builtin!(
+        "jonswap",
+        [
+            Param("wind", true),
+            Param("fetch", true),
+            Param("gamma", false),
+            Param("direction", false)
+        ],
+        "fetch-limited JONSWAP wave spectrum",
+        f_jonswap
+    ),
+    builtin!(
+        "pierson_moskowitz",
+        [Param("wind", true), Param("direction", false)],
+        "fully developed Pierson–Moskowitz wave spectrum",
+        f_pm
+    ),
+    builtin!(
+        "lambertian",
+        [Param("reflectance", true)],
+        "Lambertian material",
+        f_lambertian
+    ),
+    builtin!(
+        "mesh",
+        [Param("path", true), Param("material", false)],
+        "a glTF/GLB mesh object",
+        f_mesh
+    ),
+    builtin!(
+        "uniform_sky",
+        [Param("radiance", true)],
+        "sky of uniform radiance",
+        f_uniform_sky
+    ),
+    builtin!(
+        "cardioidal_sky",
+        [Param("radiance", true)],
+        "cardioidal sky L(θ) = L0(1 + 2 cos θ)/3",
+        f_cardioidal_sky
+    ),
+    builtin!(
+        "cie_clear_sky",
+        [Param("radiance", true)],
+        "CIE standard clear sky scaled to zenith radiance",
+        f_cie_clear_sky
+    ),
+    builtin!(
+        "placeholder",
+        [Param("reason", true), Param("value", true)],
+        "a value without shipped data; warns on use",
+        f_placeholder
+    ),
+    builtin!(
+        "quan_fry_index",
+        [Param("temperature", true), Param("salinity", true)],
+        "Quan & Fry (1995) index of seawater, a formula of λ",
+        f_quan_fry
+    ),
 ];
 
 /// Bare words and their groups (a `--set` must keep the group).
@@ -635,7 +921,10 @@ pub const KEYWORDS: &[(&str, &str)] = &[
 
 /// The group of a keyword.
 pub fn keyword_group(k: &str) -> &'static str {
-    KEYWORDS.iter().find(|(n, _)| *n == k).map_or("", |(_, g)| g)
+    KEYWORDS
+        .iter()
+        .find(|(n, _)| *n == k)
+        .map_or("", |(_, g)| g)
 }
 
 /// Built-in values that are not functions.

@@ -5,7 +5,7 @@
 
 use super::ast::*;
 use super::builtins::{self, ArgList};
-use super::diagnostics::{suggest, Diagnostic, Diagnostics};
+use super::diagnostics::{Diagnostic, Diagnostics, suggest};
 use super::span::{FileId, SourceMap, Span};
 use super::syntax;
 use super::units::{self, Dim};
@@ -172,7 +172,7 @@ impl<'r> Evaluator<'r> {
             let mut d = Diagnostic::error(
                 "shoal::override::unknown",
                 format!("`--set {name}`: the scene has no param `{name}`"),
-                Span::new(span.file, 0, 0),
+                span,
                 "this override",
             );
             d = match suggest(&name, params.iter().map(String::as_str)) {
@@ -189,21 +189,49 @@ impl<'r> Evaluator<'r> {
         let mut dups = Vec::new();
         for item in &ast.items {
             let entry = match item {
-                Item::Param { name, value, .. } => Some((name.clone(), Decl::Param { value: value.clone() })),
-                Item::Let { name, vars, value, .. } => {
-                    Some((name.clone(), Decl::Let { vars: vars.clone(), value: value.clone() }))
-                }
+                Item::Param { name, value, .. } => Some((
+                    name.clone(),
+                    Decl::Param {
+                        value: value.clone(),
+                    },
+                )),
+                Item::Let {
+                    name, vars, value, ..
+                } => Some((
+                    name.clone(),
+                    Decl::Let {
+                        vars: vars.clone(),
+                        value: value.clone(),
+                    },
+                )),
                 Item::Fn(f) => Some((f.name.clone(), Decl::Fn(f.clone()))),
                 Item::Table(t) => Some((t.name.clone(), Decl::Table(t.clone()))),
-                Item::Import { target, alias, span } => {
+                Item::Import {
+                    target,
+                    alias,
+                    span,
+                } => {
                     let name = match (alias, target) {
                         (Some(a), _) => Some(a.clone()),
                         (None, ImportTarget::Std(path)) => path.last().cloned(),
-                        (None, ImportTarget::File(p, s)) => Path::new(p)
-                            .file_stem()
-                            .map(|st| Ident { name: st.to_string_lossy().replace(['-', ' ', '.'], "_"), span: *s }),
+                        (None, ImportTarget::File(p, s)) => {
+                            Path::new(p).file_stem().map(|st| Ident {
+                                name: st.to_string_lossy().replace(['-', ' ', '.'], "_"),
+                                span: *s,
+                            })
+                        }
                     };
-                    name.map(|n| (Ident { name: n.name, span: n.span.to(*span) }, Decl::Import { target: target.clone() }))
+                    name.map(|n| {
+                        (
+                            Ident {
+                                name: n.name,
+                                span: n.span.to(*span),
+                            },
+                            Decl::Import {
+                                target: target.clone(),
+                            },
+                        )
+                    })
                 }
                 Item::Block(_) => None,
             };
@@ -221,19 +249,36 @@ impl<'r> Evaluator<'r> {
                     );
                     continue;
                 }
-                globals.insert(name.name.clone(), Global { decl, name_span: name.span, slot: Slot::Pending });
+                globals.insert(
+                    name.name.clone(),
+                    Global {
+                        decl,
+                        name_span: name.span,
+                        slot: Slot::Pending,
+                    },
+                );
             }
         }
         for d in dups {
             self.diags.push(d);
         }
-        self.modules.push(ModuleData { key, file, dir, ast, globals });
+        self.modules.push(ModuleData {
+            key,
+            file,
+            dir,
+            ast,
+            globals,
+        });
         self.modules.len() - 1
     }
 
     /// The top-level scope of a module.
     pub fn module_env(&self, module: usize) -> Env {
-        Rc::new(Scope { vars: BTreeMap::new(), parent: None, module })
+        Rc::new(Scope {
+            vars: BTreeMap::new(),
+            parent: None,
+            module,
+        })
     }
 
     /// Names of a module's params (in source order of the map).
@@ -252,19 +297,36 @@ impl<'r> Evaluator<'r> {
             return Ok(i);
         }
         let Some(text) = super::stdlib::source(key) else {
-            return Err(Diagnostic::error("shoal::import::unknown", format!("no stdlib module `{key}`"), span, "not found")
-                .with_help(match suggest(key, super::stdlib::MODULES.iter().map(|(k, _)| *k)) {
+            return Err(Diagnostic::error(
+                "shoal::import::unknown",
+                format!("no stdlib module `{key}`"),
+                span,
+                "not found",
+            )
+            .with_help(
+                match suggest(key, super::stdlib::MODULES.iter().map(|(k, _)| *k)) {
                     Some(s) => format!("did you mean `{s}`?"),
                     None => format!("stdlib modules: {}", super::stdlib::module_list()),
-                })
-                .into());
+                },
+            )
+            .into());
         };
         self.load_module(key.to_string(), text.to_string(), None, span)
     }
 
-    fn load_module(&mut self, key: String, text: String, dir: Option<PathBuf>, span: Span) -> R<usize> {
+    fn load_module(
+        &mut self,
+        key: String,
+        text: String,
+        dir: Option<PathBuf>,
+        span: Span,
+    ) -> R<usize> {
         if let Some(pos) = self.loading.iter().position(|(k, _)| *k == key) {
-            let chain: Vec<String> = self.loading[pos..].iter().map(|(k, _)| k.clone()).chain([key.clone()]).collect();
+            let chain: Vec<String> = self.loading[pos..]
+                .iter()
+                .map(|(k, _)| k.clone())
+                .chain([key.clone()])
+                .collect();
             let mut d = Diagnostic::error(
                 "shoal::import::cycle",
                 format!("import cycle: {}", chain.join(" → ")),
@@ -274,13 +336,21 @@ impl<'r> Evaluator<'r> {
             for (_, s) in &self.loading[pos + 1..] {
                 d = d.with_label(*s, "imported here");
             }
-            return Err(d.with_help("move the shared definitions into a third file both can import").into());
+            return Err(d
+                .with_help("move the shared definitions into a third file both can import")
+                .into());
         }
         let file = self.sources.add(key.clone(), text.as_str());
         let ast = syntax::parse_module(&text, file)?;
         let has_blocks = ast.items.iter().any(|i| matches!(i, Item::Block(_)));
         if has_blocks && dir.is_some() {
-            let b = ast.items.iter().find_map(|i| if let Item::Block(b) = i { Some(b.keyword_span) } else { None });
+            let b = ast.items.iter().find_map(|i| {
+                if let Item::Block(b) = i {
+                    Some(b.keyword_span)
+                } else {
+                    None
+                }
+            });
             self.diags.push(
                 Diagnostic::warning(
                     "shoal::import::blocks_ignored",
@@ -289,7 +359,9 @@ impl<'r> Evaluator<'r> {
                     "ignored",
                 )
                 .with_label(span, "imported here")
-                .with_help("an imported file contributes its definitions (let, fn, table, param) only"),
+                .with_help(
+                    "an imported file contributes its definitions (let, fn, table, param) only",
+                ),
             );
         }
         let id = self.register(key.clone(), file, dir, ast);
@@ -311,7 +383,9 @@ impl<'r> Evaluator<'r> {
                         span,
                         "module paths start with `std.`",
                     )
-                    .with_help(format!("to import a file, quote its path: import \"{key}.shoal\""))
+                    .with_help(format!(
+                        "to import a file, quote its path: import \"{key}.shoal\""
+                    ))
                     .into());
                 }
                 if super::stdlib::source(&key).is_none() && super::stdlib::is_namespace(&key) {
@@ -332,8 +406,15 @@ impl<'r> Evaluator<'r> {
                     }
                 }
                 let text = self.resolver.read(&full).map_err(|e| {
-                    Diagnostic::error("shoal::import::file", format!("cannot read `{p}`: {e}"), *pspan, "imported here")
-                        .with_help(format!("paths are relative to the importing file (looked for {key})"))
+                    Diagnostic::error(
+                        "shoal::import::file",
+                        format!("cannot read `{p}`: {e}"),
+                        *pspan,
+                        "imported here",
+                    )
+                    .with_help(format!(
+                        "paths are relative to the importing file (looked for {key})"
+                    ))
                 })?;
                 self.files_read.push((key.clone(), text.clone()));
                 self.loading.push((self.modules[module].key.clone(), span));
@@ -346,17 +427,29 @@ impl<'r> Evaluator<'r> {
 
     /// Evaluates a global of a module by name (memoised).
     pub fn global(&mut self, module: usize, name: &str, use_span: Span) -> R<Option<Value>> {
-        let Some(g) = self.modules[module].globals.get_mut(name) else { return Ok(None) };
+        let Some(g) = self.modules[module].globals.get_mut(name) else {
+            return Ok(None);
+        };
         match &g.slot {
             Slot::Done(v) => return Ok(Some(v.clone())),
             Slot::Failed => return Err(Fail::Reported),
             Slot::InProgress => {
-                let pos = self.stack.iter().position(|(m, n, _)| *m == module && n == name).unwrap_or(0);
-                let chain: Vec<String> =
-                    self.stack[pos..].iter().map(|(_, n, _)| n.clone()).chain([name.to_string()]).collect();
+                let pos = self
+                    .stack
+                    .iter()
+                    .position(|(m, n, _)| *m == module && n == name)
+                    .unwrap_or(0);
+                let chain: Vec<String> = self.stack[pos..]
+                    .iter()
+                    .map(|(_, n, _)| n.clone())
+                    .chain([name.to_string()])
+                    .collect();
                 let mut d = Diagnostic::error(
                     "shoal::name::cycle",
-                    format!("`{name}` is defined in terms of itself: {}", chain.join(" → ")),
+                    format!(
+                        "`{name}` is defined in terms of itself: {}",
+                        chain.join(" → ")
+                    ),
                     use_span,
                     "used here, while it is being defined",
                 );
@@ -375,7 +468,10 @@ impl<'r> Evaluator<'r> {
         let r = match &decl {
             Decl::Param { value } => self.eval_param(module, name, value, &env),
             Decl::Let { vars, value } => self.eval_formula(vars, value, &env),
-            Decl::Fn(def) => Ok(Value::Func(Func::User { def: def.clone(), module })),
+            Decl::Fn(def) => Ok(Value::Func(Func::User {
+                def: def.clone(),
+                module,
+            })),
             Decl::Table(def) => self.eval_table(module, def),
             Decl::Import { target } => self.import(module, target, name_span),
         };
@@ -399,16 +495,25 @@ impl<'r> Evaluator<'r> {
         if module != 0 {
             return Ok(dv);
         }
-        let Some(ov) = self.overrides.get(name).cloned() else { return Ok(dv) };
+        let Some(ov) = self.overrides.get(name).cloned() else {
+            return Ok(dv);
+        };
         let v = self.eval(&ov, env)?;
         if !v.same_type(&dv) {
             return Err(Diagnostic::error(
                 "shoal::override::type",
-                format!("`--set {name}` gives {}, but the param is {}", v.type_name(), dv.type_name()),
+                format!(
+                    "`--set {name}` gives {}, but the param is {}",
+                    v.type_name(),
+                    dv.type_name()
+                ),
                 ov.span,
                 format!("this is {}", v.type_name()),
             )
-            .with_label(default.span, format!("the param's default is {}", dv.type_name()))
+            .with_label(
+                default.span,
+                format!("the param's default is {}", dv.type_name()),
+            )
             .into());
         }
         Ok(v)
@@ -422,8 +527,18 @@ impl<'r> Evaluator<'r> {
         let mut scope = BTreeMap::new();
         for v in vars {
             let f = match v.name.as_str() {
-                "λ" | "lambda" => Field { dim: Dim::LENGTH, uses_lambda: true, uses_z: false, f: Arc::new(|l, _| Ok(l)) },
-                "z" => Field { dim: Dim::LENGTH, uses_lambda: false, uses_z: true, f: Arc::new(|_, z| Ok(z)) },
+                "λ" | "lambda" => Field {
+                    dim: Dim::LENGTH,
+                    uses_lambda: true,
+                    uses_z: false,
+                    f: Arc::new(|l, _| Ok(l)),
+                },
+                "z" => Field {
+                    dim: Dim::LENGTH,
+                    uses_lambda: false,
+                    uses_z: true,
+                    f: Arc::new(|_, z| Ok(z)),
+                },
                 other => {
                     return Err(Diagnostic::error(
                         "shoal::formula::variable",
@@ -431,13 +546,19 @@ impl<'r> Evaluator<'r> {
                         v.span,
                         "not λ or z",
                     )
-                    .with_help("formulas are functions of wavelength `λ` (or `lambda`) and depth `z`")
-                    .into())
+                    .with_help(
+                        "formulas are functions of wavelength `λ` (or `lambda`) and depth `z`",
+                    )
+                    .into());
                 }
             };
             scope.insert(v.name.clone(), Value::Field(f));
         }
-        let inner = Rc::new(Scope { vars: scope, parent: Some(env.clone()), module: env.module });
+        let inner = Rc::new(Scope {
+            vars: scope,
+            parent: Some(env.clone()),
+            module: env.module,
+        });
         let r = self.eval(value, &inner)?;
         // A formula that ignores its variables is still valid (a constant).
         Ok(r)
@@ -451,7 +572,11 @@ impl<'r> Evaluator<'r> {
             let last = def.cells.last().map_or(def.span, |c| c.1);
             return Err(Diagnostic::error(
                 "shoal::table::shape",
-                format!("table `{}` has {} numbers, not a multiple of its {ncol} columns", def.name.name, def.cells.len()),
+                format!(
+                    "table `{}` has {} numbers, not a multiple of its {ncol} columns",
+                    def.name.name,
+                    def.cells.len()
+                ),
                 last,
                 "the last row is incomplete",
             )
@@ -471,7 +596,12 @@ impl<'r> Evaluator<'r> {
                 if xv <= prev {
                     return Err(Diagnostic::error(
                         "shoal::table::order",
-                        format!("table `{}`: {} values must increase (row {})", def.name.name, def.x.name.name, r + 1),
+                        format!(
+                            "table `{}`: {} values must increase (row {})",
+                            def.name.name,
+                            def.x.name.name,
+                            r + 1
+                        ),
                         row[0].1,
                         "not greater than the previous row",
                     )
@@ -484,10 +614,23 @@ impl<'r> Evaluator<'r> {
             }
         }
         if x.len() < 2 {
-            return Err(Diagnostic::error("shoal::table::shape", "a table needs at least two rows", def.span, "too short").into());
+            return Err(Diagnostic::error(
+                "shoal::table::shape",
+                "a table needs at least two rows",
+                def.span,
+                "too short",
+            )
+            .into());
         }
         let qualified = format!("{}.{}", self.modules[module].key, def.name.name);
-        Ok(Value::Table(Arc::new(Table { def: def.clone(), qualified, x_dim: xu.dim, x_scale: xu.scale, x, columns: cols })))
+        Ok(Value::Table(Arc::new(Table {
+            def: def.clone(),
+            qualified,
+            x_dim: xu.dim,
+            x_scale: xu.scale,
+            x,
+            columns: cols,
+        })))
     }
 
     /// Looks a name up: local scopes, the module's globals, then the prelude.
@@ -520,13 +663,23 @@ impl<'r> Evaluator<'r> {
         }
         cands.extend(self.modules[env.module].globals.keys().cloned());
         cands.extend(builtins::prelude_names().map(String::from));
-        let mut d = Diagnostic::error("shoal::name::unknown", format!("unknown name `{}`", id.name), id.span, "not defined");
+        let mut d = Diagnostic::error(
+            "shoal::name::unknown",
+            format!("unknown name `{}`", id.name),
+            id.span,
+            "not defined",
+        );
         if let Some(s) = suggest(&id.name, cands.iter().map(String::as_str)) {
             d = d.with_help(format!("did you mean `{s}`?"));
         } else if let Some(u) = suggest(&id.name, units::names()) {
-            d = d.with_help(format!("if this is a unit, write it right after a number (did you mean `{u}`?)"));
+            d = d.with_help(format!(
+                "if this is a unit, write it right after a number (did you mean `{u}`?)"
+            ));
         } else if matches!(id.name.as_str(), "λ" | "lambda" | "z") {
-            d = d.with_help(format!("`{}` is only defined inside a formula such as `a(λ, z) = ...`", id.name));
+            d = d.with_help(format!(
+                "`{}` is only defined inside a formula such as `a(λ, z) = ...`",
+                id.name
+            ));
         }
         d
     }
@@ -553,7 +706,13 @@ impl<'r> Evaluator<'r> {
         match &e.kind {
             ExprKind::Number { value, unit } => {
                 if !value.is_finite() {
-                    return Err(Diagnostic::error("shoal::number::invalid", "this number is too large", e.span, "not finite").into());
+                    return Err(Diagnostic::error(
+                        "shoal::number::invalid",
+                        "this number is too large",
+                        e.span,
+                        "not finite",
+                    )
+                    .into());
                 }
                 match unit {
                     None => Ok(Value::Num(*value, Dim::NONE)),
@@ -565,9 +724,14 @@ impl<'r> Evaluator<'r> {
             }
             ExprKind::Str(s) => Ok(Value::Text(s.clone())),
             ExprKind::Date(s) => parse_date(s).map(Value::Date).ok_or_else(|| {
-                Diagnostic::error("shoal::date::invalid", format!("`{s}` is not a valid date"), e.span, "invalid date")
-                    .with_help("write ISO 8601, e.g. 2006-07-15T14:30Z")
-                    .into()
+                Diagnostic::error(
+                    "shoal::date::invalid",
+                    format!("`{s}` is not a valid date"),
+                    e.span,
+                    "invalid date",
+                )
+                .with_help("write ISO 8601, e.g. 2006-07-15T14:30Z")
+                .into()
             }),
             ExprKind::Name(id) => self.lookup(id, env),
             ExprKind::Member { base, field } => {
@@ -576,7 +740,10 @@ impl<'r> Evaluator<'r> {
             }
             ExprKind::Call { callee, args } => {
                 let f = self.eval(callee, env)?;
-                let mut list = ArgList { items: Vec::new(), span: e.span };
+                let mut list = ArgList {
+                    items: Vec::new(),
+                    span: e.span,
+                };
                 for a in args {
                     let v = self.eval(&a.value, env)?;
                     list.items.push((a.name.clone(), v, a.value.span));
@@ -602,7 +769,9 @@ impl<'r> Evaluator<'r> {
                                 if d0 != d {
                                     return Err(Diagnostic::error(
                                         "shoal::unit::mismatch",
-                                        format!("vector components must share a unit: {d0} and {d}"),
+                                        format!(
+                                            "vector components must share a unit: {d0} and {d}"
+                                        ),
                                         x.span,
                                         format!("this is {d}"),
                                     )
@@ -617,11 +786,14 @@ impl<'r> Evaluator<'r> {
                         other => {
                             return Err(Diagnostic::error(
                                 "shoal::type::mismatch",
-                                format!("a vector component must be a constant quantity, not {}", other.type_name()),
+                                format!(
+                                    "a vector component must be a constant quantity, not {}",
+                                    other.type_name()
+                                ),
                                 x.span,
                                 "not a quantity",
                             )
-                            .into())
+                            .into());
                         }
                     }
                 }
@@ -635,7 +807,12 @@ impl<'r> Evaluator<'r> {
                 Ok(Value::List(out))
             }
             ExprKind::Record(fields) => {
-                let mut rec = Record { kind: None, fields: BTreeMap::new(), origin: None, span: e.span };
+                let mut rec = Record {
+                    kind: None,
+                    fields: BTreeMap::new(),
+                    origin: None,
+                    span: e.span,
+                };
                 for (n, x) in fields {
                     let v = self.eval(x, env)?;
                     self.insert_field(&mut rec, n, v, x.span)?;
@@ -656,7 +833,13 @@ impl<'r> Evaluator<'r> {
                             return Err(mismatch("range step", da, start.span, ds, s.span).into());
                         }
                         if v <= 0.0 {
-                            return Err(Diagnostic::error("shoal::range::step", "a range step must be positive", s.span, "not positive").into());
+                            return Err(Diagnostic::error(
+                                "shoal::range::step",
+                                "a range step must be positive",
+                                s.span,
+                                "not positive",
+                            )
+                            .into());
                         }
                         Some(v)
                     }
@@ -672,7 +855,12 @@ impl<'r> Evaluator<'r> {
                     .with_help("swap the two ends")
                     .into());
                 }
-                Ok(Value::Range { start: a, end: b, step: st, dim: da })
+                Ok(Value::Range {
+                    start: a,
+                    end: b,
+                    step: st,
+                    dim: da,
+                })
             }
             ExprKind::Lambda { vars, body } => self.eval_formula(vars, body, env),
             ExprKind::Pair(a, b) => {
@@ -699,25 +887,52 @@ impl<'r> Evaluator<'r> {
 
     fn insert_field(&mut self, rec: &mut Record, n: &Ident, v: Value, vspan: Span) -> R<()> {
         if let Some(prev) = rec.fields.get(&n.name) {
-            return Err(Diagnostic::error("shoal::name::duplicate", format!("`{}` is set twice", n.name), n.span, "set again here")
-                .with_label(prev.name_span, "first set here")
-                .into());
+            return Err(Diagnostic::error(
+                "shoal::name::duplicate",
+                format!("`{}` is set twice", n.name),
+                n.span,
+                "set again here",
+            )
+            .with_label(prev.name_span, "first set here")
+            .into());
         }
-        rec.fields.insert(n.name.clone(), RecField { value: v, name_span: n.span, value_span: vspan });
+        rec.fields.insert(
+            n.name.clone(),
+            RecField {
+                value: v,
+                name_span: n.span,
+                value_span: vspan,
+            },
+        );
         Ok(())
     }
 
     /// `kind { stmts }`: fields evaluated now, in the enclosing scope.
     pub fn typed_record(&mut self, kind: &Ident, body: &Body, env: &Env, span: Span) -> R<Value> {
-        let mut rec = Record { kind: Some(kind.clone()), fields: BTreeMap::new(), origin: None, span };
+        let mut rec = Record {
+            kind: Some(kind.clone()),
+            fields: BTreeMap::new(),
+            origin: None,
+            span,
+        };
         let mut first_err = None;
         for st in &body.stmts {
             match st {
-                Stmt::Field { path, vars, value, span } => {
+                Stmt::Field {
+                    path,
+                    vars,
+                    value,
+                    span,
+                } => {
                     if path.len() != 1 {
                         self.report(
-                            Diagnostic::error("shoal::record::path", "a record field is a plain name", *span, "dotted name")
-                                .into(),
+                            Diagnostic::error(
+                                "shoal::record::path",
+                                "a record field is a plain name",
+                                *span,
+                                "dotted name",
+                            )
+                            .into(),
                         );
                         continue;
                     }
@@ -844,8 +1059,13 @@ impl<'r> Evaluator<'r> {
                     _ => usize::MAX,
                 };
                 v.get(i).map(|x| Value::Num(*x, *d)).ok_or_else(|| {
-                    Diagnostic::error("shoal::name::unknown_member", format!("a vector has no `{}`", field.name), field.span, "use x, y or z")
-                        .into()
+                    Diagnostic::error(
+                        "shoal::name::unknown_member",
+                        format!("a vector has no `{}`", field.name),
+                        field.span,
+                        "use x, y or z",
+                    )
+                    .into()
                 })
             }
             other => Err(Diagnostic::error(
@@ -866,8 +1086,12 @@ impl<'r> Evaluator<'r> {
                 let bound = builtins::bind(b.name, b.params, args, callee_span)?;
                 (b.f)(self, bound)
             }
-            Value::Func(Func::User { def, module }) => self.call_user(def, module, args, callee_span),
-            Value::Table(t) if t.columns.len() == 1 => builtins::table_call(t, 0, args, callee_span),
+            Value::Func(Func::User { def, module }) => {
+                self.call_user(def, module, args, callee_span)
+            }
+            Value::Table(t) if t.columns.len() == 1 => {
+                builtins::table_call(t, 0, args, callee_span)
+            }
             Value::Column(t, i) => builtins::table_call(t, i, args, callee_span),
             Value::Table(t) => Err(Diagnostic::error(
                 "shoal::call::table_column",
@@ -891,7 +1115,13 @@ impl<'r> Evaluator<'r> {
         }
     }
 
-    fn call_user(&mut self, def: Arc<FnDef>, module: usize, args: ArgList, callee_span: Span) -> R<Value> {
+    fn call_user(
+        &mut self,
+        def: Arc<FnDef>,
+        module: usize,
+        args: ArgList,
+        callee_span: Span,
+    ) -> R<Value> {
         let call_span = args.span;
         let mut bound: BTreeMap<String, (Value, Span)> = BTreeMap::new();
         let params: Vec<&str> = def.params.iter().map(|p| p.name.name.as_str()).collect();
@@ -929,7 +1159,13 @@ impl<'r> Evaluator<'r> {
                 }
             };
             if bound.contains_key(&pname) {
-                return Err(Diagnostic::error("shoal::call::duplicate_arg", format!("`{pname}` is given twice"), s, "again").into());
+                return Err(Diagnostic::error(
+                    "shoal::call::duplicate_arg",
+                    format!("`{pname}` is given twice"),
+                    s,
+                    "again",
+                )
+                .into());
             }
             bound.insert(pname, (v, s));
         }
@@ -949,7 +1185,7 @@ impl<'r> Evaluator<'r> {
                             format!("`{}` is missing", p.name.name),
                         )
                         .with_label(p.name.span, "parameter declared here")
-                        .into())
+                        .into());
                     }
                 }
             }
@@ -961,22 +1197,37 @@ impl<'r> Evaluator<'r> {
                     _ => {
                         return Err(Diagnostic::error(
                             "shoal::unit::mismatch",
-                            format!("`{}` expects {want} for `{}`, found {}", def.name.name, p.name.name, v.type_name()),
+                            format!(
+                                "`{}` expects {want} for `{}`, found {}",
+                                def.name.name,
+                                p.name.name,
+                                v.type_name()
+                            ),
                             *s,
                             format!("this is {}", v.type_name()),
                         )
                         .with_label(u.span, format!("{want} expected here"))
-                        .into())
+                        .into());
                     }
                 }
             }
         }
-        let vars = bound.iter().map(|(k, (v, _))| (k.clone(), v.clone())).collect();
-        let scope = Rc::new(Scope { vars, parent: None, module });
+        let vars = bound
+            .iter()
+            .map(|(k, (v, _))| (k.clone(), v.clone()))
+            .collect();
+        let scope = Rc::new(Scope {
+            vars,
+            parent: None,
+            module,
+        });
         let mut out = self.eval(&def.body, &scope)?;
         if let Value::Record(r) = &mut out {
             r.origin = Some(Box::new(Origin {
-                func: Func::User { def: def.clone(), module },
+                func: Func::User {
+                    def: def.clone(),
+                    module,
+                },
                 args: bound,
                 call_span: callee_span.to(call_span),
             }));
@@ -986,23 +1237,44 @@ impl<'r> Evaluator<'r> {
 
     /// Re-makes a record with one constructor argument changed (layers).
     pub fn remake(&mut self, rec: &Record, arg: &Ident, value: Value, vspan: Span) -> R<Value> {
-        let Some(o) = &rec.origin else { return Err(Fail::Reported) };
+        let Some(o) = &rec.origin else {
+            return Err(Fail::Reported);
+        };
         let mut items: Vec<(Option<Ident>, Value, Span)> = Vec::new();
         for (k, (v, s)) in &o.args {
             if *k == arg.name {
                 continue;
             }
-            items.push((Some(Ident { name: k.clone(), span: *s }), v.clone(), *s));
+            items.push((
+                Some(Ident {
+                    name: k.clone(),
+                    span: *s,
+                }),
+                v.clone(),
+                *s,
+            ));
         }
         items.push((Some(arg.clone()), value, vspan));
-        self.call(Value::Func(o.func.clone()), ArgList { items, span: o.call_span }, o.call_span)
+        self.call(
+            Value::Func(o.func.clone()),
+            ArgList {
+                items,
+                span: o.call_span,
+            },
+            o.call_span,
+        )
     }
 }
 
 /// A unit-mismatch diagnostic with both spans.
 pub fn mismatch(what: &str, a: Dim, sa: Span, b: Dim, sb: Span) -> Diagnostic {
-    Diagnostic::error("shoal::unit::mismatch", format!("{what} have different units: {a} and {b}"), sb, format!("this is {b}"))
-        .with_label(sa, format!("this is {a}"))
+    Diagnostic::error(
+        "shoal::unit::mismatch",
+        format!("{what} have different units: {a} and {b}"),
+        sb,
+        format!("this is {b}"),
+    )
+    .with_label(sa, format!("this is {a}"))
 }
 
 /// Converts a written unit to a [`units::Unit`], with a diagnostic naming the bad factor.
@@ -1011,11 +1283,18 @@ pub fn unit_from_expr(u: &UnitExpr) -> R<units::Unit> {
     units::combine(&plain).map_err(|e| match e {
         units::UnitError::Unknown(i) => {
             let (name, _, span) = &u.factors[i];
-            let mut d = Diagnostic::error("shoal::unit::unknown", format!("unknown unit `{name}`"), *span, "not a unit");
+            let mut d = Diagnostic::error(
+                "shoal::unit::unknown",
+                format!("unknown unit `{name}`"),
+                *span,
+                "not a unit",
+            );
             if let Some(s) = suggest(name, units::names()) {
                 d = d.with_help(format!("did you mean `{s}`?"));
             } else {
-                d = d.with_help("known units include nm, um, m, km, mg, kg, s, W, deg, rad, sr, K, degC, %");
+                d = d.with_help(
+                    "known units include nm, um, m, km, mg, kg, s, W, deg, rad, sr, K, degC, %",
+                );
             }
             Fail::from(d)
         }
@@ -1041,11 +1320,36 @@ pub fn parse_date(s: &str) -> Option<DateTime> {
     let year: i32 = dp.next()?.parse().ok()?;
     let month: u32 = dp.next()?.parse().ok()?;
     let day: u32 = dp.next()?.parse().ok()?;
-    let dim = [31, if year % 4 == 0 && (year % 100 != 0 || year % 400 == 0) { 29 } else { 28 }, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31];
+    let dim = [
+        31,
+        if year % 4 == 0 && (year % 100 != 0 || year % 400 == 0) {
+            29
+        } else {
+            28
+        },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
     if !(1..=12).contains(&month) || day == 0 || day > dim[month as usize - 1] {
         return None;
     }
-    let mut dt = DateTime { year, month, day, hour: 0, minute: 0, second: 0.0, offset_min: 0 };
+    let mut dt = DateTime {
+        year,
+        month,
+        day,
+        hour: 0,
+        minute: 0,
+        second: 0.0,
+        offset_min: 0,
+    };
     if let Some(t) = time {
         let (clock, zone) = if let Some(c) = t.strip_suffix('Z') {
             (c, None)

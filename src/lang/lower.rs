@@ -6,7 +6,7 @@
 //! canonical SI to the scene graph's display units.
 
 use super::ast::*;
-use super::diagnostics::{suggest, Diagnostic};
+use super::diagnostics::{Diagnostic, suggest};
 use super::eval::{Env, Evaluator};
 use super::span::Span;
 use super::units::Dim;
@@ -27,10 +27,20 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         .ast
         .items
         .iter()
-        .filter_map(|i| if let Item::Block(b) = i { Some(b.clone()) } else { None })
+        .filter_map(|i| {
+            if let Item::Block(b) = i {
+                Some(b.clone())
+            } else {
+                None
+            }
+        })
         .collect();
     let env = ev.module_env(main);
-    let mut cx = Lower { ev, env, src_name: String::new() };
+    let mut cx = Lower {
+        ev,
+        env,
+        src_name: String::new(),
+    };
     cx.src_name = cx.ev.sources.get(cx.ev.modules[main].file).name.clone();
     cx.check_singletons(&blocks);
     let first = |k: BlockKind| blocks.iter().find(|b| b.kind == k);
@@ -40,8 +50,13 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         None => {
             let span = Span::new(cx.ev.modules[main].file, 0, 0);
             cx.err(
-                Diagnostic::error("shoal::scene::missing_block", "the scene has no `bands`", span, "expected a `bands` line")
-                    .with_help("add e.g. `bands 400 nm .. 700 nm step 10 nm`"),
+                Diagnostic::error(
+                    "shoal::scene::missing_block",
+                    "the scene has no `bands`",
+                    span,
+                    "expected a `bands` line",
+                )
+                .with_help("add e.g. `bands 400 nm .. 700 nm step 10 nm`"),
             );
             None
         }
@@ -55,13 +70,22 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         None => {
             let span = Span::new(cx.ev.modules[main].file, 0, 0);
             cx.err(
-                Diagnostic::error("shoal::scene::missing_block", "the scene has no `medium`", span, "expected a water column")
-                    .with_help("add e.g. `medium sea { base = water.sea }` after `import std.water`"),
+                Diagnostic::error(
+                    "shoal::scene::missing_block",
+                    "the scene has no `medium`",
+                    span,
+                    "expected a water column",
+                )
+                .with_help("add e.g. `medium sea { base = water.sea }` after `import std.water`"),
             );
             None
         }
     };
-    let surface = cx.surface(first(BlockKind::Surface), &bands, medium.as_ref().map(|m| &m.1));
+    let surface = cx.surface(
+        first(BlockKind::Surface),
+        &bands,
+        medium.as_ref().map(|m| &m.1),
+    );
     let mut sensors = Vec::new();
     for b in blocks.iter().filter(|b| b.kind == BlockKind::Sensor) {
         if let Some(s) = cx.sensor(b) {
@@ -78,15 +102,27 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     if sun.is_none() && sky.is_none() && !cx.ev.diags.has_errors() {
         let span = blocks.first().map_or(Span::default(), |b| b.keyword_span);
         cx.ev.diags.push(
-            Diagnostic::warning("shoal::scene::no_light", "the scene has neither `sun` nor `sky`: everything will be dark", span, "no light source")
-                .with_help("add a `sun { .. }` or `sky { .. }` block"),
+            Diagnostic::warning(
+                "shoal::scene::no_light",
+                "the scene has neither `sun` nor `sky`: everything will be dark",
+                span,
+                "no light source",
+            )
+            .with_help("add a `sun { .. }` or `sky { .. }` block"),
         );
     }
     let params = cx.params(main);
     if cx.ev.diags.has_errors() {
         return None;
     }
-    let warnings = cx.ev.diags.items.iter().filter(|d| !d.is_error()).map(|d| d.message.clone()).collect();
+    let warnings = cx
+        .ev
+        .diags
+        .items
+        .iter()
+        .filter(|d| !d.is_error())
+        .map(|d| d.message.clone())
+        .collect();
     Some(ir::Scene {
         version: env!("CARGO_PKG_VERSION").to_string(),
         bands,
@@ -119,7 +155,11 @@ struct Fields {
 
 impl Fields {
     fn new(rec: Record, what: impl Into<String>) -> Fields {
-        Fields { rec, what: what.into(), used: BTreeSet::new() }
+        Fields {
+            rec,
+            what: what.into(),
+            used: BTreeSet::new(),
+        }
     }
     fn get(&mut self, name: &'static str) -> Option<RecField> {
         self.used.insert(name);
@@ -137,7 +177,11 @@ impl<'a, 'r> Lower<'a, 'r> {
     }
 
     fn src(&self, span: Span) -> ir::SrcRef {
-        ir::SrcRef { file: self.ev.sources.get(span.file).name.clone(), start: span.start, end: span.end }
+        ir::SrcRef {
+            file: self.ev.sources.get(span.file).name.clone(),
+            start: span.start,
+            end: span.end,
+        }
     }
 
     fn check_singletons(&mut self, blocks: &[Block]) {
@@ -148,16 +192,25 @@ impl<'a, 'r> Lower<'a, 'r> {
                 if let Some(n) = &b.name {
                     if let Some(prev) = names.insert(n.name.clone(), n.span) {
                         self.err(
-                            Diagnostic::error("shoal::name::duplicate", format!("two sensors or objects are named `{}`", n.name), n.span, "used again here")
-                                .with_label(prev, "first used here")
-                                .with_help("outputs are named after sensors, so names must be unique"),
+                            Diagnostic::error(
+                                "shoal::name::duplicate",
+                                format!("two sensors or objects are named `{}`", n.name),
+                                n.span,
+                                "used again here",
+                            )
+                            .with_label(prev, "first used here")
+                            .with_help("outputs are named after sensors, so names must be unique"),
                         );
                     }
                 }
                 continue;
             }
             if let Some(prev) = seen.insert(b.kind, b.keyword_span) {
-                let what = if b.kind == BlockKind::Medium { " (one water column per scene)" } else { "" };
+                let what = if b.kind == BlockKind::Medium {
+                    " (one water column per scene)"
+                } else {
+                    ""
+                };
                 self.err(
                     Diagnostic::error(
                         "shoal::scene::duplicate_block",
@@ -175,7 +228,10 @@ impl<'a, 'r> Lower<'a, 'r> {
     /// Evaluates a block body as a typed record named after the block.
     fn body_record(&mut self, b: &Block) -> Option<Record> {
         let body = b.body.as_ref()?;
-        let kind = Ident { name: b.kind.keyword().to_string(), span: b.keyword_span };
+        let kind = Ident {
+            name: b.kind.keyword().to_string(),
+            span: b.keyword_span,
+        };
         match self.ev.typed_record(&kind, body, &self.env.clone(), b.span) {
             Ok(Value::Record(r)) => Some(r),
             Ok(_) => None,
@@ -246,7 +302,13 @@ impl<'a, 'r> Lower<'a, 'r> {
     // ------------------------------------------------------------ typed getters
 
     /// A constant quantity in canonical units.
-    fn quantity(&mut self, f: &mut Fields, name: &'static str, dim: Dim, meaning: &str) -> Option<(f64, Span)> {
+    fn quantity(
+        &mut self,
+        f: &mut Fields,
+        name: &'static str,
+        dim: Dim,
+        meaning: &str,
+    ) -> Option<(f64, Span)> {
         let field = f.get(name)?;
         match &field.value {
             Value::Num(v, d) if *d == dim => Some((*v, field.value_span)),
@@ -262,7 +324,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
     }
 
-    fn required_quantity(&mut self, f: &mut Fields, name: &'static str, dim: Dim, meaning: &str, hint: &str) -> Option<(f64, Span)> {
+    fn required_quantity(
+        &mut self,
+        f: &mut Fields,
+        name: &'static str,
+        dim: Dim,
+        meaning: &str,
+        hint: &str,
+    ) -> Option<(f64, Span)> {
         if !f.rec.fields.contains_key(name) {
             f.used.insert(name);
             self.missing(f, name, hint);
@@ -274,7 +343,11 @@ impl<'a, 'r> Lower<'a, 'r> {
     /// A non-negative integer count.
     fn count(&mut self, v: &Value, span: Span, name: &str, min: u64) -> Option<u64> {
         match v {
-            Value::Num(x, d) if d.is_none() && x.fract() == 0.0 && *x >= min as f64 && *x <= 9.007e15 => Some(*x as u64),
+            Value::Num(x, d)
+                if d.is_none() && x.fract() == 0.0 && *x >= min as f64 && *x <= 9.007e15 =>
+            {
+                Some(*x as u64)
+            }
             Value::Num(x, d) if d.is_none() => {
                 self.err(Diagnostic::error(
                     "shoal::range::value",
@@ -287,7 +360,10 @@ impl<'a, 'r> Lower<'a, 'r> {
             other => {
                 self.err(Diagnostic::error(
                     "shoal::type::mismatch",
-                    format!("`{name}` must be a whole number, found {}", other.type_name()),
+                    format!(
+                        "`{name}` must be a whole number, found {}",
+                        other.type_name()
+                    ),
                     span,
                     "not a count",
                 ));
@@ -302,7 +378,12 @@ impl<'a, 'r> Lower<'a, 'r> {
                 let x = self.count(a, field.value_span, name, 1)?;
                 let y = self.count(b, field.value_span, name, 1)?;
                 if x > 65536 || y > 65536 {
-                    self.err(Diagnostic::error("shoal::range::value", format!("`{name}` is too large (at most 65536 each)"), field.value_span, "too large"));
+                    self.err(Diagnostic::error(
+                        "shoal::range::value",
+                        format!("`{name}` is too large (at most 65536 each)"),
+                        field.value_span,
+                        "too large",
+                    ));
                     return None;
                 }
                 Some([x as u32, y as u32])
@@ -317,7 +398,9 @@ impl<'a, 'r> Lower<'a, 'r> {
     fn pair_lengths(&mut self, field: &RecField, name: &str) -> Option<[f64; 2]> {
         match &field.value {
             Value::Pair(a, b) => match (&**a, &**b) {
-                (Value::Num(x, dx), Value::Num(y, dy)) if *dx == Dim::LENGTH && *dy == Dim::LENGTH && *x > 0.0 && *y > 0.0 => {
+                (Value::Num(x, dx), Value::Num(y, dy))
+                    if *dx == Dim::LENGTH && *dy == Dim::LENGTH && *x > 0.0 && *y > 0.0 =>
+                {
                     Some([*x, *y])
                 }
                 _ => {
@@ -333,14 +416,27 @@ impl<'a, 'r> Lower<'a, 'r> {
     }
 
     /// Samples a numeric value (constant, formula of λ, table column of λ) on the bands.
-    fn spectrum_of(&mut self, v: &Value, span: Span, name: &str, dim: Dim, scale: f64, bands: &ir::Bands) -> Option<Vec<f64>> {
+    fn spectrum_of(
+        &mut self,
+        v: &Value,
+        span: Span,
+        name: &str,
+        dim: Dim,
+        scale: f64,
+        bands: &ir::Bands,
+    ) -> Option<Vec<f64>> {
         let field = match v {
             Value::Num(x, d) if *d == dim => return Some(vec![x / scale; bands.len()]),
             Value::Field(f) if f.dim == dim => {
                 if f.uses_z {
                     self.err(
-                        Diagnostic::error("shoal::formula::depth", format!("`{name}` cannot vary with depth"), span, "this formula uses z")
-                            .with_help("only water-column properties may depend on z"),
+                        Diagnostic::error(
+                            "shoal::formula::depth",
+                            format!("`{name}` cannot vary with depth"),
+                            span,
+                            "this formula uses z",
+                        )
+                        .with_help("only water-column properties may depend on z"),
                     );
                     return None;
                 }
@@ -353,13 +449,20 @@ impl<'a, 'r> Lower<'a, 'r> {
                     dim,
                     uses_lambda: true,
                     uses_z: false,
-                    f: std::sync::Arc::new(move |l, _| super::builtins::interp(&t, i, l, span).map_err(Box::new)),
+                    f: std::sync::Arc::new(move |l, _| {
+                        super::builtins::interp(&t, i, l, span).map_err(Box::new)
+                    }),
                 }
             }
             other => {
                 let found = other.num_dim().map_or(other.type_name(), |d| d.to_string());
                 let d = if other.num_dim().is_some() {
-                    Diagnostic::error("shoal::unit::mismatch", format!("`{name}` expected {dim}, found {found}"), span, format!("this is {found}"))
+                    Diagnostic::error(
+                        "shoal::unit::mismatch",
+                        format!("`{name}` expected {dim}, found {found}"),
+                        span,
+                        format!("this is {found}"),
+                    )
                 } else {
                     Diagnostic::error(
                         "shoal::type::mismatch",
@@ -394,7 +497,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         Some(out)
     }
 
-    fn spectrum(&mut self, f: &mut Fields, name: &'static str, dim: Dim, scale: f64, bands: &ir::Bands) -> Option<Vec<f64>> {
+    fn spectrum(
+        &mut self,
+        f: &mut Fields,
+        name: &'static str,
+        dim: Dim,
+        scale: f64,
+        bands: &ir::Bands,
+    ) -> Option<Vec<f64>> {
         let field = f.get(name)?;
         self.spectrum_of(&field.value, field.value_span, name, dim, scale, bands)
     }
@@ -403,7 +513,10 @@ impl<'a, 'r> Lower<'a, 'r> {
         if let Some(i) = v.iter().position(|x| !(0.0..=1.0).contains(x)) {
             self.err(Diagnostic::error(
                 "shoal::range::value",
-                format!("`{name}` must be in [0, 1]; it is {} at {} nm", v[i], bands.center_nm[i]),
+                format!(
+                    "`{name}` must be in [0, 1]; it is {} at {} nm",
+                    v[i], bands.center_nm[i]
+                ),
                 span,
                 "out of range",
             ));
@@ -412,24 +525,45 @@ impl<'a, 'r> Lower<'a, 'r> {
         true
     }
 
-    fn vector(&mut self, f: &mut Fields, name: &'static str, len: usize, dim: Dim) -> Option<Vec<f64>> {
+    fn vector(
+        &mut self,
+        f: &mut Fields,
+        name: &'static str,
+        len: usize,
+        dim: Dim,
+    ) -> Option<Vec<f64>> {
         let field = f.get(name)?;
         match &field.value {
             Value::Vector(v, d) if v.len() == len && *d == dim => Some(v.clone()),
             _ => {
-                let want = if len == 3 { format!("a vector (x, y, z) in {dim}") } else { format!("a pair (x, y) in {dim}") };
+                let want = if len == 3 {
+                    format!("a vector (x, y, z) in {dim}")
+                } else {
+                    format!("a pair (x, y) in {dim}")
+                };
                 self.type_err(&field, name, &want);
                 None
             }
         }
     }
 
-    fn keyword(&mut self, f: &mut Fields, name: &'static str, group: &str) -> Option<(&'static str, Span)> {
+    fn keyword(
+        &mut self,
+        f: &mut Fields,
+        name: &'static str,
+        group: &str,
+    ) -> Option<(&'static str, Span)> {
         let field = f.get(name)?;
         match &field.value {
-            Value::Keyword(k) if super::builtins::keyword_group(k) == group => Some((k, field.value_span)),
+            Value::Keyword(k) if super::builtins::keyword_group(k) == group => {
+                Some((k, field.value_span))
+            }
             _ => {
-                let opts: Vec<&str> = super::builtins::KEYWORDS.iter().filter(|k| k.1 == group).map(|k| k.0).collect();
+                let opts: Vec<&str> = super::builtins::KEYWORDS
+                    .iter()
+                    .filter(|k| k.1 == group)
+                    .map(|k| k.0)
+                    .collect();
                 self.type_err(&field, name, &format!("one of {}", opts.join(", ")));
                 None
             }
@@ -456,7 +590,12 @@ impl<'a, 'r> Lower<'a, 'r> {
         };
         let (centers, width): (Vec<f64>, Option<f64>) = match &v {
             Value::Num(x, d) if *d == Dim::LENGTH => (vec![*x], None),
-            Value::Range { start, end, step: Some(st), dim } if *dim == Dim::LENGTH => {
+            Value::Range {
+                start,
+                end,
+                step: Some(st),
+                dim,
+            } if *dim == Dim::LENGTH => {
                 let n = ((end - start) / st + 1e-9).floor() as usize + 1;
                 if n > 10_000 {
                     return bad(self, "more than 10 000 bands");
@@ -470,7 +609,12 @@ impl<'a, 'r> Lower<'a, 'r> {
                     match x {
                         Value::Num(v, d) if *d == Dim::LENGTH => c.push(*v),
                         _ => {
-                            self.err(Diagnostic::error("shoal::unit::mismatch", "each band must be a wavelength", *s, "not a length"));
+                            self.err(Diagnostic::error(
+                                "shoal::unit::mismatch",
+                                "each band must be a wavelength",
+                                *s,
+                                "not a length",
+                            ));
                             return None;
                         }
                     }
@@ -479,15 +623,28 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
             other if other.num_dim().is_some() => {
                 let d = other.num_dim().unwrap_or_default();
-                self.err(Diagnostic::error("shoal::unit::mismatch", format!("bands are wavelengths (a length), found {d}"), e.span, format!("this is {d}")));
+                self.err(Diagnostic::error(
+                    "shoal::unit::mismatch",
+                    format!("bands are wavelengths (a length), found {d}"),
+                    e.span,
+                    format!("this is {d}"),
+                ));
                 return None;
             }
-            _ => return bad(self, &format!("bands must be wavelengths, found {}", v.type_name())),
+            _ => {
+                return bad(
+                    self,
+                    &format!("bands must be wavelengths, found {}", v.type_name()),
+                );
+            }
         };
         if centers.is_empty() {
             return bad(self, "no bands");
         }
-        let nm: Vec<f64> = centers.iter().map(|c| (c / NM * 1e6).round() / 1e6).collect();
+        let nm: Vec<f64> = centers
+            .iter()
+            .map(|c| (c / NM * 1e6).round() / 1e6)
+            .collect();
         if nm.windows(2).any(|w| w[1] <= w[0]) {
             return bad(self, "band wavelengths must increase");
         }
@@ -499,13 +656,24 @@ impl<'a, 'r> Lower<'a, 'r> {
             None if nm.len() == 1 => vec![1.0],
             None => (0..nm.len())
                 .map(|i| {
-                    let lo = if i > 0 { (nm[i] - nm[i - 1]) / 2.0 } else { (nm[1] - nm[0]) / 2.0 };
-                    let hi = if i + 1 < nm.len() { (nm[i + 1] - nm[i]) / 2.0 } else { lo };
+                    let lo = if i > 0 {
+                        (nm[i] - nm[i - 1]) / 2.0
+                    } else {
+                        (nm[1] - nm[0]) / 2.0
+                    };
+                    let hi = if i + 1 < nm.len() {
+                        (nm[i + 1] - nm[i]) / 2.0
+                    } else {
+                        lo
+                    };
                     lo + hi
                 })
                 .collect(),
         };
-        Some(ir::Bands { center_nm: nm, width_nm: widths })
+        Some(ir::Bands {
+            center_nm: nm,
+            width_nm: widths,
+        })
     }
 
     fn sun(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sun> {
@@ -516,26 +684,46 @@ impl<'a, 'r> Lower<'a, 'r> {
             for clash in ["zenith", "azimuth"] {
                 if let Some(c) = f.rec.fields.get(clash) {
                     self.err(
-                        Diagnostic::error("shoal::field::conflict", format!("`sun` has both `position` and `{clash}`"), c.name_span, "conflicts")
-                            .with_label(pos.name_span, "position given here"),
+                        Diagnostic::error(
+                            "shoal::field::conflict",
+                            format!("`sun` has both `position` and `{clash}`"),
+                            c.name_span,
+                            "conflicts",
+                        )
+                        .with_label(pos.name_span, "position given here"),
                     );
                 }
             }
             f.used.insert("zenith");
             f.used.insert("azimuth");
             match &pos.value {
-                Value::Record(r) if r.kind_name() == "ephemeris" => self.ephemeris(r, pos.value_span)?,
+                Value::Record(r) if r.kind_name() == "ephemeris" => {
+                    self.ephemeris(r, pos.value_span)?
+                }
                 _ => {
                     self.type_err(&pos, "position", "an `ephemeris(..)`");
                     return None;
                 }
             }
         } else {
-            let z = self.required_quantity(&mut f, "zenith", Dim::ANGLE, "(the sun's zenith angle)", "give `zenith = 30 deg` or `position = ephemeris(..)`");
-            let a = self.quantity(&mut f, "azimuth", Dim::ANGLE, "(the sun's azimuth)").map_or(0.0, |x| x.0);
+            let z = self.required_quantity(
+                &mut f,
+                "zenith",
+                Dim::ANGLE,
+                "(the sun's zenith angle)",
+                "give `zenith = 30 deg` or `position = ephemeris(..)`",
+            );
+            let a = self
+                .quantity(&mut f, "azimuth", Dim::ANGLE, "(the sun's azimuth)")
+                .map_or(0.0, |x| x.0);
             let (z, zs) = z?;
             if !(0.0..=180.0).contains(&(z * DEG)) {
-                self.err(Diagnostic::error("shoal::range::value", "the zenith angle must be in [0°, 180°]", zs, "out of range"));
+                self.err(Diagnostic::error(
+                    "shoal::range::value",
+                    "the zenith angle must be in [0°, 180°]",
+                    zs,
+                    "out of range",
+                ));
                 return None;
             }
             (z * DEG, a * DEG, "zenith angle".to_string())
@@ -545,21 +733,45 @@ impl<'a, 'r> Lower<'a, 'r> {
             Some(_) => self.spectrum(&mut f, "irradiance", Dim::spectral_irradiance(), 1e9, bands),
             None => {
                 f.used.insert("irradiance");
-                self.missing(&f, "irradiance", "e.g. `irradiance = std.solar.extraterrestrial`");
+                self.missing(
+                    &f,
+                    "irradiance",
+                    "e.g. `irradiance = std.solar.extraterrestrial`",
+                );
                 None
             }
         };
-        let half = self.quantity(&mut f, "half_angle", Dim::ANGLE, "(the disk's angular radius)").map(|x| x.0 * DEG);
+        let half = self
+            .quantity(
+                &mut f,
+                "half_angle",
+                Dim::ANGLE,
+                "(the disk's angular radius)",
+            )
+            .map(|x| x.0 * DEG);
         let span = b.keyword_span;
         self.finish(f, &schema);
         let irradiance = irradiance?;
         if let Some(i) = irradiance.iter().position(|x| *x < 0.0) {
-            self.err(Diagnostic::error("shoal::range::value", format!("the sun's irradiance is negative at {} nm", bands.center_nm[i]), span, "negative"));
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!(
+                    "the sun's irradiance is negative at {} nm",
+                    bands.center_nm[i]
+                ),
+                span,
+                "negative",
+            ));
         }
         if zenith >= 90.0 {
             self.ev.diags.push(
-                Diagnostic::warning("shoal::sun::below_horizon", format!("the sun is below the horizon (zenith {zenith:.2}°): no sun photons"), span, "this sun")
-                    .with_help("the sky (if any) still lights the scene"),
+                Diagnostic::warning(
+                    "shoal::sun::below_horizon",
+                    format!("the sun is below the horizon (zenith {zenith:.2}°): no sun photons"),
+                    span,
+                    "this sun",
+                )
+                .with_help("the sky (if any) still lights the scene"),
             );
         }
         Some(ir::Sun {
@@ -574,21 +786,41 @@ impl<'a, 'r> Lower<'a, 'r> {
 
     fn ephemeris(&mut self, r: &Record, span: Span) -> Option<(f64, f64, String)> {
         let get = |n: &str| r.fields.get(n).map(|f| f.value.clone());
-        let Some(Value::Date(t)) = get("time") else { return None };
-        let Some(Value::Num(lat, _)) = get("lat") else { return None };
-        let Some(Value::Num(lon, _)) = get("lon") else { return None };
+        let Some(Value::Date(t)) = get("time") else {
+            return None;
+        };
+        let Some(Value::Num(lat, _)) = get("lat") else {
+            return None;
+        };
+        let Some(Value::Num(lon, _)) = get("lon") else {
+            return None;
+        };
         let elev = match get("elevation") {
             Some(Value::Num(e, d)) if d == Dim::LENGTH => e,
             Some(_) => {
-                self.err(Diagnostic::error("shoal::unit::mismatch", "`elevation` must be a length", span, "not a length"));
+                self.err(Diagnostic::error(
+                    "shoal::unit::mismatch",
+                    "`elevation` must be a length",
+                    span,
+                    "not a length",
+                ));
                 return None;
             }
             None => 0.0,
         };
         match crate::optics::sun::sun_position(&t, lat * DEG, lon * DEG, elev) {
-            Ok((z, a)) => Some((z, a, format!("ephemeris {t} lat {:.4}° lon {:.4}°", lat * DEG, lon * DEG))),
+            Ok((z, a)) => Some((
+                z,
+                a,
+                format!("ephemeris {t} lat {:.4}° lon {:.4}°", lat * DEG, lon * DEG),
+            )),
             Err(e) => {
-                self.err(Diagnostic::error("shoal::sun::ephemeris", format!("cannot compute the sun position: {e}"), span, "here"));
+                self.err(Diagnostic::error(
+                    "shoal::sun::ephemeris",
+                    format!("cannot compute the sun position: {e}"),
+                    span,
+                    "here",
+                ));
                 None
             }
         }
@@ -605,7 +837,11 @@ impl<'a, 'r> Lower<'a, 'r> {
         };
         let span = b.keyword_span;
         let Some(rad) = rad else {
-            self.missing(&f, "radiance", "e.g. `radiance = std.sky.cardioidal(0.05 W/m^2/sr/nm)`");
+            self.missing(
+                &f,
+                "radiance",
+                "e.g. `radiance = std.sky.cardioidal(0.05 W/m^2/sr/nm)`",
+            );
             self.finish(f, &schema);
             return None;
         };
@@ -622,23 +858,55 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
             other => (ir::SkyModel::Uniform, other.clone(), rad.value_span),
         };
-        let radiance = self.spectrum_of(&value, vspan, "radiance", Dim::spectral_radiance(), 1e9, bands)?;
+        let radiance = self.spectrum_of(
+            &value,
+            vspan,
+            "radiance",
+            Dim::spectral_radiance(),
+            1e9,
+            bands,
+        )?;
         if radiance.iter().any(|x| *x < 0.0) {
-            self.err(Diagnostic::error("shoal::range::value", "sky radiance cannot be negative", vspan, "negative"));
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                "sky radiance cannot be negative",
+                vspan,
+                "negative",
+            ));
             return None;
         }
-        Some(ir::Sky { model, radiance, quads: quads?, src: self.src(span) })
+        Some(ir::Sky {
+            model,
+            radiance,
+            quads: quads?,
+            src: self.src(span),
+        })
     }
 
-    fn surface(&mut self, b: Option<&Block>, bands: &ir::Bands, n_water: Option<&Vec<f64>>) -> Option<ir::Surface> {
+    fn surface(
+        &mut self,
+        b: Option<&Block>,
+        bands: &ir::Bands,
+        n_water: Option<&Vec<f64>>,
+    ) -> Option<ir::Surface> {
         let n = n_water.cloned().unwrap_or_else(|| vec![1.34; bands.len()]);
         let Some(b) = b else {
-            return Some(ir::Surface { n_water: n, heightfield: None, subgrid_wind_mps: 0.0, src: ir::SrcRef::default() });
+            return Some(ir::Surface {
+                n_water: n,
+                heightfield: None,
+                subgrid_wind_mps: 0.0,
+                src: ir::SrcRef::default(),
+            });
         };
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`surface`");
         let schema = ["waves", "extent", "grid", "seed", "wind"];
-        let wind = self.quantity(&mut f, "wind", Dim::SPEED, "(wind speed for the Cox–Munk sub-grid slopes)");
+        let wind = self.quantity(
+            &mut f,
+            "wind",
+            Dim::SPEED,
+            "(wind speed for the Cox–Munk sub-grid slopes)",
+        );
         let mut heightfield = None;
         let mut spec_wind = 0.0;
         if let Some(w) = f.get("waves") {
@@ -652,7 +920,11 @@ impl<'a, 'r> Lower<'a, 'r> {
                     let wind_mps = num("wind").unwrap_or(0.0);
                     spec_wind = wind_mps;
                     let spectrum = if r.kind_name() == "jonswap" {
-                        ir::WaveSpectrum::Jonswap { wind_mps, fetch_m: num("fetch").unwrap_or(1e4), gamma: num("gamma").unwrap_or(3.3) }
+                        ir::WaveSpectrum::Jonswap {
+                            wind_mps,
+                            fetch_m: num("fetch").unwrap_or(1e4),
+                            gamma: num("gamma").unwrap_or(3.3),
+                        }
                     } else {
                         ir::WaveSpectrum::PiersonMoskowitz { wind_mps }
                     };
@@ -670,18 +942,40 @@ impl<'a, 'r> Lower<'a, 'r> {
                         None => Some(1),
                     };
                     if let (Some(extent), Some(grid), Some(seed)) = (extent, grid, seed) {
-                        heightfield = Some(ir::HeightField { spectrum, wind_dir_deg: dir, extent_m: extent, grid, seed, depth_m: None });
+                        heightfield = Some(ir::HeightField {
+                            spectrum,
+                            wind_dir_deg: dir,
+                            extent_m: extent,
+                            grid,
+                            seed,
+                            depth_m: None,
+                        });
                     }
                 }
-                _ => self.type_err(&w, "waves", "a wave spectrum such as `jonswap(wind = 5 m/s, fetch = 15 km)` or `flat`"),
+                _ => self.type_err(
+                    &w,
+                    "waves",
+                    "a wave spectrum such as `jonswap(wind = 5 m/s, fetch = 15 km)` or `flat`",
+                ),
             }
         }
         for k in ["extent", "grid", "seed"] {
             if heightfield.is_none() {
                 if let Some(x) = f.rec.fields.get(k) {
                     let s = x.name_span;
-                    f.used.insert(if k == "extent" { "extent" } else if k == "grid" { "grid" } else { "seed" });
-                    self.ev.diags.push(Diagnostic::warning("shoal::field::unused", format!("`{k}` has no effect without `waves`"), s, "ignored"));
+                    f.used.insert(if k == "extent" {
+                        "extent"
+                    } else if k == "grid" {
+                        "grid"
+                    } else {
+                        "seed"
+                    });
+                    self.ev.diags.push(Diagnostic::warning(
+                        "shoal::field::unused",
+                        format!("`{k}` has no effect without `waves`"),
+                        s,
+                        "ignored",
+                    ));
                 }
             }
         }
@@ -690,41 +984,75 @@ impl<'a, 'r> Lower<'a, 'r> {
         let subgrid = match wind {
             Some((w, s)) => {
                 if !(0.0..=60.0).contains(&w) {
-                    self.err(Diagnostic::error("shoal::range::value", "wind speed must be in [0, 60] m/s", s, "out of range"));
+                    self.err(Diagnostic::error(
+                        "shoal::range::value",
+                        "wind speed must be in [0, 60] m/s",
+                        s,
+                        "out of range",
+                    ));
                     return None;
                 }
                 w
             }
             None => spec_wind,
         };
-        Some(ir::Surface { n_water: n, heightfield, subgrid_wind_mps: subgrid, src: self.src(span) })
+        Some(ir::Surface {
+            n_water: n,
+            heightfield,
+            subgrid_wind_mps: subgrid,
+            src: self.src(span),
+        })
     }
 
     fn bottom(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Bottom> {
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`bottom`");
         let schema = ["depth", "reflectance"];
-        let depth = self.required_quantity(&mut f, "depth", Dim::LENGTH, "(depth of the sea floor)", "e.g. `depth = 10 m`");
+        let depth = self.required_quantity(
+            &mut f,
+            "depth",
+            Dim::LENGTH,
+            "(depth of the sea floor)",
+            "e.g. `depth = 10 m`",
+        );
         let rfield = f.rec.fields.get("reflectance").cloned();
         let refl = match &rfield {
             Some(_) => self.spectrum(&mut f, "reflectance", Dim::NONE, 1.0, bands),
             None => {
                 f.used.insert("reflectance");
-                self.missing(&f, "reflectance", "e.g. `reflectance = 0.2` or `std.bottoms.sand`");
+                self.missing(
+                    &f,
+                    "reflectance",
+                    "e.g. `reflectance = 0.2` or `std.bottoms.sand`",
+                );
                 None
             }
         };
         self.finish(f, &schema);
         let (depth, ds) = depth?;
         if !(depth > 0.0 && depth <= 1.2e4) {
-            self.err(Diagnostic::error("shoal::range::value", format!("bottom depth must be in (0, 12000] m, found {depth} m"), ds, "out of range"));
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!("bottom depth must be in (0, 12000] m, found {depth} m"),
+                ds,
+                "out of range",
+            ));
             return None;
         }
         let refl = refl?;
-        if !self.in_unit_interval(&refl, bands, "reflectance", rfield.map_or(b.span, |r| r.value_span)) {
+        if !self.in_unit_interval(
+            &refl,
+            bands,
+            "reflectance",
+            rfield.map_or(b.span, |r| r.value_span),
+        ) {
             return None;
         }
-        Some(ir::Bottom { depth_m: depth, reflectance: refl, src: self.src(b.keyword_span) })
+        Some(ir::Bottom {
+            depth_m: depth,
+            reflectance: refl,
+            src: self.src(b.keyword_span),
+        })
     }
 
     fn object(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Object> {
@@ -738,19 +1066,38 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
         };
         let Value::Record(r) = &v else {
-            self.err(Diagnostic::error("shoal::type::mismatch", format!("an object is a `mesh(..)`, found {}", v.type_name()), e.span, "not a mesh"));
+            self.err(Diagnostic::error(
+                "shoal::type::mismatch",
+                format!("an object is a `mesh(..)`, found {}", v.type_name()),
+                e.span,
+                "not a mesh",
+            ));
             return None;
         };
         if r.kind_name() != "mesh" {
-            self.err(Diagnostic::error("shoal::type::mismatch", format!("an object is a `mesh(..)`, found {}", v.type_name()), e.span, "not a mesh"));
+            self.err(Diagnostic::error(
+                "shoal::type::mismatch",
+                format!("an object is a `mesh(..)`, found {}", v.type_name()),
+                e.span,
+                "not a mesh",
+            ));
             return None;
         }
-        let Some(Value::Text(path)) = r.fields.get("path").map(|f| f.value.clone()) else { return None };
+        let Some(Value::Text(path)) = r.fields.get("path").map(|f| f.value.clone()) else {
+            return None;
+        };
         let material = match r.fields.get("material") {
             Some(m) => match &m.value {
                 Value::Record(mr) if mr.kind_name() == "lambertian" => {
                     let rf = mr.fields.get("reflectance")?;
-                    let refl = self.spectrum_of(&rf.value, rf.value_span, "reflectance", Dim::NONE, 1.0, bands)?;
+                    let refl = self.spectrum_of(
+                        &rf.value,
+                        rf.value_span,
+                        "reflectance",
+                        Dim::NONE,
+                        1.0,
+                        bands,
+                    )?;
                     if !self.in_unit_interval(&refl, bands, "reflectance", rf.value_span) {
                         return None;
                     }
@@ -761,11 +1108,18 @@ impl<'a, 'r> Lower<'a, 'r> {
                     return None;
                 }
             },
-            None => ir::Material::Lambertian { reflectance: vec![0.2; bands.len()] },
+            None => ir::Material::Lambertian {
+                reflectance: vec![0.2; bands.len()],
+            },
         };
         let dir = self.ev.modules[0].dir.clone().unwrap_or_default();
         let full = dir.join(&path);
-        Some(ir::Object { name, mesh: full.to_string_lossy().into_owned(), material, src: self.src(b.span) })
+        Some(ir::Object {
+            name,
+            mesh: full.to_string_lossy().into_owned(),
+            material,
+            src: self.src(b.span),
+        })
     }
 
     fn sensor(&mut self, b: &Block) -> Option<ir::Sensor> {
@@ -782,7 +1136,12 @@ impl<'a, 'r> Lower<'a, 'r> {
             Value::Record(r) if matches!(r.kind_name(), "camera" | "radiometer") => r,
             Value::Record(r) if r.kind.is_some() => {
                 let k = r.kind.clone().unwrap();
-                let mut d = Diagnostic::error("shoal::sensor::kind", format!("unknown sensor kind `{}`", k.name), k.span, "not a sensor kind");
+                let mut d = Diagnostic::error(
+                    "shoal::sensor::kind",
+                    format!("unknown sensor kind `{}`", k.name),
+                    k.span,
+                    "not a sensor kind",
+                );
                 d = match suggest(&k.name, ["camera", "radiometer"]) {
                     Some(s) => d.with_help(format!("did you mean `{s}`?")),
                     None => d.with_help("sensors are `camera { .. }` or `radiometer { .. }` (a pushbroom scanner is planned)"),
@@ -791,7 +1150,15 @@ impl<'a, 'r> Lower<'a, 'r> {
                 return None;
             }
             other => {
-                self.err(Diagnostic::error("shoal::type::mismatch", format!("a sensor is `camera {{ .. }}` or `radiometer {{ .. }}`, found {}", other.type_name()), e.span, "not a sensor"));
+                self.err(Diagnostic::error(
+                    "shoal::type::mismatch",
+                    format!(
+                        "a sensor is `camera {{ .. }}` or `radiometer {{ .. }}`, found {}",
+                        other.type_name()
+                    ),
+                    e.span,
+                    "not a sensor",
+                ));
                 return None;
             }
         };
@@ -801,31 +1168,63 @@ impl<'a, 'r> Lower<'a, 'r> {
             let schema = ["position", "look_at", "up", "fov", "resolution"];
             let pos = self.vector(&mut f, "position", 3, Dim::LENGTH);
             let look = self.vector(&mut f, "look_at", 3, Dim::LENGTH);
-            let up = if f.rec.fields.contains_key("up") { self.vector(&mut f, "up", 3, Dim::NONE) } else { Some(vec![0.0, 0.0, 1.0]) };
-            for (n, hint) in [("position", "e.g. `position = (0 m, 0 m, 1500 m)`"), ("look_at", "e.g. `look_at = (0 m, 0 m, 0 m)`"), ("fov", "e.g. `fov = 30 deg`"), ("resolution", "e.g. `resolution = 256 x 256`")] {
+            let up = if f.rec.fields.contains_key("up") {
+                self.vector(&mut f, "up", 3, Dim::NONE)
+            } else {
+                Some(vec![0.0, 0.0, 1.0])
+            };
+            for (n, hint) in [
+                ("position", "e.g. `position = (0 m, 0 m, 1500 m)`"),
+                ("look_at", "e.g. `look_at = (0 m, 0 m, 0 m)`"),
+                ("fov", "e.g. `fov = 30 deg`"),
+                ("resolution", "e.g. `resolution = 256 x 256`"),
+            ] {
                 if !f.rec.fields.contains_key(n) {
                     self.missing(&f, n, hint);
                 }
             }
             let fov = self.quantity(&mut f, "fov", Dim::ANGLE, "(horizontal field of view)");
-            let res = f.get("resolution").and_then(|r| self.pair_counts(&r, "resolution"));
+            let res = f
+                .get("resolution")
+                .and_then(|r| self.pair_counts(&r, "resolution"));
             self.finish(f, &schema);
             let (pos, look, up) = (pos?, look?, up?);
             let (fov, fs) = fov?;
             if !(fov * DEG > 0.0 && fov * DEG < 179.0) {
-                self.err(Diagnostic::error("shoal::range::value", "the field of view must be in (0°, 179°)", fs, "out of range"));
+                self.err(Diagnostic::error(
+                    "shoal::range::value",
+                    "the field of view must be in (0°, 179°)",
+                    fs,
+                    "out of range",
+                ));
                 return None;
             }
             if pos == look {
-                self.err(Diagnostic::error("shoal::camera::degenerate", "the camera looks at its own position", src_span(b), "position = look_at"));
+                self.err(Diagnostic::error(
+                    "shoal::camera::degenerate",
+                    "the camera looks at its own position",
+                    src_span(b),
+                    "position = look_at",
+                ));
                 return None;
             }
             let dir: Vec<f64> = (0..3).map(|i| look[i] - pos[i]).collect();
-            let cross = [dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0]];
-            if cross.iter().map(|c| c * c).sum::<f64>() < 1e-20 * dir.iter().map(|c| c * c).sum::<f64>().max(1e-300) {
+            let cross = [
+                dir[1] * up[2] - dir[2] * up[1],
+                dir[2] * up[0] - dir[0] * up[2],
+                dir[0] * up[1] - dir[1] * up[0],
+            ];
+            if cross.iter().map(|c| c * c).sum::<f64>()
+                < 1e-20 * dir.iter().map(|c| c * c).sum::<f64>().max(1e-300)
+            {
                 self.err(
-                    Diagnostic::error("shoal::camera::degenerate", "the camera's `up` is parallel to its view direction", src_span(b), "choose another `up`")
-                        .with_help("for a camera looking straight down, set e.g. `up = (0, 1, 0)`"),
+                    Diagnostic::error(
+                        "shoal::camera::degenerate",
+                        "the camera's `up` is parallel to its view direction",
+                        src_span(b),
+                        "choose another `up`",
+                    )
+                    .with_help("for a camera looking straight down, set e.g. `up = (0, 1, 0)`"),
                 );
                 return None;
             }
@@ -841,7 +1240,11 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
         let mut f = Fields::new(rec, "a radiometer");
         let schema = ["at", "depths", "measure"];
-        let at = if f.rec.fields.contains_key("at") { self.vector(&mut f, "at", 2, Dim::LENGTH) } else { Some(vec![0.0, 0.0]) };
+        let at = if f.rec.fields.contains_key("at") {
+            self.vector(&mut f, "at", 2, Dim::LENGTH)
+        } else {
+            Some(vec![0.0, 0.0])
+        };
         let depths = match f.get("depths") {
             Some(d) => self.depth_list(&d),
             None => {
@@ -855,16 +1258,32 @@ impl<'a, 'r> Lower<'a, 'r> {
         };
         self.finish(f, &schema);
         let at = at?;
-        Some(ir::Sensor::Radiometer { name, at_m: [at[0], at[1]], depths_m: depths?, measure: measure?, src })
+        Some(ir::Sensor::Radiometer {
+            name,
+            at_m: [at[0], at[1]],
+            depths_m: depths?,
+            measure: measure?,
+            src,
+        })
     }
 
     fn depth_list(&mut self, d: &RecField) -> Option<Vec<f64>> {
         let mut out = Vec::new();
         match &d.value {
-            Value::Range { start, end, step: Some(st), dim } if *dim == Dim::LENGTH => {
+            Value::Range {
+                start,
+                end,
+                step: Some(st),
+                dim,
+            } if *dim == Dim::LENGTH => {
                 let n = ((end - start) / st + 1e-9).floor() as usize + 1;
                 if n > 100_000 {
-                    self.err(Diagnostic::error("shoal::range::value", "more than 100 000 depths", d.value_span, "too many"));
+                    self.err(Diagnostic::error(
+                        "shoal::range::value",
+                        "more than 100 000 depths",
+                        d.value_span,
+                        "too many",
+                    ));
                     return None;
                 }
                 out.extend((0..n).map(|i| start + i as f64 * st));
@@ -875,7 +1294,12 @@ impl<'a, 'r> Lower<'a, 'r> {
                     match x {
                         Value::Num(v, dim) if *dim == Dim::LENGTH => out.push(*v),
                         other => {
-                            self.err(Diagnostic::error("shoal::unit::mismatch", format!("a depth must be a length, found {}", other.type_name()), *s, "not a length"));
+                            self.err(Diagnostic::error(
+                                "shoal::unit::mismatch",
+                                format!("a depth must be a length, found {}", other.type_name()),
+                                *s,
+                                "not a length",
+                            ));
                             return None;
                         }
                     }
@@ -887,15 +1311,33 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
         }
         if out.is_empty() {
-            self.err(Diagnostic::error("shoal::range::value", "a radiometer needs at least one depth", d.value_span, "empty"));
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                "a radiometer needs at least one depth",
+                d.value_span,
+                "empty",
+            ));
             return None;
         }
         if out.iter().any(|z| *z < 0.0) {
-            self.err(Diagnostic::error("shoal::range::value", "depths are positive downward from the surface (≥ 0 m)", d.value_span, "negative depth"));
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                "depths are positive downward from the surface (≥ 0 m)",
+                d.value_span,
+                "negative depth",
+            ));
             return None;
         }
         if out.windows(2).any(|w| w[1] <= w[0]) {
-            self.err(Diagnostic::error("shoal::range::order", "depths must increase", d.value_span, "not increasing").with_help("list depths from shallow to deep"));
+            self.err(
+                Diagnostic::error(
+                    "shoal::range::order",
+                    "depths must increase",
+                    d.value_span,
+                    "not increasing",
+                )
+                .with_help("list depths from shallow to deep"),
+            );
             return None;
         }
         Some(out)
@@ -914,9 +1356,22 @@ impl<'a, 'r> Lower<'a, 'r> {
             };
             match q {
                 Some(q) if !out.contains(&q) => out.push(q),
-                Some(_) => self.err(Diagnostic::error("shoal::name::duplicate", "this quantity is listed twice", *s, "again")),
+                Some(_) => self.err(Diagnostic::error(
+                    "shoal::name::duplicate",
+                    "this quantity is listed twice",
+                    *s,
+                    "again",
+                )),
                 None => {
-                    self.err(Diagnostic::error("shoal::type::mismatch", format!("`measure` lists Ed, Eu, Eod, Eou, Lu; found {}", x.type_name()), *s, "not a quantity"));
+                    self.err(Diagnostic::error(
+                        "shoal::type::mismatch",
+                        format!(
+                            "`measure` lists Ed, Eu, Eod, Eou, Lu; found {}",
+                            x.type_name()
+                        ),
+                        *s,
+                        "not a quantity",
+                    ));
                     return None;
                 }
             }
@@ -926,7 +1381,12 @@ impl<'a, 'r> Lower<'a, 'r> {
     }
 
     fn render(&mut self, b: Option<&Block>) -> Option<ir::RenderSettings> {
-        let mut out = ir::RenderSettings { photons: None, quality: ir::Quality::Standard, seed: 1, integrator: ir::Integrator::PhotonMap };
+        let mut out = ir::RenderSettings {
+            photons: None,
+            quality: ir::Quality::Standard,
+            seed: 1,
+            integrator: ir::Integrator::PhotonMap,
+        };
         let Some(b) = b else { return Some(out) };
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`render`");
@@ -979,25 +1439,38 @@ impl<'a, 'r> Lower<'a, 'r> {
 
     // ------------------------------------------------------------ medium
 
-    fn medium(&mut self, b: &Block, bands: &ir::Bands, bottom: Option<f64>) -> Option<(ir::Medium, Vec<f64>)> {
-        let name = b.name.as_ref().map_or("water".to_string(), |n| n.name.clone());
+    fn medium(
+        &mut self,
+        b: &Block,
+        bands: &ir::Bands,
+        bottom: Option<f64>,
+    ) -> Option<(ir::Medium, Vec<f64>)> {
+        let name = b
+            .name
+            .as_ref()
+            .map_or("water".to_string(), |n| n.name.clone());
         let body = b.body.as_ref()?;
         let env = self.env.clone();
         let mut base: Option<(Record, Span)> = None;
+        let mut base_failed = false;
         let mut n_override: Option<(Value, Span)> = None;
         let mut constituents: Vec<(Ident, Record, Span)> = Vec::new();
         let mut layers: Vec<(f64, f64, Span, &Body)> = Vec::new();
         let mut ok = true;
         for st in &body.stmts {
             match st {
-                Stmt::Field { path, vars, value, .. } if path.len() == 1 && matches!(path[0].name.as_str(), "base" | "n") => {
+                Stmt::Field {
+                    path, vars, value, ..
+                } if path.len() == 1 && matches!(path[0].name.as_str(), "base" | "n") => {
                     match self.ev.eval_formula(vars, value, &env) {
                         Ok(v) => {
                             if path[0].name == "n" {
                                 n_override = Some((v, value.span));
                             } else {
                                 match v {
-                                    Value::Record(r) if r.kind_name() == "water" => base = Some((r, value.span)),
+                                    Value::Record(r) if r.kind_name() == "water" => {
+                                        base = Some((r, value.span))
+                                    }
                                     other => {
                                         self.err(Diagnostic::error(
                                             "shoal::type::mismatch",
@@ -1005,6 +1478,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                                             value.span,
                                             "not a water",
                                         ));
+                                        base_failed = true;
                                         ok = false;
                                     }
                                 }
@@ -1012,12 +1486,18 @@ impl<'a, 'r> Lower<'a, 'r> {
                         }
                         Err(e) => {
                             self.fail(e);
+                            base_failed |= path[0].name == "base";
                             ok = false;
                         }
                     }
                 }
                 Stmt::Field { path, .. } => {
-                    let mut d = Diagnostic::error("shoal::field::unknown", format!("`medium` has no field `{}`", path[0].name), path[0].span, "unknown field");
+                    let mut d = Diagnostic::error(
+                        "shoal::field::unknown",
+                        format!("`medium` has no field `{}`", path[0].name),
+                        path[0].span,
+                        "unknown field",
+                    );
                     d = match suggest(&path[0].name, ["base", "n"]) {
                         Some(s) => d.with_help(format!("did you mean `{s}`?")),
                         None => d.with_help("a medium holds `base = ..`, `n = ..`, `constituent NAME = ..` and `layer A .. B { .. }`"),
@@ -1029,8 +1509,13 @@ impl<'a, 'r> Lower<'a, 'r> {
                     Ok(Value::Record(r)) if r.kind_name() == "constituent" => {
                         if let Some(prev) = constituents.iter().find(|c| c.0.name == name.name) {
                             self.err(
-                                Diagnostic::error("shoal::name::duplicate", format!("constituent `{}` is defined twice", name.name), name.span, "again")
-                                    .with_label(prev.0.span, "first here"),
+                                Diagnostic::error(
+                                    "shoal::name::duplicate",
+                                    format!("constituent `{}` is defined twice", name.name),
+                                    name.span,
+                                    "again",
+                                )
+                                .with_label(prev.0.span, "first here"),
                             );
                             ok = false;
                         } else {
@@ -1052,12 +1537,27 @@ impl<'a, 'r> Lower<'a, 'r> {
                     }
                 },
                 Stmt::Layer { range, body, span } => match self.ev.eval(range, &env) {
-                    Ok(Value::Range { start, end, step: None, dim }) if dim == Dim::LENGTH => {
+                    Ok(Value::Range {
+                        start,
+                        end,
+                        step: None,
+                        dim,
+                    }) if dim == Dim::LENGTH => {
                         if start < 0.0 {
-                            self.err(Diagnostic::error("shoal::layer::range", "layer depths are positive downward (≥ 0 m)", range.span, "negative depth"));
+                            self.err(Diagnostic::error(
+                                "shoal::layer::range",
+                                "layer depths are positive downward (≥ 0 m)",
+                                range.span,
+                                "negative depth",
+                            ));
                             ok = false;
                         } else if end <= start {
-                            self.err(Diagnostic::error("shoal::layer::range", "a layer needs a positive thickness", range.span, "empty layer"));
+                            self.err(Diagnostic::error(
+                                "shoal::layer::range",
+                                "a layer needs a positive thickness",
+                                range.span,
+                                "empty layer",
+                            ));
                             ok = false;
                         } else {
                             layers.push((start, end, range.span, body));
@@ -1065,7 +1565,12 @@ impl<'a, 'r> Lower<'a, 'r> {
                         }
                     }
                     Ok(_) => {
-                        self.err(Diagnostic::error("shoal::layer::range", "a layer is a depth range like `0 m .. 2 m`", range.span, "not a depth range"));
+                        self.err(Diagnostic::error(
+                            "shoal::layer::range",
+                            "a layer is a depth range like `0 m .. 2 m`",
+                            range.span,
+                            "not a depth range",
+                        ));
                         ok = false;
                     }
                     Err(e) => {
@@ -1081,7 +1586,11 @@ impl<'a, 'r> Lower<'a, 'r> {
                 self.err(
                     Diagnostic::error(
                         "shoal::layer::overlap",
-                        format!("layers overlap between {} m and {} m", w[1].0, w[0].1.min(w[1].1)),
+                        format!(
+                            "layers overlap between {} m and {} m",
+                            w[1].0,
+                            w[0].1.min(w[1].1)
+                        ),
                         w[1].2,
                         "this layer",
                     )
@@ -1092,10 +1601,18 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
         }
         let Some((base, base_span)) = base else {
+            if base_failed {
+                return None;
+            }
             let span = b.name.as_ref().map_or(b.keyword_span, |n| n.span);
             self.err(
-                Diagnostic::error("shoal::field::missing", "`medium` needs `base`", span, "`base` is missing")
-                    .with_help("e.g. `base = water.sea` after `import std.water`"),
+                Diagnostic::error(
+                    "shoal::field::missing",
+                    "`medium` needs `base`",
+                    span,
+                    "`base` is missing",
+                )
+                .with_help("e.g. `base = water.sea` after `import std.water`"),
             );
             return None;
         };
@@ -1105,17 +1622,33 @@ impl<'a, 'r> Lower<'a, 'r> {
         // Refractive index: the base's, unless overridden.
         let n_value = match &n_override {
             Some((v, s)) => Some((v.clone(), *s)),
-            None => base.fields.get("n").map(|f| (f.value.clone(), f.value_span)),
+            None => base
+                .fields
+                .get("n")
+                .map(|f| (f.value.clone(), f.value_span)),
         };
         let n = match n_value {
             Some((v, s)) => self.spectrum_of(&v, s, "n", Dim::NONE, 1.0, bands)?,
             None => {
-                self.err(Diagnostic::error("shoal::field::missing", "the base water has no refractive index `n`", base_span, "no `n`"));
+                self.err(Diagnostic::error(
+                    "shoal::field::missing",
+                    "the base water has no refractive index `n`",
+                    base_span,
+                    "no `n`",
+                ));
                 return None;
             }
         };
         if let Some(i) = n.iter().position(|x| !(1.0..=2.0).contains(x)) {
-            self.err(Diagnostic::error("shoal::range::value", format!("the water's index must be in [1, 2]; it is {} at {} nm", n[i], bands.center_nm[i]), base_span, "out of range"));
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!(
+                    "the water's index must be in [1, 2]; it is {} at {} nm",
+                    n[i], bands.center_nm[i]
+                ),
+                base_span,
+                "out of range",
+            ));
             return None;
         }
         // Depth intervals: from the surface to the bottom (or unbounded), cut at layer edges.
@@ -1143,29 +1676,61 @@ impl<'a, 'r> Lower<'a, 'r> {
             let mut s = self.slabs(&base, &parts, top, bot, bands)?;
             slabs.append(&mut s);
         }
-        Some((ir::Medium { name, slabs, src: self.src(b.span) }, n))
+        Some((
+            ir::Medium {
+                name,
+                slabs,
+                src: self.src(b.span),
+            },
+            n,
+        ))
     }
 
     /// Constituents with a layer's overrides applied.
-    fn layer_constituents(&mut self, cons: &[(Ident, Record, Span)], layer: Option<&Body>) -> Option<Vec<(String, Record)>> {
-        let mut out: Vec<(String, Record)> = cons.iter().map(|(n, r, _)| (n.name.clone(), r.clone())).collect();
+    fn layer_constituents(
+        &mut self,
+        cons: &[(Ident, Record, Span)],
+        layer: Option<&Body>,
+    ) -> Option<Vec<(String, Record)>> {
+        let mut out: Vec<(String, Record)> = cons
+            .iter()
+            .map(|(n, r, _)| (n.name.clone(), r.clone()))
+            .collect();
         let Some(body) = layer else { return Some(out) };
         let env = self.env.clone();
         for st in &body.stmts {
-            let Stmt::Field { path, vars, value, .. } = st else {
-                self.err(Diagnostic::error("shoal::layer::statement", "a layer holds `constituent.field = value` overrides", st.span(), "not allowed in a layer"));
+            let Stmt::Field {
+                path, vars, value, ..
+            } = st
+            else {
+                self.err(Diagnostic::error(
+                    "shoal::layer::statement",
+                    "a layer holds `constituent.field = value` overrides",
+                    st.span(),
+                    "not allowed in a layer",
+                ));
                 return None;
             };
             if path.len() != 2 {
                 self.err(
-                    Diagnostic::error("shoal::layer::statement", "a layer override names a constituent and a field", path[0].span, "expected `constituent.field`")
-                        .with_help("e.g. `phyto.chl = 4 mg/m^3`"),
+                    Diagnostic::error(
+                        "shoal::layer::statement",
+                        "a layer override names a constituent and a field",
+                        path[0].span,
+                        "expected `constituent.field`",
+                    )
+                    .with_help("e.g. `phyto.chl = 4 mg/m^3`"),
                 );
                 return None;
             }
             let Some(idx) = out.iter().position(|(n, _)| *n == path[0].name) else {
                 let names: Vec<&str> = out.iter().map(|(n, _)| n.as_str()).collect();
-                let mut d = Diagnostic::error("shoal::name::unknown", format!("the medium has no constituent `{}`", path[0].name), path[0].span, "unknown constituent");
+                let mut d = Diagnostic::error(
+                    "shoal::name::unknown",
+                    format!("the medium has no constituent `{}`", path[0].name),
+                    path[0].span,
+                    "unknown constituent",
+                );
                 if let Some(s) = suggest(&path[0].name, names.iter().copied()) {
                     d = d.with_help(format!("did you mean `{s}`?"));
                 }
@@ -1181,7 +1746,10 @@ impl<'a, 'r> Lower<'a, 'r> {
             };
             let rec = out[idx].1.clone();
             let field = &path[1];
-            let is_arg = rec.origin.as_ref().is_some_and(|o| o.args.contains_key(&field.name));
+            let is_arg = rec
+                .origin
+                .as_ref()
+                .is_some_and(|o| o.args.contains_key(&field.name));
             if is_arg {
                 match self.ev.remake(&rec, field, v, value.span) {
                     Ok(Value::Record(r)) => out[idx].1 = r,
@@ -1193,7 +1761,14 @@ impl<'a, 'r> Lower<'a, 'r> {
                 }
             } else if matches!(field.name.as_str(), "a" | "b" | "phase") {
                 let mut r = rec;
-                r.fields.insert(field.name.clone(), RecField { value: v, name_span: field.span, value_span: value.span });
+                r.fields.insert(
+                    field.name.clone(),
+                    RecField {
+                        value: v,
+                        name_span: field.span,
+                        value_span: value.span,
+                    },
+                );
                 out[idx].1 = r;
             } else {
                 let mut cands: Vec<String> = vec!["a".into(), "b".into(), "phase".into()];
@@ -1202,7 +1777,10 @@ impl<'a, 'r> Lower<'a, 'r> {
                 }
                 let mut d = Diagnostic::error(
                     "shoal::field::unknown",
-                    format!("constituent `{}` has no field or argument `{}`", path[0].name, field.name),
+                    format!(
+                        "constituent `{}` has no field or argument `{}`",
+                        path[0].name, field.name
+                    ),
                     field.span,
                     "unknown",
                 );
@@ -1219,14 +1797,32 @@ impl<'a, 'r> Lower<'a, 'r> {
     /// Builds the homogeneous slabs of one depth interval; formulas of z are
     /// sampled at the centres of up to 64 sub-slabs (≤ 0.25 m thick where the
     /// interval allows), unbounded intervals to 200 m in geometric steps.
-    fn slabs(&mut self, base: &Record, parts: &[(String, Record)], top: f64, bot: Option<f64>, bands: &ir::Bands) -> Option<Vec<ir::Slab>> {
-        let mut comps: Vec<(String, Option<RecField>, Option<RecField>, Option<RecField>)> = Vec::new();
-        comps.push(("water".into(), base.fields.get("a").cloned(), base.fields.get("b").cloned(), base.fields.get("phase").cloned()));
+    fn slabs(
+        &mut self,
+        base: &Record,
+        parts: &[(String, Record)],
+        top: f64,
+        bot: Option<f64>,
+        bands: &ir::Bands,
+    ) -> Option<Vec<ir::Slab>> {
+        let mut comps: Vec<(String, Option<RecField>, Option<RecField>, Option<RecField>)> =
+            Vec::new();
+        comps.push((
+            "water".into(),
+            base.fields.get("a").cloned(),
+            base.fields.get("b").cloned(),
+            base.fields.get("phase").cloned(),
+        ));
         for (n, r) in parts {
             for k in r.fields.keys() {
                 if !matches!(k.as_str(), "a" | "b" | "phase") {
                     let f = &r.fields[k];
-                    let mut d = Diagnostic::error("shoal::field::unknown", format!("a constituent has no field `{k}`"), f.name_span, "unknown field");
+                    let mut d = Diagnostic::error(
+                        "shoal::field::unknown",
+                        format!("a constituent has no field `{k}`"),
+                        f.name_span,
+                        "unknown field",
+                    );
                     if let Some(s) = suggest(k, ["a", "b", "phase"]) {
                         d = d.with_help(format!("did you mean `{s}`?"));
                     }
@@ -1234,16 +1830,32 @@ impl<'a, 'r> Lower<'a, 'r> {
                     return None;
                 }
             }
-            comps.push((n.clone(), r.fields.get("a").cloned(), r.fields.get("b").cloned(), r.fields.get("phase").cloned()));
+            comps.push((
+                n.clone(),
+                r.fields.get("a").cloned(),
+                r.fields.get("b").cloned(),
+                r.fields.get("phase").cloned(),
+            ));
         }
-        let depth_varying = comps.iter().any(|(_, a, b, _)| [a, b].iter().any(|f| matches!(f, Some(RecField { value: Value::Field(x), .. }) if x.uses_z)));
+        let depth_varying = comps.iter().any(|(_, a, b, _)| {
+            [a, b]
+                .iter()
+                .any(|f| matches!(f, Some(RecField { value: Value::Field(x), .. }) if x.uses_z))
+        });
         let edges: Vec<(f64, Option<f64>)> = if !depth_varying {
             vec![(top, bot)]
         } else {
             match bot {
                 Some(b) => {
                     let n = (((b - top) / 0.25).ceil() as usize).clamp(1, 64);
-                    (0..n).map(|i| (top + (b - top) * i as f64 / n as f64, Some(top + (b - top) * (i + 1) as f64 / n as f64))).collect()
+                    (0..n)
+                        .map(|i| {
+                            (
+                                top + (b - top) * i as f64 / n as f64,
+                                Some(top + (b - top) * (i + 1) as f64 / n as f64),
+                            )
+                        })
+                        .collect()
                 }
                 None => {
                     let mut e = Vec::new();
@@ -1275,26 +1887,43 @@ impl<'a, 'r> Lower<'a, 'r> {
                     let v = self.iop(bf, "b", zc, bands)?;
                     if v.iter().any(|x| *x > 0.0) {
                         let phase = match ph {
-                            Some(RecField { value: Value::Phase(p), .. }) => p.clone(),
+                            Some(RecField {
+                                value: Value::Phase(p),
+                                ..
+                            }) => p.clone(),
                             Some(p) => {
                                 self.type_err(p, "phase", "a phase function such as `hg(0.9)`");
                                 return None;
                             }
                             None => {
-                                self.err(Diagnostic::error(
-                                    "shoal::field::missing",
-                                    format!("constituent `{name}` scatters but has no `phase`"),
-                                    bf.name_span,
-                                    "scattering given here",
-                                ).with_help("add e.g. `phase = hg(0.9)` or `phase = particles.petzold`"));
+                                self.err(
+                                    Diagnostic::error(
+                                        "shoal::field::missing",
+                                        format!("constituent `{name}` scatters but has no `phase`"),
+                                        bf.name_span,
+                                        "scattering given here",
+                                    )
+                                    .with_help(
+                                        "add e.g. `phase = hg(0.9)` or `phase = particles.petzold`",
+                                    ),
+                                );
                                 return None;
                             }
                         };
-                        scatterers.push(ir::Scatterer { name: name.clone(), phase, b: v });
+                        scatterers.push(ir::Scatterer {
+                            name: name.clone(),
+                            phase,
+                            b: v,
+                        });
                     }
                 }
             }
-            out.push(ir::Slab { top_m: t, bottom_m: b, a: a_tot, scatterers });
+            out.push(ir::Slab {
+                top_m: t,
+                bottom_m: b,
+                a: a_tot,
+                scatterers,
+            });
         }
         Some(out)
     }
@@ -1313,7 +1942,12 @@ impl<'a, 'r> Lower<'a, 'r> {
             match field.at(c * NM, z) {
                 Ok(x) if x.is_finite() => v.push(x),
                 Ok(x) => {
-                    self.err(Diagnostic::error("shoal::formula::not_finite", format!("`{name}` is {x} at {c} nm, {z} m"), f.value_span, "not finite"));
+                    self.err(Diagnostic::error(
+                        "shoal::formula::not_finite",
+                        format!("`{name}` is {x} at {c} nm, {z} m"),
+                        f.value_span,
+                        "not finite",
+                    ));
                     return None;
                 }
                 Err(d) => {
@@ -1325,12 +1959,25 @@ impl<'a, 'r> Lower<'a, 'r> {
         self.non_negative(v, name, f, bands)
     }
 
-    fn non_negative(&mut self, v: Vec<f64>, name: &str, f: &RecField, bands: &ir::Bands) -> Option<Vec<f64>> {
+    fn non_negative(
+        &mut self,
+        v: Vec<f64>,
+        name: &str,
+        f: &RecField,
+        bands: &ir::Bands,
+    ) -> Option<Vec<f64>> {
         if let Some(i) = v.iter().position(|x| *x < 0.0) {
-            let what = if name == "a" { "absorption" } else { "scattering" };
+            let what = if name == "a" {
+                "absorption"
+            } else {
+                "scattering"
+            };
             self.err(Diagnostic::error(
                 "shoal::range::value",
-                format!("{what} cannot be negative; `{name}` is {:.4e} /m at {} nm", v[i], bands.center_nm[i]),
+                format!(
+                    "{what} cannot be negative; `{name}` is {:.4e} /m at {} nm",
+                    v[i], bands.center_nm[i]
+                ),
                 f.value_span,
                 "negative here",
             ));
@@ -1347,16 +1994,37 @@ fn src_span(b: &Block) -> Span {
 /// Prints a value back as Shoal text (canonical units), for reports.
 pub fn display_value(v: &Value) -> String {
     fn num(x: f64, d: Dim) -> String {
-        if d.is_none() { format!("{x}") } else { format!("{x} {}", dim_unit(d)) }
+        if d.is_none() {
+            format!("{x}")
+        } else {
+            format!("{x} {}", dim_unit(d))
+        }
     }
     match v {
         Value::Num(x, d) => num(*x, *d),
         Value::Field(f) => format!("<formula in {}>", dim_unit(f.dim)),
         Value::Text(t) => format!("{t:?}"),
         Value::Date(d) => d.to_string(),
-        Value::Vector(xs, d) => format!("({})", xs.iter().map(|x| num(*x, *d)).collect::<Vec<_>>().join(", ")),
-        Value::List(xs) => format!("[{}]", xs.iter().map(|(x, _)| display_value(x)).collect::<Vec<_>>().join(", ")),
-        Value::Range { start, end, step, dim } => {
+        Value::Vector(xs, d) => format!(
+            "({})",
+            xs.iter()
+                .map(|x| num(*x, *d))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        Value::List(xs) => format!(
+            "[{}]",
+            xs.iter()
+                .map(|(x, _)| display_value(x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        Value::Range {
+            start,
+            end,
+            step,
+            dim,
+        } => {
             let mut s = format!("{} .. {}", num(*start, *dim), num(*end, *dim));
             if let Some(st) = step {
                 s.push_str(&format!(" step {}", num(*st, *dim)));
@@ -1367,7 +2035,9 @@ pub fn display_value(v: &Value) -> String {
         Value::Phase(p) => match p {
             ir::Phase::HenyeyGreenstein { g } => format!("hg({g})"),
             ir::Phase::TwoTermHg { alpha, g1, g2 } => format!("two_term_hg({alpha}, {g1}, {g2})"),
-            ir::Phase::FournierForand { bb_ratio } => format!("fournier_forand(bb_ratio = {bb_ratio})"),
+            ir::Phase::FournierForand { bb_ratio } => {
+                format!("fournier_forand(bb_ratio = {bb_ratio})")
+            }
             ir::Phase::Isotropic => "isotropic".into(),
             ir::Phase::Rayleigh => "rayleigh".into(),
             ir::Phase::Water => "water_phase".into(),
@@ -1385,8 +2055,16 @@ fn dim_unit(d: Dim) -> String {
     let mut den = String::new();
     for (i, &e) in d.0.iter().enumerate() {
         match e.cmp(&0) {
-            std::cmp::Ordering::Greater => num.push(if e == 1 { names[i].to_string() } else { format!("{}^{e}", names[i]) }),
-            std::cmp::Ordering::Less => den.push_str(&if e == -1 { format!("/{}", names[i]) } else { format!("/{}^{}", names[i], -e) }),
+            std::cmp::Ordering::Greater => num.push(if e == 1 {
+                names[i].to_string()
+            } else {
+                format!("{}^{e}", names[i])
+            }),
+            std::cmp::Ordering::Less => den.push_str(&if e == -1 {
+                format!("/{}", names[i])
+            } else {
+                format!("/{}^{}", names[i], -e)
+            }),
             _ => {}
         }
     }

@@ -5,17 +5,41 @@
 /// (module key, source text)
 pub const MODULES: &[(&str, &str)] = &[
     ("std.water", include_str!("../../stdlib/water.shoal")),
-    ("std.particles", include_str!("../../stdlib/particles.shoal")),
+    (
+        "std.particles",
+        include_str!("../../stdlib/particles.shoal"),
+    ),
     ("std.solar", include_str!("../../stdlib/solar.shoal")),
     ("std.sky", include_str!("../../stdlib/sky.shoal")),
     ("std.bottoms", include_str!("../../stdlib/bottoms.shoal")),
-    ("std.data.pope_fry_1997", include_str!("../../stdlib/data/pope_fry_1997.shoal")),
-    ("std.data.smith_baker_1981", include_str!("../../stdlib/data/smith_baker_1981.shoal")),
-    ("std.data.zhang_2009", include_str!("../../stdlib/data/zhang_2009.shoal")),
-    ("std.data.petzold_1972", include_str!("../../stdlib/data/petzold_1972.shoal")),
-    ("std.data.bricaud_1998", include_str!("../../stdlib/data/bricaud_1998.shoal")),
-    ("std.data.thuillier_2003", include_str!("../../stdlib/data/thuillier_2003.shoal")),
-    ("std.data.astm_g173", include_str!("../../stdlib/data/astm_g173.shoal")),
+    (
+        "std.data.pope_fry_1997",
+        include_str!("../../stdlib/data/pope_fry_1997.shoal"),
+    ),
+    (
+        "std.data.smith_baker_1981",
+        include_str!("../../stdlib/data/smith_baker_1981.shoal"),
+    ),
+    (
+        "std.data.zhang_2009",
+        include_str!("../../stdlib/data/zhang_2009.shoal"),
+    ),
+    (
+        "std.data.petzold_1972",
+        include_str!("../../stdlib/data/petzold_1972.shoal"),
+    ),
+    (
+        "std.data.bricaud_1998",
+        include_str!("../../stdlib/data/bricaud_1998.shoal"),
+    ),
+    (
+        "std.data.thuillier_2003",
+        include_str!("../../stdlib/data/thuillier_2003.shoal"),
+    ),
+    (
+        "std.data.astm_g173",
+        include_str!("../../stdlib/data/astm_g173.shoal"),
+    ),
 ];
 
 /// The source of a stdlib module.
@@ -25,7 +49,9 @@ pub fn source(key: &str) -> Option<&'static str> {
 
 /// True when `key` is a namespace holding modules (`std`, `std.data`).
 pub fn is_namespace(key: &str) -> bool {
-    MODULES.iter().any(|(k, _)| k.starts_with(&format!("{key}.")))
+    MODULES
+        .iter()
+        .any(|(k, _)| k.starts_with(&format!("{key}.")))
 }
 
 /// Direct children of a namespace.
@@ -42,5 +68,10 @@ pub fn children(ns: &str) -> Vec<String> {
 
 /// Comma-separated module list for help lines.
 pub fn module_list() -> String {
-    MODULES.iter().map(|(k, _)| *k).filter(|k| !k.starts_with("std.data.")).collect::<Vec<_>>().join(", ")
+    MODULES
+        .iter()
+        .map(|(k, _)| *k)
+        .filter(|k| !k.starts_with("std.data."))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -697,8 +697,16 @@ impl Builder {
             Rule::list => ExprKind::List(p.into_inner().map(|x| self.expr(x)).collect()),
             Rule::lambda => {
                 let mut i = p.into_inner();
-                let vars = i.next().unwrap().into_inner().map(|v| self.ident(v)).collect();
-                ExprKind::Lambda { vars, body: Box::new(self.expr(i.next().unwrap())) }
+                let vars = i
+                    .next()
+                    .unwrap()
+                    .into_inner()
+                    .map(|v| self.ident(v))
+                    .collect();
+                ExprKind::Lambda {
+                    vars,
+                    body: Box::new(self.expr(i.next().unwrap())),
+                }
             }
             Rule::tuple_or_paren => {
                 let mut xs: Vec<Expr> = p.into_inner().map(|x| self.expr(x)).collect();

@@ -65,12 +65,21 @@ pub struct DateTime {
 
 impl fmt::Display for DateTime {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}", self.year, self.month, self.day, self.hour, self.minute, self.second as u32)?;
+        write!(
+            f,
+            "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}",
+            self.year, self.month, self.day, self.hour, self.minute, self.second as u32
+        )?;
         if self.offset_min == 0 {
             write!(f, "Z")
         } else {
             let s = if self.offset_min < 0 { '-' } else { '+' };
-            write!(f, "{s}{:02}:{:02}", self.offset_min.abs() / 60, self.offset_min.abs() % 60)
+            write!(
+                f,
+                "{s}{:02}:{:02}",
+                self.offset_min.abs() / 60,
+                self.offset_min.abs() % 60
+            )
         }
     }
 }
@@ -151,7 +160,12 @@ pub enum Value {
     /// A 2- or 3-vector with one dimension.
     Vector(Vec<f64>, Dim),
     List(Vec<(Value, Span)>),
-    Range { start: f64, end: f64, step: Option<f64>, dim: Dim },
+    Range {
+        start: f64,
+        end: f64,
+        step: Option<f64>,
+        dim: Dim,
+    },
     Pair(Box<Value>, Box<Value>),
     Record(Record),
     Phase(ir::Phase),
@@ -191,7 +205,9 @@ impl Value {
             Value::Phase(_) => "a phase function".into(),
             Value::Func(f) => format!("the function `{}`", f.name()),
             Value::Table(t) => format!("the table `{}`", t.qualified),
-            Value::Column(t, i) => format!("the table column `{}.{}`", t.qualified, t.columns[*i].0),
+            Value::Column(t, i) => {
+                format!("the table column `{}.{}`", t.qualified, t.columns[*i].0)
+            }
             Value::Module(_) => "a module".into(),
             Value::Namespace(n) => format!("the module namespace `{n}`"),
             Value::Keyword(k) => format!("the word `{k}`"),
@@ -224,8 +240,13 @@ impl Value {
             (Range { dim: a, .. }, Range { dim: b, .. }) => a == b,
             (Vector(a, d), Vector(b, e)) => a.len() == b.len() && d == e,
             (Record(a), Record(b)) => a.kind_name() == b.kind_name(),
-            (Text(_), Text(_)) | (Date(_), Date(_)) | (Phase(_), Phase(_)) | (Pair(..), Pair(..)) => true,
-            (Keyword(a), Keyword(b)) => super::builtins::keyword_group(a) == super::builtins::keyword_group(b),
+            (Text(_), Text(_))
+            | (Date(_), Date(_))
+            | (Phase(_), Phase(_))
+            | (Pair(..), Pair(..)) => true,
+            (Keyword(a), Keyword(b)) => {
+                super::builtins::keyword_group(a) == super::builtins::keyword_group(b)
+            }
             _ => false,
         }
     }

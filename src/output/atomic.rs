@@ -1,0 +1,130 @@
+//! Atomic file replacement.
+//!
+//! Why: outputs are overwritten on every re-render (`shoal watch`), and a
+//! reader (an image viewer, a notebook polling the file) must see either the
+//! old complete file or the new complete file, never a torn one; an error
+//! while writing must leave the old file untouched. The classic recipe:
+//! write a temporary file in the *same directory* (so the rename cannot
+//! cross file systems), flush and `fsync` it, `rename` it over the target
+//! (atomic on POSIX and, for files, on Windows via `MoveFileEx`), then
+//! `fsync` the directory so the rename itself survives a power cut (unix).
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes `path` atomically with the bytes `write` produces. If `write` or
+/// any step fails, the temporary file is removed and an existing `path` is
+/// left as it was.
+pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> io::Result<()>,
+{
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path.file_name().ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("not a file path: {}", path.display()),
+        )
+    })?;
+    let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
+    let result = (|| {
+        let mut w = BufWriter::new(file);
+        write(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        fs::rename(&tmp, path)?;
+        sync_dir(&dir);
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// [`write_atomic`] for a byte slice already in memory.
+pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_atomic(path, |w| w.write_all(bytes))
+}
+
+fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, File)> {
+    let pid = std::process::id();
+    for _ in 0..100 {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{name}.{pid}.{n}.tmp"));
+        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Err(io::Error::new(
+        io::ErrorKind::AlreadyExists,
+        "could not create a unique temporary file",
+    ))
+}
+
+#[cfg(unix)]
+fn sync_dir(dir: &Path) {
+    // Best effort: some file systems refuse fsync on directories.
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+#[cfg(not(unix))]
+fn sync_dir(_dir: &Path) {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leftovers(dir: &Path) -> Vec<String> {
+        fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect()
+    }
+
+    #[test]
+    fn writes_and_replaces() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("out.txt");
+        write_atomic_bytes(&p, b"first").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"first");
+        write_atomic_bytes(&p, b"second, longer").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"second, longer");
+        assert!(leftovers(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn error_leaves_old_file_untouched() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("keep.bin");
+        write_atomic_bytes(&p, b"good old content").unwrap();
+        let err = write_atomic(&p, |w| {
+            w.write_all(b"partial new cont")?;
+            Err(io::Error::other("render cancelled"))
+        });
+        assert!(err.is_err());
+        assert_eq!(fs::read(&p).unwrap(), b"good old content");
+        assert!(leftovers(dir.path()).is_empty(), "temp file left behind");
+    }
+
+    #[test]
+    fn missing_directory_is_an_error_not_a_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("no/such/dir/file.txt");
+        assert!(write_atomic_bytes(&p, b"x").is_err());
+        assert!(write_atomic_bytes(Path::new("/"), b"x").is_err());
+    }
+}

@@ -1,0 +1,3 @@
+//! Writing results: atomic files, radiometer JSON/CSV, the run report.
+pub mod atomic;
+pub mod report;

@@ -1,0 +1,75 @@
+//! `report.json`: what ran, why, with what inputs, and how long it took.
+
+use crate::render::{PassRecord, RenderOutput};
+use crate::scene::ir;
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+
+/// The run report.
+#[derive(Serialize)]
+pub struct Report<'a> {
+    pub shoal_version: &'static str,
+    /// SHA-256 of the scene graph's JSON (deterministic).
+    pub scene_hash: String,
+    /// SHA-256 of every source file read (main file and imports).
+    pub input_hashes: BTreeMap<String, String>,
+    pub params: &'a BTreeMap<String, String>,
+    pub seed: u64,
+    pub threads: usize,
+    pub photons_shot: u64,
+    pub photons_stored: usize,
+    pub passes: &'a [PassRecord],
+    pub energy_budget: &'a crate::render::transport::Budget,
+    pub warnings: Vec<String>,
+    pub total_time_s: f64,
+    pub peak_memory_bytes: Option<u64>,
+}
+
+/// Hex SHA-256 of bytes.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Hash of a scene graph.
+pub fn scene_hash(scene: &ir::Scene) -> String {
+    sha256_hex(serde_json::to_string(scene).unwrap_or_default().as_bytes())
+}
+
+/// Peak resident memory of this process (Linux), if known.
+pub fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Builds the report for a finished render.
+pub fn build<'a>(
+    scene: &'a ir::Scene,
+    files: &[(String, String)],
+    out: &'a RenderOutput,
+    total_s: f64,
+) -> Report<'a> {
+    let mut warnings = scene.warnings.clone();
+    warnings.extend(out.warnings.iter().cloned());
+    Report {
+        shoal_version: env!("CARGO_PKG_VERSION"),
+        scene_hash: scene_hash(scene),
+        input_hashes: files
+            .iter()
+            .map(|(n, t)| (n.clone(), sha256_hex(t.as_bytes())))
+            .collect(),
+        params: &scene.params,
+        seed: out.seed,
+        threads: rayon::current_num_threads(),
+        photons_shot: out.budget.shot,
+        photons_stored: out.photons_stored,
+        passes: &out.passes,
+        energy_budget: &out.budget,
+        warnings,
+        total_time_s: total_s,
+        peak_memory_bytes: peak_memory_bytes(),
+    }
+}

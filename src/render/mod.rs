@@ -1,0 +1,234 @@
+//! The renderer: pass 1 (photons) and the sensors it feeds.
+//!
+//! This build renders radiometers from pass-1 plane-crossing tallies; the
+//! photon-map ray march for cameras (pass 2) is not in it yet, and the run
+//! report says so.
+pub mod photon;
+pub mod radiometer;
+pub mod rng;
+pub mod sampling;
+pub mod sources;
+pub mod transport;
+
+use crate::scene::ir;
+use radiometer::RadiometerResult;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Options the command line (or a host) adds to the scene's render settings.
+#[derive(Clone, Debug, Default)]
+pub struct RenderOptions {
+    pub photons: Option<u64>,
+    pub seed: Option<u64>,
+    pub quality: Option<ir::Quality>,
+}
+
+/// A pass and whether it ran, with the reason.
+#[derive(Clone, Debug, Serialize)]
+pub struct PassRecord {
+    pub name: String,
+    pub enabled: bool,
+    pub ran: bool,
+    pub reused: bool,
+    pub reason: String,
+    pub time_s: f64,
+}
+
+/// Everything a render produced.
+pub struct RenderOutput {
+    pub radiometers: Vec<RadiometerResult>,
+    pub passes: Vec<PassRecord>,
+    pub budget: transport::Budget,
+    pub photons_stored: usize,
+    pub seed: u64,
+    pub photons: u64,
+    pub warnings: Vec<String>,
+}
+
+/// Photons shot for a quality preset.
+pub fn preset_photons(q: ir::Quality) -> u64 {
+    match q {
+        ir::Quality::Draft => 200_000,
+        ir::Quality::Standard => 2_000_000,
+        ir::Quality::Final => 20_000_000,
+    }
+}
+
+/// Renders a compiled scene.
+pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, String> {
+    let quality = opts.quality.unwrap_or(scene.render.quality);
+    let photons = opts
+        .photons
+        .or(scene.render.photons)
+        .unwrap_or_else(|| preset_photons(quality));
+    let seed = opts.seed.unwrap_or(scene.render.seed);
+    let mut warnings = Vec::new();
+    let mut passes = Vec::new();
+    let t0 = Instant::now();
+    let sources = sources::Sources::new(scene);
+    if matches!(
+        scene.sky.as_ref().map(|s| &s.model),
+        Some(ir::SkyModel::CieClear)
+    ) {
+        warnings.push(
+            "the CIE clear sky is rendered with the cardioidal distribution in this build"
+                .to_string(),
+        );
+    }
+    if scene.surface.heightfield.is_some() || scene.surface.subgrid_wind_mps > 0.0 {
+        warnings.push(
+            "waves are not rendered yet in this build: the surface is treated as flat".to_string(),
+        );
+    }
+    let column = transport::Column::new(scene)?;
+    // Planes: the union of all radiometer depths.
+    let mut depths: Vec<f64> = scene
+        .sensors
+        .iter()
+        .filter_map(|s| {
+            if let ir::Sensor::Radiometer { depths_m, .. } = s {
+                Some(depths_m.clone())
+            } else {
+                None
+            }
+        })
+        .flatten()
+        .collect();
+    depths.sort_by(f64::total_cmp);
+    depths.dedup();
+    let has_radiometers = scene
+        .sensors
+        .iter()
+        .any(|s| matches!(s, ir::Sensor::Radiometer { .. }));
+    let has_cameras = scene
+        .sensors
+        .iter()
+        .any(|s| matches!(s, ir::Sensor::Camera { .. }));
+    let set = transport::PassOneSettings {
+        photons,
+        seed,
+        planes: transport::Planes {
+            depths: depths.clone(),
+        },
+        store_photons: false,
+        area_side: 10.0,
+    };
+    let sun_on = scene.sun.as_ref().is_some_and(|s| s.zenith_deg < 90.0);
+    passes.push(PassRecord {
+        name: "sun_photons".into(),
+        enabled: sun_on,
+        ran: sun_on,
+        reused: false,
+        reason: match &scene.sun {
+            None => "the scene has no sun".into(),
+            Some(s) if s.zenith_deg >= 90.0 => {
+                format!("the sun is below the horizon (zenith {:.2}°)", s.zenith_deg)
+            }
+            Some(_) => "the sun is above the horizon".into(),
+        },
+        time_s: 0.0,
+    });
+    let sky_on = scene
+        .sky
+        .as_ref()
+        .is_some_and(|s| s.radiance.iter().any(|r| *r > 0.0));
+    passes.push(PassRecord {
+        name: "sky_photons".into(),
+        enabled: sky_on,
+        ran: sky_on,
+        reused: false,
+        reason: if sky_on {
+            "the sky has radiance".into()
+        } else {
+            "no sky, or zero sky radiance".into()
+        },
+        time_s: 0.0,
+    });
+    let t1 = Instant::now();
+    let p1 = transport::trace(scene, &sources, &column, &set);
+    let trace_s = t1.elapsed().as_secs_f64();
+    for p in passes.iter_mut().filter(|p| p.ran) {
+        p.time_s = trace_s;
+    }
+    let mut radiometers = Vec::new();
+    for s in &scene.sensors {
+        if let ir::Sensor::Radiometer { depths_m, .. } = s {
+            let plane_of: Vec<usize> = depths_m
+                .iter()
+                .map(|d| depths.partition_point(|x| x < d))
+                .collect();
+            if let Some(r) = radiometer::assemble(scene, s, &plane_of, &p1, &sources) {
+                radiometers.push(r);
+            }
+        }
+    }
+    passes.push(PassRecord {
+        name: "radiometers".into(),
+        enabled: has_radiometers,
+        ran: has_radiometers,
+        reused: false,
+        reason: if has_radiometers {
+            "the scene has radiometers (plane-crossing tallies in pass 1)".into()
+        } else {
+            "no radiometer".into()
+        },
+        time_s: 0.0,
+    });
+    passes.push(PassRecord {
+        name: "camera_march".into(),
+        enabled: has_cameras,
+        ran: false,
+        reused: false,
+        reason: if has_cameras {
+            "NOT IMPLEMENTED in this build: cameras are not rendered".into()
+        } else {
+            "no camera".into()
+        },
+        time_s: 0.0,
+    });
+    if has_cameras {
+        warnings
+            .push("cameras are not rendered yet in this build (pass 2 is not implemented)".into());
+    }
+    for (name, why) in [
+        (
+            "volume_photon_map",
+            "not built: radiometers use exact plane-crossing estimators; pass 2 is not implemented yet",
+        ),
+        ("boundary_map", "not built: no photon map in this build"),
+        (
+            "wave_surface",
+            "not implemented in this build (flat surface)",
+        ),
+        ("objects", "not implemented in this build"),
+        (
+            "spectral_collection",
+            "not used: no photon-map queries in this build",
+        ),
+        (
+            "inelastic_scattering",
+            "off: the scene asks for no Raman or fluorescence",
+        ),
+        ("polarisation", "off"),
+        ("emission", "off: no bioluminescence in the scene"),
+    ] {
+        passes.push(PassRecord {
+            name: name.into(),
+            enabled: false,
+            ran: false,
+            reused: false,
+            reason: why.into(),
+            time_s: 0.0,
+        });
+    }
+    let _ = t0;
+    Ok(RenderOutput {
+        radiometers,
+        passes,
+        budget: p1.budget,
+        photons_stored: p1.stored.len(),
+        seed,
+        photons,
+        warnings,
+    })
+}

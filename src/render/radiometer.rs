@@ -1,0 +1,168 @@
+//! Radiometer estimates from the pass-1 tallies: means and standard errors of
+//! the plane-crossing estimators, in W m⁻² nm⁻¹ (irradiance) and
+//! W m⁻² sr⁻¹ nm⁻¹ (radiance).
+//!
+//! With N photons shot, each carrying (per unit area) F/N of the total
+//! horizontal flux F, the plane irradiance in band b is E = (F/Δλ_b)·mean(x)
+//! where x is a photon's number of crossings (1/|μ| per crossing for scalar
+//! irradiance). The standard error is (F/Δλ_b)·s(x)/√N from the sample
+//! standard deviation s of the per-photon totals.
+
+use crate::render::sources::Sources;
+use crate::render::transport::{LU_CONE_DEG, PassOne, TALLIED};
+use crate::scene::ir;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One radiometer's results, in the JSON schema of DESIGN.md §4.
+#[derive(Clone, Debug, Serialize)]
+pub struct RadiometerResult {
+    pub sensor: String,
+    pub bands_nm: Vec<f64>,
+    pub depths_m: Vec<f64>,
+    /// quantity → [depth][band]
+    pub quantities: BTreeMap<String, Vec<Vec<f64>>>,
+    pub stderr: BTreeMap<String, Vec<Vec<f64>>>,
+    /// Ed, Eu, Lu just above the surface: quantity → [band]
+    pub above_surface: BTreeMap<String, Vec<f64>>,
+    pub above_surface_stderr: BTreeMap<String, Vec<f64>>,
+    pub units: BTreeMap<String, String>,
+    /// How each quantity was estimated.
+    pub methods: BTreeMap<String, String>,
+}
+
+fn mean_err(sum: f64, sq: f64, n: f64) -> (f64, f64) {
+    if n < 2.0 {
+        return (sum / n.max(1.0), 0.0);
+    }
+    let m = sum / n;
+    let var = ((sq / n - m * m) * n / (n - 1.0)).max(0.0);
+    (m, (var / n).sqrt())
+}
+
+/// Builds a radiometer's results. `plane_of[d]` maps the sensor's d-th depth
+/// to the tallied plane index.
+pub fn assemble(
+    scene: &ir::Scene,
+    sensor: &ir::Sensor,
+    plane_of: &[usize],
+    p1: &PassOne,
+    sources: &Sources,
+) -> Option<RadiometerResult> {
+    let ir::Sensor::Radiometer {
+        name,
+        depths_m,
+        measure,
+        ..
+    } = sensor
+    else {
+        return None;
+    };
+    let nb = scene.bands.len();
+    let n = p1.budget.shot as f64;
+    let cone = std::f64::consts::TAU * (1.0 - LU_CONE_DEG.to_radians().cos());
+    let scale: Vec<f64> = scene
+        .bands
+        .width_nm
+        .iter()
+        .map(|w| sources.total_flux / w)
+        .collect();
+    let mut quantities = BTreeMap::new();
+    let mut stderr = BTreeMap::new();
+    for q in measure {
+        let qi = TALLIED.iter().position(|t| t == q).unwrap_or(0);
+        let solid = if *q == ir::Quantity::Lu { cone } else { 1.0 };
+        let mut vals = Vec::new();
+        let mut errs = Vec::new();
+        for &p in plane_of {
+            let mut v = Vec::with_capacity(nb);
+            let mut e = Vec::with_capacity(nb);
+            for b in 0..nb {
+                let (m, s) = mean_err(p1.tally.sum[qi][p][b], p1.tally.sum_sq[qi][p][b], n);
+                v.push(scale[b] * m / solid);
+                e.push(scale[b] * s / solid);
+            }
+            vals.push(v);
+            errs.push(e);
+        }
+        quantities.insert(q.name().to_string(), vals);
+        stderr.insert(q.name().to_string(), errs);
+    }
+    let mut above = BTreeMap::new();
+    let mut above_err = BTreeMap::new();
+    above.insert("Ed".to_string(), sources.ed_above.clone());
+    above_err.insert("Ed".to_string(), vec![0.0; nb]);
+    for (k, name, solid) in [(0usize, "Eu", 1.0), (1, "Lu", cone)] {
+        let mut v = Vec::new();
+        let mut e = Vec::new();
+        for b in 0..nb {
+            let (m, s) = mean_err(p1.above_sum[k][b], p1.above_sq[k][b], n);
+            v.push(scale[b] * m / solid);
+            e.push(scale[b] * s / solid);
+        }
+        above.insert(name.to_string(), v);
+        above_err.insert(name.to_string(), e);
+    }
+    let mut units = BTreeMap::new();
+    for q in ["Ed", "Eu", "Eod", "Eou"] {
+        units.insert(q.to_string(), "W m^-2 nm^-1".to_string());
+    }
+    units.insert("Lu".to_string(), "W m^-2 sr^-1 nm^-1".to_string());
+    units.insert(
+        "depths_m".to_string(),
+        "m, positive downward, 0 = just below the mean surface".to_string(),
+    );
+    let mut methods = BTreeMap::new();
+    methods.insert(
+        "Ed,Eu".to_string(),
+        "exact Monte Carlo plane-crossing estimator".to_string(),
+    );
+    methods.insert(
+        "Eod,Eou".to_string(),
+        "plane-crossing estimator weighted by 1/|cos θ|".to_string(),
+    );
+    methods.insert(
+        "Lu".to_string(),
+        format!("photons crossing upward within {LU_CONE_DEG}° of nadir, per unit solid angle (cone-averaged radiance)"),
+    );
+    methods.insert(
+        "above_surface.Ed".to_string(),
+        "exact: the sources' horizontal irradiance".to_string(),
+    );
+    Some(RadiometerResult {
+        sensor: name.clone(),
+        bands_nm: scene.bands.center_nm.clone(),
+        depths_m: depths_m.clone(),
+        quantities,
+        stderr,
+        above_surface: above,
+        above_surface_stderr: above_err,
+        units,
+        methods,
+    })
+}
+
+impl RadiometerResult {
+    /// CSV: one row per (depth, band), a value and a stderr column per quantity.
+    pub fn to_csv(&self) -> String {
+        let qs: Vec<&String> = self.quantities.keys().collect();
+        let mut s = String::from("depth_m,band_nm");
+        for q in &qs {
+            s.push_str(&format!(",{q},{q}_stderr"));
+        }
+        s.push('\n');
+        for (d, depth) in self.depths_m.iter().enumerate() {
+            for (b, band) in self.bands_nm.iter().enumerate() {
+                s.push_str(&format!("{depth},{band}"));
+                for q in &qs {
+                    s.push_str(&format!(
+                        ",{:e},{:e}",
+                        self.quantities[*q][d][b], self.stderr[*q][d][b]
+                    ));
+                }
+                s.push('\n');
+            }
+        }
+        s
+    }
+}

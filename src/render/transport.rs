@@ -1,0 +1,512 @@
+//! Pass 1: forward Monte Carlo transport of photons from the sources through
+//! the air/water surface and the layered water column to the bottom.
+//!
+//! Photons are analog: each carries the same power (total flux through the
+//! propagation area / photons shot, as in the source paper), is absorbed with
+//! probability 1 − ω at each collision and by the bottom with probability
+//! 1 − ρ. That is unbiased and keeps every stored photon's flux equal. Free
+//! paths are sampled exactly through the stack of homogeneous slabs by
+//! spending an exponential optical depth slab by slab.
+//!
+//! Along the way the tracer tallies, per photon, its crossings of the
+//! radiometer depth planes (the exact plane-crossing estimators of Ed, Eu,
+//! Eod, Eou and a narrow-cone estimate of Lu), and the energy budget.
+//!
+//! Determinism: photon `i` draws from the counter-based stream (seed, i), and
+//! photons are processed in fixed chunks whose partial sums are combined in
+//! chunk order, so results are bit-identical at any thread count.
+
+use crate::optics::fresnel;
+use crate::optics::phase::{PhaseMixture, scatter_direction};
+use crate::render::photon::StoredPhoton;
+use crate::render::rng::Rng;
+use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
+use crate::render::sources::Sources;
+use crate::scene::ir;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Photons per chunk of work (the unit of deterministic reduction).
+pub const CHUNK: u64 = 4096;
+/// Half-angle of the cone in which photon crossings estimate nadir radiance Lu.
+pub const LU_CONE_DEG: f64 = 10.0;
+/// A photon that has interacted this many times is stopped and counted as lost.
+const MAX_EVENTS: u32 = 100_000;
+
+/// Depth planes at which crossings are tallied.
+#[derive(Clone, Debug)]
+pub struct Planes {
+    /// Depths, m (≥ 0), increasing.
+    pub depths: Vec<f64>,
+}
+
+/// Per-plane, per-band sums of the per-photon tallies and their squares.
+#[derive(Clone, Debug, Default)]
+pub struct Tally {
+    /// [quantity][plane][band]: Σ x_i and Σ x_i² over photons.
+    pub sum: Vec<Vec<Vec<f64>>>,
+    pub sum_sq: Vec<Vec<Vec<f64>>>,
+}
+
+/// Quantities tallied at each plane, in this order.
+pub const TALLIED: [ir::Quantity; 5] = [
+    ir::Quantity::Ed,
+    ir::Quantity::Eu,
+    ir::Quantity::Eod,
+    ir::Quantity::Eou,
+    ir::Quantity::Lu,
+];
+
+impl Tally {
+    fn new(planes: usize, bands: usize) -> Tally {
+        let z = vec![vec![vec![0.0; bands]; planes]; TALLIED.len()];
+        Tally {
+            sum: z.clone(),
+            sum_sq: z,
+        }
+    }
+    fn add(&mut self, o: &Tally) {
+        for q in 0..self.sum.len() {
+            for p in 0..self.sum[q].len() {
+                for b in 0..self.sum[q][p].len() {
+                    self.sum[q][p][b] += o.sum[q][p][b];
+                    self.sum_sq[q][p][b] += o.sum_sq[q][p][b];
+                }
+            }
+        }
+    }
+}
+
+/// Where the photons' energy went, as fractions of photons shot.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Budget {
+    pub shot: u64,
+    /// Left through the surface upward (reflected + emerging).
+    pub escaped_up: u64,
+    pub absorbed_water: u64,
+    pub absorbed_bottom: u64,
+    /// Went below the deepest slab of an unbounded column (> 1e5 m).
+    pub lost_below: u64,
+    /// Stopped after MAX_EVENTS interactions.
+    pub lost_events: u64,
+    /// Total interactions (surface, scattering, absorption, bottom).
+    pub interactions: u64,
+    /// Per band: photons shot in the band.
+    pub shot_per_band: Vec<u64>,
+}
+
+impl Budget {
+    fn add(&mut self, o: &Budget) {
+        self.shot += o.shot;
+        self.escaped_up += o.escaped_up;
+        self.absorbed_water += o.absorbed_water;
+        self.absorbed_bottom += o.absorbed_bottom;
+        self.lost_below += o.lost_below;
+        self.lost_events += o.lost_events;
+        self.interactions += o.interactions;
+        if self.shot_per_band.len() < o.shot_per_band.len() {
+            self.shot_per_band.resize(o.shot_per_band.len(), 0);
+        }
+        for (a, b) in self.shot_per_band.iter_mut().zip(&o.shot_per_band) {
+            *a += b;
+        }
+    }
+}
+
+/// Result of pass 1.
+pub struct PassOne {
+    pub tally: Tally,
+    /// Above-surface upward tallies: [Eu, Lu][band] sums and squares.
+    pub above_sum: [Vec<f64>; 2],
+    pub above_sq: [Vec<f64>; 2],
+    pub budget: Budget,
+    /// Photons stored at scattering events (for the photon map), if asked.
+    pub stored: Vec<StoredPhoton>,
+}
+
+/// What pass 1 must do.
+pub struct PassOneSettings {
+    pub photons: u64,
+    pub seed: u64,
+    pub planes: Planes,
+    pub store_photons: bool,
+    /// Side of the square propagation area, m (periodic in x and y).
+    pub area_side: f64,
+}
+
+/// The water column prepared for transport.
+pub struct Column {
+    /// (top, bottom or +inf, c per band, albedo per band, mixture)
+    slabs: Vec<(f64, f64, Vec<f64>, Vec<f64>, PhaseMixture)>,
+    bottom: Option<(f64, Vec<f64>)>,
+    n: Vec<f64>,
+}
+
+impl Column {
+    /// Builds the column from the scene. Errors name the slab that is invalid.
+    pub fn new(scene: &ir::Scene) -> Result<Column, String> {
+        let nb = scene.bands.len();
+        let mut slabs = Vec::new();
+        for s in &scene.medium.slabs {
+            let mix = PhaseMixture::from_scatterers(&s.scatterers)
+                .map_err(|e| format!("slab at {} m: {e}", s.top_m))?;
+            let c: Vec<f64> = (0..nb).map(|b| s.c(b)).collect();
+            let w: Vec<f64> = (0..nb)
+                .map(|b| if c[b] > 0.0 { s.b(b) / c[b] } else { 0.0 })
+                .collect();
+            slabs.push((s.top_m, s.bottom_m.unwrap_or(f64::INFINITY), c, w, mix));
+        }
+        let bottom = scene
+            .bottom
+            .as_ref()
+            .map(|b| (b.depth_m, b.reflectance.clone()));
+        Ok(Column {
+            slabs,
+            bottom,
+            n: scene.surface.n_water.clone(),
+        })
+    }
+
+    fn slab_index(&self, depth: f64, going_down: bool) -> usize {
+        // The slab containing depth; at a boundary, the one the photon enters.
+        let mut i = self
+            .slabs
+            .partition_point(|s| s.0 <= depth)
+            .saturating_sub(1);
+        if !going_down && i > 0 && depth <= self.slabs[i].0 {
+            i -= 1;
+        }
+        i.min(self.slabs.len().saturating_sub(1))
+    }
+}
+
+/// Runs pass 1.
+pub fn trace(
+    scene: &ir::Scene,
+    sources: &Sources,
+    column: &Column,
+    set: &PassOneSettings,
+) -> PassOne {
+    let nb = scene.bands.len();
+    let np = set.planes.depths.len();
+    let chunks = set.photons.div_ceil(CHUNK);
+    let results: Vec<(
+        Tally,
+        [Vec<f64>; 2],
+        [Vec<f64>; 2],
+        Budget,
+        Vec<StoredPhoton>,
+    )> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut t = Tally::new(np, nb);
+            let mut above = [vec![0.0; nb], vec![0.0; nb]];
+            let mut above_sq = [vec![0.0; nb], vec![0.0; nb]];
+            let mut budget = Budget {
+                shot_per_band: vec![0; nb],
+                ..Budget::default()
+            };
+            let mut stored = Vec::new();
+            let mut local = PhotonTally::new(np);
+            let end = ((c + 1) * CHUNK).min(set.photons);
+            for i in c * CHUNK..end {
+                local.clear();
+                let mut rng = Rng::new(set.seed, i);
+                let band = trace_one(
+                    sources,
+                    column,
+                    set,
+                    &mut rng,
+                    &mut local,
+                    &mut budget,
+                    &mut stored,
+                );
+                budget.shot += 1;
+                if let Some(b) = band {
+                    budget.shot_per_band[b] += 1;
+                    local.flush(&mut t, b);
+                    for k in 0..2 {
+                        above[k][b] += local.above[k];
+                        above_sq[k][b] += local.above[k] * local.above[k];
+                    }
+                }
+            }
+            (t, above, above_sq, budget, stored)
+        })
+        .collect();
+    let mut tally = Tally::new(np, nb);
+    let mut above_sum = [vec![0.0; nb], vec![0.0; nb]];
+    let mut above_sq = [vec![0.0; nb], vec![0.0; nb]];
+    let mut budget = Budget {
+        shot_per_band: vec![0; nb],
+        ..Budget::default()
+    };
+    let mut stored = Vec::new();
+    for (t, a, asq, b, s) in results {
+        tally.add(&t);
+        for k in 0..2 {
+            for j in 0..nb {
+                above_sum[k][j] += a[k][j];
+                above_sq[k][j] += asq[k][j];
+            }
+        }
+        budget.add(&b);
+        stored.extend(s);
+    }
+    PassOne {
+        tally,
+        above_sum,
+        above_sq,
+        budget,
+        stored,
+    }
+}
+
+/// One photon's contributions, before they are added to the sums (so the
+/// variance is that of per-photon totals, as the estimator requires).
+struct PhotonTally {
+    /// [quantity][plane]
+    x: Vec<Vec<f64>>,
+    /// Above-surface Eu and Lu contributions.
+    above: [f64; 2],
+    touched: bool,
+}
+
+impl PhotonTally {
+    fn new(planes: usize) -> Self {
+        PhotonTally {
+            x: vec![vec![0.0; planes]; TALLIED.len()],
+            above: [0.0; 2],
+            touched: false,
+        }
+    }
+    fn clear(&mut self) {
+        if self.touched {
+            for q in &mut self.x {
+                q.iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        self.above = [0.0; 2];
+        self.touched = false;
+    }
+    /// A crossing of plane `p` with direction cosine `mu` (positive downward).
+    fn cross(&mut self, p: usize, mu: f64) {
+        self.touched = true;
+        let a = mu.abs().max(1e-6);
+        let lu_cos = LU_CONE_DEG.to_radians().cos();
+        if mu > 0.0 {
+            self.x[0][p] += 1.0;
+            self.x[2][p] += 1.0 / a;
+        } else {
+            self.x[1][p] += 1.0;
+            self.x[3][p] += 1.0 / a;
+            if -mu >= lu_cos {
+                self.x[4][p] += 1.0 / a;
+            }
+        }
+    }
+    fn flush(&self, t: &mut Tally, band: usize) {
+        if !self.touched {
+            return;
+        }
+        for q in 0..self.x.len() {
+            for (p, &v) in self.x[q].iter().enumerate() {
+                if v != 0.0 {
+                    t.sum[q][p][band] += v;
+                    t.sum_sq[q][p][band] += v * v;
+                }
+            }
+        }
+    }
+}
+
+/// Tallies crossings of the planes strictly between depths `z0` and `z1`
+/// (half-open, so a plane is counted once however the photon reaches it).
+fn cross_planes(planes: &[f64], z0: f64, z1: f64, mu: f64, pt: &mut PhotonTally) {
+    if z1 > z0 {
+        let lo = planes.partition_point(|&d| d <= z0);
+        let hi = planes.partition_point(|&d| d <= z1);
+        for p in lo..hi {
+            pt.cross(p, mu);
+        }
+    } else if z1 < z0 {
+        let lo = planes.partition_point(|&d| d < z1);
+        let hi = planes.partition_point(|&d| d < z0);
+        for p in lo..hi {
+            pt.cross(p, mu);
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trace_one(
+    sources: &Sources,
+    col: &Column,
+    set: &PassOneSettings,
+    rng: &mut Rng,
+    pt: &mut PhotonTally,
+    budget: &mut Budget,
+    stored: &mut Vec<StoredPhoton>,
+) -> Option<usize> {
+    let (mut dir, band, _) = sources.sample(rng)?;
+    let planes = &set.planes.depths;
+    let n = col.n[band];
+    let half = set.area_side / 2.0;
+    let mut pos = DVec3::new(
+        (rng.next_f64() - 0.5) * set.area_side,
+        (rng.next_f64() - 0.5) * set.area_side,
+        0.0,
+    );
+    let flux = (sources.total_flux / set.photons as f64) * set.area_side * set.area_side;
+    let lu_cos = LU_CONE_DEG.to_radians().cos();
+    let normal = DVec3::Z;
+    // Air → water at the flat surface.
+    budget.interactions += 1;
+    let cos_i = -dir.z;
+    let r = fresnel::reflectance(cos_i, 1.0, n);
+    if rng.next_f64() < r {
+        budget.escaped_up += 1;
+        let up = fresnel::reflect(dir, normal);
+        pt.above[0] += 1.0;
+        if up.z >= lu_cos {
+            pt.above[1] += 1.0 / up.z;
+        }
+        return Some(band);
+    }
+    dir = fresnel::refract(dir, normal, 1.0, n).unwrap_or(dir);
+    let mut depth = 0.0f64;
+    // Entering water at depth 0 counts as a downward crossing of a plane at 0.
+    if planes.first() == Some(&0.0) {
+        pt.cross(0, -dir.z);
+    }
+    let mut events = 0u32;
+    let mut order = 0u16;
+    loop {
+        events += 1;
+        if events > MAX_EVENTS {
+            budget.lost_events += 1;
+            return Some(band);
+        }
+        let mu = -dir.z; // positive downward
+        // Sample an optical depth and spend it slab by slab.
+        let mut tau = -(1.0 - rng.next_f64()).ln();
+        let mut i = col.slab_index(depth, mu > 0.0);
+        let mut hit_boundary = None; // Some(true) bottom, Some(false) surface
+        let new_depth;
+        loop {
+            let (top, bot, c, _, _) = &col.slabs[i];
+            let c = c[band];
+            let (bound, going_down) = if mu > 0.0 {
+                (*bot, true)
+            } else {
+                (*top, false)
+            };
+            let dist_to_bound = if mu.abs() < 1e-12 {
+                f64::INFINITY
+            } else {
+                (bound - depth) / mu
+            };
+            let tau_to_bound = if c > 0.0 {
+                c * dist_to_bound
+            } else if dist_to_bound.is_finite() {
+                0.0
+            } else {
+                f64::INFINITY
+            };
+            if tau < tau_to_bound {
+                let s = tau / c;
+                new_depth = depth + s * mu;
+                pos += dir * s;
+                break;
+            }
+            tau -= tau_to_bound;
+            if !dist_to_bound.is_finite() {
+                budget.lost_below += 1;
+                return Some(band);
+            }
+            pos += dir * dist_to_bound;
+            let next = if going_down { i + 1 } else { i.wrapping_sub(1) };
+            cross_planes(planes, depth, bound, mu, pt);
+            depth = bound;
+            if going_down
+                && (next >= col.slabs.len() || col.bottom.as_ref().is_some_and(|b| bound >= b.0))
+            {
+                hit_boundary = Some(true);
+                new_depth = bound;
+                break;
+            }
+            if !going_down && (i == 0 || bound <= 0.0) {
+                hit_boundary = Some(false);
+                new_depth = 0.0;
+                break;
+            }
+            i = next;
+        }
+        if hit_boundary.is_none() {
+            cross_planes(planes, depth, new_depth, mu, pt);
+        }
+        depth = new_depth;
+        pos.x = wrap(pos.x, half);
+        pos.y = wrap(pos.y, half);
+        pos.z = -depth;
+        budget.interactions += 1;
+        match hit_boundary {
+            Some(true) => {
+                // Lambertian bottom (or the end of the column).
+                let Some((_, refl)) = &col.bottom else {
+                    budget.lost_below += 1;
+                    return Some(band);
+                };
+                if rng.next_f64() >= refl[band] {
+                    budget.absorbed_bottom += 1;
+                    return Some(band);
+                }
+                dir = sample_cosine_hemisphere(DVec3::Z, rng.next_2d());
+            }
+            Some(false) => {
+                // Water → air at the flat surface; total internal reflection beyond the critical angle.
+                let cos_i = dir.z;
+                let r = fresnel::reflectance(cos_i, n, 1.0);
+                if rng.next_f64() < r {
+                    dir = fresnel::reflect(dir, -normal);
+                    if planes.first() == Some(&0.0) {
+                        pt.cross(0, -dir.z);
+                    }
+                } else {
+                    let out = fresnel::refract(dir, -normal, n, 1.0).unwrap_or(dir);
+                    budget.escaped_up += 1;
+                    pt.above[0] += 1.0;
+                    if out.z >= lu_cos {
+                        pt.above[1] += 1.0 / out.z;
+                    }
+                    return Some(band);
+                }
+            }
+            None => {
+                let (_, _, _, w, mix) = &col.slabs[col.slab_index(depth, mu > 0.0)];
+                if rng.next_f64() >= w[band] {
+                    budget.absorbed_water += 1;
+                    return Some(band);
+                }
+                order = order.saturating_add(1);
+                if set.store_photons {
+                    stored.push(
+                        StoredPhoton::new(pos, DVec3::ZERO, dir, flux, band as u16)
+                            .with_order(order),
+                    );
+                }
+                let cos = mix.sample_cos(band, rng.next_f64(), rng.next_f64());
+                let phi = std::f64::consts::TAU * rng.next_f64();
+                dir = scatter_direction(dir, cos, phi).normalize();
+            }
+        }
+    }
+}
+
+fn wrap(x: f64, half: f64) -> f64 {
+    if x.abs() <= half {
+        x
+    } else {
+        (x + half).rem_euclid(2.0 * half) - half
+    }
+}
