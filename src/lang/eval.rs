@@ -272,6 +272,31 @@ impl<'r> Evaluator<'r> {
         self.modules.len() - 1
     }
 
+    /// Evaluates every definition of the main module, and every import of
+    /// every module loaded on the way, so `check` reports mistakes in
+    /// definitions the scene does not (yet) use.
+    pub fn force_definitions(&mut self, main: usize) {
+        let names: Vec<String> = self.modules[main].globals.keys().cloned().collect();
+        for n in names {
+            let _ = self.global(main, &n, Span::default());
+        }
+        let mut m = 0;
+        while m < self.modules.len() {
+            if m != main {
+                let imports: Vec<String> = self.modules[m]
+                    .globals
+                    .iter()
+                    .filter(|(_, g)| matches!(g.decl, Decl::Import { .. }))
+                    .map(|(n, _)| n.clone())
+                    .collect();
+                for n in imports {
+                    let _ = self.global(m, &n, Span::default());
+                }
+            }
+            m += 1;
+        }
+    }
+
     /// The top-level scope of a module.
     pub fn module_env(&self, module: usize) -> Env {
         Rc::new(Scope {
@@ -333,7 +358,7 @@ impl<'r> Evaluator<'r> {
                 span,
                 "this import closes the cycle",
             );
-            for (_, s) in &self.loading[pos + 1..] {
+            for (_, s) in &self.loading[pos..] {
                 d = d.with_label(*s, "imported here");
             }
             return Err(d
@@ -365,6 +390,23 @@ impl<'r> Evaluator<'r> {
             );
         }
         let id = self.register(key.clone(), file, dir, ast);
+        // Resolve this module's imports now, while it is on the loading
+        // stack, so an import cycle is found however the names are used.
+        self.loading.push((key, span));
+        let imports: Vec<String> = self.modules[id]
+            .globals
+            .iter()
+            .filter(|(_, g)| matches!(g.decl, Decl::Import { .. }))
+            .map(|(n, _)| n.clone())
+            .collect();
+        let mut failed = false;
+        for n in imports {
+            failed |= self.global(id, &n, span).is_err();
+        }
+        self.loading.pop();
+        if failed {
+            return Err(Fail::Reported);
+        }
         Ok(id)
     }
 
@@ -391,10 +433,7 @@ impl<'r> Evaluator<'r> {
                 if super::stdlib::source(&key).is_none() && super::stdlib::is_namespace(&key) {
                     return Ok(Value::Namespace(key));
                 }
-                self.loading.push((self.modules[module].key.clone(), span));
-                let r = self.std_module(&key, span);
-                self.loading.pop();
-                Ok(Value::Module(r?))
+                Ok(Value::Module(self.std_module(&key, span)?))
             }
             ImportTarget::File(p, pspan) => {
                 let base = self.modules[module].dir.clone().unwrap_or_default();
@@ -417,10 +456,7 @@ impl<'r> Evaluator<'r> {
                     ))
                 })?;
                 self.files_read.push((key.clone(), text.clone()));
-                self.loading.push((self.modules[module].key.clone(), span));
-                let r = self.load_module(key, text, full.parent().map(Path::to_path_buf), span);
-                self.loading.pop();
-                Ok(Value::Module(r?))
+                Ok(Value::Module(self.load_module(key, text, full.parent().map(Path::to_path_buf), span)?))
             }
         }
     }

@@ -36,12 +36,9 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         })
         .collect();
     let env = ev.module_env(main);
-    let mut cx = Lower {
-        ev,
-        env,
-        src_name: String::new(),
-    };
-    cx.src_name = cx.ev.sources.get(cx.ev.modules[main].file).name.clone();
+    ev.force_definitions(main);
+    let bands_span = blocks.iter().find(|b| b.kind == BlockKind::Bands).map(|b| b.span);
+    let mut cx = Lower { ev, env, bands_span };
     cx.check_singletons(&blocks);
     let first = |k: BlockKind| blocks.iter().find(|b| b.kind == k);
 
@@ -142,7 +139,8 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
 struct Lower<'a, 'r> {
     ev: &'a mut Evaluator<'r>,
     env: Env,
-    src_name: String,
+    /// Where the band grid was written: tables evaluated outside their range point here too.
+    bands_span: Option<Span>,
 }
 
 /// A record being checked against a schema: tracks which fields were read so
@@ -168,7 +166,12 @@ impl Fields {
 }
 
 impl<'a, 'r> Lower<'a, 'r> {
-    fn err(&mut self, d: Diagnostic) {
+    fn err(&mut self, mut d: Diagnostic) {
+        if d.code == "shoal::table::range" {
+            if let Some(s) = self.bands_span {
+                d = d.with_label(s, "the bands that fall outside");
+            }
+        }
         self.ev.diags.push(d);
     }
 
