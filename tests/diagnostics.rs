@@ -20,7 +20,11 @@ struct Expect {
 }
 
 fn quoted(s: &str) -> Vec<String> {
-    s.split('"').skip(1).step_by(2).map(str::to_string).collect()
+    s.split('"')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_string)
+        .collect()
 }
 
 fn expectations(text: &str) -> (Vec<(String, String)>, Vec<Expect>) {
@@ -37,9 +41,17 @@ fn expectations(text: &str) -> (Vec<(String, String)>, Vec<Expect>) {
             let q = quoted(rest);
             out.push(Expect {
                 code,
-                line: if rest.contains("@set") { None } else { Some(last_code_line) },
+                line: if rest.contains("@set") {
+                    None
+                } else {
+                    Some(last_code_line)
+                },
                 message: q[0].clone(),
-                help: if rest.contains(" help ") { q.get(1).cloned() } else { None },
+                help: if rest.contains(" help ") {
+                    q.get(1).cloned()
+                } else {
+                    None
+                },
             });
         } else {
             last_code_line = i + 1;
@@ -51,7 +63,11 @@ fn expectations(text: &str) -> (Vec<(String, String)>, Vec<Expect>) {
 #[test]
 fn every_mistake_gets_its_diagnostic() {
     let dir = Path::new("tests/diagnostics");
-    let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "shoal")).collect();
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "shoal"))
+        .collect();
     files.sort();
     assert!(files.len() >= 25, "only {} golden cases", files.len());
     let mut failures = Vec::new();
@@ -76,7 +92,9 @@ fn every_mistake_gets_its_diagnostic() {
                 d.code == e.code
                     && d.message.contains(&e.message)
                     && place_ok
-                    && e.help.as_ref().is_none_or(|h| d.help.as_deref().is_some_and(|x| x.contains(h.as_str())))
+                    && e.help
+                        .as_ref()
+                        .is_none_or(|h| d.help.as_deref().is_some_and(|x| x.contains(h.as_str())))
             });
             match hit {
                 Some(i) => matched[i] = true,
@@ -92,7 +110,13 @@ fn every_mistake_gets_its_diagnostic() {
         }
         for (i, d) in errors.iter().enumerate() {
             if !matched[i] {
-                failures.push(format!("{}: unexpected error {} {:?}\n{}", path.display(), d.code, d.message, c.render_diagnostics()));
+                failures.push(format!(
+                    "{}: unexpected error {} {:?}\n{}",
+                    path.display(),
+                    d.code,
+                    d.message,
+                    c.render_diagnostics()
+                ));
             }
         }
     }

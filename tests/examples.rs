@@ -21,12 +21,26 @@ fn examples() -> Vec<PathBuf> {
 #[test]
 fn every_example_checks_clean_and_compiles_deterministically() {
     let ex = examples();
-    for name in ["harbor", "clear_ocean", "diver", "aerial_hyperspectral", "slab"] {
-        assert!(ex.iter().any(|p| p.file_stem().unwrap() == name), "missing example {name}");
+    for name in [
+        "harbor",
+        "clear_ocean",
+        "diver",
+        "aerial_hyperspectral",
+        "slab",
+    ] {
+        assert!(
+            ex.iter().any(|p| p.file_stem().unwrap() == name),
+            "missing example {name}"
+        );
     }
     for p in &ex {
         let a = shoal::compile_file(p, &[]);
-        assert!(!a.has_errors(), "{}:\n{}", p.display(), a.render_diagnostics());
+        assert!(
+            !a.has_errors(),
+            "{}:\n{}",
+            p.display(),
+            a.render_diagnostics()
+        );
         let b = shoal::compile_file(p, &[]);
         let ja = serde_json::to_string(&a.scene.unwrap()).unwrap();
         let jb = serde_json::to_string(&b.scene.unwrap()).unwrap();
@@ -48,7 +62,11 @@ fn slab_accepts_the_documented_overrides() {
         ("band", "440 nm"),
     ] {
         let c = shoal::compile_file(slab, &[(n.into(), v.into())]);
-        assert!(!c.has_errors(), "--set {n}={v}:\n{}", c.render_diagnostics());
+        assert!(
+            !c.has_errors(),
+            "--set {n}={v}:\n{}",
+            c.render_diagnostics()
+        );
     }
 }
 
@@ -57,7 +75,11 @@ fn a_host_can_serve_imports_from_memory_or_forbid_them() {
     struct Mem;
     impl shoal::FileResolver for Mem {
         fn read(&self, p: &Path) -> Result<String, String> {
-            if p.ends_with("lib.shoal") { Ok("let k = 0.2 /m".into()) } else { Err("not found".into()) }
+            if p.ends_with("lib.shoal") {
+                Ok("let k = 0.2 /m".into())
+            } else {
+                Err("not found".into())
+            }
         }
     }
     let src = "import std.water\nimport \"lib.shoal\"\nbands 550 nm\nsun { zenith = 0 deg irradiance = 1 W/m^2/nm }\nmedium m { base = water.slab(a = lib.k, b = 0 /m) }";
@@ -65,7 +87,11 @@ fn a_host_can_serve_imports_from_memory_or_forbid_them() {
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
     assert_eq!(c.scene.unwrap().medium.slabs[0].a, vec![0.2]);
     let c = shoal::compile_source("mem", src, None, &shoal::NoFiles, &[]);
-    assert!(c.diagnostics.iter().any(|d| d.code == "shoal::import::file"));
+    assert!(
+        c.diagnostics
+            .iter()
+            .any(|d| d.code == "shoal::import::file")
+    );
 }
 
 fn harbor() -> String {
@@ -98,7 +124,11 @@ proptest! {
 
 #[test]
 fn deep_nesting_is_an_error_not_a_stack_overflow() {
-    let s = format!("param p = {}1{}\nbands 550 nm", "(".repeat(10_000), ")".repeat(10_000));
+    let s = format!(
+        "param p = {}1{}\nbands 550 nm",
+        "(".repeat(10_000),
+        ")".repeat(10_000)
+    );
     let c = shoal::compile_source("deep", &s, None, &shoal::NoFiles, &[]);
     assert!(c.has_errors());
     let s = format!("param p = {}1\nbands 550 nm", "-".repeat(5_000));

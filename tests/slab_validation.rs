@@ -2,13 +2,16 @@
 //! Fixed seeds; tolerances are multiples of the estimators' standard errors.
 
 use shoal::optics::fresnel;
-use shoal::render::{render, RenderOptions};
+use shoal::render::{RenderOptions, render};
 use std::path::Path;
 
 const SLAB: &str = "lang_examples/validation/slab.shoal";
 
 fn sets(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
-    pairs.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect()
+    pairs
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect()
 }
 
 fn compile(pairs: &[(&str, &str)]) -> shoal::scene::ir::Scene {
@@ -34,7 +37,10 @@ fn pure_absorber_follows_beer_lambert_with_refraction() {
         let mu0 = f64::to_radians(zen).cos();
         let ed_above = r.above_surface["Ed"][0];
         let e0 = scene.sun.as_ref().unwrap().irradiance[0] * mu0;
-        assert!((ed_above - e0).abs() < 1e-12 * e0, "Ed(0+) {ed_above} vs {e0}");
+        assert!(
+            (ed_above - e0).abs() < 1e-12 * e0,
+            "Ed(0+) {ed_above} vs {e0}"
+        );
         let t = 1.0 - fresnel::reflectance(mu0, 1.0, n);
         let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
         for (i, z) in r.depths_m.iter().enumerate() {
@@ -43,7 +49,10 @@ fn pure_absorber_follows_beer_lambert_with_refraction() {
             let se = r.stderr["Ed"][i][0];
             // The disk's finite size changes μw by < 1e-4 relative.
             let tol = 4.0 * se + 2e-4 * expect;
-            assert!((got - expect).abs() <= tol, "θ={zen} a={a} z={z}: {got} vs {expect} (se {se})");
+            assert!(
+                (got - expect).abs() <= tol,
+                "θ={zen} a={a} z={z}: {got} vs {expect} (se {se})"
+            );
             // No scattering and a black bottom: nothing comes back up.
             assert_eq!(r.quantities["Eu"][i][0], 0.0);
         }
@@ -54,13 +63,28 @@ fn pure_absorber_follows_beer_lambert_with_refraction() {
 /// bottom; with an albedo-1 bottom, all of them leave through the surface.
 #[test]
 fn energy_is_conserved_without_absorption() {
-    let scene = compile(&[("a", "0 /m"), ("b", "0.5 /m"), ("depth", "20 m"), ("bottom_albedo", "0"), ("photons", "50000")]);
+    let scene = compile(&[
+        ("a", "0 /m"),
+        ("b", "0.5 /m"),
+        ("depth", "20 m"),
+        ("bottom_albedo", "0"),
+        ("photons", "50000"),
+    ]);
     let out = render(&scene, &RenderOptions::default()).unwrap();
     let b = &out.budget;
     assert_eq!(b.absorbed_water, 0);
-    assert_eq!(b.escaped_up + b.absorbed_bottom + b.lost_events + b.lost_below, b.shot);
+    assert_eq!(
+        b.escaped_up + b.absorbed_bottom + b.lost_events + b.lost_below,
+        b.shot
+    );
     assert!(b.absorbed_bottom > 0 && b.escaped_up > 0);
-    let scene = compile(&[("a", "0 /m"), ("b", "0.5 /m"), ("depth", "5 m"), ("bottom_albedo", "1"), ("photons", "20000")]);
+    let scene = compile(&[
+        ("a", "0 /m"),
+        ("b", "0.5 /m"),
+        ("depth", "5 m"),
+        ("bottom_albedo", "1"),
+        ("photons", "20000"),
+    ]);
     let out = render(&scene, &RenderOptions::default()).unwrap();
     assert_eq!(out.budget.escaped_up, out.budget.shot);
 }
@@ -82,7 +106,10 @@ fn irradiance_reflectance_matches_small_bb_over_a() {
     let ratio = r.quantities["Eu"][0][0] / r.quantities["Ed"][0][0];
     let expect = 0.33 * 0.05 / 1.0;
     // The relation itself holds to ~20 % (Gordon et al. 1975); this pins the order and the bb/a scaling.
-    assert!((ratio / expect - 1.0).abs() < 0.25, "R = {ratio}, 0.33 bb/a = {expect}");
+    assert!(
+        (ratio / expect - 1.0).abs() < 0.25,
+        "R = {ratio}, 0.33 bb/a = {expect}"
+    );
 }
 
 /// Same scene and seed give bit-identical results at any thread count.
@@ -90,8 +117,18 @@ fn irradiance_reflectance_matches_small_bb_over_a() {
 fn results_do_not_depend_on_thread_count() {
     let scene = compile(&[("photons", "30000")]);
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| serde_json::to_string(&render(&scene, &RenderOptions::default()).unwrap().radiometers).unwrap())
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            serde_json::to_string(
+                &render(&scene, &RenderOptions::default())
+                    .unwrap()
+                    .radiometers,
+            )
+            .unwrap()
+        })
     };
     assert_eq!(run(1), run(3));
 }

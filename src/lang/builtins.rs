@@ -763,7 +763,13 @@ fn f_quan_fry(_: &mut Evaluator, b: Bound) -> R<Value> {
         dim: Dim::NONE,
         uses_lambda: true,
         uses_z: false,
-        f: Arc::new(move |l, _| Ok(crate::optics::water::quan_fry_index(l * 1e9, t_c, s_psu))),
+        f: Arc::new(move |l, _| {
+            Ok(crate::optics::water::quan_fry_1995_unchecked(
+                l * 1e9,
+                t_c,
+                s_psu,
+            ))
+        }),
     }))
 }
 

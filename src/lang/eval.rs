@@ -456,7 +456,12 @@ impl<'r> Evaluator<'r> {
                     ))
                 })?;
                 self.files_read.push((key.clone(), text.clone()));
-                Ok(Value::Module(self.load_module(key, text, full.parent().map(Path::to_path_buf), span)?))
+                Ok(Value::Module(self.load_module(
+                    key,
+                    text,
+                    full.parent().map(Path::to_path_buf),
+                    span,
+                )?))
             }
         }
     }

@@ -37,8 +37,15 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         .collect();
     let env = ev.module_env(main);
     ev.force_definitions(main);
-    let bands_span = blocks.iter().find(|b| b.kind == BlockKind::Bands).map(|b| b.span);
-    let mut cx = Lower { ev, env, bands_span };
+    let bands_span = blocks
+        .iter()
+        .find(|b| b.kind == BlockKind::Bands)
+        .map(|b| b.span);
+    let mut cx = Lower {
+        ev,
+        env,
+        bands_span,
+    };
     cx.check_singletons(&blocks);
     let first = |k: BlockKind| blocks.iter().find(|b| b.kind == k);
 

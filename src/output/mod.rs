@@ -1,3 +1,10 @@
-//! Writing results: atomic files, radiometer JSON/CSV, the run report.
+//! Writing results: atomic files, radiometer JSON/CSV, spectral images, previews, plots, the run report.
 pub mod atomic;
+pub mod cie;
+mod cie1931_table;
+pub mod envi;
+pub mod exr;
+pub mod image;
+pub mod plot;
+pub mod preview;
 pub mod report;

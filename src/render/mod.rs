@@ -3,7 +3,9 @@
 //! This build renders radiometers from pass-1 plane-crossing tallies; the
 //! photon-map ray march for cameras (pass 2) is not in it yet, and the run
 //! report says so.
+pub mod boundary;
 pub mod photon;
+pub mod photon_map;
 pub mod radiometer;
 pub mod rng;
 pub mod sampling;

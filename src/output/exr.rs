@@ -1,0 +1,240 @@
+//! Multi-channel spectral OpenEXR output.
+//!
+//! Why EXR: it is the lingua franca of HDR imagery (Python's OpenEXR, Nuke,
+//! oiiotool read it) and holds any number of named f32 channels losslessly.
+//! One channel per band, named by wavelength with zero padding
+//! (`L_0440.0nm`, see [`band_names`](super::image::band_names)) because
+//! EXR stores channels sorted by name: the padding makes name order
+//! wavelength order. The band grid is also written as custom text
+//! attributes on the layer (`wavelengths_nm`, `bandwidths_nm`, comma
+//! separated, `%.6g`-like shortest round-trip decimal), plus `units`, so a
+//! reader need not parse channel names. Compression: ZIP16, lossless.
+
+use super::atomic::write_atomic_bytes;
+use super::image::{ImageError, SpectralImage, band_names};
+use exr::prelude::{
+    AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Image, Layer, LayerAttributes,
+    ReadChannels, ReadLayers, SmallVec, Text, WritableImage, read,
+};
+use std::path::Path;
+use thiserror::Error;
+
+/// Why an EXR could not be written or read.
+#[derive(Debug, Error)]
+pub enum ExrError {
+    /// File-system error.
+    #[error("i/o error: {0}")]
+    Io(#[from] std::io::Error),
+    /// The exr crate failed.
+    #[error("EXR encoding/decoding failed: {0}")]
+    Exr(String),
+    /// Attribute text outside EXR's Latin-1 character set.
+    #[error("EXR text attribute contains unsupported characters: {0:?}")]
+    BadText(String),
+    /// The file is not a Shoal spectral EXR (missing channels/attributes).
+    #[error("not a spectral EXR: {0}")]
+    Format(String),
+    /// The decoded image is inconsistent.
+    #[error(transparent)]
+    Image(#[from] ImageError),
+}
+
+/// Attribute holding the comma-separated band centres, nm.
+pub const ATTR_WAVELENGTHS: &str = "wavelengths_nm";
+/// Attribute holding the comma-separated band widths, nm.
+pub const ATTR_BANDWIDTHS: &str = "bandwidths_nm";
+/// Attribute holding the unit of the samples.
+pub const ATTR_UNITS: &str = "units";
+
+fn text(s: &str) -> Result<Text, ExrError> {
+    Text::new_or_none(s).ok_or_else(|| ExrError::BadText(s.to_string()))
+}
+
+fn join(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x}"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// Encodes `image` as EXR bytes: layer `layer_name`, one f32 channel per
+/// band, `units` stored as an attribute (e.g. "W m^-2 sr^-1 nm^-1").
+pub fn encode_exr(
+    image: &SpectralImage,
+    layer_name: &str,
+    units: &str,
+) -> Result<Vec<u8>, ExrError> {
+    let names = band_names(image.center_nm());
+    let channels: Vec<AnyChannel<FlatSamples>> = names
+        .iter()
+        .enumerate()
+        .map(|(b, name)| {
+            Ok(AnyChannel::new(
+                text(name)?,
+                FlatSamples::F32(image.band(b).to_vec()),
+            ))
+        })
+        .collect::<Result<_, ExrError>>()?;
+    let mut attrs = LayerAttributes::named(text(layer_name)?);
+    attrs.other.insert(
+        text(ATTR_WAVELENGTHS)?,
+        AttributeValue::Text(text(&join(image.center_nm()))?),
+    );
+    attrs.other.insert(
+        text(ATTR_BANDWIDTHS)?,
+        AttributeValue::Text(text(&join(image.width_nm()))?),
+    );
+    attrs
+        .other
+        .insert(text(ATTR_UNITS)?, AttributeValue::Text(text(units)?));
+    let layer = Layer::new(
+        (image.width(), image.height()),
+        attrs,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(SmallVec::from_vec(channels)),
+    );
+    let img = Image::from_layer(layer);
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write()
+        .to_buffered(&mut buf)
+        .map_err(|e| ExrError::Exr(e.to_string()))?;
+    Ok(buf.into_inner())
+}
+
+/// Writes `image` to `path` atomically (see [`encode_exr`]).
+pub fn write_exr(
+    path: &Path,
+    image: &SpectralImage,
+    layer_name: &str,
+    units: &str,
+) -> Result<(), ExrError> {
+    let bytes = encode_exr(image, layer_name, units)?;
+    write_atomic_bytes(path, &bytes)?;
+    Ok(())
+}
+
+/// Reads a spectral EXR written by [`write_exr`] back: the first layer's
+/// band grid from its attributes, channels looked up by name.
+pub fn read_exr(path: &Path) -> Result<(SpectralImage, String), ExrError> {
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| ExrError::Exr(e.to_string()))?;
+    let layer = img
+        .layer_data
+        .first()
+        .ok_or_else(|| ExrError::Format("no layer".into()))?;
+    let get = |key: &str| -> Result<String, ExrError> {
+        match layer.attributes.other.get(&text(key)?) {
+            Some(AttributeValue::Text(t)) => Ok(t.to_string()),
+            _ => Err(ExrError::Format(format!("missing text attribute {key}"))),
+        }
+    };
+    let parse = |s: String| -> Result<Vec<f64>, ExrError> {
+        s.split(',')
+            .map(|v| {
+                v.trim()
+                    .parse::<f64>()
+                    .map_err(|e| ExrError::Format(format!("bad number {v:?}: {e}")))
+            })
+            .collect()
+    };
+    let centers = parse(get(ATTR_WAVELENGTHS)?)?;
+    let widths = parse(get(ATTR_BANDWIDTHS)?)?;
+    let units = get(ATTR_UNITS).unwrap_or_default();
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let names = band_names(&centers);
+    let mut data = Vec::with_capacity(w * h * centers.len());
+    for name in &names {
+        let ch = layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == *name)
+            .ok_or_else(|| ExrError::Format(format!("missing channel {name}")))?;
+        data.extend(ch.sample_data.values_as_f32());
+    }
+    Ok((SpectralImage::new(w, h, centers, widths, data)?, units))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_with_names_and_attributes() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("cam.exr");
+        // Bands deliberately spanning 3- and 4-digit wavelengths.
+        let centers = vec![445.0, 550.0, 905.5, 1020.0];
+        let widths = vec![10.0, 10.0, 1.0, 20.0];
+        let (w, h) = (5, 3);
+        let mut im = SpectralImage::zeros(w, h, centers.clone(), widths.clone()).unwrap();
+        for b in 0..4 {
+            for y in 0..h {
+                for x in 0..w {
+                    im.set(x, y, b, (b * 100 + y * 10 + x) as f32 + 0.25);
+                }
+            }
+        }
+        write_exr(&p, &im, "radiance", "W m^-2 sr^-1 nm^-1").unwrap();
+        // Independent read with the raw exr API: channel names, order, values.
+        let raw = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_file(&p)
+            .unwrap();
+        let layer = &raw.layer_data[0];
+        let names: Vec<String> = layer
+            .channel_data
+            .list
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
+        assert_eq!(
+            names,
+            ["L_0445.0nm", "L_0550.0nm", "L_0905.5nm", "L_1020.0nm"]
+        );
+        let c = &layer.channel_data.list[2];
+        let v: Vec<f32> = c.sample_data.values_as_f32().collect();
+        assert_eq!(
+            v[w + 4],
+            200.0 + 10.0 + 4.0 + 0.25,
+            "row-major, top row first"
+        );
+        match layer.attributes.other.get(&Text::from(ATTR_WAVELENGTHS)) {
+            Some(AttributeValue::Text(t)) => assert_eq!(t.to_string(), "445,550,905.5,1020"),
+            other => panic!("wavelength attribute: {other:?}"),
+        }
+        assert_eq!(
+            layer
+                .attributes
+                .layer_name
+                .as_ref()
+                .map(|t| t.to_string())
+                .as_deref(),
+            Some("radiance")
+        );
+        let (back, units) = read_exr(&p).unwrap();
+        assert_eq!(back, im);
+        assert_eq!(units, "W m^-2 sr^-1 nm^-1");
+    }
+
+    #[test]
+    fn bad_text_is_an_error() {
+        let im = SpectralImage::zeros(1, 1, vec![500.0], vec![1.0]).unwrap();
+        assert!(matches!(
+            encode_exr(&im, "radiance", "W·m⁻²"),
+            Err(ExrError::BadText(_))
+        ));
+        let dir = tempfile::tempdir().unwrap();
+        assert!(read_exr(&dir.path().join("missing.exr")).is_err());
+    }
+}
