@@ -3,6 +3,9 @@
 //! The embedding API: compile a scene from text with a host-supplied file
 //! resolver and parameter overrides, get the scene graph and structured
 //! diagnostics back.
+// `!(x >= 0.0)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod lang;
 pub mod optics;
 pub mod output;

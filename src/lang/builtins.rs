@@ -233,17 +233,17 @@ pub fn negate(v: Value, span: Span) -> R<Value> {
 
 /// A table column used where a number is expected is a formula of its x (λ or z).
 fn column_field(v: Value) -> Value {
-    if let Value::Column(t, i) = &v {
-        if t.x_dim == Dim::LENGTH {
-            let t = t.clone();
-            let i = *i;
-            return Value::Field(Field {
-                dim: t.columns[i].1,
-                uses_lambda: true,
-                uses_z: false,
-                f: Arc::new(move |l, _| interp(&t, i, l, Span::default()).map_err(Box::new)),
-            });
-        }
+    if let Value::Column(t, i) = &v
+        && t.x_dim == Dim::LENGTH
+    {
+        let t = t.clone();
+        let i = *i;
+        return Value::Field(Field {
+            dim: t.columns[i].1,
+            uses_lambda: true,
+            uses_z: false,
+            f: Arc::new(move |l, _| interp(&t, i, l, Span::default()).map_err(Box::new)),
+        });
     }
     v
 }
@@ -253,27 +253,27 @@ fn column_field(v: Value) -> Value {
 pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
     let a = column_field(a);
     let b = column_field(b);
-    if let (Value::Vector(x, dx), Value::Vector(y, dy)) = (&a, &b) {
-        if matches!(op, BinOp::Add | BinOp::Sub) && x.len() == y.len() {
-            if dx != dy {
-                return Err(super::eval::mismatch("vectors", *dx, sa, *dy, sb).into());
-            }
-            let s = if op == BinOp::Add { 1.0 } else { -1.0 };
-            return Ok(Value::Vector(
-                x.iter().zip(y).map(|(p, q)| p + s * q).collect(),
-                *dx,
-            ));
+    if let (Value::Vector(x, dx), Value::Vector(y, dy)) = (&a, &b)
+        && matches!(op, BinOp::Add | BinOp::Sub)
+        && x.len() == y.len()
+    {
+        if dx != dy {
+            return Err(super::eval::mismatch("vectors", *dx, sa, *dy, sb).into());
         }
+        let s = if op == BinOp::Add { 1.0 } else { -1.0 };
+        return Ok(Value::Vector(
+            x.iter().zip(y).map(|(p, q)| p + s * q).collect(),
+            *dx,
+        ));
     }
     if let (Value::Vector(x, dx), Value::Num(k, dk)) | (Value::Num(k, dk), Value::Vector(x, dx)) =
         (&a, &b)
+        && op == BinOp::Mul
     {
-        if op == BinOp::Mul {
-            return Ok(Value::Vector(
-                x.iter().map(|v| v * k).collect(),
-                dx.mul(*dk),
-            ));
-        }
+        return Ok(Value::Vector(
+            x.iter().map(|v| v * k).collect(),
+            dx.mul(*dk),
+        ));
     }
     let da = a
         .num_dim()

@@ -439,10 +439,10 @@ impl<'r> Evaluator<'r> {
                 let base = self.modules[module].dir.clone().unwrap_or_default();
                 let full = base.join(p);
                 let key = full.to_string_lossy().to_string();
-                if let Some(i) = self.modules.iter().position(|m| m.key == key) {
-                    if self.loading.iter().all(|(k, _)| *k != key) {
-                        return Ok(Value::Module(i));
-                    }
+                if let Some(i) = self.modules.iter().position(|m| m.key == key)
+                    && self.loading.iter().all(|(k, _)| *k != key)
+                {
+                    return Ok(Value::Module(i));
                 }
                 let text = self.resolver.read(&full).map_err(|e| {
                     Diagnostic::error(
@@ -609,7 +609,7 @@ impl<'r> Evaluator<'r> {
         let unit_of = |u: &UnitExpr| -> R<units::Unit> { unit_from_expr(u) };
         let xu = unit_of(&def.x.unit)?;
         let ncol = def.columns.len() + 1;
-        if def.cells.len() % ncol != 0 {
+        if !def.cells.len().is_multiple_of(ncol) {
             let last = def.cells.last().map_or(def.span, |c| c.1);
             return Err(Diagnostic::error(
                 "shoal::table::shape",
@@ -633,21 +633,21 @@ impl<'r> Evaluator<'r> {
         }
         for (r, row) in def.cells.chunks(ncol).enumerate() {
             let xv = units::to_canonical(row[0].0, xu);
-            if let Some(&prev) = x.last() {
-                if xv <= prev {
-                    return Err(Diagnostic::error(
-                        "shoal::table::order",
-                        format!(
-                            "table `{}`: {} values must increase (row {})",
-                            def.name.name,
-                            def.x.name.name,
-                            r + 1
-                        ),
-                        row[0].1,
-                        "not greater than the previous row",
-                    )
-                    .into());
-                }
+            if let Some(&prev) = x.last()
+                && xv <= prev
+            {
+                return Err(Diagnostic::error(
+                    "shoal::table::order",
+                    format!(
+                        "table `{}`: {} values must increase (row {})",
+                        def.name.name,
+                        def.x.name.name,
+                        r + 1
+                    ),
+                    row[0].1,
+                    "not greater than the previous row",
+                )
+                .into());
             }
             x.push(xv);
             for (i, cell) in row[1..].iter().enumerate() {
@@ -1054,10 +1054,10 @@ impl<'r> Evaluator<'r> {
                 if let Some(f) = r.fields.get(&field.name) {
                     return Ok(f.value.clone());
                 }
-                if let Some(o) = &r.origin {
-                    if let Some((v, _)) = o.args.get(&field.name) {
-                        return Ok(v.clone());
-                    }
+                if let Some(o) = &r.origin
+                    && let Some((v, _)) = o.args.get(&field.name)
+                {
+                    return Ok(v.clone());
                 }
                 let mut names: Vec<&str> = r.fields.keys().map(String::as_str).collect();
                 if let Some(o) = &r.origin {

@@ -174,10 +174,10 @@ impl Fields {
 
 impl<'a, 'r> Lower<'a, 'r> {
     fn err(&mut self, mut d: Diagnostic) {
-        if d.code == "shoal::table::range" {
-            if let Some(s) = self.bands_span {
-                d = d.with_label(s, "the bands that fall outside");
-            }
+        if d.code == "shoal::table::range"
+            && let Some(s) = self.bands_span
+        {
+            d = d.with_label(s, "the bands that fall outside");
         }
         self.ev.diags.push(d);
     }
@@ -199,19 +199,19 @@ impl<'a, 'r> Lower<'a, 'r> {
         let mut names: BTreeMap<String, Span> = BTreeMap::new();
         for b in blocks {
             if matches!(b.kind, BlockKind::Sensor | BlockKind::Object) {
-                if let Some(n) = &b.name {
-                    if let Some(prev) = names.insert(n.name.clone(), n.span) {
-                        self.err(
-                            Diagnostic::error(
-                                "shoal::name::duplicate",
-                                format!("two sensors or objects are named `{}`", n.name),
-                                n.span,
-                                "used again here",
-                            )
-                            .with_label(prev, "first used here")
-                            .with_help("outputs are named after sensors, so names must be unique"),
-                        );
-                    }
+                if let Some(n) = &b.name
+                    && let Some(prev) = names.insert(n.name.clone(), n.span)
+                {
+                    self.err(
+                        Diagnostic::error(
+                            "shoal::name::duplicate",
+                            format!("two sensors or objects are named `{}`", n.name),
+                            n.span,
+                            "used again here",
+                        )
+                        .with_label(prev, "first used here")
+                        .with_help("outputs are named after sensors, so names must be unique"),
+                    );
                 }
                 continue;
             }
@@ -970,23 +970,23 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
         }
         for k in ["extent", "grid", "seed"] {
-            if heightfield.is_none() {
-                if let Some(x) = f.rec.fields.get(k) {
-                    let s = x.name_span;
-                    f.used.insert(if k == "extent" {
-                        "extent"
-                    } else if k == "grid" {
-                        "grid"
-                    } else {
-                        "seed"
-                    });
-                    self.ev.diags.push(Diagnostic::warning(
-                        "shoal::field::unused",
-                        format!("`{k}` has no effect without `waves`"),
-                        s,
-                        "ignored",
-                    ));
-                }
+            if heightfield.is_none()
+                && let Some(x) = f.rec.fields.get(k)
+            {
+                let s = x.name_span;
+                f.used.insert(if k == "extent" {
+                    "extent"
+                } else if k == "grid" {
+                    "grid"
+                } else {
+                    "seed"
+                });
+                self.ev.diags.push(Diagnostic::warning(
+                    "shoal::field::unused",
+                    format!("`{k}` has no effect without `waves`"),
+                    s,
+                    "ignored",
+                ));
             }
         }
         let span = b.keyword_span;

@@ -215,16 +215,16 @@ fn syntax_error(e: pest::error::Error<Rule>, text: &str, file: FileId) -> Diagno
         };
         return d;
     }
-    if rest.is_empty() {
-        if let Some(open) = unclosed_bracket(text) {
-            return Diagnostic::error(
-                "shoal::syntax::unclosed",
-                format!("`{}` is never closed", &text[open..open + 1]),
-                Span::new(file, open, open + 1),
-                "opened here",
-            )
-            .with_label(span, "the file ends here");
-        }
+    if rest.is_empty()
+        && let Some(open) = unclosed_bracket(text)
+    {
+        return Diagnostic::error(
+            "shoal::syntax::unclosed",
+            format!("`{}` is never closed", &text[open..open + 1]),
+            Span::new(file, open, open + 1),
+            "opened here",
+        )
+        .with_label(span, "the file ends here");
     }
     let mut names: Vec<&str> = expected.iter().filter_map(|r| describe_rule(*r)).collect();
     names.sort();

@@ -61,19 +61,19 @@ impl Sources {
         let mut elements = Vec::new();
         let mut band_flux: Vec<Vec<f64>> = Vec::new();
         let mut ed_above = vec![0.0; nb];
-        if let Some(sun) = &scene.sun {
-            if sun.zenith_deg < 90.0 {
-                let mu = sun.zenith_deg.to_radians().cos();
-                let f: Vec<f64> = (0..nb).map(|b| sun.irradiance[b] * mu).collect();
-                for b in 0..nb {
-                    ed_above[b] += f[b];
-                }
-                elements.push(Element::Sun {
-                    toward: travel_direction(sun.zenith_deg, sun.azimuth_deg),
-                    half_angle: sun.half_angle_deg.to_radians(),
-                });
-                band_flux.push(f);
+        if let Some(sun) = &scene.sun
+            && sun.zenith_deg < 90.0
+        {
+            let mu = sun.zenith_deg.to_radians().cos();
+            let f: Vec<f64> = (0..nb).map(|b| sun.irradiance[b] * mu).collect();
+            for b in 0..nb {
+                ed_above[b] += f[b];
             }
+            elements.push(Element::Sun {
+                toward: travel_direction(sun.zenith_deg, sun.azimuth_deg),
+                half_angle: sun.half_angle_deg.to_radians(),
+            });
+            band_flux.push(f);
         }
         if let Some(sky) = &scene.sky {
             let [rings, sectors] = sky.quads;
