@@ -138,10 +138,7 @@ fn run(cli: Cli) -> ExitCode {
                 let scene = c.scene.expect("scene without errors");
                 let json = match emit {
                     Emit::Ir => serde_json::to_string_pretty(&scene),
-                    Emit::Plan => {
-                        eprintln!("error: --emit plan is not implemented yet");
-                        return ExitCode::from(2);
-                    }
+                    Emit::Plan => serde_json::to_string_pretty(&shoal::scene::plan::plan(&scene)),
                 };
                 match json {
                     Ok(j) => {

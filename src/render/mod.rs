@@ -65,7 +65,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         .unwrap_or_else(|| preset_photons(quality));
     let seed = opts.seed.unwrap_or(scene.render.seed);
     let mut warnings = Vec::new();
-    let mut passes = Vec::new();
+    let mut passes: Vec<PassRecord> = Vec::new();
     let t0 = Instant::now();
     let sources = sources::Sources::new(scene);
     if matches!(
@@ -82,6 +82,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
             "waves are not rendered yet in this build: the surface is treated as flat".to_string(),
         );
     }
+    let plan = crate::scene::plan::plan(scene);
     let column = transport::Column::new(scene)?;
     // Planes: the union of all radiometer depths.
     let mut depths: Vec<f64> = scene
@@ -98,14 +99,6 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         .collect();
     depths.sort_by(f64::total_cmp);
     depths.dedup();
-    let has_radiometers = scene
-        .sensors
-        .iter()
-        .any(|s| matches!(s, ir::Sensor::Radiometer { .. }));
-    let has_cameras = scene
-        .sensors
-        .iter()
-        .any(|s| matches!(s, ir::Sensor::Camera { .. }));
     let set = transport::PassOneSettings {
         photons,
         seed,
@@ -113,45 +106,11 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
             depths: depths.clone(),
         },
         store_photons: false,
-        area_side: 10.0,
+        area_side: plan.propagation_area.side_m,
     };
-    let sun_on = scene.sun.as_ref().is_some_and(|s| s.zenith_deg < 90.0);
-    passes.push(PassRecord {
-        name: "sun_photons".into(),
-        enabled: sun_on,
-        ran: sun_on,
-        reused: false,
-        reason: match &scene.sun {
-            None => "the scene has no sun".into(),
-            Some(s) if s.zenith_deg >= 90.0 => {
-                format!("the sun is below the horizon (zenith {:.2}°)", s.zenith_deg)
-            }
-            Some(_) => "the sun is above the horizon".into(),
-        },
-        time_s: 0.0,
-    });
-    let sky_on = scene
-        .sky
-        .as_ref()
-        .is_some_and(|s| s.radiance.iter().any(|r| *r > 0.0));
-    passes.push(PassRecord {
-        name: "sky_photons".into(),
-        enabled: sky_on,
-        ran: sky_on,
-        reused: false,
-        reason: if sky_on {
-            "the sky has radiance".into()
-        } else {
-            "no sky, or zero sky radiance".into()
-        },
-        time_s: 0.0,
-    });
     let t1 = Instant::now();
     let p1 = transport::trace(scene, &sources, &column, &set);
     let trace_s = t1.elapsed().as_secs_f64();
-    for p in passes.iter_mut().filter(|p| p.ran) {
-        p.time_s = trace_s;
-    }
     let mut radiometers = Vec::new();
     for s in &scene.sensors {
         if let ir::Sensor::Radiometer { depths_m, .. } = s {
@@ -164,63 +123,31 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
             }
         }
     }
-    passes.push(PassRecord {
-        name: "radiometers".into(),
-        enabled: has_radiometers,
-        ran: has_radiometers,
-        reused: false,
-        reason: if has_radiometers {
-            "the scene has radiometers (plane-crossing tallies in pass 1)".into()
-        } else {
-            "no radiometer".into()
-        },
-        time_s: 0.0,
-    });
-    passes.push(PassRecord {
-        name: "camera_march".into(),
-        enabled: has_cameras,
-        ran: false,
-        reused: false,
-        reason: if has_cameras {
-            "NOT IMPLEMENTED in this build: cameras are not rendered".into()
-        } else {
-            "no camera".into()
-        },
-        time_s: 0.0,
-    });
-    if has_cameras {
+    if plan.enabled("camera_march") {
         warnings
             .push("cameras are not rendered yet in this build (pass 2 is not implemented)".into());
     }
-    for (name, why) in [
-        (
-            "volume_photon_map",
-            "not built: radiometers use exact plane-crossing estimators; pass 2 is not implemented yet",
-        ),
-        ("boundary_map", "not built: no photon map in this build"),
-        (
-            "wave_surface",
-            "not implemented in this build (flat surface)",
-        ),
-        ("objects", "not implemented in this build"),
-        (
-            "spectral_collection",
-            "not used: no photon-map queries in this build",
-        ),
-        (
-            "inelastic_scattering",
-            "off: the scene asks for no Raman or fluorescence",
-        ),
-        ("polarisation", "off"),
-        ("emission", "off: no bioluminescence in the scene"),
-    ] {
+    if plan.enabled("volume_photon_map") {
+        warnings.push(
+            "the photon map is not built yet in this build: Lu is the cone estimate from pass 1"
+                .into(),
+        );
+    }
+    // What ran: pass 1 (sources, surface, column, bottom, plane tallies).
+    let ran_in_pass1 = ["sun_photons", "sky_photons", "bottom", "radiometers"];
+    for p in &plan.passes {
+        let ran = p.enabled && ran_in_pass1.contains(&p.name);
         passes.push(PassRecord {
-            name: name.into(),
-            enabled: false,
-            ran: false,
+            name: p.name.to_string(),
+            enabled: p.enabled,
+            ran,
             reused: false,
-            reason: why.into(),
-            time_s: 0.0,
+            reason: if p.enabled && !ran {
+                format!("{} — NOT IMPLEMENTED in this build", p.reason)
+            } else {
+                p.reason.clone()
+            },
+            time_s: if ran { trace_s } else { 0.0 },
         });
     }
     let _ = t0;

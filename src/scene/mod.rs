@@ -1,2 +1,3 @@
 //! The scene graph (IR) and the effects plan.
 pub mod ir;
+pub mod plan;

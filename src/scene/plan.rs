@@ -1,0 +1,357 @@
+//! The effects plan: which passes a scene needs, each with the reason, derived
+//! from the scene graph alone. The renderer runs exactly the enabled passes
+//! and nothing else allocates; `shoal compile --emit plan` prints this, and
+//! `report.json` repeats it with what actually ran.
+
+use crate::scene::ir;
+use serde::Serialize;
+
+/// One pass of the renderer.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlannedPass {
+    pub name: &'static str,
+    pub enabled: bool,
+    pub reason: String,
+}
+
+/// How the propagation area (where pass-1 photons enter the water) is chosen.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PropagationArea {
+    /// Centre (x, y), m.
+    pub center_m: [f64; 2],
+    /// Side of the square, m.
+    pub side_m: f64,
+    /// Whether photons leaving it sideways re-enter on the far side
+    /// (exact for a horizontally homogeneous scene).
+    pub periodic: bool,
+    pub reason: String,
+}
+
+/// The plan.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    pub passes: Vec<PlannedPass>,
+    /// Band indices simulated (all bands sensors report).
+    pub bands_simulated: Vec<usize>,
+    pub propagation_area: PropagationArea,
+    /// Effects the scene does not ask for, always off in this build.
+    pub effects_off: Vec<PlannedPass>,
+}
+
+impl Plan {
+    /// Whether a pass is enabled.
+    pub fn enabled(&self, name: &str) -> bool {
+        self.passes.iter().any(|p| p.name == name && p.enabled)
+    }
+}
+
+/// Optical depth from the surface to the bottom beyond which the bottom's
+/// contribution is negligible: light reaching it and coming back is damped by
+/// at least exp(−2·τ) ≤ e⁻⁴⁰ ≈ 4e−18 relative to the incident light.
+pub const BOTTOM_OPTICAL_DEPTH_LIMIT: f64 = 20.0;
+
+fn pass(name: &'static str, enabled: bool, reason: impl Into<String>) -> PlannedPass {
+    PlannedPass {
+        name,
+        enabled,
+        reason: reason.into(),
+    }
+}
+
+/// Derives the plan from a scene.
+pub fn plan(scene: &ir::Scene) -> Plan {
+    let nb = scene.bands.len();
+    let mut passes = Vec::new();
+
+    // Sources.
+    let sun_on = scene
+        .sun
+        .as_ref()
+        .is_some_and(|s| s.zenith_deg < 90.0 && s.irradiance.iter().any(|e| *e > 0.0));
+    passes.push(pass(
+        "sun_photons",
+        sun_on,
+        match &scene.sun {
+            None => "the scene has no sun".to_string(),
+            Some(s) if s.zenith_deg >= 90.0 => {
+                format!("the sun is below the horizon (zenith {:.2}°)", s.zenith_deg)
+            }
+            Some(s) if s.irradiance.iter().all(|e| *e <= 0.0) => {
+                "the sun's irradiance is zero in every band".to_string()
+            }
+            Some(s) => format!("the sun is above the horizon (zenith {:.2}°)", s.zenith_deg),
+        },
+    ));
+    let sky_on = scene
+        .sky
+        .as_ref()
+        .is_some_and(|s| s.radiance.iter().any(|r| *r > 0.0));
+    passes.push(pass(
+        "sky_photons",
+        sky_on,
+        match &scene.sky {
+            None => "the scene has no sky",
+            Some(_) if !sky_on => "the sky's radiance is zero in every band",
+            Some(_) => "the sky has radiance",
+        },
+    ));
+
+    // Surface.
+    let waves = scene.surface.heightfield.is_some();
+    passes.push(pass(
+        "wave_surface",
+        waves,
+        if waves {
+            "the surface has a wave spectrum: FFT height field"
+        } else {
+            "no waves: analytic plane intersection"
+        },
+    ));
+
+    // Water column.
+    let scattering = scene
+        .medium
+        .slabs
+        .iter()
+        .any(|s| s.scatterers.iter().any(|sc| sc.b.iter().any(|b| *b > 0.0)));
+    let cameras = scene
+        .sensors
+        .iter()
+        .any(|s| matches!(s, ir::Sensor::Camera { .. }));
+    let radiometers: Vec<&ir::Sensor> = scene
+        .sensors
+        .iter()
+        .filter(|s| matches!(s, ir::Sensor::Radiometer { .. }))
+        .collect();
+    let lu_asked = radiometers.iter().any(|s| matches!(s, ir::Sensor::Radiometer { measure, .. } if measure.contains(&ir::Quantity::Lu)));
+    let needs_map = scattering && (cameras || lu_asked);
+    passes.push(pass(
+        "volume_photon_map",
+        needs_map,
+        if !scattering {
+            "no scattering anywhere in the water (b = 0 in every band and slab): transmittance and surface/bottom terms only".to_string()
+        } else if !(cameras || lu_asked) {
+            "no sensor needs in-scattered radiance (radiometer irradiances come from exact plane-crossing tallies)".to_string()
+        } else {
+            "the water scatters and a sensor needs radiance".to_string()
+        },
+    ));
+    passes.push(pass(
+        "boundary_map",
+        needs_map,
+        if needs_map {
+            "density estimates near the surface and bottom need the boundary correction"
+        } else {
+            "no photon map"
+        },
+    ));
+
+    // Bottom within reach?
+    let bottom = match &scene.bottom {
+        None => pass(
+            "bottom",
+            false,
+            "the scene has no bottom (unbounded water column)",
+        ),
+        Some(b) => {
+            let tau = (0..nb)
+                .map(|band| optical_depth(scene, b.depth_m, band))
+                .fold(f64::INFINITY, f64::min);
+            if tau > BOTTOM_OPTICAL_DEPTH_LIMIT {
+                pass(
+                    "bottom",
+                    false,
+                    format!(
+                        "the bottom at {} m is out of reach: optical depth {tau:.1} > {BOTTOM_OPTICAL_DEPTH_LIMIT} in every band",
+                        b.depth_m
+                    ),
+                )
+            } else if b.reflectance.iter().all(|r| *r == 0.0) {
+                pass("bottom", true, "black bottom: absorbs, reflects nothing")
+            } else {
+                pass(
+                    "bottom",
+                    true,
+                    format!(
+                        "the bottom at {} m is within reach (least optical depth {tau:.2})",
+                        b.depth_m
+                    ),
+                )
+            }
+        }
+    };
+    passes.push(bottom);
+
+    passes.push(pass(
+        "objects",
+        !scene.objects.is_empty(),
+        if scene.objects.is_empty() {
+            "no objects: no BVH".to_string()
+        } else {
+            format!("{} object(s)", scene.objects.len())
+        },
+    ));
+    passes.push(pass(
+        "camera_march",
+        cameras,
+        if cameras {
+            "the scene has cameras"
+        } else {
+            "no camera"
+        },
+    ));
+    passes.push(pass(
+        "radiometers",
+        !radiometers.is_empty(),
+        if radiometers.is_empty() {
+            "no radiometer: no plane-crossing tallies"
+        } else {
+            "the scene has radiometers: plane-crossing tallies in pass 1"
+        },
+    ));
+    passes.push(pass(
+        "spectral_collection",
+        needs_map && nb > 1,
+        if nb == 1 {
+            "one band: the core search alone gives the estimate"
+        } else if needs_map {
+            "several bands: core search + per-band expanded search"
+        } else {
+            "no photon map"
+        },
+    ));
+
+    let effects_off = vec![
+        pass(
+            "inelastic_scattering",
+            false,
+            "not asked for: no Raman or fluorescence in the scene",
+        ),
+        pass(
+            "polarisation",
+            false,
+            "not asked for: scalar radiative transfer",
+        ),
+        pass(
+            "emission",
+            false,
+            "not asked for: no bioluminescence in the scene",
+        ),
+    ];
+
+    Plan {
+        passes,
+        bands_simulated: (0..nb).collect(),
+        propagation_area: propagation_area(scene),
+        effects_off,
+    }
+}
+
+/// Optical depth c·z from the surface to `depth` in one band.
+pub fn optical_depth(scene: &ir::Scene, depth: f64, band: usize) -> f64 {
+    let mut tau = 0.0;
+    for s in &scene.medium.slabs {
+        let top = s.top_m.min(depth);
+        let bot = s.bottom_m.unwrap_or(f64::INFINITY).min(depth);
+        if bot > top {
+            tau += s.c(band) * (bot - top);
+        }
+    }
+    tau
+}
+
+/// The water column is horizontally homogeneous in this build (flat or
+/// statistically uniform surface, constant-depth bottom, no objects), so the
+/// light field is the same at every (x, y): a small periodic area centred on
+/// the sensors gives the same answers as an infinite one.
+fn propagation_area(scene: &ir::Scene) -> PropagationArea {
+    let pts: Vec<[f64; 2]> = scene
+        .sensors
+        .iter()
+        .filter_map(|s| match s {
+            ir::Sensor::Radiometer { at_m, .. } => Some(*at_m),
+            ir::Sensor::Camera { look_at_m, .. } => Some([look_at_m[0], look_at_m[1]]),
+        })
+        .collect();
+    let center = if pts.is_empty() {
+        [0.0, 0.0]
+    } else {
+        let n = pts.len() as f64;
+        [
+            pts.iter().map(|p| p[0]).sum::<f64>() / n,
+            pts.iter().map(|p| p[1]).sum::<f64>() / n,
+        ]
+    };
+    let homogeneous = scene.objects.is_empty();
+    PropagationArea {
+        center_m: center,
+        side_m: 10.0,
+        periodic: homogeneous,
+        reason: if homogeneous {
+            "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact"
+                .into()
+        } else {
+            "objects break horizontal homogeneity: the area must cover what the sensors see (not yet refined)".into()
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn compile(src: &str) -> ir::Scene {
+        let c = crate::compile_source("t", src, None, &crate::NoFiles, &[]);
+        assert!(!c.has_errors(), "{}", c.render_diagnostics());
+        c.scene.unwrap()
+    }
+
+    const BASE: &str = "import std.water\nbands 550 nm\n";
+
+    #[test]
+    fn no_scattering_means_no_photon_map() {
+        let s = compile(&format!(
+            "{BASE}sun {{ zenith = 10 deg irradiance = 1 W/m^2/nm }}\nmedium m {{ base = water.slab(a = 0.1 /m, b = 0 /m) }}\nsensor p = radiometer {{ depths = [1 m] }}"
+        ));
+        let p = plan(&s);
+        assert!(!p.enabled("volume_photon_map"));
+        assert!(
+            p.passes
+                .iter()
+                .find(|x| x.name == "volume_photon_map")
+                .unwrap()
+                .reason
+                .contains("no scattering")
+        );
+        assert!(
+            !p.enabled("sky_photons") && p.enabled("sun_photons") && !p.enabled("camera_march")
+        );
+        assert!(!p.enabled("spectral_collection"));
+    }
+
+    #[test]
+    fn sun_below_horizon_and_far_bottom_are_skipped() {
+        let s = compile(&format!(
+            "{BASE}sun {{ zenith = 95 deg irradiance = 1 W/m^2/nm }}\nsky {{ radiance = 0.01 W/m^2/sr/nm }}\nmedium m {{ base = water.slab(a = 1 /m, b = 1 /m) }}\nbottom {{ depth = 100 m reflectance = 0.3 }}\nsensor p = radiometer {{ depths = [1 m] measure = [Ed] }}"
+        ));
+        let p = plan(&s);
+        assert!(!p.enabled("sun_photons") && p.enabled("sky_photons"));
+        assert!(!p.enabled("bottom"), "{:?}", p.passes);
+        // Irradiance only: no map needed even though the water scatters.
+        assert!(!p.enabled("volume_photon_map"));
+    }
+
+    #[test]
+    fn cameras_in_scattering_water_need_the_map_and_several_bands_the_spectral_step() {
+        let s = compile(
+            "import std.water\nbands 450 nm .. 550 nm step 50 nm\nsun { zenith = 10 deg irradiance = 1 W/m^2/nm }\nmedium m { base = water.slab(a = 0.1 /m, b = 0.5 /m) }\nsensor c = camera { position = (0 m, 0 m, 10 m) look_at = (0 m, 0 m, 0 m) up = (0, 1, 0) fov = 20 deg resolution = 8 x 8 }",
+        );
+        let p = plan(&s);
+        assert!(
+            p.enabled("volume_photon_map")
+                && p.enabled("spectral_collection")
+                && p.enabled("camera_march")
+        );
+        assert!(!p.enabled("radiometers") && !p.enabled("objects") && !p.enabled("wave_surface"));
+    }
+}
