@@ -221,6 +221,9 @@ fn render_to(
         write(&format!("{}.json", r.sensor), json.as_bytes())?;
         write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
     }
+    for (name, img) in &result.cameras {
+        write_camera(out, name, img, scene)?;
+    }
     let total = t0.elapsed().as_secs_f64();
     let report = shoal::output::report::build(scene, files, &result, total);
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
@@ -241,6 +244,57 @@ fn render_to(
         result.budget.shot,
         out.display()
     );
+    Ok(())
+}
+
+/// Writes a camera as EXR, ENVI and an sRGB PNG preview.
+fn write_camera(
+    out: &std::path::Path,
+    name: &str,
+    img: &shoal::render::camera::CameraImage,
+    scene: &shoal::scene::ir::Scene,
+) -> Result<(), String> {
+    use shoal::output::{envi, exr, image::SpectralImage, preview};
+    let (w, h, nb) = (img.width, img.height, img.bands);
+    let mut planar = vec![0f32; w * h * nb];
+    for p in 0..w * h {
+        for b in 0..nb {
+            planar[b * w * h + p] = img.data[p * nb + b] as f32;
+        }
+    }
+    if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
+        let (b, p) = (bad / (w * h), bad % (w * h));
+        return Err(format!(
+            "camera `{name}`: pixel ({}, {}) band {} nm is {} — not written",
+            p % w,
+            p / w,
+            scene.bands.center_nm[b],
+            planar[bad]
+        ));
+    }
+    let si = SpectralImage::new(
+        w,
+        h,
+        scene.bands.center_nm.clone(),
+        scene.bands.width_nm.clone(),
+        planar,
+    )
+    .map_err(|e| format!("{e:?}"))?;
+    let units = "W m^-2 sr^-1 nm^-1";
+    exr::write_exr(&out.join(format!("{name}.exr")), &si, "radiance", units)
+        .map_err(|e| format!("{e:?}"))?;
+    envi::write_envi(
+        &out.join(name),
+        &si,
+        &format!("Shoal camera {name}, spectral radiance {units}"),
+    )
+    .map_err(|e| e.to_string())?;
+    preview::write_preview_png(
+        &out.join(format!("{name}.png")),
+        &si,
+        &preview::PreviewOptions::default(),
+    )
+    .map_err(|e| format!("{e:?}"))?;
     Ok(())
 }
 

@@ -17,10 +17,6 @@ use std::collections::{BTreeMap, BTreeSet};
 const NM: f64 = 1e-9;
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
-/// Mean angular radius of the solar disk: 959.63″ (IAU 2015 nominal solar
-/// radius, 695 700 km, seen from 1 au, 149 597 870.7 km).
-pub const SUN_HALF_ANGLE_DEG: f64 = 959.63 / 3600.0;
-
 /// Lowers the main module. Returns None when errors were reported.
 pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     let blocks: Vec<Block> = ev.modules[main]
@@ -690,7 +686,7 @@ impl<'a, 'r> Lower<'a, 'r> {
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`sun`");
         let schema = ["position", "zenith", "azimuth", "irradiance", "half_angle"];
-        let (zenith, azimuth, origin) = if let Some(pos) = f.get("position") {
+        let (zenith, azimuth, disk, origin) = if let Some(pos) = f.get("position") {
             for clash in ["zenith", "azimuth"] {
                 if let Some(c) = f.rec.fields.get(clash) {
                     self.err(
@@ -736,7 +732,12 @@ impl<'a, 'r> Lower<'a, 'r> {
                 ));
                 return None;
             }
-            (z * DEG, a * DEG, "zenith angle".to_string())
+            (
+                z * DEG,
+                a * DEG,
+                crate::optics::sun::MEAN_ANGULAR_RADIUS_DEG,
+                "zenith angle".to_string(),
+            )
         };
         let irr_field = f.rec.fields.get("irradiance").cloned();
         let irradiance = match irr_field {
@@ -787,14 +788,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         Some(ir::Sun {
             zenith_deg: zenith,
             azimuth_deg: azimuth.rem_euclid(360.0),
-            half_angle_deg: half.unwrap_or(SUN_HALF_ANGLE_DEG),
+            half_angle_deg: half.unwrap_or(disk),
             irradiance,
             origin,
             src: self.src(span),
         })
     }
 
-    fn ephemeris(&mut self, r: &Record, span: Span) -> Option<(f64, f64, String)> {
+    fn ephemeris(&mut self, r: &Record, span: Span) -> Option<(f64, f64, f64, String)> {
         let get = |n: &str| r.fields.get(n).map(|f| f.value.clone());
         let Some(Value::Date(t)) = get("time") else {
             return None;
@@ -818,11 +819,32 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
             None => 0.0,
         };
-        match crate::optics::sun::sun_position(&t, lat * DEG, lon * DEG, elev) {
-            Ok((z, a)) => Some((
-                z,
-                a,
-                format!("ephemeris {t} lat {:.4}° lon {:.4}°", lat * DEG, lon * DEG),
+        let u = t.to_utc();
+        let utc = crate::optics::sun::UtcDateTime {
+            year: u.year,
+            month: u.month,
+            day: u.day,
+            hour: u.hour,
+            minute: u.minute,
+            second: u.second,
+        };
+        let obs = crate::optics::sun::Observer {
+            latitude_deg: lat * DEG,
+            longitude_deg: lon * DEG,
+            elevation_m: elev,
+            atmosphere: None,
+        };
+        match crate::optics::sun::sun_position(&utc, &obs, None) {
+            Ok(p) => Some((
+                p.zenith_deg,
+                p.azimuth_deg,
+                p.angular_radius_deg,
+                format!(
+                    "ephemeris (NREL SPA) {t} lat {:.4}° lon {:.4}°, {:.5} au",
+                    lat * DEG,
+                    lon * DEG,
+                    p.distance_au
+                ),
             )),
             Err(e) => {
                 self.err(Diagnostic::error(

@@ -63,6 +63,44 @@ pub struct DateTime {
     pub offset_min: i32,
 }
 
+impl DateTime {
+    /// The same instant in UTC (offset 0), with day, month and year rollover.
+    pub fn to_utc(&self) -> DateTime {
+        // Days from the civil date (H. Hinnant's algorithm), exact for the proleptic Gregorian calendar.
+        let days_from_civil = |y: i64, m: i64, d: i64| {
+            let y = if m <= 2 { y - 1 } else { y };
+            let era = y.div_euclid(400);
+            let yoe = y - era * 400;
+            let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + d - 1;
+            let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+            era * 146_097 + doe - 719_468
+        };
+        let minutes = days_from_civil(self.year as i64, self.month as i64, self.day as i64) * 1440
+            + self.hour as i64 * 60
+            + self.minute as i64
+            - self.offset_min as i64;
+        let (days, mins) = (minutes.div_euclid(1440), minutes.rem_euclid(1440));
+        let z = days + 719_468;
+        let era = z.div_euclid(146_097);
+        let doe = z - era * 146_097;
+        let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+        let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+        let mp = (5 * doy + 2) / 153;
+        let day = doy - (153 * mp + 2) / 5 + 1;
+        let month = if mp < 10 { mp + 3 } else { mp - 9 };
+        let year = yoe + era * 400 + i64::from(month <= 2);
+        DateTime {
+            year: year as i32,
+            month: month as u32,
+            day: day as u32,
+            hour: (mins / 60) as u32,
+            minute: (mins % 60) as u32,
+            second: self.second,
+            offset_min: 0,
+        }
+    }
+}
+
 impl fmt::Display for DateTime {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(

@@ -47,7 +47,7 @@ impl fmt::Display for OutOfRange {
 impl std::error::Error for OutOfRange {}
 
 /// Linear interpolation in a table (xs strictly increasing). x outside
-/// [xs[0], xs[last]] — or NaN — is an [`OutOfRange`] error carrying the table's
+/// `[xs[0], xs[last]]` — or NaN — is an [`OutOfRange`] error carrying the table's
 /// range; there is no extrapolation. Only the common length of `xs` and `ys` is
 /// used. Monotonicity is the caller's contract (checked once by [`Table::new`]);
 /// a non-monotone table gives some value between neighbouring ys, never a panic.
@@ -284,11 +284,13 @@ pub const IAPWS_LAMBDA_UV: f64 = 0.229202;
 pub const IAPWS_LAMBDA_IR: f64 = 5.432937;
 
 /// Refractive index of pure water relative to vacuum, IAPWS R9-97:
-/// (n²−1)/(n²+2) = ρ̄ [a0 + a1ρ̄ + a2T̄ + a3λ̄²T̄ + a4/λ̄² + a5/(λ̄²−λ̄_UV²)
-/// + a6/(λ̄²−λ̄_IR²) + a7ρ̄²], with ρ̄ = ρ/(1000 kg m⁻³), T̄ = T/273.15 K,
-/// λ̄ = λ/0.589 µm. Density in kg/m³, temperature in K, vacuum wavelength in µm.
-/// Errors outside the release's validity: 0.2–1.1 µm, 261.15–773.15 K,
-/// 0–1060 kg/m³.
+///
+///   (n²−1)/(n²+2) = ρ̄ [a0 + a1ρ̄ + a2T̄ + a3λ̄²T̄ + a4/λ̄² + a5/(λ̄²−λ̄_UV²)
+///                   + a6/(λ̄²−λ̄_IR²) + a7ρ̄²],
+///
+/// with ρ̄ = ρ/(1000 kg m⁻³), T̄ = T/273.15 K, λ̄ = λ/0.589 µm. Density in
+/// kg/m³, temperature in K, vacuum wavelength in µm. Errors outside the
+/// release's validity: 0.2–1.1 µm, 261.15–773.15 K, 0–1060 kg/m³.
 pub fn iapws_1997(rho_kg_m3: f64, temp_k: f64, lambda_um: f64) -> Result<f64, ValidityError> {
     const M: &str = "IAPWS R9-97 refractive index";
     check(M, "wavelength (µm)", lambda_um, 0.2, 1.1)?;

@@ -190,8 +190,8 @@ pub fn xyz_to_rgb_balanced(wb: &WhiteBalance, weights: &[[f64; 3]]) -> [[f64; 3]
     mat_mul(&XYZ_TO_SRGB, &bradford(white, D65_WHITE))
 }
 
-/// sRGB transfer function (IEC 61966-2-1): linear [0,1] → encoded [0,1].
-/// Input is clamped to [0, 1]; NaN gives 0.
+/// sRGB transfer function (IEC 61966-2-1): linear \[0, 1\] → encoded \[0, 1\].
+/// Input is clamped to \[0, 1\]; NaN gives 0.
 pub fn srgb_encode(c: f64) -> f64 {
     let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
     if c <= 0.003_130_8 {

@@ -3,7 +3,7 @@
 //! Why EXR: it is the lingua franca of HDR imagery (Python's OpenEXR, Nuke,
 //! oiiotool read it) and holds any number of named f32 channels losslessly.
 //! One channel per band, named by wavelength with zero padding
-//! (`L_0440.0nm`, see [`band_names`](super::image::band_names)) because
+//! (`L_0440.0nm`, see [`band_names`]) because
 //! EXR stores channels sorted by name: the padding makes name order
 //! wavelength order. The band grid is also written as custom text
 //! attributes on the layer (`wavelengths_nm`, `bandwidths_nm`, comma

@@ -3,7 +3,7 @@
 //! Why: a quick look at a render must not need an EXR viewer. Pipeline per
 //! pixel: band radiances → CIE XYZ (band-integrated matching functions,
 //! [`super::cie`]) → white balance (Bradford to D65) → linear sRGB
-//! (IEC 61966-2-1) → exposure scale → clip to [0, 1] → sRGB transfer curve →
+//! (IEC 61966-2-1) → exposure scale → clip to \[0, 1\] → sRGB transfer curve →
 //! 8 bits, encoded with `png` and written atomically.
 //!
 //! **Exposure.** [`Exposure::Auto`] scales so that the given percentile of

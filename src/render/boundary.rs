@@ -11,7 +11,8 @@
 //! actually inside the medium.
 //!
 //! * [`effective_volume`]: the volume of the ball ∩ the axis-aligned box the
-//!   six distances define. Computed to ~1e-12 relative: the area of a disk ∩
+//!   six distances define. Accurate to better than 1e-9 relative (24 vs 64
+//!   nodes per piece agree to 6e-10 over 2000 random cut sets): the area of a disk ∩
 //!   a rectangle in closed form, integrated along one axis with Gauss–Legendre
 //!   quadrature on the pieces between the kinks (where the disk radius
 //!   passes an edge or a corner), each piece mapped through a smoothstep
@@ -202,6 +203,35 @@ fn compute_gl(n: usize) -> (Vec<f64>, Vec<f64>) {
         ws[n - 1 - i] = w;
     }
     (xs, ws)
+}
+
+/// Calls of [`effective_volume`] per second on the calling thread, over
+/// `n` random general cut configurations (most with several axes cut, the
+/// slow path). For `shoal bench`.
+pub fn bench_effective_volume(n: usize) -> f64 {
+    let configs: Vec<(f64, [f64; 6])> = (0..n.max(1))
+        .map(|i| {
+            let mut r = crate::render::rng::Rng::new(0xB0B, i as u64);
+            let rad = 0.5 + r.next_f64();
+            (
+                rad,
+                std::array::from_fn(|_| {
+                    if r.next_f64() < 0.3 {
+                        f64::INFINITY
+                    } else {
+                        r.next_f64() * rad
+                    }
+                }),
+            )
+        })
+        .collect();
+    let t = std::time::Instant::now();
+    let mut acc = 0.0;
+    for (rad, d) in &configs {
+        acc += effective_volume(*rad, *d);
+    }
+    std::hint::black_box(acc);
+    configs.len() as f64 / t.elapsed().as_secs_f64().max(1e-12)
 }
 
 /// Why a boundary map could not be built.
@@ -597,6 +627,15 @@ mod tests {
                 "case {case}: r {r} d {d:?}: exact {v} MC {est} ± {se}"
             );
         }
+    }
+
+    #[test]
+    #[ignore]
+    fn bench_volume() {
+        eprintln!(
+            "effective_volume: {:.0} calls/s",
+            bench_effective_volume(200_000)
+        );
     }
 
     #[test]

@@ -1,9 +1,9 @@
-//! The renderer: pass 1 (photons) and the sensors it feeds.
-//!
-//! This build renders radiometers from pass-1 plane-crossing tallies; the
-//! photon-map ray march for cameras (pass 2) is not in it yet, and the run
-//! report says so.
+//! The renderer: pass 1 (photons from the sources, plane-crossing tallies,
+//! the photon map) and pass 2 (ray march for radiance: radiometer Lu and
+//! cameras), run as the effects plan says.
 pub mod boundary;
+pub mod camera;
+pub mod march;
 pub mod photon;
 pub mod photon_map;
 pub mod radiometer;
@@ -13,6 +13,7 @@ pub mod sources;
 pub mod transport;
 
 use crate::scene::ir;
+use crate::scene::plan::Plan;
 use radiometer::RadiometerResult;
 use serde::Serialize;
 use std::time::Instant;
@@ -39,52 +40,67 @@ pub struct PassRecord {
 /// Everything a render produced.
 pub struct RenderOutput {
     pub radiometers: Vec<RadiometerResult>,
+    pub cameras: Vec<(String, camera::CameraImage)>,
     pub passes: Vec<PassRecord>,
     pub budget: transport::Budget,
     pub photons_stored: usize,
+    /// Photons shot for the photon map (its flux normalisation).
+    pub map_shots: u64,
+    pub map_bytes: usize,
     pub seed: u64,
     pub photons: u64,
+    pub march: march::MarchSettings,
     pub warnings: Vec<String>,
 }
 
-/// Photons shot for a quality preset.
-pub fn preset_photons(q: ir::Quality) -> u64 {
+/// Quality presets: photons shot for the tallies, photons stored in the map,
+/// samples per pixel.
+pub fn preset(q: ir::Quality) -> (u64, u64, u32) {
     match q {
-        ir::Quality::Draft => 200_000,
-        ir::Quality::Standard => 2_000_000,
-        ir::Quality::Final => 20_000_000,
+        ir::Quality::Draft => (200_000, 200_000, 1),
+        ir::Quality::Standard => (2_000_000, 1_000_000, 2),
+        ir::Quality::Final => (20_000_000, 4_000_000, 8),
+    }
+}
+
+struct Timer {
+    times: std::collections::BTreeMap<&'static str, f64>,
+}
+
+impl Timer {
+    fn time<T>(&mut self, name: &'static str, f: impl FnOnce() -> T) -> T {
+        let t = Instant::now();
+        let r = f();
+        *self.times.entry(name).or_default() += t.elapsed().as_secs_f64();
+        r
     }
 }
 
 /// Renders a compiled scene.
 pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, String> {
     let quality = opts.quality.unwrap_or(scene.render.quality);
+    let (preset_shots, preset_stored, spp) = preset(quality);
     let photons = opts
         .photons
         .or(scene.render.photons)
-        .unwrap_or_else(|| preset_photons(quality));
+        .unwrap_or(preset_shots);
     let seed = opts.seed.unwrap_or(scene.render.seed);
+    let plan = crate::scene::plan::plan(scene);
     let mut warnings = Vec::new();
-    let mut passes: Vec<PassRecord> = Vec::new();
-    let t0 = Instant::now();
+    let mut timer = Timer {
+        times: Default::default(),
+    };
     let sources = sources::Sources::new(scene);
-    if matches!(
-        scene.sky.as_ref().map(|s| &s.model),
-        Some(ir::SkyModel::CieClear)
-    ) {
-        warnings.push(
-            "the CIE clear sky is rendered with the cardioidal distribution in this build"
-                .to_string(),
-        );
-    }
     if scene.surface.heightfield.is_some() || scene.surface.subgrid_wind_mps > 0.0 {
         warnings.push(
             "waves are not rendered yet in this build: the surface is treated as flat".to_string(),
         );
     }
-    let plan = crate::scene::plan::plan(scene);
+    if !scene.objects.is_empty() {
+        warnings.push("objects are not rendered yet in this build".to_string());
+    }
     let column = transport::Column::new(scene)?;
-    // Planes: the union of all radiometer depths.
+    // Planes: every radiometer depth, and the bottom (its irradiance lights the bottom in pass 2).
     let mut depths: Vec<f64> = scene
         .sensors
         .iter()
@@ -97,67 +113,178 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         })
         .flatten()
         .collect();
+    let needs_map = plan.enabled("volume_photon_map");
+    if let (Some(b), true) = (&scene.bottom, needs_map || plan.enabled("camera_march")) {
+        depths.push(b.depth_m);
+    }
     depths.sort_by(f64::total_cmp);
     depths.dedup();
-    let set = transport::PassOneSettings {
+    let area = &plan.propagation_area;
+    let mut set = transport::PassOneSettings {
         photons,
         seed,
         planes: transport::Planes {
             depths: depths.clone(),
         },
         store_photons: false,
-        area_side: plan.propagation_area.side_m,
+        area_side: area.side_m,
+        area_center: area.center_m,
     };
-    let t1 = Instant::now();
-    let p1 = transport::trace(scene, &sources, &column, &set);
-    let trace_s = t1.elapsed().as_secs_f64();
+    let p1 = timer.time("pass1", || transport::trace(scene, &sources, &column, &set));
+    let plane_of = |d: f64| depths.partition_point(|x| *x < d);
+    let nb = scene.bands.len();
+    // Downwelling irradiance on the bottom, per band (W m⁻² nm⁻¹).
+    let bottom_ed: Vec<f64> = match &scene.bottom {
+        Some(b) if depths.contains(&b.depth_m) => {
+            let p = plane_of(b.depth_m);
+            (0..nb)
+                .map(|k| {
+                    sources.total_flux / scene.bands.width_nm[k] * p1.tally.sum[0][p][k]
+                        / p1.budget.shot as f64
+                })
+                .collect()
+        }
+        _ => vec![0.0; nb],
+    };
+
+    // The photon map: a second, storing run sized for the preset's photon count.
+    let mut map_shots = 0;
+    let mut map = None;
+    if needs_map {
+        let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
+        map_shots = ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000);
+        set.photons = map_shots;
+        set.seed = seed ^ 0x9E37_79B9_7F4A_7C15;
+        set.store_photons = true;
+        set.planes = transport::Planes { depths: Vec::new() };
+        let stored = timer
+            .time("photon_pass", || {
+                transport::trace(scene, &sources, &column, &set)
+            })
+            .stored;
+        let origin = glam::DVec3::new(area.center_m[0], area.center_m[1], 0.0);
+        map = Some(
+            timer
+                .time("map_build", || {
+                    photon_map::PhotonMap::build(&stored, origin)
+                })
+                .map_err(|e| e.to_string())?,
+        );
+    }
+    let marcher = map.as_ref().map(|m| march::Marcher {
+        column: &column,
+        map: m,
+        widths_nm: &scene.bands.width_nm,
+        bottom_ed: bottom_ed.clone(),
+        area_center: area.center_m,
+        area_side: area.side_m,
+        settings: march::MarchSettings::default(),
+    });
+
     let mut radiometers = Vec::new();
     for s in &scene.sensors {
-        if let ir::Sensor::Radiometer { depths_m, .. } = s {
-            let plane_of: Vec<usize> = depths_m
-                .iter()
-                .map(|d| depths.partition_point(|x| x < d))
-                .collect();
-            if let Some(r) = radiometer::assemble(scene, s, &plane_of, &p1, &sources) {
+        if let ir::Sensor::Radiometer {
+            depths_m,
+            at_m,
+            measure,
+            ..
+        } = s
+        {
+            let idx: Vec<usize> = depths_m.iter().map(|d| plane_of(*d)).collect();
+            if let Some(mut r) = radiometer::assemble(scene, s, &idx, &p1, &sources) {
+                if let (Some(m), true) = (&marcher, measure.contains(&ir::Quantity::Lu)) {
+                    timer.time("radiometer_march", || {
+                        radiometer::march_lu(&mut r, m, *at_m, scene, seed)
+                    });
+                }
                 radiometers.push(r);
             }
         }
     }
+    let mut cameras = Vec::new();
     if plan.enabled("camera_march") {
-        warnings
-            .push("cameras are not rendered yet in this build (pass 2 is not implemented)".into());
+        let sky = camera::Sky::new(scene);
+        let fallback;
+        let m = match &marcher {
+            Some(m) => m,
+            None => {
+                // Clear water (no scattering): an empty map, transmittance and boundaries only.
+                fallback = photon_map::PhotonMap::build(&[], glam::DVec3::ZERO)
+                    .map_err(|e| e.to_string())?;
+                &march::Marcher {
+                    column: &column,
+                    map: &fallback,
+                    widths_nm: &scene.bands.width_nm,
+                    bottom_ed: bottom_ed.clone(),
+                    area_center: area.center_m,
+                    area_side: area.side_m,
+                    settings: march::MarchSettings::default(),
+                }
+            }
+        };
+        for s in &scene.sensors {
+            if let Some(img) = timer.time("camera_march", || {
+                camera::render_camera(s, m, &sky, seed, spp)
+            }) {
+                cameras.push((s.name().to_string(), img));
+            }
+        }
     }
-    if plan.enabled("volume_photon_map") {
-        warnings.push(
-            "the photon map is not built yet in this build: Lu is the cone estimate from pass 1"
-                .into(),
-        );
-    }
-    // What ran: pass 1 (sources, surface, column, bottom, plane tallies).
-    let ran_in_pass1 = ["sun_photons", "sky_photons", "bottom", "radiometers"];
-    for p in &plan.passes {
-        let ran = p.enabled && ran_in_pass1.contains(&p.name);
-        passes.push(PassRecord {
-            name: p.name.to_string(),
-            enabled: p.enabled,
-            ran,
-            reused: false,
-            reason: if p.enabled && !ran {
+    let (photons_stored, map_bytes) = map.as_ref().map_or((0, 0), |m| (m.len(), m.memory_bytes()));
+    let passes = records(&plan, &timer, needs_map);
+    Ok(RenderOutput {
+        radiometers,
+        cameras,
+        passes,
+        budget: p1.budget,
+        photons_stored,
+        map_shots,
+        map_bytes,
+        seed,
+        photons,
+        march: march::MarchSettings::default(),
+        warnings,
+    })
+}
+
+/// What ran, from the plan and the timings.
+fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
+    let t = |k: &str| timer.times.get(k).copied().unwrap_or(0.0);
+    let not_yet = ["wave_surface", "objects"];
+    let mut out: Vec<PassRecord> = plan
+        .passes
+        .iter()
+        .map(|p| {
+            let ran = p.enabled && !not_yet.contains(&p.name);
+            let time_s = match p.name {
+                "sun_photons" | "sky_photons" | "bottom" => t("pass1") + t("photon_pass"),
+                "radiometers" => t("radiometer_march"),
+                "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),
+                "camera_march" => t("camera_march"),
+                _ => 0.0,
+            };
+            let reason = if p.enabled && !ran {
                 format!("{} — NOT IMPLEMENTED in this build", p.reason)
             } else {
                 p.reason.clone()
-            },
-            time_s: if ran { trace_s } else { 0.0 },
-        });
-    }
-    let _ = t0;
-    Ok(RenderOutput {
-        radiometers,
-        passes,
-        budget: p1.budget,
-        photons_stored: p1.stored.len(),
-        seed,
-        photons,
-        warnings,
-    })
+            };
+            PassRecord {
+                name: p.name.to_string(),
+                enabled: p.enabled,
+                ran,
+                reused: false,
+                reason,
+                time_s,
+            }
+        })
+        .collect();
+    out.extend(plan.effects_off.iter().map(|p| PassRecord {
+        name: p.name.to_string(),
+        enabled: false,
+        ran: false,
+        reused: false,
+        reason: p.reason.clone(),
+        time_s: 0.0,
+    }));
+    out
 }

@@ -19,8 +19,9 @@
 //! vector, pointing along propagation), octahedral-encoded in 2 × 16 bits
 //! (Cigolle, Donow, Evangelakos, Mara, McGuire & Meyer, "A Survey of
 //! Efficient Representations for Independent Unit Vectors", JCGT 3(2), 2014):
-//! worst-case angular error ≈ 3e-5 rad, uniform over the sphere, no
-//! trigonometry.
+//! worst-case angular error ≈ 4e-5 rad (4.3e-5 measured over 3·10⁵ random
+//! directions with the "precise" nearest-of-four-neighbours encoder),
+//! nearly uniform over the sphere, no trigonometry.
 //!
 //! **Memory accounting per photon.** A `StoredPhoton` is 24 bytes
 //! (12 position + 4 direction + 4 flux + 2 band + 2 order). Inside the photon

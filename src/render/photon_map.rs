@@ -253,7 +253,8 @@ impl PhotonMap {
             radius: max_radius,
             reached_k: false,
         };
-        let (Some(tree), Some(kk)) = (&self.tree, NonZero::new(k)) else {
+        // More than the map holds cannot be found (and kiddo sizes buffers by k).
+        let (Some(tree), Some(kk)) = (&self.tree, NonZero::new(k.min(self.attrs.len()))) else {
             return empty;
         };
         if !q.is_finite() || max_radius <= 0.0 {
@@ -261,16 +262,42 @@ impl PhotonMap {
         }
         let ql = self.local(q);
         let r2 = (max_radius * max_radius) as f32;
+        // kiddo 6.3's `nearest_n(..).with_points()` falls back to scanning
+        // the whole tree (≈ 200 queries/s at 1e5 photons), so the k nearest
+        // are found without points, and their positions are then collected
+        // by one fixed-radius visit (fast path) at the k-th distance, inflated
+        // by 1e-5 so f32 rounding cannot drop the k-th photon.
         let res = tree
             .query(&ql)
             .nearest_n::<SquaredEuclidean<f32>>(kk)
             .within(r2)
-            .with_points()
             .execute();
+        let Some(last) = res.last() else {
+            return empty;
+        };
+        let reach = last.distance * (1.0 + 1e-5) + f32::MIN_POSITIVE;
+        let mut slots: Vec<(u32, u32)> = res
+            .iter()
+            .enumerate()
+            .map(|(j, r)| (r.item, j as u32))
+            .collect();
+        slots.sort_unstable();
+        // Fallback position (never expected to be used): the query point.
+        let mut pos = vec![ql; res.len()];
+        tree.query(&ql)
+            .within::<SquaredEuclidean<f32>>(reach)
+            .unsorted()
+            .with_points()
+            .visit(|r| {
+                if let Ok(ix) = slots.binary_search_by_key(&r.item, |e| e.0) {
+                    pos[slots[ix].1 as usize] = r.point;
+                }
+            });
         let photons: Vec<Found> = res
             .iter()
-            .map(|r| Found {
-                photon: StoredPhoton::from_parts(r.point, self.attrs[r.item as usize]),
+            .zip(pos)
+            .map(|(r, p)| Found {
+                photon: StoredPhoton::from_parts(p, self.attrs[r.item as usize]),
                 dist2: r.distance as f64,
             })
             .collect();
@@ -566,7 +593,8 @@ pub fn bench_queries(n_photons: usize, k: usize, n_queries: usize) -> QueryBench
             (DVec3::new(r.next_f64(), r.next_f64(), r.next_f64()) * 0.8 + 0.1) * side
         })
         .collect();
-    let max_r = side;
+    // Unit density: the k-th neighbour lies at ≈ (3k / 4π)^(1/3); allow 3×.
+    let max_r = 3.0 * (3.0 * k.max(1) as f64 / (4.0 * std::f64::consts::PI)).cbrt();
     let t1 = std::time::Instant::now();
     let mut acc = 0.0;
     for &q in &queries {
@@ -826,6 +854,10 @@ mod tests {
         );
         assert_eq!(out, [0.0; 4]);
         assert!(s.core.value == 0.0);
+        // k beyond the map size: all photons, no huge allocation.
+        let nb = map.nearest(DVec3::splat(0.5), usize::MAX, 10.0);
+        assert_eq!(nb.photons.len(), 1000);
+        assert!(!nb.reached_k);
         // Degenerate arguments.
         for (q, k, r) in [
             (DVec3::NAN, 5, 1.0),
@@ -916,7 +948,7 @@ mod bench {
     #[test]
     #[ignore]
     fn bench_1m() {
-        let b = super::bench_queries(1_000_000, 50, 200_000);
+        let b = super::bench_queries(1_000_000, 50, 100_000);
         eprintln!("{b:?}");
     }
 }

@@ -166,3 +166,71 @@ impl RadiometerResult {
         s
     }
 }
+
+/// Replaces the cone estimate of Lu by the ray-marched radiance (pass 2):
+/// at each depth, the radiance arriving from below along the nadir, and just
+/// above the surface the water-leaving part plus the reflected zenith sky.
+pub fn march_lu(
+    r: &mut RadiometerResult,
+    m: &crate::render::march::Marcher,
+    at: [f64; 2],
+    scene: &ir::Scene,
+    seed: u64,
+) {
+    use glam::DVec3;
+    let nb = scene.bands.len();
+    let mut vals = Vec::new();
+    let mut errs = Vec::new();
+    for (i, d) in r.depths_m.iter().enumerate() {
+        // Several jittered marches; their spread and the Poisson variance of the estimates give the error.
+        let reps = 8;
+        let mut acc = vec![Vec::new(); nb];
+        let mut pois = vec![0.0; nb];
+        for k in 0..reps {
+            let mut rng =
+                crate::render::rng::Rng::new(seed ^ 0x1u64.rotate_left(40), (i * reps + k) as u64);
+            let res = m.march(DVec3::new(at[0], at[1], -d.max(1e-9)), -DVec3::Z, &mut rng);
+            for b in 0..nb {
+                acc[b].push(res.radiance[b]);
+                pois[b] += res.variance[b] / (reps * reps) as f64;
+            }
+        }
+        let mut v = Vec::with_capacity(nb);
+        let mut e = Vec::with_capacity(nb);
+        for b in 0..nb {
+            let n = acc[b].len() as f64;
+            let mean = acc[b].iter().sum::<f64>() / n;
+            let var = acc[b].iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n;
+            v.push(mean);
+            e.push((var + pois[b]).sqrt());
+        }
+        vals.push(v);
+        errs.push(e);
+    }
+    // Just above the surface: (1 − R(0)) Lu(0⁻) / n² + R(0) L_sky(zenith).
+    if r.depths_m.first() == Some(&0.0) {
+        let sky = crate::render::camera::Sky::new(scene);
+        let mut zen = vec![0.0; nb];
+        sky.add(DVec3::Z, 1.0, &mut zen);
+        let mut above = Vec::with_capacity(nb);
+        let mut above_err = Vec::with_capacity(nb);
+        for b in 0..nb {
+            let n = m.column.n[b];
+            let r0 = crate::optics::fresnel::reflectance(1.0, 1.0, n);
+            above.push((1.0 - r0) * vals[0][b] / (n * n) + r0 * zen[b]);
+            above_err.push((1.0 - r0) * errs[0][b] / (n * n));
+        }
+        r.above_surface.insert("Lu".into(), above);
+        r.above_surface_stderr.insert("Lu".into(), above_err);
+        r.methods.insert(
+            "above_surface.Lu".into(),
+            "(1 − R)·Lu(0⁻)/n² + R·L_sky(zenith), flat surface".into(),
+        );
+    }
+    r.quantities.insert("Lu".into(), vals);
+    r.stderr.insert("Lu".into(), errs);
+    r.methods.insert(
+        "Lu".into(),
+        "ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection); stderr from 8 jittered marches plus the Poisson variance of each estimate".into(),
+    );
+}

@@ -4,10 +4,10 @@
 //! generation): pick an element by its flux, a band by the element's spectral
 //! flux, a direction within the element.
 
+use crate::optics::sky::{SkyDome, SkyQuad};
 use crate::render::rng::Rng;
 use crate::render::sampling::alias::AliasTable;
 use crate::render::sampling::disk::sample_cone;
-use crate::render::sampling::sphere_section::SphereSection;
 use crate::scene::ir;
 use glam::DVec3;
 
@@ -17,7 +17,7 @@ pub enum Element {
     /// Directions within `half_angle` of `toward` (the direction of travel).
     Sun { toward: DVec3, half_angle: f64 },
     /// A quad of the dome; photons travel opposite to the sampled sky direction.
-    Quad(SphereSection),
+    Quad(SkyQuad),
 }
 
 /// All elements with their per-band horizontal fluxes.
@@ -38,19 +38,6 @@ pub struct Sources {
 pub fn travel_direction(zenith_deg: f64, azimuth_deg: f64) -> DVec3 {
     let (t, p) = (zenith_deg.to_radians(), azimuth_deg.to_radians());
     -DVec3::new(t.sin() * p.sin(), t.sin() * p.cos(), t.cos())
-}
-
-/// ∫ over a ring μ1..μ2 and sector Δφ of R(μ) μ dμ dφ for the sky models
-/// with closed forms (R relative to L0).
-fn quad_factor(model: &ir::SkyModel, mu1: f64, mu2: f64, dphi: f64) -> f64 {
-    let prim = |m: f64| match model {
-        ir::SkyModel::Uniform => m * m / 2.0,
-        // (1 + 2μ)/3 · μ → (μ²/2 + 2μ³/3)/3
-        ir::SkyModel::Cardioidal | ir::SkyModel::CieClear => {
-            (m * m / 2.0 + 2.0 * m * m * m / 3.0) / 3.0
-        }
-    };
-    dphi * (prim(mu2) - prim(mu1)).abs()
 }
 
 impl Sources {
@@ -76,26 +63,35 @@ impl Sources {
             band_flux.push(f);
         }
         if let Some(sky) = &scene.sky {
-            let [rings, sectors] = sky.quads;
-            let dphi = std::f64::consts::TAU / sectors as f64;
-            for r in 0..rings {
-                // Equal solid angle: equal steps in μ from the horizon (0) to the zenith (1).
-                let mu1 = r as f64 / rings as f64;
-                let mu2 = (r + 1) as f64 / rings as f64;
-                let k = quad_factor(&sky.model, mu1, mu2, dphi);
-                for s in 0..sectors {
-                    let (t1, t2) = (mu2.acos(), mu1.acos());
-                    let (p1, p2) = (s as f64 * dphi, (s + 1) as f64 * dphi);
-                    let Ok(sec) = SphereSection::new(t1, t2, p1, p2) else {
-                        continue;
-                    };
-                    let f: Vec<f64> = (0..nb).map(|b| sky.radiance[b] * k).collect();
-                    for b in 0..nb {
-                        ed_above[b] += f[b];
-                    }
-                    elements.push(Element::Quad(sec));
-                    band_flux.push(f);
+            let (sz, sa) = scene
+                .sun
+                .as_ref()
+                .map_or((0.0, 0.0), |s| (s.zenith_deg, s.azimuth_deg));
+            let dome = SkyDome::new(
+                &sky.model,
+                sky.quads[0] as usize,
+                sky.quads[1] as usize,
+                sz.min(90.0),
+                sa,
+            )
+            .or_else(|_| {
+                SkyDome::new(
+                    &ir::SkyModel::Uniform,
+                    sky.quads[0] as usize,
+                    sky.quads[1] as usize,
+                    0.0,
+                    0.0,
+                )
+            });
+            for q in dome.map(|d| d.quads).unwrap_or_default() {
+                let f: Vec<f64> = (0..nb)
+                    .map(|b| sky.radiance[b] * q.irradiance_factor)
+                    .collect();
+                for b in 0..nb {
+                    ed_above[b] += f[b];
                 }
+                elements.push(Element::Quad(q));
+                band_flux.push(f);
             }
         }
         let mut band_pick = Vec::new();
@@ -134,7 +130,7 @@ impl Sources {
         let u = rng.next_2d();
         let dir = match &self.elements[e] {
             Element::Sun { toward, half_angle } => sample_cone(*toward, *half_angle, u),
-            Element::Quad(q) => -q.sample(u),
+            Element::Quad(q) => -q.sample_direction(u[0], u[1]),
         };
         Some((dir.normalize(), band, e))
     }
@@ -143,32 +139,6 @@ impl Sources {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn quad_factors_of_a_uniform_sky_integrate_to_pi() {
-        // ∫ μ dΩ over the hemisphere = π, for any ring/sector split.
-        for (rings, sectors) in [(1, 1), (8, 16), (5, 7)] {
-            let dphi = std::f64::consts::TAU / sectors as f64;
-            let mut s = 0.0;
-            for r in 0..rings {
-                let k = quad_factor(
-                    &ir::SkyModel::Uniform,
-                    r as f64 / rings as f64,
-                    (r + 1) as f64 / rings as f64,
-                    dphi,
-                );
-                s += k * sectors as f64;
-            }
-            assert!((s - std::f64::consts::PI).abs() < 1e-12, "{s}");
-        }
-    }
-
-    #[test]
-    fn cardioidal_sky_irradiance_matches_its_closed_form() {
-        // E = 2π L0 ∫ (1+2μ)/3 μ dμ = 2π L0 (1/2 + 2/3)/3 = 7π L0 / 9.
-        let k = quad_factor(&ir::SkyModel::Cardioidal, 0.0, 1.0, std::f64::consts::TAU);
-        assert!((k - 7.0 * std::f64::consts::PI / 9.0).abs() < 1e-12);
-    }
 
     #[test]
     fn sun_direction_points_down_and_away_from_the_sun() {

@@ -91,6 +91,8 @@ pub struct Budget {
     pub lost_events: u64,
     /// Total interactions (surface, scattering, absorption, bottom).
     pub interactions: u64,
+    /// Scattering events (= photons a map would store).
+    pub scattered: u64,
     /// Per band: photons shot in the band.
     pub shot_per_band: Vec<u64>,
 }
@@ -104,6 +106,7 @@ impl Budget {
         self.lost_below += o.lost_below;
         self.lost_events += o.lost_events;
         self.interactions += o.interactions;
+        self.scattered += o.scattered;
         if self.shot_per_band.len() < o.shot_per_band.len() {
             self.shot_per_band.resize(o.shot_per_band.len(), 0);
         }
@@ -132,14 +135,21 @@ pub struct PassOneSettings {
     pub store_photons: bool,
     /// Side of the square propagation area, m (periodic in x and y).
     pub area_side: f64,
+    /// Centre of the propagation area; also the local origin of stored photons.
+    pub area_center: [f64; 2],
 }
+
+/// One homogeneous slab prepared for transport: (top, bottom or +inf,
+/// c per band, single-scattering albedo per band, phase mixture).
+pub type SlabOpt = (f64, f64, Vec<f64>, Vec<f64>, PhaseMixture);
 
 /// The water column prepared for transport.
 pub struct Column {
-    /// (top, bottom or +inf, c per band, albedo per band, mixture)
-    slabs: Vec<(f64, f64, Vec<f64>, Vec<f64>, PhaseMixture)>,
-    bottom: Option<(f64, Vec<f64>)>,
-    n: Vec<f64>,
+    pub slabs: Vec<SlabOpt>,
+    /// Bottom depth and Lambertian reflectance per band.
+    pub bottom: Option<(f64, Vec<f64>)>,
+    /// Refractive index of the water per band.
+    pub n: Vec<f64>,
 }
 
 impl Column {
@@ -167,7 +177,9 @@ impl Column {
         })
     }
 
-    fn slab_index(&self, depth: f64, going_down: bool) -> usize {
+    /// The slab containing `depth`; at a boundary, the one a photon moving
+    /// down (or up) enters.
+    pub fn slab_index(&self, depth: f64, going_down: bool) -> usize {
         // The slab containing depth; at a boundary, the one the photon enters.
         let mut i = self
             .slabs
@@ -489,6 +501,7 @@ fn trace_one(
                     return Some(band);
                 }
                 order = order.saturating_add(1);
+                budget.scattered += 1;
                 if set.store_photons {
                     stored.push(
                         StoredPhoton::new(pos, DVec3::ZERO, dir, flux, band as u16)

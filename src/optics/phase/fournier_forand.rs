@@ -266,7 +266,7 @@ impl FournierForand {
             }
             let df = 2.0 * PI * self.eval_ts(t, 2.0 - t) * t;
             let mut xn = x - f / df;
-            if !(xn > lo && xn < hi) || !df.is_finite() || df <= 0.0 {
+            if !(xn > lo && xn < hi && df.is_finite() && df > 0.0) {
                 xn = 0.5 * (lo + hi);
             }
             let done = (xn - x).abs() < 1e-14 || hi - lo < 1e-14;

@@ -16,10 +16,16 @@
 //! - Out-of-domain arguments are clamped, never a panic: u to [0, 1] (NaN → 0.5),
 //!   cos ψ to [−1, 1] (NaN → 0, i.e. 90°).
 //!
-//! Sources are cited on each variant's file: [`hg`], [`quadratic`] (Rayleigh and
-//! pure water), [`fournier_forand`], [`tabulated`]; the mixture rule in
-//! [`mixture`].
-
+//! Sources (details and formulas in each variant's file):
+//! - Henyey–Greenstein (`hg.rs`): Henyey & Greenstein, Astrophys. J. 93, 70 (1941).
+//! - Rayleigh and pure water (`quadratic.rs`): 3/(16π)(1 + cos²ψ); β̃_w ∝
+//!   1 + 0.835 cos²ψ (Morel 1974; Mobley 1994, *Light and Water*, Eq. 3.29).
+//! - Fournier–Forand (`fournier_forand.rs`): Fournier & Forand, Proc. SPIE 2258
+//!   (1994); Fournier & Jonasz, Proc. SPIE 3761 (1999); n(μ) and bb/b as in Mobley,
+//!   Sundman & Boss, Appl. Opt. 41, 1035 (2002).
+//! - Tabulated (`tabulated.rs`): log-log interpolation, power law to 0° (as Mobley
+//!   1994 §3.8 does for Petzold 1972).
+//! - Mixtures (`mixture.rs`): the linear rule β̃ = Σ (bᵢ/b) β̃ᵢ.
 mod fournier_forand;
 mod hg;
 mod mixture;
@@ -90,7 +96,10 @@ impl PhaseFunction {
     /// Builds the phase function. Errors (with a message naming the problem) for:
     /// HG |g| ≥ 1 or non-finite; two-term HG α outside [0, 1]; Fournier–Forand
     /// bb/b outside [1e-6, 0.45] (the Mobley et al. 2002 line spans (0, 0.5));
-    /// tabulated tables that are malformed (see [`tabulated`]).
+    /// tabulated tables that are malformed (fewer than 2 points, lengths that
+    /// differ, angles not increasing within [0°, 180°], negative or non-finite
+    /// values, all zeros, or a power law to 0° steeper than ψ⁻², which is not
+    /// integrable).
     pub fn new(phase: &ir::Phase) -> Result<PhaseFunction, String> {
         let kind = match phase {
             ir::Phase::Isotropic => Kind::Isotropic,

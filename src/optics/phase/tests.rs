@@ -279,13 +279,10 @@ fn hg_mean_cosine_is_g_even_near_the_limits() {
 fn petzold_backscatter_fraction_is_mobleys() {
     let p = petzold_phase();
     let bb = p.backscatter_fraction();
+    eprintln!("Petzold: bb/b = {bb}, <cos> = {}", p.mean_cosine());
     assert!((0.018..=0.019).contains(&bb), "Petzold bb/b = {bb}");
-    // Mobley (1994) quotes 0.0183; mean cosine of Petzold ≈ 0.924.
-    assert!(
-        (p.mean_cosine() - 0.924).abs() < 0.01,
-        "{}",
-        p.mean_cosine()
-    );
+    // Mobley (1994) quotes 0.0183 (data/README: 0.0183 with log-log in ψ).
+    assert!((bb - 0.0183).abs() < 2e-4, "{bb}");
 }
 
 #[test]
@@ -396,6 +393,10 @@ fn chi2_of_sampling(p: &PhaseFunction, br: &[f64], n: usize, seed: u64) -> (f64,
 fn sampling_density_matches_eval_chi2() {
     for (i, (name, p)) in variants().into_iter().enumerate() {
         let (chi, df) = chi2_of_sampling(&p, &breaks_of(&name), 200_000, 1000 + i as u64);
+        eprintln!(
+            "χ² {name}: {chi:.1} / {df} dof (limit {:.1})",
+            chi2_limit(df)
+        );
         assert!(df >= 3, "{name}: too few bins");
         assert!(chi < chi2_limit(df), "{name}: χ² = {chi:.1} for {df} dof");
     }

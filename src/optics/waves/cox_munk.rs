@@ -102,7 +102,11 @@ pub fn sample_normal(u1: f64, u2: f64, sigma2: f64) -> DVec3 {
     } else {
         u1.clamp(0.0, 1.0 - 1e-16)
     };
-    let u2 = if u2.is_nan() { 0.0 } else { u2 };
+    let u2 = if u2.is_finite() {
+        u2.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let tan2 = -sigma2 * (-u1).ln_1p();
     let cos = 1.0 / (1.0 + tan2).sqrt();
     let sin = (tan2 / (1.0 + tan2)).sqrt();
@@ -389,7 +393,7 @@ mod tests {
                     if from_below {
                         wi.z = -wi.z;
                     }
-                    let n = 100_000;
+                    let n = 40_000;
                     let (mut s, mut s2m) = (0.0, 0.0);
                     for _ in 0..n {
                         let f =

@@ -5,8 +5,8 @@
 //!   growth and swell decay during the Joint North Sea Wave Project (JONSWAP)",
 //!   Dtsch. Hydrogr. Z. Suppl. A 8(12), 1973):
 //!
-//!     S(ω) = α g² ω⁻⁵ exp(−(5/4)(ω_p/ω)⁴) γ^{exp(−(ω−ω_p)²/(2σ²ω_p²))},
-//!     σ = 0.07 (ω ≤ ω_p), 0.09 (ω > ω_p), γ = 3.3 by default,
+//!   S(ω) = α g² ω⁻⁵ exp(−(5/4)(ω_p/ω)⁴) γ^{exp(−(ω−ω_p)²/(2σ²ω_p²))},
+//!   σ = 0.07 (ω ≤ ω_p), 0.09 (ω > ω_p), γ = 3.3 by default,
 //!
 //!   with the fetch laws of the same report, in the dimensionless fetch
 //!   X̃ = gF/U₁₀²: α = 0.076 X̃^−0.22 and f_p = 3.5 (g/U₁₀) X̃^−0.33 (ω_p = 2π f_p).
@@ -16,7 +16,7 @@
 //!   spectral form for fully developed wind seas based on the similarity theory
 //!   of S. A. Kitaigorodskii", J. Geophys. Res. 69, 5181–5190, 1964):
 //!
-//!     S(ω) = α g² ω⁻⁵ exp(−β (ω₀/ω)⁴),  α = 8.1e-3, β = 0.74, ω₀ = g/U₁₉.₅,
+//!   S(ω) = α g² ω⁻⁵ exp(−β (ω₀/ω)⁴),  α = 8.1e-3, β = 0.74, ω₀ = g/U₁₉.₅,
 //!
 //!   whose height variance is closed-form, m₀ = α g²/(4β ω₀⁴). The wind is given
 //!   at 10 m and converted with U₁₉.₅ ≈ 1.026 U₁₀ (R. H. Stewart, *Introduction to

@@ -311,6 +311,7 @@ mod tests {
         );
         // The grid resolves the peak (16 Δk per k_p) and the tail to 2.7 ω_p.
         let ratio = var / m0;
+        eprintln!("JONSWAP 10 m/s 100 km, 1000 m / 256²: var {var} m², m0 {m0} m², ratio {ratio}");
         assert!((ratio - 1.0).abs() < 0.05, "variance / m0 = {ratio}");
         let hs = 4.0 * var.sqrt();
         assert!((hs / spec.spectrum.significant_height() - 1.0).abs() < 0.03);

@@ -40,7 +40,7 @@ pub enum AliasError {
 /// A table for O(1) sampling of index `i` with probability `w_i / Σ w`.
 #[derive(Clone, Debug)]
 pub struct AliasTable {
-    /// Acceptance threshold of each slot, in [0, 1].
+    /// Acceptance threshold of each slot, in \[0, 1\].
     accept: Vec<f64>,
     /// Index used when the slot's own index is rejected.
     alias: Vec<u32>,

@@ -3,7 +3,7 @@
 //! Why exact: the claim "the hybrid sampler is more uniform than jittered or
 //! random sampling" is only testable with a measure that is not itself noisy.
 //! The star discrepancy
-//! `D*(P) = sup_{x,y ∈ [0,1]} | #{p ∈ P : p ∈ [0,x)×[0,y)} / N − x·y |`
+//! `D*(P) = sup_{x,y ∈ \[0, 1\]} | #{p ∈ P : p ∈ [0,x)×[0,y)} / N − x·y |`
 //! attains its supremum on the grid of point coordinates (plus 1), using open
 //! boxes for the "too few points" side and closed boxes for the "too many"
 //! side (Niederreiter, *Random Number Generation and Quasi-Monte Carlo
@@ -11,8 +11,8 @@
 //! Bundschuh & Zhu 1993). This implementation is O(N²): fine for the
 //! N ≤ ~4000 used in tests and benchmarks.
 
-/// Exact star discrepancy of a point set in [0,1]². Returns 0 for an empty
-/// set; coordinates outside [0,1] are clamped (documented, no panic).
+/// Exact star discrepancy of a point set in \[0, 1\]². Returns 0 for an empty
+/// set; coordinates outside \[0, 1\] are clamped (documented, no panic).
 pub fn star_discrepancy_2d(points: &[[f64; 2]]) -> f64 {
     let n = points.len();
     if n == 0 {

@@ -5,7 +5,7 @@
 //! preserving because `dA = r dr dα = ρ²/2 dξ1 · 2π dξ2`) and rotating that
 //! disk to the ephemeris direction. For directions we apply the same map to
 //! the spherical cap of half-angle α around the sun axis: the disk sample's
-//! normalised squared radius `s = (r/ρ)²` (uniform on [0,1]) sets
+//! normalised squared radius `s = (r/ρ)²` (uniform on \[0, 1\]) sets
 //! `cos θ = 1 − s (1 − cos α)`, which is uniform in solid angle over the cap
 //! (`dΩ = d(cos θ) dφ`) and reduces to the tangent-plane disk of radius
 //! `tan α` as α → 0. Stratification of the unit-square sample is preserved.

@@ -193,11 +193,50 @@ pub fn jittered_2d(i: u32, n: u32, pattern: u64) -> [f64; 2] {
     [x.min(ONE_MINUS_EPS), y.min(ONE_MINUS_EPS)]
 }
 
+/// Mean exact star discrepancy of the three samplers over patterns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SamplerDiscrepancy {
+    /// Points per pattern.
+    pub n: u32,
+    /// Patterns averaged.
+    pub patterns: u64,
+    /// Hybrid (correlated multi-jittered) sampler.
+    pub hybrid: f64,
+    /// Jittered stratified sampler on the same cells.
+    pub jittered: f64,
+    /// Independent uniform points.
+    pub random: f64,
+}
+
+/// Mean star discrepancy of [`hybrid_2d`], [`jittered_2d`] and independent
+/// random points over `patterns` patterns (numbered 1000, 1001, …) of `n`
+/// points. O(patterns · n²): keep n ≤ a few thousand. For `shoal bench`.
+pub fn compare_samplers(n: u32, patterns: u64) -> SamplerDiscrepancy {
+    use crate::render::rng::Rng;
+    use crate::render::sampling::discrepancy::star_discrepancy_2d;
+    let n = n.max(1);
+    let patterns = patterns.max(1);
+    let mean = |f: &dyn Fn(u32, u64) -> [f64; 2]| {
+        (0..patterns)
+            .map(|s| {
+                let pts: Vec<[f64; 2]> = (0..n).map(|i| f(i, 1000 + s)).collect();
+                star_discrepancy_2d(&pts)
+            })
+            .sum::<f64>()
+            / patterns as f64
+    };
+    SamplerDiscrepancy {
+        n,
+        patterns,
+        hybrid: mean(&|i, s| hybrid_2d(i, n, s)),
+        jittered: mean(&|i, s| jittered_2d(i, n, s)),
+        random: mean(&|i, s| Rng::new(s, i as u64).next_2d()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::rng::Rng;
-    use crate::render::sampling::discrepancy::star_discrepancy_2d;
 
     #[test]
     fn permute_is_a_bijection() {
@@ -262,27 +301,11 @@ mod tests {
         let _ = hybrid_2d(u32::MAX, u32::MAX, u64::MAX);
     }
 
-    /// Average star discrepancy of a sampler over `seeds` patterns.
-    fn mean_disc(n: u32, seeds: u64, f: impl Fn(u32, u64) -> [f64; 2]) -> f64 {
-        (0..seeds)
-            .map(|s| {
-                let pts: Vec<[f64; 2]> = (0..n).map(|i| f(i, 1000 + s)).collect();
-                star_discrepancy_2d(&pts)
-            })
-            .sum::<f64>()
-            / seeds as f64
-    }
-
     #[test]
     fn hybrid_beats_random_and_matches_jittered() {
-        let seeds = 8;
         for n in [16u32, 64, 100, 256, 1000, 997] {
-            let hybrid = mean_disc(n, seeds, |i, s| hybrid_2d(i, n, s));
-            let jitter = mean_disc(n, seeds, |i, s| jittered_2d(i, n, s));
-            let random = mean_disc(n, seeds, |i, s| {
-                let mut r = Rng::new(s, i as u64);
-                r.next_2d()
-            });
+            let d = compare_samplers(n, 8);
+            let (hybrid, jitter, random) = (d.hybrid, d.jittered, d.random);
             eprintln!("n={n}: D* hybrid {hybrid:.5} jittered {jitter:.5} random {random:.5}");
             assert!(
                 hybrid < 0.6 * random,

@@ -23,6 +23,6 @@ pub use discrepancy::star_discrepancy_2d;
 pub use disk::{cone_solid_angle, sample_cone, sample_disk};
 pub use frame::{local_to_world, orthonormal_basis};
 pub use hemisphere::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
-pub use hybrid::{hybrid_2d, hybrid_grid, jittered_2d};
+pub use hybrid::{SamplerDiscrepancy, compare_samplers, hybrid_2d, hybrid_grid, jittered_2d};
 pub use sphere_section::{SphereSection, SphereSectionError};
 pub use triangle::{sample_triangle, triangle_area, triangle_barycentric};

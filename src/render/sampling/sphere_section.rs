@@ -83,7 +83,7 @@ impl SphereSection {
     }
 
     /// Maps a unit-square sample to a unit direction in the section.
-    /// Components of `u` are clamped to [0, 1].
+    /// Components of `u` are clamped to \[0, 1\].
     pub fn sample(&self, u: [f64; 2]) -> DVec3 {
         let (u1, u2) = (clamp01(u[0]), clamp01(u[1]));
         let mu = self.mu1 * (1.0 - u1) + self.mu2 * u1;

@@ -1,0 +1,234 @@
+//! Pinhole cameras above or under water.
+//!
+//! Above water a ray sees the sky (and the sun's disk) or meets the mean
+//! surface: the Fresnel-reflected sky and sun glint, plus the water-leaving
+//! radiance of the refracted ray (n² law). Under water a ray is marched
+//! through the column; where it reaches the surface from below it sees the
+//! sky through Snell's window and, beyond the critical angle, the water
+//! itself by total internal reflection. Pixels are independent, with
+//! per-pixel random streams, so images do not depend on thread count.
+
+use crate::optics::fresnel;
+use crate::render::march::Marcher;
+use crate::render::rng::Rng;
+use crate::render::sources::travel_direction;
+use crate::scene::ir;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Sky and sun radiance as seen along a direction (toward the sky).
+pub struct Sky<'a> {
+    pub sky: Option<&'a ir::Sky>,
+    /// (direction toward the sun, cos of its angular radius, radiance per band)
+    pub sun: Option<(DVec3, f64, Vec<f64>)>,
+}
+
+impl<'a> Sky<'a> {
+    /// From the scene: the sun's disk radiance is its irradiance over the disk's solid angle.
+    pub fn new(scene: &'a ir::Scene) -> Sky<'a> {
+        let sun = scene.sun.as_ref().filter(|s| s.zenith_deg < 90.0).map(|s| {
+            let toward = -travel_direction(s.zenith_deg, s.azimuth_deg);
+            let cos_a = s.half_angle_deg.to_radians().cos();
+            let omega = std::f64::consts::TAU * (1.0 - cos_a);
+            (
+                toward,
+                cos_a,
+                s.irradiance.iter().map(|e| e / omega).collect(),
+            )
+        });
+        Sky {
+            sky: scene.sky.as_ref(),
+            sun,
+        }
+    }
+
+    /// Adds `weight ×` the radiance seen looking along `dir` (dir.z > 0) to `out`.
+    pub fn add(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
+        if dir.z <= 0.0 {
+            return;
+        }
+        if let Some(sky) = self.sky {
+            let mu = dir.z;
+            let f = match sky.model {
+                ir::SkyModel::Uniform => 1.0,
+                ir::SkyModel::Cardioidal => (1.0 + 2.0 * mu) / 3.0,
+                ir::SkyModel::CieClear => match &self.sun {
+                    Some((toward, _, _)) => crate::optics::sky::cie_clear_relative(
+                        mu.clamp(-1.0, 1.0).acos(),
+                        dir.dot(*toward).clamp(-1.0, 1.0).acos(),
+                        toward.z.clamp(-1.0, 1.0).acos(),
+                    ),
+                    None => 1.0,
+                },
+            };
+            for (o, l) in out.iter_mut().zip(&sky.radiance) {
+                *o += weight * f * l;
+            }
+        }
+        if let Some((toward, cos_a, l)) = &self.sun {
+            if dir.dot(*toward) >= *cos_a {
+                for (o, v) in out.iter_mut().zip(l) {
+                    *o += weight * v;
+                }
+            }
+        }
+    }
+}
+
+/// A rendered camera image: `data[(y * width + x) * bands + b]`, W m⁻² sr⁻¹ nm⁻¹.
+pub struct CameraImage {
+    pub width: usize,
+    pub height: usize,
+    pub bands: usize,
+    pub data: Vec<f64>,
+}
+
+/// Renders one camera.
+pub fn render_camera(
+    sensor: &ir::Sensor,
+    marcher: &Marcher,
+    sky: &Sky,
+    seed: u64,
+    samples: u32,
+) -> Option<CameraImage> {
+    let ir::Sensor::Camera {
+        position_m,
+        look_at_m,
+        up,
+        fov_deg,
+        resolution,
+        ..
+    } = sensor
+    else {
+        return None;
+    };
+    let (w, h) = (resolution[0] as usize, resolution[1] as usize);
+    let nb = marcher.widths_nm.len();
+    let eye = DVec3::from_array(*position_m);
+    let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
+    let right = fwd.cross(DVec3::from_array(*up)).normalize();
+    let cam_up = right.cross(fwd);
+    let tan_half = (fov_deg.to_radians() / 2.0).tan();
+    let aspect = h as f64 / w as f64;
+    let rows: Vec<Vec<f64>> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut row = vec![0.0; w * nb];
+            let mut px = vec![0.0; nb];
+            for x in 0..w {
+                px.iter_mut().for_each(|v| *v = 0.0);
+                let mut rng = Rng::new(seed ^ 0xCA3E_7A00, (y * w + x) as u64);
+                for _ in 0..samples {
+                    let u = ((x as f64 + rng.next_f64()) / w as f64 * 2.0 - 1.0) * tan_half;
+                    let v =
+                        (1.0 - (y as f64 + rng.next_f64()) / h as f64 * 2.0) * tan_half * aspect;
+                    let dir = (fwd + right * u + cam_up * v).normalize();
+                    trace_view(
+                        eye,
+                        dir,
+                        marcher,
+                        sky,
+                        &mut rng,
+                        1.0 / samples as f64,
+                        &mut px,
+                        0,
+                    );
+                }
+                row[x * nb..(x + 1) * nb].copy_from_slice(&px);
+            }
+            row
+        })
+        .collect();
+    Some(CameraImage {
+        width: w,
+        height: h,
+        bands: nb,
+        data: rows.concat(),
+    })
+}
+
+/// Adds the radiance seen from `eye` along `dir` (× weight) to `out`.
+#[allow(clippy::too_many_arguments)]
+fn trace_view(
+    eye: DVec3,
+    dir: DVec3,
+    m: &Marcher,
+    sky: &Sky,
+    rng: &mut Rng,
+    weight: f64,
+    out: &mut [f64],
+    depth: u32,
+) {
+    let nb = out.len();
+    if eye.z > 0.0 {
+        if dir.z >= 0.0 {
+            sky.add(dir, weight, out);
+            return;
+        }
+        // Hit the mean surface.
+        let t = -eye.z / dir.z;
+        let hit = eye + dir * t;
+        let cos_i = -dir.z;
+        let refl = fresnel::reflect(dir, DVec3::Z);
+        for b in 0..nb {
+            let n = m.column.n[b];
+            let r = fresnel::reflectance(cos_i, 1.0, n);
+            let mut one = vec![0.0; nb];
+            sky.add(refl, 1.0, &mut one);
+            out[b] += weight * r * one[b];
+        }
+        // Refracted ray: one march for all bands with the mean index (the
+        // spread of n over the visible changes the angle by < 0.3°).
+        let n_mean = m.column.n.iter().sum::<f64>() / nb as f64;
+        if let Some(tdir) = fresnel::refract(dir, DVec3::Z, 1.0, n_mean) {
+            let under = DVec3::new(hit.x, hit.y, -1e-9);
+            let mut water = vec![0.0; nb];
+            trace_view(under, tdir, m, sky, rng, 1.0, &mut water, depth + 1);
+            for b in 0..nb {
+                let n = m.column.n[b];
+                let tr = 1.0 - fresnel::reflectance(cos_i, 1.0, n);
+                out[b] += weight * tr * water[b] / (n * n);
+            }
+        }
+        return;
+    }
+    // In water.
+    let r = m.march(eye, dir, rng);
+    for b in 0..nb {
+        out[b] += weight * r.radiance[b];
+    }
+    if let Some((p, d)) = r.at_surface {
+        if depth > 4 {
+            return;
+        }
+        let cos_i = d.z;
+        let n_mean = m.column.n.iter().sum::<f64>() / nb as f64;
+        // Sky through Snell's window (radiance × T × n²).
+        if let Some(out_dir) = fresnel::refract(d, -DVec3::Z, n_mean, 1.0) {
+            let mut s = vec![0.0; nb];
+            sky.add(out_dir, 1.0, &mut s);
+            for b in 0..nb {
+                let n = m.column.n[b];
+                let t = 1.0 - fresnel::reflectance(cos_i, n, 1.0);
+                out[b] += weight * r.transmittance[b] * t * n * n * s[b];
+            }
+        }
+        // Internal reflection (total beyond the critical angle).
+        let refl = fresnel::reflect(d, -DVec3::Z);
+        let mut below = vec![0.0; nb];
+        trace_view(
+            DVec3::new(p.x, p.y, -1e-9),
+            refl,
+            m,
+            sky,
+            rng,
+            1.0,
+            &mut below,
+            depth + 1,
+        );
+        for b in 0..nb {
+            let rr = fresnel::reflectance(cos_i, m.column.n[b], 1.0);
+            out[b] += weight * r.transmittance[b] * rr * below[b];
+        }
+    }
+}

@@ -1,0 +1,231 @@
+//! Pass 2: ray marching through the water with in-scattered radiance from
+//! the photon map (DESIGN.md §1, Eq. 3):
+//!
+//!   ΔL(ω) ≈ (1/V) Σ Φ_i β̃(ω_i→ω) · ∫_seg e^{−c t} dt
+//!
+//! Photons are stored at scattering events, so their density already carries
+//! the factor b. Segments are adaptive — no longer than `tau_step` optical
+//! depths in the most attenuating band, shortened at slab boundaries — and
+//! each segment's sample point is jittered about its centre. The search
+//! volume V is the ball cut by the surface, the bottom and the edges of the
+//! periodic propagation area (the boundary-map correction with the exact
+//! distances of a plane-parallel scene). All bands are estimated at once by
+//! the two-step spectral collection.
+
+use crate::optics::fresnel;
+use crate::render::boundary::effective_volume;
+use crate::render::photon::StoredPhoton;
+use crate::render::photon_map::{PhotonMap, SpectralQuery};
+use crate::render::rng::Rng;
+use crate::render::transport::Column;
+use glam::DVec3;
+
+/// Knobs of the march (each trades time for error; see docs/accuracy.md).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct MarchSettings {
+    /// Photons in the core search.
+    pub k: usize,
+    /// Largest search radius, m.
+    pub max_radius: f64,
+    /// Expanded / core radius of the spectral step.
+    pub expansion: f64,
+    /// Largest optical depth of one segment.
+    pub tau_step: f64,
+    /// Largest segment length, m.
+    pub max_step: f64,
+    /// Stop when the transmittance of every band is below this.
+    pub min_transmittance: f64,
+    /// Apply the boundary correction to the search volume.
+    pub boundary_correction: bool,
+}
+
+impl Default for MarchSettings {
+    fn default() -> Self {
+        MarchSettings {
+            k: 50,
+            max_radius: 1.0,
+            expansion: 2.0,
+            tau_step: 0.25,
+            max_step: 1.0,
+            min_transmittance: 1e-3,
+            boundary_correction: true,
+        }
+    }
+}
+
+/// What pass 2 needs from pass 1 and the scene.
+pub struct Marcher<'a> {
+    pub column: &'a Column,
+    pub map: &'a PhotonMap,
+    /// Band widths, nm (photon flux is per band; radiance is per nm).
+    pub widths_nm: &'a [f64],
+    /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹ (from pass 1).
+    pub bottom_ed: Vec<f64>,
+    /// Propagation area: centre (x, y) and side, m (periodic).
+    pub area_center: [f64; 2],
+    pub area_side: f64,
+    pub settings: MarchSettings,
+}
+
+/// Radiance along one ray and its estimated variance, per band.
+pub struct RayResult {
+    /// W m⁻² sr⁻¹ nm⁻¹ per band.
+    pub radiance: Vec<f64>,
+    /// Sum over samples of the Poisson variance of each density estimate.
+    pub variance: Vec<f64>,
+    /// Transmittance to where the march stopped.
+    pub transmittance: Vec<f64>,
+    /// Where the ray ended: the surface (from below) with its direction, or None.
+    pub at_surface: Option<(DVec3, DVec3)>,
+}
+
+impl Marcher<'_> {
+    fn wrap(&self, p: DVec3) -> DVec3 {
+        let h = self.area_side / 2.0;
+        let w = |x: f64, c: f64| (x - c + h).rem_euclid(self.area_side) - h + c;
+        DVec3::new(
+            w(p.x, self.area_center[0]),
+            w(p.y, self.area_center[1]),
+            p.z,
+        )
+    }
+
+    /// The six axial distances from `p` to the surface, the bottom and the area's edges.
+    fn distances(&self, p: DVec3) -> [f64; 6] {
+        let h = self.area_side / 2.0;
+        let dx = p.x - self.area_center[0];
+        let dy = p.y - self.area_center[1];
+        let depth = -p.z;
+        let down = self
+            .column
+            .bottom
+            .as_ref()
+            .map_or(f64::INFINITY, |b| b.0 - depth);
+        [
+            h + dx,
+            h - dx,
+            h + dy,
+            h - dy,
+            down.max(0.0),
+            depth.max(0.0),
+        ]
+    }
+
+    /// Marches the ray from `origin` (in water) along `dir` and returns the
+    /// radiance arriving at `origin` from direction `dir` (light travelling
+    /// along −dir), per band.
+    pub fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult {
+        let nb = self.widths_nm.len();
+        let mut radiance = vec![0.0; nb];
+        let mut variance = vec![0.0; nb];
+        let mut trans = vec![1.0; nb];
+        let mut est = vec![0.0; nb];
+        let w_out = -dir;
+        let s = &self.settings;
+        let query = SpectralQuery {
+            k_core: s.k,
+            max_radius: s.max_radius,
+            expansion: s.expansion,
+        };
+        let mut pos = origin;
+        let mu = -dir.z; // positive when the ray goes down
+        let mut at_surface = None;
+        for _ in 0..100_000 {
+            let depth = -pos.z;
+            let i = self.column.slab_index(depth, mu > 0.0);
+            let (top, bot, c, _, mix) = &self.column.slabs[i];
+            let c_max = c.iter().cloned().fold(0.0, f64::max);
+            // Distance to the slab boundary along the ray.
+            let to_bound = if mu > 1e-12 {
+                (bot - depth) / mu
+            } else if mu < -1e-12 {
+                (top - depth) / mu
+            } else {
+                f64::INFINITY
+            };
+            let mut step = s.max_step;
+            if c_max > 0.0 {
+                step = step.min(s.tau_step / c_max);
+            }
+            let hits = to_bound <= step;
+            let step = step.min(to_bound);
+            if !step.is_finite() || step <= 0.0 {
+                break;
+            }
+            // Jittered sample point within the segment.
+            let t = step * rng.next_f64();
+            let q = self.wrap(pos + dir * t);
+            let d = self.distances(q);
+            let bc = s.boundary_correction;
+            let vol = |r: f64| {
+                if bc {
+                    effective_volume(r, d)
+                } else {
+                    4.0 / 3.0 * std::f64::consts::PI * r * r * r
+                }
+            };
+            let weight = |p: &StoredPhoton| mix.eval(p.band as usize, p.direction().dot(w_out));
+            let r = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
+            let n = r.core.n_photons.max(1) as f64;
+            for b in 0..nb {
+                // ∫ e^{−c t} dt over the segment, exact for a constant source.
+                let seg = if c[b] > 0.0 {
+                    (1.0 - (-c[b] * step).exp()) / c[b]
+                } else {
+                    step
+                };
+                let j = est[b] / self.widths_nm[b];
+                radiance[b] += trans[b] * j * seg;
+                variance[b] += (trans[b] * j * seg).powi(2) / n;
+                trans[b] *= (-c[b] * step).exp();
+            }
+            pos += dir * step;
+            if hits {
+                let depth = -pos.z;
+                if mu > 0.0
+                    && self
+                        .column
+                        .bottom
+                        .as_ref()
+                        .is_some_and(|b| depth >= b.0 - 1e-9)
+                {
+                    // Lambertian bottom: L = ρ E_d / π.
+                    if let Some((_, refl)) = &self.column.bottom {
+                        for b in 0..nb {
+                            radiance[b] +=
+                                trans[b] * refl[b] * self.bottom_ed[b] / std::f64::consts::PI;
+                        }
+                    }
+                    break;
+                }
+                if mu < 0.0 && depth <= 1e-9 {
+                    pos.z = 0.0;
+                    at_surface = Some((pos, dir));
+                    break;
+                }
+                // Nudge into the next slab.
+                pos += dir * 1e-9;
+            }
+            if trans.iter().all(|t| *t < s.min_transmittance) {
+                break;
+            }
+        }
+        RayResult {
+            radiance,
+            variance,
+            transmittance: trans,
+            at_surface,
+        }
+    }
+}
+
+/// Radiance seen from below through the flat surface along `dir` (going up):
+/// the sky/sun radiance transmitted into the water (n² law) and the
+/// internally reflected part, which the caller marches again.
+pub fn surface_from_below(n: f64, dir: DVec3) -> (f64, Option<DVec3>, Option<DVec3>) {
+    let cos_i = dir.z;
+    let r = fresnel::reflectance(cos_i, n, 1.0);
+    let reflected = Some(fresnel::reflect(dir, -DVec3::Z));
+    let refracted = fresnel::refract(dir, -DVec3::Z, n, 1.0);
+    (r, reflected, refracted)
+}
