@@ -185,6 +185,7 @@ fn run(cli: Cli) -> ExitCode {
                 photons,
                 seed,
                 quality: q,
+                ..Default::default()
             };
             match render_to(scene, &c.files, &opts, &out) {
                 Ok(()) => ExitCode::SUCCESS,

@@ -132,3 +132,61 @@ fn results_do_not_depend_on_thread_count() {
     };
     assert_eq!(run(1), run(3));
 }
+
+/// Single scattering: with only first-order photons counted, Lu just below
+/// the surface of a deep, black-bottomed slab lit by the sun equals
+///   Lu_ss = b β̃(ψ) (E_d(0⁻)/μw) / (c (1 + 1/μw)),  cos ψ = −μw,
+/// the integral of the attenuated beam's in-scatter along the nadir view.
+#[test]
+fn single_scattering_lu_matches_the_analytic_sum() {
+    use shoal::render::march::MarchSettings;
+    for (phase, beta) in [
+        ("isotropic", 1.0 / (4.0 * std::f64::consts::PI)),
+        ("rayleigh", f64::NAN),
+    ] {
+        let (a, b, zen) = (0.1, 0.2, 30.0f64);
+        let scene = compile(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", phase),
+            ("sun_zenith", &format!("{zen} deg")),
+            ("depths", "[0 m]"),
+            ("photons", "100000"),
+        ]);
+        let opts = RenderOptions {
+            march: Some(MarchSettings {
+                max_order: Some(1),
+                k: 400,
+                max_radius: 3.0,
+                ..MarchSettings::default()
+            }),
+            stored_photons: Some(1_000_000),
+            ..RenderOptions::default()
+        };
+        let out = render(&scene, &opts).unwrap();
+        let r = &out.radiometers[0];
+        let n = scene.surface.n_water[0];
+        let mu0 = zen.to_radians().cos();
+        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let ed0 = r.above_surface["Ed"][0] * (1.0 - fresnel::reflectance(mu0, 1.0, n));
+        // Rayleigh: 3/(16π)(1 + cos²ψ) with cos ψ = −μw.
+        let beta = if beta.is_nan() {
+            3.0 / (16.0 * std::f64::consts::PI) * (1.0 + mu_w * mu_w)
+        } else {
+            beta
+        };
+        let c = a + b;
+        let expect = b * beta * (ed0 / mu_w) / (c * (1.0 + 1.0 / mu_w));
+        let got = r.quantities["Lu"][0][0];
+        let se = r.stderr["Lu"][0][0];
+        // Tolerance: 4 standard errors plus the march's truncation at T = 1e-3.
+        assert!(
+            (got - expect).abs() <= 4.0 * se + 2e-3 * expect,
+            "{phase}: Lu {got} vs {expect} (se {se})"
+        );
+        assert!(
+            se < 0.05 * expect,
+            "{phase}: stderr {se} too large for a meaningful test"
+        );
+    }
+}

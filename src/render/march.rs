@@ -37,6 +37,9 @@ pub struct MarchSettings {
     pub min_transmittance: f64,
     /// Apply the boundary correction to the search volume.
     pub boundary_correction: bool,
+    /// Count only photons of scattering order ≤ this (1 = single scattering),
+    /// for validation against single-scattering theory; None = all orders.
+    pub max_order: Option<u16>,
 }
 
 impl Default for MarchSettings {
@@ -49,6 +52,7 @@ impl Default for MarchSettings {
             max_step: 1.0,
             min_transmittance: 1e-3,
             boundary_correction: true,
+            max_order: None,
         }
     }
 }
@@ -164,7 +168,13 @@ impl Marcher<'_> {
                     4.0 / 3.0 * std::f64::consts::PI * r * r * r
                 }
             };
-            let weight = |p: &StoredPhoton| mix.eval(p.band as usize, p.direction().dot(w_out));
+            let max_order = s.max_order.unwrap_or(u16::MAX);
+            let weight = |p: &StoredPhoton| {
+                if p.order > max_order {
+                    return 0.0;
+                }
+                mix.eval(p.band as usize, p.direction().dot(w_out))
+            };
             let r = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
             let n = r.core.n_photons.max(1) as f64;
             for b in 0..nb {

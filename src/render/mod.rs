@@ -24,6 +24,10 @@ pub struct RenderOptions {
     pub photons: Option<u64>,
     pub seed: Option<u64>,
     pub quality: Option<ir::Quality>,
+    /// Pass-2 settings (default: [`march::MarchSettings::default`]).
+    pub march: Option<march::MarchSettings>,
+    /// Photons to store in the map (default: the quality preset's).
+    pub stored_photons: Option<u64>,
 }
 
 /// A pass and whether it ran, with the reason.
@@ -80,6 +84,8 @@ impl Timer {
 pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, String> {
     let quality = opts.quality.unwrap_or(scene.render.quality);
     let (preset_shots, preset_stored, spp) = preset(quality);
+    let preset_stored = opts.stored_photons.unwrap_or(preset_stored);
+    let march_settings = opts.march.unwrap_or_default();
     let photons = opts
         .photons
         .or(scene.render.photons)
@@ -178,7 +184,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         bottom_ed: bottom_ed.clone(),
         area_center: area.center_m,
         area_side: area.side_m,
-        settings: march::MarchSettings::default(),
+        settings: march_settings,
     });
 
     let mut radiometers = Vec::new();
@@ -218,7 +224,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
                     bottom_ed: bottom_ed.clone(),
                     area_center: area.center_m,
                     area_side: area.side_m,
-                    settings: march::MarchSettings::default(),
+                    settings: march_settings,
                 }
             }
         };
@@ -242,7 +248,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         map_bytes,
         seed,
         photons,
-        march: march::MarchSettings::default(),
+        march: march_settings,
         warnings,
     })
 }
