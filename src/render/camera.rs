@@ -8,7 +8,6 @@
 //! itself by total internal reflection. Pixels are independent, with
 //! per-pixel random streams, so images do not depend on thread count.
 
-use crate::optics::fresnel;
 use crate::render::march::Marcher;
 use crate::render::rng::Rng;
 use crate::render::sources::travel_direction;
@@ -165,29 +164,29 @@ fn trace_view(
             sky.add(dir, weight, out);
             return;
         }
-        // Hit the mean surface.
+        // Hit the mean surface: reflect and refract about the local facet.
         let t = -eye.z / dir.z;
         let hit = eye + dir * t;
-        let cos_i = -dir.z;
-        let refl = fresnel::reflect(dir, DVec3::Z);
-        for b in 0..nb {
-            let n = m.column.n[b];
-            let r = fresnel::reflectance(cos_i, 1.0, n);
-            let mut one = vec![0.0; nb];
-            sky.add(refl, 1.0, &mut one);
-            out[b] += weight * r * one[b];
-        }
-        // Refracted ray: one march for all bands with the mean index (the
-        // spread of n over the visible changes the angle by < 0.3°).
         let n_mean = m.column.n.iter().sum::<f64>() / nb as f64;
-        if let Some(tdir) = fresnel::refract(dir, DVec3::Z, 1.0, n_mean) {
+        let c = m
+            .column
+            .surface
+            .cross(hit.x, hit.y, dir, n_mean, rng.next_2d());
+        if c.weight <= 0.0 {
+            return;
+        }
+        if let Some(refl) = c.reflected {
+            sky.add(refl, weight * c.weight * c.reflectance, out);
+        }
+        if let Some(tdir) = c.transmitted {
+            // One march for all bands with the mean index (the spread of n
+            // over the visible changes the angle by < 0.3°).
             let under = DVec3::new(hit.x, hit.y, -1e-9);
             let mut water = vec![0.0; nb];
             trace_view(under, tdir, m, sky, rng, 1.0, &mut water, depth + 1);
             for b in 0..nb {
                 let n = m.column.n[b];
-                let tr = 1.0 - fresnel::reflectance(cos_i, 1.0, n);
-                out[b] += weight * tr * water[b] / (n * n);
+                out[b] += weight * c.weight * (1.0 - c.reflectance) * water[b] / (n * n);
             }
         }
         return;
@@ -201,34 +200,37 @@ fn trace_view(
         if depth > 4 {
             return;
         }
-        let cos_i = d.z;
         let n_mean = m.column.n.iter().sum::<f64>() / nb as f64;
+        let c = m.column.surface.cross(p.x, p.y, d, n_mean, rng.next_2d());
+        if c.weight <= 0.0 {
+            return;
+        }
         // Sky through Snell's window (radiance × T × n²).
-        if let Some(out_dir) = fresnel::refract(d, -DVec3::Z, n_mean, 1.0) {
+        if let Some(out_dir) = c.transmitted {
             let mut s = vec![0.0; nb];
             sky.add(out_dir, 1.0, &mut s);
             for b in 0..nb {
                 let n = m.column.n[b];
-                let t = 1.0 - fresnel::reflectance(cos_i, n, 1.0);
-                out[b] += weight * r.transmittance[b] * t * n * n * s[b];
+                out[b] +=
+                    weight * c.weight * r.transmittance[b] * (1.0 - c.reflectance) * n * n * s[b];
             }
         }
         // Internal reflection (total beyond the critical angle).
-        let refl = fresnel::reflect(d, -DVec3::Z);
-        let mut below = vec![0.0; nb];
-        trace_view(
-            DVec3::new(p.x, p.y, -1e-9),
-            refl,
-            m,
-            sky,
-            rng,
-            1.0,
-            &mut below,
-            depth + 1,
-        );
-        for b in 0..nb {
-            let rr = fresnel::reflectance(cos_i, m.column.n[b], 1.0);
-            out[b] += weight * r.transmittance[b] * rr * below[b];
+        if let Some(refl) = c.reflected {
+            let mut below = vec![0.0; nb];
+            trace_view(
+                DVec3::new(p.x, p.y, -1e-9),
+                refl,
+                m,
+                sky,
+                rng,
+                1.0,
+                &mut below,
+                depth + 1,
+            );
+            for b in 0..nb {
+                out[b] += weight * c.weight * r.transmittance[b] * c.reflectance * below[b];
+            }
         }
     }
 }

@@ -14,6 +14,7 @@
 
 use crate::optics::fresnel;
 use crate::render::boundary::effective_volume;
+use crate::render::phase_table::SmoothedMixture;
 use crate::render::photon::StoredPhoton;
 use crate::render::photon_map::{PhotonMap, SpectralQuery};
 use crate::render::rng::Rng;
@@ -40,19 +41,23 @@ pub struct MarchSettings {
     /// Count only photons of scattering order ≤ this (1 = single scattering),
     /// for validation against single-scattering theory; None = all orders.
     pub max_order: Option<u16>,
+    /// Half-angle of the cone over which the phase function is averaged in
+    /// the in-scatter estimate (see render::phase_table); 0 = exact.
+    pub phase_blur_deg: f64,
 }
 
 impl Default for MarchSettings {
     fn default() -> Self {
         MarchSettings {
-            k: 50,
+            k: 100,
             max_radius: 1.0,
-            expansion: 2.0,
+            expansion: 1.5,
             tau_step: 0.25,
             max_step: 1.0,
             min_transmittance: 1e-3,
             boundary_correction: true,
             max_order: None,
+            phase_blur_deg: 5.0,
         }
     }
 }
@@ -69,6 +74,8 @@ pub struct Marcher<'a> {
     pub area_center: [f64; 2],
     pub area_side: f64,
     pub settings: MarchSettings,
+    /// Smoothed phase tables per slab (when `phase_blur_deg > 0`).
+    pub smoothed: Vec<SmoothedMixture>,
 }
 
 /// Radiance along one ray and its estimated variance, per band.
@@ -83,7 +90,37 @@ pub struct RayResult {
     pub at_surface: Option<(DVec3, DVec3)>,
 }
 
-impl Marcher<'_> {
+impl<'a> Marcher<'a> {
+    /// Prepares pass 2 (tabulating the smoothed phase functions once).
+    pub fn new(
+        column: &'a Column,
+        map: &'a PhotonMap,
+        widths_nm: &'a [f64],
+        bottom_ed: Vec<f64>,
+        area: &crate::scene::plan::PropagationArea,
+        settings: MarchSettings,
+    ) -> Marcher<'a> {
+        let smoothed = if settings.phase_blur_deg > 0.0 {
+            column
+                .slabs
+                .iter()
+                .map(|s| SmoothedMixture::new(&s.4, settings.phase_blur_deg.to_radians()))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Marcher {
+            column,
+            map,
+            widths_nm,
+            bottom_ed,
+            area_center: area.center_m,
+            area_side: area.side_m,
+            settings,
+            smoothed,
+        }
+    }
+
     fn wrap(&self, p: DVec3) -> DVec3 {
         let h = self.area_side / 2.0;
         let w = |x: f64, c: f64| (x - c + h).rem_euclid(self.area_side) - h + c;
@@ -173,7 +210,10 @@ impl Marcher<'_> {
                 if p.order > max_order {
                     return 0.0;
                 }
-                mix.eval(p.band as usize, p.direction().dot(w_out))
+                match self.smoothed.get(i) {
+                    Some(t) => t.eval(p.band as usize, p.direction().dot(w_out)),
+                    None => mix.eval(p.band as usize, p.direction().dot(w_out)),
+                }
             };
             let r = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
             let n = r.core.n_photons.max(1) as f64;

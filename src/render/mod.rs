@@ -4,12 +4,14 @@
 pub mod boundary;
 pub mod camera;
 pub mod march;
+pub mod phase_table;
 pub mod photon;
 pub mod photon_map;
 pub mod radiometer;
 pub mod rng;
 pub mod sampling;
 pub mod sources;
+pub mod surface;
 pub mod transport;
 
 use crate::scene::ir;
@@ -97,10 +99,8 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         times: Default::default(),
     };
     let sources = sources::Sources::new(scene);
-    if scene.surface.heightfield.is_some() || scene.surface.subgrid_wind_mps > 0.0 {
-        warnings.push(
-            "waves are not rendered yet in this build: the surface is treated as flat".to_string(),
-        );
+    if scene.surface.heightfield.is_some() {
+        warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
     }
     if !scene.objects.is_empty() {
         warnings.push("objects are not rendered yet in this build".to_string());
@@ -177,14 +177,15 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
                 .map_err(|e| e.to_string())?,
         );
     }
-    let marcher = map.as_ref().map(|m| march::Marcher {
-        column: &column,
-        map: m,
-        widths_nm: &scene.bands.width_nm,
-        bottom_ed: bottom_ed.clone(),
-        area_center: area.center_m,
-        area_side: area.side_m,
-        settings: march_settings,
+    let marcher = map.as_ref().map(|m| {
+        march::Marcher::new(
+            &column,
+            m,
+            &scene.bands.width_nm,
+            bottom_ed.clone(),
+            area,
+            march_settings,
+        )
     });
 
     let mut radiometers = Vec::new();
@@ -217,15 +218,14 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
                 // Clear water (no scattering): an empty map, transmittance and boundaries only.
                 fallback = photon_map::PhotonMap::build(&[], glam::DVec3::ZERO)
                     .map_err(|e| e.to_string())?;
-                &march::Marcher {
-                    column: &column,
-                    map: &fallback,
-                    widths_nm: &scene.bands.width_nm,
-                    bottom_ed: bottom_ed.clone(),
-                    area_center: area.center_m,
-                    area_side: area.side_m,
-                    settings: march_settings,
-                }
+                &march::Marcher::new(
+                    &column,
+                    &fallback,
+                    &scene.bands.width_nm,
+                    bottom_ed.clone(),
+                    area,
+                    march_settings,
+                )
             }
         };
         for s in &scene.sensors {
@@ -256,7 +256,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
 /// What ran, from the plan and the timings.
 fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
     let t = |k: &str| timer.times.get(k).copied().unwrap_or(0.0);
-    let not_yet = ["wave_surface", "objects"];
+    let not_yet = ["objects"];
     let mut out: Vec<PassRecord> = plan
         .passes
         .iter()

@@ -16,7 +16,6 @@
 //! photons are processed in fixed chunks whose partial sums are combined in
 //! chunk order, so results are bit-identical at any thread count.
 
-use crate::optics::fresnel;
 use crate::optics::phase::{PhaseMixture, scatter_direction};
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
@@ -89,6 +88,9 @@ pub struct Budget {
     pub lost_below: u64,
     /// Stopped after MAX_EVENTS interactions.
     pub lost_events: u64,
+    /// Met a wave facet hidden from it, or left a facet toward the wrong side
+    /// (multiple facet bounces are not modelled); zero on a flat surface.
+    pub masked: u64,
     /// Total interactions (surface, scattering, absorption, bottom).
     pub interactions: u64,
     /// Scattering events (= photons a map would store).
@@ -105,6 +107,7 @@ impl Budget {
         self.absorbed_bottom += o.absorbed_bottom;
         self.lost_below += o.lost_below;
         self.lost_events += o.lost_events;
+        self.masked += o.masked;
         self.interactions += o.interactions;
         self.scattered += o.scattered;
         if self.shot_per_band.len() < o.shot_per_band.len() {
@@ -150,6 +153,8 @@ pub struct Column {
     pub bottom: Option<(f64, Vec<f64>)>,
     /// Refractive index of the water per band.
     pub n: Vec<f64>,
+    /// The air/water interface.
+    pub surface: crate::render::surface::SurfaceModel,
 }
 
 impl Column {
@@ -170,10 +175,12 @@ impl Column {
             .bottom
             .as_ref()
             .map(|b| (b.depth_m, b.reflectance.clone()));
+        let surface = crate::render::surface::SurfaceModel::new(&scene.surface)?;
         Ok(Column {
             slabs,
             bottom,
             n: scene.surface.n_water.clone(),
+            surface,
         })
     }
 
@@ -301,19 +308,20 @@ impl PhotonTally {
         self.above = [0.0; 2];
         self.touched = false;
     }
-    /// A crossing of plane `p` with direction cosine `mu` (positive downward).
-    fn cross(&mut self, p: usize, mu: f64) {
+    /// A crossing of plane `p` with direction cosine `mu` (positive
+    /// downward) by a photon of weight `w`.
+    fn cross(&mut self, p: usize, mu: f64, w: f64) {
         self.touched = true;
         let a = mu.abs().max(1e-6);
         let lu_cos = LU_CONE_DEG.to_radians().cos();
         if mu > 0.0 {
-            self.x[0][p] += 1.0;
-            self.x[2][p] += 1.0 / a;
+            self.x[0][p] += w;
+            self.x[2][p] += w / a;
         } else {
-            self.x[1][p] += 1.0;
-            self.x[3][p] += 1.0 / a;
+            self.x[1][p] += w;
+            self.x[3][p] += w / a;
             if -mu >= lu_cos {
-                self.x[4][p] += 1.0 / a;
+                self.x[4][p] += w / a;
             }
         }
     }
@@ -334,18 +342,18 @@ impl PhotonTally {
 
 /// Tallies crossings of the planes strictly between depths `z0` and `z1`
 /// (half-open, so a plane is counted once however the photon reaches it).
-fn cross_planes(planes: &[f64], z0: f64, z1: f64, mu: f64, pt: &mut PhotonTally) {
+fn cross_planes(planes: &[f64], z0: f64, z1: f64, mu: f64, w: f64, pt: &mut PhotonTally) {
     if z1 > z0 {
         let lo = planes.partition_point(|&d| d <= z0);
         let hi = planes.partition_point(|&d| d <= z1);
         for p in lo..hi {
-            pt.cross(p, mu);
+            pt.cross(p, mu, w);
         }
     } else if z1 < z0 {
         let lo = planes.partition_point(|&d| d < z1);
         let hi = planes.partition_point(|&d| d < z0);
         for p in lo..hi {
-            pt.cross(p, mu);
+            pt.cross(p, mu, w);
         }
     }
 }
@@ -364,6 +372,9 @@ fn trace_one(
     let planes = &set.planes.depths;
     let n = col.n[band];
     let half = set.area_side / 2.0;
+    // Positions are kept relative to the area's centre (so scenes far from
+    // the world origin keep their precision) and wrapped periodically.
+    let origin = DVec3::new(set.area_center[0], set.area_center[1], 0.0);
     let mut pos = DVec3::new(
         (rng.next_f64() - 0.5) * set.area_side,
         (rng.next_f64() - 0.5) * set.area_side,
@@ -371,25 +382,37 @@ fn trace_one(
     );
     let flux = (sources.total_flux / set.photons as f64) * set.area_side * set.area_side;
     let lu_cos = LU_CONE_DEG.to_radians().cos();
-    let normal = DVec3::Z;
-    // Air → water at the flat surface.
+    // Air → water.
     budget.interactions += 1;
-    let cos_i = -dir.z;
-    let r = fresnel::reflectance(cos_i, 1.0, n);
-    if rng.next_f64() < r {
+    let c = col
+        .surface
+        .cross(pos.x + origin.x, pos.y + origin.y, dir, n, rng.next_2d());
+    let mut weight = c.weight;
+    if weight <= 0.0 {
+        budget.masked += 1;
+        return Some(band);
+    }
+    if rng.next_f64() < c.reflectance {
+        let Some(up) = c.reflected else {
+            budget.masked += 1;
+            return Some(band);
+        };
         budget.escaped_up += 1;
-        let up = fresnel::reflect(dir, normal);
-        pt.above[0] += 1.0;
+        pt.above[0] += weight;
         if up.z >= lu_cos {
-            pt.above[1] += 1.0 / up.z;
+            pt.above[1] += weight / up.z;
         }
         return Some(band);
     }
-    dir = fresnel::refract(dir, normal, 1.0, n).unwrap_or(dir);
+    let Some(down) = c.transmitted else {
+        budget.masked += 1;
+        return Some(band);
+    };
+    dir = down;
     let mut depth = 0.0f64;
     // Entering water at depth 0 counts as a downward crossing of a plane at 0.
     if planes.first() == Some(&0.0) {
-        pt.cross(0, -dir.z);
+        pt.cross(0, -dir.z, weight);
     }
     let mut events = 0u32;
     let mut order = 0u16;
@@ -438,7 +461,7 @@ fn trace_one(
             }
             pos += dir * dist_to_bound;
             let next = if going_down { i + 1 } else { i.wrapping_sub(1) };
-            cross_planes(planes, depth, bound, mu, pt);
+            cross_planes(planes, depth, bound, mu, weight, pt);
             depth = bound;
             if going_down
                 && (next >= col.slabs.len() || col.bottom.as_ref().is_some_and(|b| bound >= b.0))
@@ -455,7 +478,7 @@ fn trace_one(
             i = next;
         }
         if hit_boundary.is_none() {
-            cross_planes(planes, depth, new_depth, mu, pt);
+            cross_planes(planes, depth, new_depth, mu, weight, pt);
         }
         depth = new_depth;
         pos.x = wrap(pos.x, half);
@@ -476,20 +499,33 @@ fn trace_one(
                 dir = sample_cosine_hemisphere(DVec3::Z, rng.next_2d());
             }
             Some(false) => {
-                // Water → air at the flat surface; total internal reflection beyond the critical angle.
-                let cos_i = dir.z;
-                let r = fresnel::reflectance(cos_i, n, 1.0);
-                if rng.next_f64() < r {
-                    dir = fresnel::reflect(dir, -normal);
+                // Water → air; total internal reflection beyond the critical angle.
+                let c =
+                    col.surface
+                        .cross(pos.x + origin.x, pos.y + origin.y, dir, n, rng.next_2d());
+                weight *= c.weight;
+                if weight <= 0.0 {
+                    budget.masked += 1;
+                    return Some(band);
+                }
+                if rng.next_f64() < c.reflectance {
+                    let Some(d) = c.reflected else {
+                        budget.masked += 1;
+                        return Some(band);
+                    };
+                    dir = d;
                     if planes.first() == Some(&0.0) {
-                        pt.cross(0, -dir.z);
+                        pt.cross(0, -dir.z, weight);
                     }
                 } else {
-                    let out = fresnel::refract(dir, -normal, n, 1.0).unwrap_or(dir);
+                    let Some(out) = c.transmitted else {
+                        budget.masked += 1;
+                        return Some(band);
+                    };
                     budget.escaped_up += 1;
-                    pt.above[0] += 1.0;
+                    pt.above[0] += weight;
                     if out.z >= lu_cos {
-                        pt.above[1] += 1.0 / out.z;
+                        pt.above[1] += weight / out.z;
                     }
                     return Some(band);
                 }
@@ -504,7 +540,7 @@ fn trace_one(
                 budget.scattered += 1;
                 if set.store_photons {
                     stored.push(
-                        StoredPhoton::new(pos, DVec3::ZERO, dir, flux, band as u16)
+                        StoredPhoton::new(pos + origin, origin, dir, flux * weight, band as u16)
                             .with_order(order),
                     );
                 }

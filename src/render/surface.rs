@@ -1,0 +1,104 @@
+//! The air/water interface as the renderer sees it: the mean plane z = 0 with
+//! facet normals that carry the wave slopes — the resolved slopes of the FFT
+//! height field at the crossing point, plus a Cox–Munk facet for the slopes
+//! finer than the grid (or for the whole wind sea when there is no grid).
+//!
+//! Rays cross the mean plane and refract or reflect about the local facet
+//! normal (normal mapping): the slope statistics are exact, wave heights
+//! (shadowing by wave crests, focusing by curvature) are not modelled. The
+//! facet weight — the facet's share of the projected area a ray sees, times
+//! the Smith masking of the sub-grid facet — has mean 1 and multiplies the
+//! photon's weight, which keeps the estimators unbiased.
+
+use crate::optics::waves::cox_munk::{
+    cox_munk_slope_variance, sample_facet, subgrid_slope_variance,
+};
+use crate::optics::waves::synthesis::WaveField;
+use crate::render::sampling::frame::orthonormal_basis;
+use crate::scene::ir;
+use glam::DVec3;
+
+/// The surface model of one scene.
+pub struct SurfaceModel {
+    field: Option<WaveField>,
+    /// Mean-square slope of the sub-grid facets.
+    pub subgrid_sigma2: f64,
+    /// Mean-square slope resolved by the height field (0 without one).
+    pub resolved_sigma2: f64,
+}
+
+/// Result of a ray meeting the surface.
+pub struct Crossing {
+    /// Estimator weight (mean 1); 0 when the facet is hidden from the ray.
+    pub weight: f64,
+    pub reflectance: f64,
+    /// Directions after reflection/refraction; None when it would not leave
+    /// to the proper side (multiple facet bounces, not modelled).
+    pub reflected: Option<DVec3>,
+    pub transmitted: Option<DVec3>,
+}
+
+impl SurfaceModel {
+    /// Builds the model; synthesises the height field when the scene has waves.
+    pub fn new(s: &ir::Surface) -> Result<SurfaceModel, String> {
+        let field = match &s.heightfield {
+            Some(h) => Some(WaveField::from_ir(h)?),
+            None => None,
+        };
+        let resolved = field.as_ref().map_or(0.0, |f| f.resolved_slope_variance());
+        let wind = s.subgrid_wind_mps;
+        let sub = if wind <= 0.0 {
+            0.0
+        } else if field.is_some() {
+            subgrid_slope_variance(wind, resolved)
+        } else {
+            cox_munk_slope_variance(wind)
+        };
+        Ok(SurfaceModel {
+            field,
+            subgrid_sigma2: sub,
+            resolved_sigma2: resolved,
+        })
+    }
+
+    /// True for a flat mirror surface.
+    pub fn is_flat(&self) -> bool {
+        self.field.is_none() && self.subgrid_sigma2 <= 0.0
+    }
+
+    /// A ray travelling along `dir` meets the surface at (x, y). `n_water` is
+    /// the water's index; the ray comes from the air when `dir.z < 0`.
+    pub fn cross(&self, x: f64, y: f64, dir: DVec3, n_water: f64, u: [f64; 2]) -> Crossing {
+        let from_air = dir.z < 0.0;
+        // The macro facet of the resolved waves, seen from the ray's side.
+        let normal = self.field.as_ref().map_or(DVec3::Z, |f| f.normal(x, y));
+        let wi = -dir; // points away from the surface, into the incident medium
+        let side = if from_air { 1.0 } else { -1.0 };
+        let facing = wi.dot(normal) * side;
+        if facing <= 0.0 {
+            return Crossing {
+                weight: 0.0,
+                reflectance: 1.0,
+                reflected: None,
+                transmitted: None,
+            };
+        }
+        let w_macro = facing / (wi.z.abs() * normal.z);
+        // Sub-grid facet in the frame of the macro normal.
+        let (t, b) = orthonormal_basis(normal);
+        let to_local = |v: DVec3| DVec3::new(v.dot(t), v.dot(b), v.dot(normal));
+        let to_world = |v: DVec3| t * v.x + b * v.y + normal * v.z;
+        let fs = sample_facet(to_local(wi), u[0], u[1], self.subgrid_sigma2, 1.0, n_water);
+        let refl = to_world(fs.reflected);
+        let trans = fs.transmitted.map(to_world);
+        // Reflection stays on the incident side, transmission crosses over.
+        let reflected = (refl.z * side > 0.0).then_some(refl);
+        let transmitted = trans.filter(|d| d.z * side < 0.0);
+        Crossing {
+            weight: w_macro * fs.weight,
+            reflectance: fs.reflectance,
+            reflected,
+            transmitted,
+        }
+    }
+}
