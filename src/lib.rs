@@ -5,6 +5,9 @@
 //! diagnostics back.
 // `!(x >= 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Per-band loops index several parallel arrays (values, widths, errors): an
+// index loop reads clearer than zipped iterators there.
+#![allow(clippy::needless_range_loop)]
 
 pub mod lang;
 pub mod optics;

@@ -190,3 +190,54 @@ fn single_scattering_lu_matches_the_analytic_sum() {
         );
     }
 }
+
+/// IOP ⇔ AOP (validation phase III): Kd fitted to the Ed profile (2–10 m)
+/// against Kirk's relation Kd = (1/μ0)·√(a² + (0.425 μ0 − 0.19)·a·b), with
+/// μ0 the cosine of the refracted solar zenith. Kirk fitted his relation to
+/// Monte Carlo runs with a Petzold phase function; it holds to about ±10 %
+/// over this range (the agreement found is in docs/validation.md).
+#[test]
+fn kd_follows_kirks_relation() {
+    for (a, b, zen) in [
+        (0.1, 0.2, 30.0f64),
+        (0.1, 0.5, 0.0),
+        (0.05, 0.5, 60.0),
+        (0.2, 0.1, 30.0),
+    ] {
+        let scene = compile(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", "std.particles.petzold"),
+            ("sun_zenith", &format!("{zen} deg")),
+            ("depths", "[2 m, 4 m, 6 m, 8 m, 10 m]"),
+            ("photons", "300000"),
+        ]);
+        let mut scene = scene;
+        // Irradiance only: no photon map needed.
+        if let shoal::scene::ir::Sensor::Radiometer { measure, .. } = &mut scene.sensors[0] {
+            measure.retain(|q| *q != shoal::scene::ir::Quantity::Lu);
+        }
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        let z = &r.depths_m;
+        let y: Vec<f64> = r.quantities["Ed"].iter().map(|v| v[0].ln()).collect();
+        let (mx, my) = (
+            z.iter().sum::<f64>() / z.len() as f64,
+            y.iter().sum::<f64>() / y.len() as f64,
+        );
+        let kd = -z
+            .iter()
+            .zip(&y)
+            .map(|(x, v)| (x - mx) * (v - my))
+            .sum::<f64>()
+            / z.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+        let n = scene.surface.n_water[0];
+        let mu0 = zen.to_radians().cos();
+        let muw = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let kirk = (a * a + (0.425 * muw - 0.19) * a * b).sqrt() / muw;
+        assert!(
+            (kd / kirk - 1.0).abs() < 0.12,
+            "a={a} b={b} θ={zen}: Kd {kd} vs Kirk {kirk}"
+        );
+    }
+}

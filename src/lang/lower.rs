@@ -1837,8 +1837,9 @@ impl<'a, 'r> Lower<'a, 'r> {
         bot: Option<f64>,
         bands: &ir::Bands,
     ) -> Option<Vec<ir::Slab>> {
-        let mut comps: Vec<(String, Option<RecField>, Option<RecField>, Option<RecField>)> =
-            Vec::new();
+        // (name, a, b, phase) of the base water and each constituent.
+        type Parts = (String, Option<RecField>, Option<RecField>, Option<RecField>);
+        let mut comps: Vec<Parts> = Vec::new();
         comps.push((
             "water".into(),
             base.fields.get("a").cloned(),

@@ -45,6 +45,7 @@ impl Dim {
         Dim::spectral_irradiance().div(Dim::SOLID_ANGLE)
     }
     /// Product.
+    #[allow(clippy::should_implement_trait)] // a plain method keeps call sites explicit about dimensions
     pub fn mul(self, o: Dim) -> Dim {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
@@ -53,6 +54,7 @@ impl Dim {
         Dim(r)
     }
     /// Quotient.
+    #[allow(clippy::should_implement_trait)]
     pub fn div(self, o: Dim) -> Dim {
         self.mul(o.powi(-1))
     }

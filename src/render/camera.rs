@@ -64,11 +64,11 @@ impl<'a> Sky<'a> {
                 *o += weight * f * l;
             }
         }
-        if let Some((toward, cos_a, l)) = &self.sun {
-            if dir.dot(*toward) >= *cos_a {
-                for (o, v) in out.iter_mut().zip(l) {
-                    *o += weight * v;
-                }
+        if let Some((toward, cos_a, l)) = &self.sun
+            && dir.dot(*toward) >= *cos_a
+        {
+            for (o, v) in out.iter_mut().zip(l) {
+                *o += weight * v;
             }
         }
     }

@@ -102,6 +102,9 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     if scene.surface.heightfield.is_some() {
         warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
     }
+    if scene.render.integrator == ir::Integrator::Path {
+        warnings.push("`integrator = path` (the reference path tracer) is not implemented yet: rendered with the photon map".to_string());
+    }
     if !scene.objects.is_empty() {
         warnings.push("objects are not rendered yet in this build".to_string());
     }

@@ -199,6 +199,15 @@ impl Column {
     }
 }
 
+/// One chunk's partial sums: tallies, above-surface sums and squares, budget, stored photons.
+type ChunkResult = (
+    Tally,
+    [Vec<f64>; 2],
+    [Vec<f64>; 2],
+    Budget,
+    Vec<StoredPhoton>,
+);
+
 /// Runs pass 1.
 pub fn trace(
     scene: &ir::Scene,
@@ -209,13 +218,7 @@ pub fn trace(
     let nb = scene.bands.len();
     let np = set.planes.depths.len();
     let chunks = set.photons.div_ceil(CHUNK);
-    let results: Vec<(
-        Tally,
-        [Vec<f64>; 2],
-        [Vec<f64>; 2],
-        Budget,
-        Vec<StoredPhoton>,
-    )> = (0..chunks)
+    let results: Vec<ChunkResult> = (0..chunks)
         .into_par_iter()
         .map(|c| {
             let mut t = Tally::new(np, nb);

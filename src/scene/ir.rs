@@ -92,7 +92,7 @@ pub struct Sun {
 pub enum SkyModel {
     /// L(θ) = L0.
     Uniform,
-    /// L(θ) = L0 (1 + 2 cos θ) / 3 (normalised to L0 at the mean over the hemisphere's projected solid angle... see optics::sky).
+    /// L(θ) = L0 (1 + 2 cos θ) / 3: L0 is the zenith radiance; E = 7π L0 / 9.
     Cardioidal,
     /// CIE standard clear sky relative distribution, depending on the sun position.
     CieClear,

@@ -268,9 +268,9 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
     let pts: Vec<[f64; 2]> = scene
         .sensors
         .iter()
-        .filter_map(|s| match s {
-            ir::Sensor::Radiometer { at_m, .. } => Some(*at_m),
-            ir::Sensor::Camera { look_at_m, .. } => Some([look_at_m[0], look_at_m[1]]),
+        .map(|s| match s {
+            ir::Sensor::Radiometer { at_m, .. } => *at_m,
+            ir::Sensor::Camera { look_at_m, .. } => [look_at_m[0], look_at_m[1]],
         })
         .collect();
     let center = if pts.is_empty() {
