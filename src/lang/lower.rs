@@ -515,20 +515,33 @@ impl<'a, 'r> Lower<'a, 'r> {
         self.spectrum_of(&field.value, field.value_span, name, dim, scale, bands)
     }
 
+    /// Checks every band's value lies in [lo, hi]; reports the first that does not.
+    fn in_range(
+        &mut self,
+        v: &[f64],
+        lo: f64,
+        hi: f64,
+        what: &str,
+        bands: &ir::Bands,
+        span: Span,
+    ) -> bool {
+        let Some(i) = v.iter().position(|x| !(lo..=hi).contains(x)) else {
+            return true;
+        };
+        self.err(Diagnostic::error(
+            "shoal::range::value",
+            format!(
+                "{what} must be in [{lo}, {hi}]; it is {} at {} nm",
+                v[i], bands.center_nm[i]
+            ),
+            span,
+            "out of range",
+        ));
+        false
+    }
+
     fn in_unit_interval(&mut self, v: &[f64], bands: &ir::Bands, name: &str, span: Span) -> bool {
-        if let Some(i) = v.iter().position(|x| !(0.0..=1.0).contains(x)) {
-            self.err(Diagnostic::error(
-                "shoal::range::value",
-                format!(
-                    "`{name}` must be in [0, 1]; it is {} at {} nm",
-                    v[i], bands.center_nm[i]
-                ),
-                span,
-                "out of range",
-            ));
-            return false;
-        }
-        true
+        self.in_range(v, 0.0, 1.0, &format!("`{name}`"), bands, span)
     }
 
     fn vector(
@@ -1671,16 +1684,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                 return None;
             }
         };
-        if let Some(i) = n.iter().position(|x| !(1.0..=2.0).contains(x)) {
-            self.err(Diagnostic::error(
-                "shoal::range::value",
-                format!(
-                    "the water's index must be in [1, 2]; it is {} at {} nm",
-                    n[i], bands.center_nm[i]
-                ),
-                base_span,
-                "out of range",
-            ));
+        if !self.in_range(&n, 1.0, 2.0, "the water's index", bands, base_span) {
             return None;
         }
         // Depth intervals: from the surface to the bottom (or unbounded), cut at layer edges.
