@@ -99,6 +99,12 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         }
     }
     let render = cx.render(first(BlockKind::Render));
+    if let Some(m) = first(BlockKind::Moon) {
+        cx.ev.diags.push(
+            Diagnostic::warning("shoal::moon::unsupported", "the `moon` block is not rendered yet: it is ignored", m.keyword_span, "ignored")
+                .with_help("moon position and phase exist in the optics library (optics::moon); lunar irradiance needs data Shoal does not ship yet"),
+        );
+    }
     if sun.is_none() && sky.is_none() && !cx.ev.diags.has_errors() {
         let span = blocks.first().map_or(Span::default(), |b| b.keyword_span);
         cx.ev.diags.push(

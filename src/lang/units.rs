@@ -121,7 +121,7 @@ fn named_dim(d: Dim) -> Option<&'static str> {
         [0, 1, -3, 0, -2] => "W/m^2/sr",
         [0, 0, 0, 0, 2] => "sr",
         [0, 0, 0, 0, -2] => "1/sr",
-        [0, 0, 0, 0, 1] => "rad",
+        [0, 0, 0, 0, 1] => "an angle (deg or rad)",
         _ => return None,
     })
 }
