@@ -718,6 +718,50 @@ fn f_cie_clear_sky(_: &mut Evaluator, b: Bound) -> R<Value> {
     Ok(sky_model("cie_clear", b))
 }
 
+/// A sky whose relative radiance is a table of zenith angle.
+fn f_tabulated_sky(_: &mut Evaluator, b: Bound) -> R<Value> {
+    let (d, ds) = b.req("distribution").clone();
+    let ok = match &d {
+        Value::Column(t, i) => t.x_dim == Dim::ANGLE && t.columns[*i].1 == Dim::NONE,
+        Value::Table(t) => {
+            t.columns.len() == 1 && t.x_dim == Dim::ANGLE && t.columns[0].1 == Dim::NONE
+        }
+        _ => false,
+    };
+    if !ok {
+        return Err(Diagnostic::error(
+            "shoal::type::mismatch",
+            format!(
+                "a sky distribution is a table of zenith angle → relative radiance, found {}",
+                d.type_name()
+            ),
+            ds,
+            "not an angle → 1 table",
+        )
+        .with_help("declare e.g. `table my_sky(zenith: deg) -> (r: 1) { 0 1.0  45 0.8  90 0.5 }`")
+        .into());
+    }
+    let mut v = sky_model(
+        "tabulated",
+        Bound {
+            args: b.args.clone(),
+            span: b.span,
+            name: b.name,
+        },
+    );
+    if let Value::Record(r) = &mut v {
+        r.fields.insert(
+            "distribution".into(),
+            RecField {
+                value: d,
+                name_span: ds,
+                value_span: ds,
+            },
+        );
+    }
+    Ok(v)
+}
+
 /// `placeholder("why", value)`: a value not backed by shipped data. Returns
 /// the value and warns wherever it is used.
 fn f_placeholder(ev: &mut Evaluator, b: Bound) -> R<Value> {
@@ -895,6 +939,12 @@ pub static BUILTINS: &[Builtin] = &[
         [Param("radiance", true)],
         "CIE standard clear sky scaled to zenith radiance",
         f_cie_clear_sky
+    ),
+    builtin!(
+        "tabulated_sky",
+        [Param("distribution", true), Param("radiance", true)],
+        "sky with relative radiance from a table of zenith angle",
+        f_tabulated_sky
     ),
     builtin!(
         "placeholder",

@@ -902,6 +902,18 @@ impl<'a, 'r> Lower<'a, 'r> {
                 let m = match r.fields.get("model").map(|x| &x.value) {
                     Some(Value::Keyword("cardioidal")) => ir::SkyModel::Cardioidal,
                     Some(Value::Keyword("cie_clear")) => ir::SkyModel::CieClear,
+                    Some(Value::Keyword("tabulated")) => {
+                        let deg = 180.0 / std::f64::consts::PI;
+                        let (t, i) = match r.fields.get("distribution").map(|x| &x.value) {
+                            Some(Value::Column(t, i)) => (t.clone(), *i),
+                            Some(Value::Table(t)) => (t.clone(), 0),
+                            _ => return None,
+                        };
+                        ir::SkyModel::Tabulated {
+                            zenith_deg: t.x.iter().map(|x| x * deg).collect(),
+                            relative: t.columns[i].2.clone(),
+                        }
+                    }
                     _ => ir::SkyModel::Uniform,
                 };
                 let v = r.fields.get("radiance")?;

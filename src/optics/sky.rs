@@ -57,6 +57,46 @@ pub fn cie_clear_relative(z: f64, chi: f64, zs: f64) -> f64 {
     indicatrix(chi) * gradation(z.cos()) / (indicatrix(zs) * gradation(1.0))
 }
 
+/// Radiance relative to L0 of a tabulated sky at zenith angle `theta_deg`:
+/// linear interpolation in angle, the end values held beyond the table.
+pub fn tabulated_relative(zenith_deg: &[f64], relative: &[f64], theta_deg: f64) -> f64 {
+    let n = zenith_deg.len().min(relative.len());
+    if n == 0 {
+        return 0.0;
+    }
+    if theta_deg <= zenith_deg[0] || n == 1 {
+        return relative[0].max(0.0);
+    }
+    if theta_deg >= zenith_deg[n - 1] {
+        return relative[n - 1].max(0.0);
+    }
+    let i = zenith_deg[..n]
+        .partition_point(|z| *z <= theta_deg)
+        .clamp(1, n - 1);
+    let (z0, z1) = (zenith_deg[i - 1], zenith_deg[i]);
+    let f = (theta_deg - z0) / (z1 - z0);
+    (relative[i - 1] * (1.0 - f) + relative[i] * f).max(0.0)
+}
+
+/// (∫ R dμ, ∫ R μ dμ) × Δφ over a ring of a tabulated sky, by composite
+/// 4-point Gauss–Legendre in μ (64 panels per ring).
+fn integrate_tabulated(zen: &[f64], rel: &[f64], mu_lo: f64, mu_hi: f64, dphi: f64) -> (f64, f64) {
+    let (xs, ws) = gauss_legendre(4);
+    let panels = 64;
+    let (mut l, mut e) = (0.0, 0.0);
+    for p in 0..panels {
+        let a = mu_lo + (mu_hi - mu_lo) * p as f64 / panels as f64;
+        let b = mu_lo + (mu_hi - mu_lo) * (p + 1) as f64 / panels as f64;
+        for (x, w) in xs.iter().zip(&ws) {
+            let mu = 0.5 * (a + b) + 0.5 * (b - a) * x;
+            let r = tabulated_relative(zen, rel, mu.clamp(-1.0, 1.0).acos().to_degrees());
+            l += 0.5 * (b - a) * w * r;
+            e += 0.5 * (b - a) * w * r * mu;
+        }
+    }
+    (l * dphi, e * dphi)
+}
+
 /// One homogeneous quad of the dome.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SkyQuad {
@@ -239,6 +279,10 @@ impl SkyDome {
                         Some(c) => c.integrate(mu_lo, mu_hi, phi_lo, phi_hi, &gl, 0),
                         None => (0.0, 0.0),
                     },
+                    SkyModel::Tabulated {
+                        zenith_deg,
+                        relative,
+                    } => integrate_tabulated(zenith_deg, relative, mu_lo, mu_hi, dphi),
                 };
                 quads.push(SkyQuad {
                     ring: r,
@@ -283,6 +327,39 @@ impl SkyDome {
 mod tests {
     use super::*;
     use crate::optics::testutil::{Rng, simpson};
+
+    #[test]
+    fn tabulated_sky_integrates_like_the_models_it_tabulates() {
+        // A constant table is the uniform sky: E = π L0 for any quads.
+        let flat = SkyModel::Tabulated {
+            zenith_deg: vec![0.0, 90.0],
+            relative: vec![1.0, 1.0],
+        };
+        let d = SkyDome::new(&flat, 5, 3, 0.0, 0.0).unwrap();
+        assert!((d.total_irradiance_factor() - PI).abs() < 1e-12);
+        // The cardioidal law sampled every 0.5°: E → 7π/9 (linear interpolation error ~1e-5).
+        let z: Vec<f64> = (0..=180).map(|i| i as f64 * 0.5).collect();
+        let r: Vec<f64> = z
+            .iter()
+            .map(|t: &f64| (1.0 + 2.0 * t.to_radians().cos()) / 3.0)
+            .collect();
+        let d = SkyDome::new(
+            &SkyModel::Tabulated {
+                zenith_deg: z,
+                relative: r,
+            },
+            8,
+            16,
+            0.0,
+            0.0,
+        )
+        .unwrap();
+        assert!(
+            (d.total_irradiance_factor() - 7.0 * PI / 9.0).abs() < 1e-4,
+            "{}",
+            d.total_irradiance_factor()
+        );
+    }
 
     #[test]
     fn uniform_sky_gives_pi_l_for_any_quad_counts() {

@@ -48,7 +48,7 @@ impl<'a> Sky<'a> {
         }
         if let Some(sky) = self.sky {
             let mu = dir.z;
-            let f = match sky.model {
+            let f = match &sky.model {
                 ir::SkyModel::Uniform => 1.0,
                 ir::SkyModel::Cardioidal => (1.0 + 2.0 * mu) / 3.0,
                 ir::SkyModel::CieClear => match &self.sun {
@@ -59,6 +59,14 @@ impl<'a> Sky<'a> {
                     ),
                     None => 1.0,
                 },
+                ir::SkyModel::Tabulated {
+                    zenith_deg,
+                    relative,
+                } => crate::optics::sky::tabulated_relative(
+                    zenith_deg,
+                    relative,
+                    mu.clamp(-1.0, 1.0).acos().to_degrees(),
+                ),
             };
             for (o, l) in out.iter_mut().zip(&sky.radiance) {
                 *o += weight * f * l;

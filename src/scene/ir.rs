@@ -96,6 +96,12 @@ pub enum SkyModel {
     Cardioidal,
     /// CIE standard clear sky relative distribution, depending on the sun position.
     CieClear,
+    /// A user table: radiance relative to L0 against zenith angle (degrees,
+    /// increasing, covering 0..90°), azimuthally uniform, linear in angle.
+    Tabulated {
+        zenith_deg: Vec<f64>,
+        relative: Vec<f64>,
+    },
 }
 
 /// Sky dome: equal-solid-angle homogeneous quads.
