@@ -72,6 +72,18 @@ enum Cmd {
         #[arg(long)]
         photons: Option<u64>,
     },
+    /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
+    /// and query rates, bytes per stored photon
+    Bench {
+        /// Scene whose pass 1 is timed
+        #[arg(default_value = "lang_examples/validation/slab.shoal")]
+        file: PathBuf,
+        /// Photons to shoot
+        #[arg(long, default_value_t = 2_000_000)]
+        photons: u64,
+        #[command(flatten)]
+        sets: Sets,
+    },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
 }
@@ -195,11 +207,75 @@ fn run(cli: Cli) -> ExitCode {
                 }
             }
         }
+        Cmd::Bench {
+            file,
+            photons,
+            sets,
+        } => match compile(&file, &sets) {
+            Ok(c) => {
+                bench_perf(c.scene.as_ref().expect("scene"), photons);
+                ExitCode::SUCCESS
+            }
+            Err(code) => code,
+        },
         Cmd::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
             ExitCode::SUCCESS
         }
     }
+}
+
+/// Prints pass-1 and photon-map performance figures.
+fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
+    use shoal::render::{sources::Sources, transport};
+    let sources = Sources::new(scene);
+    let column = match transport::Column::new(scene) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return;
+        }
+    };
+    let plan = shoal::scene::plan::plan(scene);
+    let set = transport::PassOneSettings {
+        photons,
+        seed: 1,
+        planes: transport::Planes {
+            depths: vec![1.0, 5.0],
+        },
+        store_photons: false,
+        area_side: plan.propagation_area.side_m,
+        area_center: plan.propagation_area.center_m,
+    };
+    let mut rates = Vec::new();
+    for threads in [1, rayon::current_num_threads()] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        let t = std::time::Instant::now();
+        let p1 = pool.install(|| transport::trace(scene, &sources, &column, &set));
+        let s = t.elapsed().as_secs_f64();
+        let rate = p1.budget.interactions as f64 / s;
+        println!(
+            "pass 1, {threads} thread(s): {photons} photons in {s:.2} s = {:.2} M photons/s, {:.2} M interactions/s",
+            photons as f64 / s / 1e6,
+            rate / 1e6
+        );
+        rates.push(rate);
+    }
+    if rates.len() == 2 {
+        println!(
+            "speed-up 1 → {} threads: {:.2}×",
+            rayon::current_num_threads(),
+            rates[1] / rates[0]
+        );
+    }
+    let q = shoal::render::photon_map::bench_queries(1_000_000, 50, 20_000);
+    println!(
+        "photon map, 1 M photons: build {:.2} s, {:.0} k-NN (k = 50) estimates/s and {:.0} two-step spectral estimates/s per thread, {:.1} bytes/photon",
+        q.build_s, q.queries_per_s, q.spectral_queries_per_s, q.bytes_per_photon
+    );
 }
 
 /// Renders and writes every output atomically; a failure leaves earlier outputs intact.
