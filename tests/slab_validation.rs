@@ -177,8 +177,8 @@ fn single_scattering_lu_matches_the_analytic_sum() {
         };
         let c = a + b;
         let expect = b * beta * (ed0 / mu_w) / (c * (1.0 + 1.0 / mu_w));
-        let got = r.quantities["Lu"][0][0];
-        let se = r.stderr["Lu"][0][0];
+        let got = r.quantities["Lu_march"][0][0];
+        let se = r.stderr["Lu_march"][0][0];
         // Tolerance: 4 standard errors plus the march's truncation at T = 1e-3.
         assert!(
             (got - expect).abs() <= 4.0 * se + 2e-3 * expect,

@@ -167,6 +167,9 @@ impl RadiometerResult {
     }
 }
 
+/// Marches averaged per radiometer depth for Lu.
+pub const LU_MARCHES: usize = 256;
+
 /// Replaces the cone estimate of Lu by the ray-marched radiance (pass 2):
 /// at each depth, the radiance arriving from below along the nadir, and just
 /// above the surface the water-leaving part plus the reflected zenith sky.
@@ -182,17 +185,22 @@ pub fn march_lu(
     let mut vals = Vec::new();
     let mut errs = Vec::new();
     for (i, d) in r.depths_m.iter().enumerate() {
-        // Several jittered marches; their spread and the Poisson variance of the estimates give the error.
-        let reps = 8;
+        // The scene is horizontally homogeneous, so the radiance at the
+        // radiometer equals that anywhere at its depth: march at many
+        // positions spread over the propagation area. Each draws on different
+        // photons, so the spread of the results is an honest standard error
+        // (one position alone would reuse the same few photons every time).
+        let reps = LU_MARCHES;
         let mut acc = vec![Vec::new(); nb];
-        let mut pois = vec![0.0; nb];
         for k in 0..reps {
             let mut rng =
                 crate::render::rng::Rng::new(seed ^ 0x1u64.rotate_left(40), (i * reps + k) as u64);
-            let res = m.march(DVec3::new(at[0], at[1], -d.max(1e-9)), -DVec3::Z, &mut rng);
+            let half = m.area_side / 2.0;
+            let x = at[0] + (rng.next_f64() - 0.5) * 2.0 * half;
+            let y = at[1] + (rng.next_f64() - 0.5) * 2.0 * half;
+            let res = m.march(DVec3::new(x, y, -d.max(1e-9)), -DVec3::Z, &mut rng);
             for b in 0..nb {
                 acc[b].push(res.radiance[b]);
-                pois[b] += res.variance[b] / (reps * reps) as f64;
             }
         }
         let mut v = Vec::with_capacity(nb);
@@ -202,35 +210,21 @@ pub fn march_lu(
             let mean = acc[b].iter().sum::<f64>() / n;
             let var = acc[b].iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n;
             v.push(mean);
-            e.push((var + pois[b]).sqrt());
+            e.push(var.sqrt());
         }
         vals.push(v);
         errs.push(e);
     }
-    // Just above the surface: (1 − R(0)) Lu(0⁻) / n² + R(0) L_sky(zenith).
-    if r.depths_m.first() == Some(&0.0) {
-        let sky = crate::render::camera::Sky::new(scene);
-        let mut zen = vec![0.0; nb];
-        sky.add(DVec3::Z, 1.0, &mut zen);
-        let mut above = Vec::with_capacity(nb);
-        let mut above_err = Vec::with_capacity(nb);
-        for b in 0..nb {
-            let n = m.column.n[b];
-            let r0 = crate::optics::fresnel::reflectance(1.0, 1.0, n);
-            above.push((1.0 - r0) * vals[0][b] / (n * n) + r0 * zen[b]);
-            above_err.push((1.0 - r0) * errs[0][b] / (n * n));
-        }
-        r.above_surface.insert("Lu".into(), above);
-        r.above_surface_stderr.insert("Lu".into(), above_err);
-        r.methods.insert(
-            "above_surface.Lu".into(),
-            "(1 − R)·Lu(0⁻)/n² + R·L_sky(zenith), flat surface".into(),
-        );
-    }
-    r.quantities.insert("Lu".into(), vals);
-    r.stderr.insert("Lu".into(), errs);
+    // The plane-crossing cone estimate stays as `Lu`: it is exact Monte
+    // Carlo (cone-averaged) and, in forward-peaked water, far less noisy than
+    // the photon-map march, whose nadir in-scatter is dominated by rare
+    // near-forward upwelling photons. The march is reported beside it.
+    r.quantities.insert("Lu_march".into(), vals);
+    r.stderr.insert("Lu_march".into(), errs);
+    r.units
+        .insert("Lu_march".into(), "W m^-2 sr^-1 nm^-1".into());
     r.methods.insert(
-        "Lu".into(),
-        "ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection); stderr from 8 jittered marches plus the Poisson variance of each estimate".into(),
+        "Lu_march".into(),
+        format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {LU_MARCHES} positions across the propagation area (the scene is horizontally homogeneous); stderr from their spread"),
     );
 }
