@@ -2049,6 +2049,13 @@ fn src_span(b: &Block) -> Span {
 /// Prints a value back as Shoal text (canonical units), for reports.
 pub fn display_value(v: &Value) -> String {
     fn num(x: f64, d: Dim) -> String {
+        // Wavelengths in nm and angles in degrees read as a scientist wrote them.
+        if d == Dim::LENGTH && x.abs() > 0.0 && x.abs() < 1e-5 {
+            return format!("{} nm", (x * 1e9 * 1e9).round() / 1e9);
+        }
+        if d == Dim::ANGLE {
+            return format!("{} deg", (x * DEG * 1e9).round() / 1e9);
+        }
         if d.is_none() {
             format!("{x}")
         } else {
