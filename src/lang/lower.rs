@@ -65,6 +65,20 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     let bottom = first(BlockKind::Bottom).and_then(|b| cx.bottom(b, &bands));
     let sun = first(BlockKind::Sun).and_then(|b| cx.sun(b, &bands));
     let sky = first(BlockKind::Sky).and_then(|b| cx.sky(b, &bands));
+    if let (Some(k), Some(s)) = (&sky, &sun)
+        && k.model == ir::SkyModel::CieClear
+        && s.zenith_deg >= 90.0
+    {
+        cx.ev.diags.push(
+                Diagnostic::warning(
+                    "shoal::sky::cie_twilight",
+                    "the CIE clear sky is defined for a sun above the horizon; it is evaluated with the sun on the horizon",
+                    b_span(first(BlockKind::Sky)),
+                    "this sky",
+                )
+                .with_help("for twilight, give a measured distribution with std.sky.tabulated"),
+            );
+    }
     let medium = match first(BlockKind::Medium) {
         Some(b) => cx.medium(b, &bands, bottom.as_ref().map(|b| b.depth_m)),
         None => {
@@ -2040,6 +2054,10 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
         Some(v)
     }
+}
+
+fn b_span(b: Option<&Block>) -> Span {
+    b.map_or(Span::default(), |b| b.keyword_span)
 }
 
 fn src_span(b: &Block) -> Span {

@@ -20,6 +20,9 @@ pub struct Sky<'a> {
     pub sky: Option<&'a ir::Sky>,
     /// (direction toward the sun, cos of its angular radius, radiance per band)
     pub sun: Option<(DVec3, f64, Vec<f64>)>,
+    /// Sun direction for the CIE distribution, clamped to the horizon (as the
+    /// photon pass does), so sky radiance and sky photons agree.
+    pub cie_sun: Option<DVec3>,
 }
 
 impl<'a> Sky<'a> {
@@ -35,9 +38,14 @@ impl<'a> Sky<'a> {
                 s.irradiance.iter().map(|e| e / omega).collect(),
             )
         });
+        let cie_sun = scene
+            .sun
+            .as_ref()
+            .map(|s| -travel_direction(s.zenith_deg.min(90.0), s.azimuth_deg));
         Sky {
             sky: scene.sky.as_ref(),
             sun,
+            cie_sun,
         }
     }
 
@@ -51,8 +59,8 @@ impl<'a> Sky<'a> {
             let f = match &sky.model {
                 ir::SkyModel::Uniform => 1.0,
                 ir::SkyModel::Cardioidal => (1.0 + 2.0 * mu) / 3.0,
-                ir::SkyModel::CieClear => match &self.sun {
-                    Some((toward, _, _)) => crate::optics::sky::cie_clear_relative(
+                ir::SkyModel::CieClear => match &self.cie_sun {
+                    Some(toward) => crate::optics::sky::cie_clear_relative(
                         mu.clamp(-1.0, 1.0).acos(),
                         dir.dot(*toward).clamp(-1.0, 1.0).acos(),
                         toward.z.clamp(-1.0, 1.0).acos(),
