@@ -635,11 +635,10 @@ impl<'a, 'r> Lower<'a, 'r> {
                 step: Some(st),
                 dim,
             } if *dim == Dim::LENGTH => {
-                let n = ((end - start) / st + 1e-9).floor() as usize + 1;
-                if n > 10_000 {
+                let Some(c) = range_points(*start, *end, *st, 10_000) else {
                     return bad(self, "more than 10 000 bands");
-                }
-                ((0..n).map(|i| start + i as f64 * st).collect(), Some(*st))
+                };
+                (c, Some(*st))
             }
             Value::Range { step: None, .. } => return bad(self, "a band range needs a `step`"),
             Value::List(xs) => {
@@ -852,15 +851,7 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
             None => 0.0,
         };
-        let u = t.to_utc();
-        let utc = crate::optics::sun::UtcDateTime {
-            year: u.year,
-            month: u.month,
-            day: u.day,
-            hour: u.hour,
-            minute: u.minute,
-            second: u.second,
-        };
+        let utc = t.to_utc();
         let obs = crate::optics::sun::Observer {
             latitude_deg: lat * DEG,
             longitude_deg: lon * DEG,
@@ -897,7 +888,21 @@ impl<'a, 'r> Lower<'a, 'r> {
         let schema = ["radiance", "quads"];
         let rad = f.get("radiance");
         let quads = match f.get("quads") {
-            Some(q) => self.pair_counts(&q, "quads"),
+            Some(q) => self.pair_counts(&q, "quads").filter(|[r, s]| {
+                let ok = (*r as usize) * (*s as usize) <= crate::optics::sky::MAX_QUADS;
+                if !ok {
+                    self.err(Diagnostic::error(
+                        "shoal::range::value",
+                        format!(
+                            "`quads` asks for more than {} sky quads",
+                            crate::optics::sky::MAX_QUADS
+                        ),
+                        q.value_span,
+                        "too many",
+                    ));
+                }
+                ok
+            }),
             None => Some([8, 16]),
         };
         let span = b.keyword_span;
@@ -1353,8 +1358,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                 step: Some(st),
                 dim,
             } if *dim == Dim::LENGTH => {
-                let n = ((end - start) / st + 1e-9).floor() as usize + 1;
-                if n > 100_000 {
+                let Some(points) = range_points(*start, *end, *st, 100_000) else {
                     self.err(Diagnostic::error(
                         "shoal::range::value",
                         "more than 100 000 depths",
@@ -1362,8 +1366,8 @@ impl<'a, 'r> Lower<'a, 'r> {
                         "too many",
                     ));
                     return None;
-                }
-                out.extend((0..n).map(|i| start + i as f64 * st));
+                };
+                out.extend(points);
             }
             Value::Num(x, dim) if *dim == Dim::LENGTH => out.push(*x),
             Value::List(xs) => {
@@ -2054,6 +2058,13 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
         Some(v)
     }
+}
+
+/// The points `start, start + step, …` up to `end` (inclusive, with a
+/// tolerance for rounding), or None when there would be more than `max`.
+fn range_points(start: f64, end: f64, step: f64, max: usize) -> Option<Vec<f64>> {
+    let n = ((end - start) / step + 1e-9).floor() as usize + 1;
+    (n <= max).then(|| (0..n).map(|i| start + i as f64 * step).collect())
 }
 
 fn b_span(b: Option<&Block>) -> Span {

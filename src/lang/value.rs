@@ -65,7 +65,7 @@ pub struct DateTime {
 
 impl DateTime {
     /// The same instant in UTC (offset 0), with day, month and year rollover.
-    pub fn to_utc(&self) -> DateTime {
+    pub fn to_utc(&self) -> crate::optics::sun::UtcDateTime {
         // Days from the civil date (H. Hinnant's algorithm), exact for the proleptic Gregorian calendar.
         let days_from_civil = |y: i64, m: i64, d: i64| {
             let y = if m <= 2 { y - 1 } else { y };
@@ -89,14 +89,13 @@ impl DateTime {
         let day = doy - (153 * mp + 2) / 5 + 1;
         let month = if mp < 10 { mp + 3 } else { mp - 9 };
         let year = yoe + era * 400 + i64::from(month <= 2);
-        DateTime {
+        crate::optics::sun::UtcDateTime {
             year: year as i32,
             month: month as u32,
             day: day as u32,
             hour: (mins / 60) as u32,
             minute: (mins % 60) as u32,
             second: self.second,
-            offset_min: 0,
         }
     }
 }
@@ -287,5 +286,42 @@ impl Value {
             }
             _ => false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DateTime;
+
+    fn dt(year: i32, month: u32, day: u32, hour: u32, minute: u32, offset_min: i32) -> DateTime {
+        DateTime {
+            year,
+            month,
+            day,
+            hour,
+            minute,
+            second: 0.0,
+            offset_min,
+        }
+    }
+
+    /// Offsets across a leap day and a year end, worked by hand.
+    #[test]
+    fn utc_conversion_rolls_days_months_and_years() {
+        let u = dt(2024, 3, 1, 1, 30, 180).to_utc(); // 01:30+03:00 → 2024-02-29 22:30Z
+        assert_eq!(
+            (u.year, u.month, u.day, u.hour, u.minute),
+            (2024, 2, 29, 22, 30)
+        );
+        let u = dt(2023, 12, 31, 20, 0, -480).to_utc(); // 20:00-08:00 → 2024-01-01 04:00Z
+        assert_eq!(
+            (u.year, u.month, u.day, u.hour, u.minute),
+            (2024, 1, 1, 4, 0)
+        );
+        let u = dt(2006, 7, 15, 14, 30, 0).to_utc();
+        assert_eq!(
+            (u.year, u.month, u.day, u.hour, u.minute),
+            (2006, 7, 15, 14, 30)
+        );
     }
 }

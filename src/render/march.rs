@@ -12,7 +12,6 @@
 //! distances of a plane-parallel scene). All bands are estimated at once by
 //! the two-step spectral collection.
 
-use crate::optics::fresnel;
 use crate::render::boundary::effective_volume;
 use crate::render::phase_table::SmoothedMixture;
 use crate::render::photon::StoredPhoton;
@@ -82,8 +81,6 @@ pub struct Marcher<'a> {
 pub struct RayResult {
     /// W m⁻² sr⁻¹ nm⁻¹ per band.
     pub radiance: Vec<f64>,
-    /// Sum over samples of the Poisson variance of each density estimate.
-    pub variance: Vec<f64>,
     /// Transmittance to where the march stopped.
     pub transmittance: Vec<f64>,
     /// Where the ray ended: the surface (from below) with its direction, or None.
@@ -158,7 +155,6 @@ impl<'a> Marcher<'a> {
     pub fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult {
         let nb = self.widths_nm.len();
         let mut radiance = vec![0.0; nb];
-        let mut variance = vec![0.0; nb];
         let mut trans = vec![1.0; nb];
         let mut est = vec![0.0; nb];
         let w_out = -dir;
@@ -215,8 +211,7 @@ impl<'a> Marcher<'a> {
                     None => mix.eval(p.band as usize, p.direction().dot(w_out)),
                 }
             };
-            let r = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
-            let n = r.core.n_photons.max(1) as f64;
+            self.map.estimate_spectral(q, &query, weight, vol, &mut est);
             for b in 0..nb {
                 // ∫ e^{−c t} dt over the segment, exact for a constant source.
                 let seg = if c[b] > 0.0 {
@@ -226,7 +221,6 @@ impl<'a> Marcher<'a> {
                 };
                 let j = est[b] / self.widths_nm[b];
                 radiance[b] += trans[b] * j * seg;
-                variance[b] += (trans[b] * j * seg).powi(2) / n;
                 trans[b] *= (-c[b] * step).exp();
             }
             pos += dir * step;
@@ -262,20 +256,8 @@ impl<'a> Marcher<'a> {
         }
         RayResult {
             radiance,
-            variance,
             transmittance: trans,
             at_surface,
         }
     }
-}
-
-/// Radiance seen from below through the flat surface along `dir` (going up):
-/// the sky/sun radiance transmitted into the water (n² law) and the
-/// internally reflected part, which the caller marches again.
-pub fn surface_from_below(n: f64, dir: DVec3) -> (f64, Option<DVec3>, Option<DVec3>) {
-    let cos_i = dir.z;
-    let r = fresnel::reflectance(cos_i, n, 1.0);
-    let reflected = Some(fresnel::reflect(dir, -DVec3::Z));
-    let refracted = fresnel::refract(dir, -DVec3::Z, n, 1.0);
-    (r, reflected, refracted)
 }

@@ -67,22 +67,16 @@ impl Sources {
                 .sun
                 .as_ref()
                 .map_or((0.0, 0.0), |s| (s.zenith_deg, s.azimuth_deg));
+            // The compiler bounds the quad count and the sun is clamped to the
+            // horizon, so the dome cannot fail for a compiled scene; a failure
+            // would mean no sky photons, never a different sky.
             let dome = SkyDome::new(
                 &sky.model,
                 sky.quads[0] as usize,
                 sky.quads[1] as usize,
                 sz.min(90.0),
                 sa,
-            )
-            .or_else(|_| {
-                SkyDome::new(
-                    &ir::SkyModel::Uniform,
-                    sky.quads[0] as usize,
-                    sky.quads[1] as usize,
-                    0.0,
-                    0.0,
-                )
-            });
+            );
             for q in dome.map(|d| d.quads).unwrap_or_default() {
                 let f: Vec<f64> = (0..nb)
                     .map(|b| sky.radiance[b] * q.irradiance_factor)
