@@ -278,33 +278,16 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
     );
 }
 
-/// Renders and writes every output atomically; a failure leaves earlier outputs intact.
+/// Renders and writes every output, then prints the warnings and the passes.
 fn render_to(
     scene: &shoal::scene::ir::Scene,
     files: &[(String, String)],
     opts: &shoal::render::RenderOptions,
     out: &std::path::Path,
 ) -> Result<(), String> {
-    use shoal::output::atomic::write_atomic_bytes;
     let t0 = std::time::Instant::now();
     let result = shoal::render::render(scene, opts)?;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        let p = out.join(name);
-        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
-    };
-    for r in &result.radiometers {
-        let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-        write(&format!("{}.json", r.sensor), json.as_bytes())?;
-        write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
-    }
-    for (name, img) in &result.cameras {
-        write_camera(out, name, img, scene)?;
-    }
-    let total = t0.elapsed().as_secs_f64();
-    let report = shoal::output::report::build(scene, files, &result, total);
-    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
-    write("report.json", json.as_bytes())?;
+    shoal::output::write::write_all(scene, files, &result, out, t0.elapsed().as_secs_f64())?;
     for w in &result.warnings {
         eprintln!("warning: {w}");
     }
@@ -317,61 +300,11 @@ fn render_to(
         eprintln!("  {:<22} {state:<14} {}", p.name, p.reason);
     }
     eprintln!(
-        "rendered {} photons in {total:.2} s → {}",
+        "rendered {} photons in {:.2} s → {}",
         result.budget.shot,
+        t0.elapsed().as_secs_f64(),
         out.display()
     );
-    Ok(())
-}
-
-/// Writes a camera as EXR, ENVI and an sRGB PNG preview.
-fn write_camera(
-    out: &std::path::Path,
-    name: &str,
-    img: &shoal::render::camera::CameraImage,
-    scene: &shoal::scene::ir::Scene,
-) -> Result<(), String> {
-    use shoal::output::{envi, exr, image::SpectralImage, preview};
-    let (w, h, nb) = (img.width, img.height, img.bands);
-    let mut planar = vec![0f32; w * h * nb];
-    for p in 0..w * h {
-        for b in 0..nb {
-            planar[b * w * h + p] = img.data[p * nb + b] as f32;
-        }
-    }
-    if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
-        let (b, p) = (bad / (w * h), bad % (w * h));
-        return Err(format!(
-            "camera `{name}`: pixel ({}, {}) band {} nm is {} — not written",
-            p % w,
-            p / w,
-            scene.bands.center_nm[b],
-            planar[bad]
-        ));
-    }
-    let si = SpectralImage::new(
-        w,
-        h,
-        scene.bands.center_nm.clone(),
-        scene.bands.width_nm.clone(),
-        planar,
-    )
-    .map_err(|e| format!("{e:?}"))?;
-    let units = "W m^-2 sr^-1 nm^-1";
-    exr::write_exr(&out.join(format!("{name}.exr")), &si, "radiance", units)
-        .map_err(|e| format!("{e:?}"))?;
-    envi::write_envi(
-        &out.join(name),
-        &si,
-        &format!("Shoal camera {name}, spectral radiance {units}"),
-    )
-    .map_err(|e| e.to_string())?;
-    preview::write_preview_png(
-        &out.join(format!("{name}.png")),
-        &si,
-        &preview::PreviewOptions::default(),
-    )
-    .map_err(|e| format!("{e:?}"))?;
     Ok(())
 }
 

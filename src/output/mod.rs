@@ -8,3 +8,4 @@ pub mod image;
 pub mod plot;
 pub mod preview;
 pub mod report;
+pub mod write;

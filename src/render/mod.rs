@@ -82,12 +82,69 @@ impl Timer {
     }
 }
 
-/// Renders a compiled scene.
+/// Pass 1 and the photon map: everything the sensors read from, computed
+/// once per medium/sources/surface/bottom and reusable by any number of
+/// sensor passes (watch mode keeps it in memory when only sensors change).
+pub struct LightField {
+    pub column: transport::Column,
+    pub sources: sources::Sources,
+    pub plan: Plan,
+    /// Depths of the tally planes (radiometer depths and the bottom), increasing.
+    pub depths: Vec<f64>,
+    pub p1: transport::PassOne,
+    /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
+    pub bottom_ed: Vec<f64>,
+    pub map: Option<photon_map::PhotonMap>,
+    /// Photons shot for the photon map (its flux normalisation).
+    pub map_shots: u64,
+    pub seed: u64,
+    pub photons: u64,
+    pub quality: ir::Quality,
+    pub warnings: Vec<String>,
+    /// Seconds per stage ("pass1", "photon_pass", "map_build").
+    pub times: std::collections::BTreeMap<&'static str, f64>,
+}
+
+impl LightField {
+    /// Index of the tally plane at depth `d` (which must be one of `depths`).
+    pub fn plane_of(&self, d: f64) -> usize {
+        self.depths.partition_point(|x| *x < d)
+    }
+}
+
+/// Renders a compiled scene: [`trace_light`] then [`sense`] for every sensor.
 pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, String> {
+    let lf = trace_light(scene, opts)?;
+    sense(scene, &lf, opts, &|_| true)
+}
+
+/// The tally planes a scene needs: every radiometer depth, and the bottom
+/// (its irradiance lights the bottom in pass 2).
+fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
+    let mut depths: Vec<f64> = scene
+        .sensors
+        .iter()
+        .filter_map(|s| match s {
+            ir::Sensor::Radiometer { depths_m, .. } => Some(depths_m.clone()),
+            _ => None,
+        })
+        .flatten()
+        .collect();
+    let needs_map = plan.enabled("volume_photon_map");
+    if let (Some(b), true) = (&scene.bottom, needs_map || plan.enabled("camera_march")) {
+        depths.push(b.depth_m);
+    }
+    depths.sort_by(f64::total_cmp);
+    depths.dedup();
+    depths
+}
+
+/// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
+/// and the photon map.
+pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField, String> {
     let quality = opts.quality.unwrap_or(scene.render.quality);
-    let (preset_shots, preset_stored, spp) = preset(quality);
+    let (preset_shots, preset_stored, _) = preset(quality);
     let preset_stored = opts.stored_photons.unwrap_or(preset_stored);
-    let march_settings = opts.march.unwrap_or_default();
     let photons = opts
         .photons
         .or(scene.render.photons)
@@ -102,32 +159,12 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     if scene.surface.heightfield.is_some() {
         warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
     }
-    if scene.render.integrator == ir::Integrator::Path {
-        warnings.push("`integrator = path` (the reference path tracer) is not implemented yet: rendered with the photon map".to_string());
-    }
     if !scene.objects.is_empty() {
         warnings.push("objects are not rendered yet in this build".to_string());
     }
     let column = transport::Column::new(scene)?;
-    // Planes: every radiometer depth, and the bottom (its irradiance lights the bottom in pass 2).
-    let mut depths: Vec<f64> = scene
-        .sensors
-        .iter()
-        .filter_map(|s| {
-            if let ir::Sensor::Radiometer { depths_m, .. } = s {
-                Some(depths_m.clone())
-            } else {
-                None
-            }
-        })
-        .flatten()
-        .collect();
+    let depths = tally_depths(scene, &plan);
     let needs_map = plan.enabled("volume_photon_map");
-    if let (Some(b), true) = (&scene.bottom, needs_map || plan.enabled("camera_march")) {
-        depths.push(b.depth_m);
-    }
-    depths.sort_by(f64::total_cmp);
-    depths.dedup();
     let area = &plan.propagation_area;
     let mut set = transport::PassOneSettings {
         photons,
@@ -140,12 +177,10 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
         area_center: area.center_m,
     };
     let p1 = timer.time("pass1", || transport::trace(scene, &sources, &column, &set));
-    let plane_of = |d: f64| depths.partition_point(|x| *x < d);
     let nb = scene.bands.len();
-    // Downwelling irradiance on the bottom, per band (W m⁻² nm⁻¹).
     let bottom_ed: Vec<f64> = match &scene.bottom {
         Some(b) if depths.contains(&b.depth_m) => {
-            let p = plane_of(b.depth_m);
+            let p = depths.partition_point(|x| *x < b.depth_m);
             (0..nb)
                 .map(|k| {
                     sources.total_flux / scene.bands.width_nm[k] * p1.tally.sum[0][p][k]
@@ -180,19 +215,66 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
                 .map_err(|e| e.to_string())?,
         );
     }
-    let marcher = map.as_ref().map(|m| {
-        march::Marcher::new(
-            &column,
-            m,
-            &scene.bands.width_nm,
-            bottom_ed.clone(),
-            area,
-            march_settings,
-        )
-    });
+    Ok(LightField {
+        column,
+        sources,
+        plan,
+        depths,
+        p1,
+        bottom_ed,
+        map,
+        map_shots,
+        seed,
+        photons,
+        quality,
+        warnings,
+        times: timer.times,
+    })
+}
+
+/// Pass 2 for the sensors `wanted` selects: radiometer profiles (from the
+/// tallies, plus the photon-map march for `Lu_march`) and camera images.
+pub fn sense(
+    scene: &ir::Scene,
+    lf: &LightField,
+    opts: &RenderOptions,
+    wanted: &dyn Fn(&ir::Sensor) -> bool,
+) -> Result<RenderOutput, String> {
+    let quality = opts.quality.unwrap_or(scene.render.quality);
+    let spp = preset(quality).2;
+    let march_settings = opts.march.unwrap_or_default();
+    let seed = lf.seed;
+    let plan = &lf.plan;
+    let mut warnings = lf.warnings.clone();
+    if scene.render.integrator == ir::Integrator::Path {
+        warnings.push("`integrator = path` (the reference path tracer) is not implemented yet: rendered with the photon map".to_string());
+    }
+    let mut timer = Timer {
+        times: lf.times.clone(),
+    };
+    let area = &plan.propagation_area;
+    let column = &lf.column;
+    let empty;
+    let map = match &lf.map {
+        Some(m) => m,
+        None => {
+            // Clear water (no scattering): an empty map, transmittance and boundaries only.
+            empty =
+                photon_map::PhotonMap::build(&[], glam::DVec3::ZERO).map_err(|e| e.to_string())?;
+            &empty
+        }
+    };
+    let marcher = march::Marcher::new(
+        column,
+        map,
+        &scene.bands.width_nm,
+        lf.bottom_ed.clone(),
+        area,
+        march_settings,
+    );
 
     let mut radiometers = Vec::new();
-    for s in &scene.sensors {
+    for s in scene.sensors.iter().filter(|s| wanted(s)) {
         if let ir::Sensor::Radiometer {
             depths_m,
             at_m,
@@ -200,11 +282,11 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
             ..
         } = s
         {
-            let idx: Vec<usize> = depths_m.iter().map(|d| plane_of(*d)).collect();
-            if let Some(mut r) = radiometer::assemble(scene, s, &idx, &p1, &sources) {
-                if let (Some(m), true) = (&marcher, measure.contains(&ir::Quantity::Lu)) {
+            let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(*d)).collect();
+            if let Some(mut r) = radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources) {
+                if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
                     timer.time("radiometer_march", || {
-                        radiometer::march_lu(&mut r, m, *at_m, scene, seed)
+                        radiometer::march_lu(&mut r, &marcher, *at_m, scene, seed)
                     });
                 }
                 radiometers.push(r);
@@ -214,43 +296,29 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     let mut cameras = Vec::new();
     if plan.enabled("camera_march") {
         let sky = camera::Sky::new(scene);
-        let fallback;
-        let m = match &marcher {
-            Some(m) => m,
-            None => {
-                // Clear water (no scattering): an empty map, transmittance and boundaries only.
-                fallback = photon_map::PhotonMap::build(&[], glam::DVec3::ZERO)
-                    .map_err(|e| e.to_string())?;
-                &march::Marcher::new(
-                    &column,
-                    &fallback,
-                    &scene.bands.width_nm,
-                    bottom_ed.clone(),
-                    area,
-                    march_settings,
-                )
-            }
-        };
-        for s in &scene.sensors {
+        for s in scene.sensors.iter().filter(|s| wanted(s)) {
             if let Some(img) = timer.time("camera_march", || {
-                camera::render_camera(s, m, &sky, seed, spp)
+                camera::render_camera(s, &marcher, &sky, seed, spp)
             }) {
                 cameras.push((s.name().to_string(), img));
             }
         }
     }
-    let (photons_stored, map_bytes) = map.as_ref().map_or((0, 0), |m| (m.len(), m.memory_bytes()));
-    let passes = records(&plan, &timer, needs_map);
+    let (photons_stored, map_bytes) = lf
+        .map
+        .as_ref()
+        .map_or((0, 0), |m| (m.len(), m.memory_bytes()));
+    let passes = records(plan, &timer, lf.map.is_some());
     Ok(RenderOutput {
         radiometers,
         cameras,
         passes,
-        budget: p1.budget,
+        budget: lf.p1.budget.clone(),
         photons_stored,
-        map_shots,
+        map_shots: lf.map_shots,
         map_bytes,
         seed,
-        photons,
+        photons: lf.photons,
         march: march_settings,
         warnings,
     })

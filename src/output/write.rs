@@ -1,0 +1,89 @@
+//! Writing a finished render into its output directory: radiometer JSON and
+//! CSV, camera EXR/ENVI/PNG, and `report.json` — every file atomically, so an
+//! interrupted or failed write leaves the previous outputs intact.
+
+use crate::output::atomic::write_atomic_bytes;
+use crate::render::RenderOutput;
+use crate::render::camera::CameraImage;
+use crate::scene::ir;
+use std::path::Path;
+
+/// Writes every output of `result` into `out` (created if missing);
+/// `total_s` is the render's wall time for the report.
+pub fn write_all(
+    scene: &ir::Scene,
+    files: &[(String, String)],
+    result: &RenderOutput,
+    out: &Path,
+    total_s: f64,
+) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let p = out.join(name);
+        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    };
+    for r in &result.radiometers {
+        let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+        write(&format!("{}.json", r.sensor), json.as_bytes())?;
+        write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
+    }
+    for (name, img) in &result.cameras {
+        write_camera(out, name, img, scene)?;
+    }
+    let report = crate::output::report::build(scene, files, result, total_s);
+    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    write("report.json", json.as_bytes())
+}
+
+/// Writes a camera as EXR, ENVI and an sRGB PNG preview, after checking every
+/// sample: the first NaN, infinite or negative one is reported with its pixel
+/// and band instead of being written.
+pub fn write_camera(
+    out: &Path,
+    name: &str,
+    img: &CameraImage,
+    scene: &ir::Scene,
+) -> Result<(), String> {
+    use crate::output::{envi, exr, image::SpectralImage, preview};
+    let (w, h, nb) = (img.width, img.height, img.bands);
+    let mut planar = vec![0f32; w * h * nb];
+    for p in 0..w * h {
+        for b in 0..nb {
+            planar[b * w * h + p] = img.data[p * nb + b] as f32;
+        }
+    }
+    if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
+        let (b, p) = (bad / (w * h), bad % (w * h));
+        return Err(format!(
+            "camera `{name}`: pixel ({}, {}) band {} nm is {} — not written",
+            p % w,
+            p / w,
+            scene.bands.center_nm[b],
+            planar[bad]
+        ));
+    }
+    let si = SpectralImage::new(
+        w,
+        h,
+        scene.bands.center_nm.clone(),
+        scene.bands.width_nm.clone(),
+        planar,
+    )
+    .map_err(|e| format!("{e:?}"))?;
+    let units = "W m^-2 sr^-1 nm^-1";
+    exr::write_exr(&out.join(format!("{name}.exr")), &si, "radiance", units)
+        .map_err(|e| format!("{e:?}"))?;
+    envi::write_envi(
+        &out.join(name),
+        &si,
+        &format!("Shoal camera {name}, spectral radiance {units}"),
+    )
+    .map_err(|e| e.to_string())?;
+    preview::write_preview_png(
+        &out.join(format!("{name}.png")),
+        &si,
+        &preview::PreviewOptions::default(),
+    )
+    .map_err(|e| format!("{e:?}"))?;
+    Ok(())
+}
