@@ -29,6 +29,14 @@ enum Emit {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum IntegratorArg {
+    /// Spectral photon map + ray march (the method)
+    PhotonMap,
+    /// Brute-force backward path tracer (the reference: slow, unbiased)
+    Path,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum QualityArg {
     Draft,
     Standard,
@@ -71,6 +79,9 @@ enum Cmd {
         /// Photons to shoot (overrides the preset and the scene)
         #[arg(long)]
         photons: Option<u64>,
+        /// Radiance integrator (overrides the scene's `render { integrator }`)
+        #[arg(long, value_enum)]
+        integrator: Option<IntegratorArg>,
     },
     /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
     /// and query rates, bytes per stored photon
@@ -173,6 +184,7 @@ fn run(cli: Cli) -> ExitCode {
             threads,
             quality,
             photons,
+            integrator,
         } => {
             if let Some(t) = threads {
                 if t == 0 {
@@ -187,7 +199,17 @@ fn run(cli: Cli) -> ExitCode {
                 Ok(c) => c,
                 Err(code) => return code,
             };
-            let scene = c.scene.as_ref().expect("scene without errors");
+            let mut scene = c.scene.clone().expect("scene without errors");
+            match integrator {
+                Some(IntegratorArg::Path) => {
+                    scene.render.integrator = shoal::scene::ir::Integrator::Path
+                }
+                Some(IntegratorArg::PhotonMap) => {
+                    scene.render.integrator = shoal::scene::ir::Integrator::PhotonMap
+                }
+                None => {}
+            }
+            let scene = &scene;
             let q = quality.map(|q| match q {
                 QualityArg::Draft => shoal::scene::ir::Quality::Draft,
                 QualityArg::Standard => shoal::scene::ir::Quality::Standard,

@@ -8,7 +8,7 @@
 //! itself by total internal reflection. Pixels are independent, with
 //! per-pixel random streams, so images do not depend on thread count.
 
-use crate::render::march::Marcher;
+use crate::render::march::InWaterRadiance;
 use crate::render::rng::Rng;
 use crate::render::sources::travel_direction;
 use crate::scene::ir;
@@ -49,8 +49,9 @@ impl<'a> Sky<'a> {
         }
     }
 
-    /// Adds `weight ×` the radiance seen looking along `dir` (dir.z > 0) to `out`.
-    pub fn add(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
+    /// Adds `weight ×` the sky's radiance without the sun's disk, looking
+    /// along `dir` (dir.z > 0), to `out`.
+    pub fn add_diffuse(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
         if dir.z <= 0.0 {
             return;
         }
@@ -80,6 +81,15 @@ impl<'a> Sky<'a> {
                 *o += weight * f * l;
             }
         }
+    }
+
+    /// Adds `weight ×` the radiance seen looking along `dir` (dir.z > 0) to `out`:
+    /// the sky and the sun's disk.
+    pub fn add(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
+        if dir.z <= 0.0 {
+            return;
+        }
+        self.add_diffuse(dir, weight, out);
         if let Some((toward, cos_a, l)) = &self.sun
             && dir.dot(*toward) >= *cos_a
         {
@@ -101,7 +111,7 @@ pub struct CameraImage {
 /// Renders one camera.
 pub fn render_camera(
     sensor: &ir::Sensor,
-    marcher: &Marcher,
+    marcher: &dyn InWaterRadiance,
     sky: &Sky,
     seed: u64,
     samples: u32,
@@ -118,7 +128,7 @@ pub fn render_camera(
         return None;
     };
     let (w, h) = (resolution[0] as usize, resolution[1] as usize);
-    let nb = marcher.widths_nm.len();
+    let nb = marcher.column().n.len();
     let eye = DVec3::from_array(*position_m);
     let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
     let right = fwd.cross(DVec3::from_array(*up)).normalize();
@@ -167,7 +177,7 @@ pub fn render_camera(
 fn trace_view(
     eye: DVec3,
     dir: DVec3,
-    m: &Marcher,
+    m: &dyn InWaterRadiance,
     sky: &Sky,
     rng: &mut Rng,
     weight: f64,
@@ -183,9 +193,9 @@ fn trace_view(
         // Hit the mean surface: reflect and refract about the local facet.
         let t = -eye.z / dir.z;
         let hit = eye + dir * t;
-        let n_mean = m.column.n.iter().sum::<f64>() / nb as f64;
+        let n_mean = m.column().n.iter().sum::<f64>() / nb as f64;
         let c = m
-            .column
+            .column()
             .surface
             .cross(hit.x, hit.y, dir, n_mean, rng.next_2d());
         if c.weight <= 0.0 {
@@ -201,7 +211,7 @@ fn trace_view(
             let mut water = vec![0.0; nb];
             trace_view(under, tdir, m, sky, rng, 1.0, &mut water, depth + 1);
             for b in 0..nb {
-                let n = m.column.n[b];
+                let n = m.column().n[b];
                 out[b] += weight * c.weight * (1.0 - c.reflectance) * water[b] / (n * n);
             }
         }
@@ -216,8 +226,8 @@ fn trace_view(
         if depth > 4 {
             return;
         }
-        let n_mean = m.column.n.iter().sum::<f64>() / nb as f64;
-        let c = m.column.surface.cross(p.x, p.y, d, n_mean, rng.next_2d());
+        let n_mean = m.column().n.iter().sum::<f64>() / nb as f64;
+        let c = m.column().surface.cross(p.x, p.y, d, n_mean, rng.next_2d());
         if c.weight <= 0.0 {
             return;
         }
@@ -226,7 +236,7 @@ fn trace_view(
             let mut s = vec![0.0; nb];
             sky.add(out_dir, 1.0, &mut s);
             for b in 0..nb {
-                let n = m.column.n[b];
+                let n = m.column().n[b];
                 out[b] +=
                     weight * c.weight * r.transmittance[b] * (1.0 - c.reflectance) * n * n * s[b];
             }

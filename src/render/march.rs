@@ -77,6 +77,25 @@ pub struct Marcher<'a> {
     pub smoothed: Vec<SmoothedMixture>,
 }
 
+/// What cameras need from an in-water radiance estimator: the photon-map
+/// march or the reference path tracer.
+pub trait InWaterRadiance: Sync {
+    /// The water column (surface, indices) the estimator works in.
+    fn column(&self) -> &Column;
+    /// Radiance arriving at `origin` (in water) from `dir`; where the result
+    /// has `at_surface`, the caller adds what lies beyond the surface.
+    fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult;
+}
+
+impl InWaterRadiance for Marcher<'_> {
+    fn column(&self) -> &Column {
+        self.column
+    }
+    fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult {
+        Marcher::march(self, origin, dir, rng)
+    }
+}
+
 /// Radiance along one ray and its estimated variance, per band.
 pub struct RayResult {
     /// W m⁻² sr⁻¹ nm⁻¹ per band.

@@ -8,6 +8,7 @@ pub mod phase_table;
 pub mod photon;
 pub mod photon_map;
 pub mod radiometer;
+pub mod reference;
 pub mod rng;
 pub mod sampling;
 pub mod sources;
@@ -30,6 +31,19 @@ pub struct RenderOptions {
     pub march: Option<march::MarchSettings>,
     /// Photons to store in the map (default: the quality preset's).
     pub stored_photons: Option<u64>,
+    /// Reference integrator: independent paths per radiometer depth and band
+    /// for `Lu_path`, and paths per pixel (default: [`reference_preset`]).
+    pub reference_paths: Option<u64>,
+    pub reference_spp: Option<u32>,
+}
+
+/// Reference path tracer presets: paths per radiometer depth, paths per pixel.
+pub fn reference_preset(q: ir::Quality) -> (u64, u32) {
+    match q {
+        ir::Quality::Draft => (4_096, 16),
+        ir::Quality::Standard => (65_536, 64),
+        ir::Quality::Final => (1_048_576, 256),
+    }
 }
 
 /// A pass and whether it ran, with the reason.
@@ -246,9 +260,17 @@ pub fn sense(
     let seed = lf.seed;
     let plan = &lf.plan;
     let mut warnings = lf.warnings.clone();
-    if scene.render.integrator == ir::Integrator::Path {
-        warnings.push("`integrator = path` (the reference path tracer) is not implemented yet: rendered with the photon map".to_string());
+    let reference = scene.render.integrator == ir::Integrator::Path;
+    let tracer = reference.then(|| reference::PathTracer::new(scene, &lf.column));
+    if let Some(t) = &tracer
+        && !t.sun_by_next_event()
+        && scene.sun.as_ref().is_some_and(|s| s.zenith_deg < 90.0)
+    {
+        warnings.push("reference path tracer with a rough surface: the sun is found only by paths that happen to hit its disk, so convergence is slow".to_string());
     }
+    let (ref_paths, ref_spp) = reference_preset(quality);
+    let ref_paths = opts.reference_paths.unwrap_or(ref_paths);
+    let ref_spp = opts.reference_spp.unwrap_or(ref_spp);
     let mut timer = Timer {
         times: lf.times.clone(),
     };
@@ -284,7 +306,11 @@ pub fn sense(
         {
             let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(*d)).collect();
             if let Some(mut r) = radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources) {
-                if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
+                if let (Some(t), true) = (&tracer, measure.contains(&ir::Quantity::Lu)) {
+                    timer.time("reference_paths", || {
+                        radiometer::path_lu(&mut r, t, *at_m, ref_paths, seed)
+                    });
+                } else if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
                     timer.time("radiometer_march", || {
                         radiometer::march_lu(&mut r, &marcher, *at_m, scene, seed)
                     });
@@ -297,8 +323,12 @@ pub fn sense(
     if plan.enabled("camera_march") {
         let sky = camera::Sky::new(scene);
         for s in scene.sensors.iter().filter(|s| wanted(s)) {
+            let (estimator, spp): (&dyn march::InWaterRadiance, u32) = match &tracer {
+                Some(t) => (t, ref_spp),
+                None => (&marcher, spp),
+            };
             if let Some(img) = timer.time("camera_march", || {
-                camera::render_camera(s, &marcher, &sky, seed, spp)
+                camera::render_camera(s, estimator, &sky, seed, spp)
             }) {
                 cameras.push((s.name().to_string(), img));
             }
@@ -338,6 +368,7 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
                 "radiometers" => t("radiometer_march"),
                 "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),
                 "camera_march" => t("camera_march"),
+                "reference_paths" => t("reference_paths") + t("camera_march"),
                 _ => 0.0,
             };
             let reason = if p.enabled && !ran {

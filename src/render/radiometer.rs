@@ -228,3 +228,40 @@ pub fn march_lu(
         format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {LU_MARCHES} positions across the propagation area (the scene is horizontally homogeneous); stderr from their spread"),
     );
 }
+
+/// Adds `Lu_path`: the nadir radiance from the reference path tracer at each
+/// depth, the mean of `samples` independent paths per band with its
+/// standard error. (Just above the surface the water-leaving radiance is not
+/// separated: the value is the in-water radiance at the shallowest depth.)
+pub fn path_lu(
+    r: &mut RadiometerResult,
+    tracer: &crate::render::reference::PathTracer,
+    at: [f64; 2],
+    samples: u64,
+    seed: u64,
+) {
+    use glam::DVec3;
+    let mut vals = Vec::new();
+    let mut errs = Vec::new();
+    for (i, d) in r.depths_m.iter().enumerate() {
+        let pos = DVec3::new(at[0], at[1], -d.max(1e-9));
+        let (v, e) = crate::render::reference::radiance_with_error(
+            tracer,
+            pos,
+            -DVec3::Z,
+            samples,
+            seed ^ 0x5EF0_0000,
+            i as u64,
+        );
+        vals.push(v);
+        errs.push(e);
+    }
+    r.quantities.insert("Lu_path".into(), vals);
+    r.stderr.insert("Lu_path".into(), errs);
+    r.units
+        .insert("Lu_path".into(), "W m^-2 sr^-1 nm^-1".into());
+    r.methods.insert(
+        "Lu_path".into(),
+        format!("reference backward path tracer along the nadir: {samples} independent paths per band and depth (sun by next-event estimation through a flat surface), stderr from their spread"),
+    );
+}

@@ -124,11 +124,14 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .filter(|s| matches!(s, ir::Sensor::Radiometer { .. }))
         .collect();
     let lu_asked = radiometers.iter().any(|s| matches!(s, ir::Sensor::Radiometer { measure, .. } if measure.contains(&ir::Quantity::Lu)));
-    let needs_map = scattering && (cameras || lu_asked);
+    let reference = scene.render.integrator == ir::Integrator::Path;
+    let needs_map = scattering && (cameras || lu_asked) && !reference;
     passes.push(pass(
         "volume_photon_map",
         needs_map,
-        if !scattering {
+        if reference {
+            "integrator = path: the reference path tracer renders radiance, no photon map".to_string()
+        } else if !scattering {
             "no scattering anywhere in the water (b = 0 in every band and slab): transmittance and surface/bottom terms only".to_string()
         } else if !(cameras || lu_asked) {
             "no sensor needs in-scattered radiance (radiometer irradiances come from exact plane-crossing tallies)".to_string()
@@ -198,6 +201,17 @@ pub fn plan(scene: &ir::Scene) -> Plan {
             "the scene has cameras"
         } else {
             "no camera"
+        },
+    ));
+    passes.push(pass(
+        "reference_paths",
+        reference && (cameras || lu_asked),
+        if !reference {
+            "integrator = photon_map: radiance from the photon map"
+        } else if cameras || lu_asked {
+            "integrator = path: radiance by brute-force backward path tracing (slow, unbiased)"
+        } else {
+            "integrator = path, but no sensor needs radiance"
         },
     ));
     passes.push(pass(

@@ -1,0 +1,312 @@
+//! The reference integrator: brute-force backward Monte Carlo path tracing
+//! over the same scene graph (`integrator = path`).
+//!
+//! It shares nothing with the photon map but the scene's optics (the column,
+//! the surface model, the sky), so it can measure the photon map's error. It
+//! is unbiased: free paths are sampled exactly through the slabs, absorption
+//! and bottom absorption are Russian roulette on the single-scattering albedo
+//! and the reflectance (analog, weights stay 1), the phase function is the
+//! scene's own (not the smoothed table the march uses), and every band is
+//! traced on its own path.
+//!
+//! The sun is a near-delta source, so a path that only hit it by chance would
+//! converge very slowly. Through a flat surface the sun's refracted beam is
+//! known exactly and every collision and bottom vertex adds it by next-event
+//! estimation (a direction drawn within the sun's disk, refracted, Fresnel
+//! transmitted, attenuated along the refracted beam); paths that escape then
+//! see the sky without the sun. A path that has only met specular events
+//! since the sensor (a camera looking through Snell's window) still sees the
+//! sun's disk, which next-event estimation cannot reach. With a rough surface
+//! there is no single refracted beam, and paths find the sun by chance:
+//! unbiased, but slow (the render warns).
+
+use crate::optics::phase::scatter_direction;
+use crate::render::camera::Sky;
+use crate::render::march::{InWaterRadiance, RayResult};
+use crate::render::rng::Rng;
+use crate::render::sampling::disk::sample_cone;
+use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
+use crate::render::sources::travel_direction;
+use crate::render::transport::Column;
+use crate::scene::ir;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// A path that has interacted this many times is ended (its remaining
+/// contribution is below any tolerance the tests use: each scattering
+/// survives with probability ω < 1 unless ω = 1 exactly).
+pub const MAX_EVENTS: u32 = 100_000;
+
+/// The sun as next-event estimation sees it.
+struct SunBeam {
+    /// Direction of travel of the disk's centre, in air.
+    travel: DVec3,
+    half_angle: f64,
+    /// Irradiance on a plane normal to the beam, per band, W m⁻² nm⁻¹.
+    e_normal: Vec<f64>,
+}
+
+/// The reference path tracer of one scene.
+pub struct PathTracer<'a> {
+    pub column: &'a Column,
+    sky: Sky<'a>,
+    /// Next-event estimation of the sun (flat surface, sun up).
+    sun: Option<SunBeam>,
+}
+
+/// Where a free flight ended.
+enum Flight {
+    /// A collision in slab `slab` at the given position.
+    Collision(DVec3, usize),
+    /// Reached the bottom at this position.
+    Bottom(DVec3),
+    /// Reached the surface from below at this position.
+    Surface(DVec3),
+    /// Left through an unbounded column, or flew horizontally forever.
+    Lost,
+}
+
+impl<'a> PathTracer<'a> {
+    /// Prepares the tracer for a scene whose column has been built.
+    pub fn new(scene: &'a ir::Scene, column: &'a Column) -> PathTracer<'a> {
+        let sun = scene
+            .sun
+            .as_ref()
+            .filter(|s| s.zenith_deg < 90.0 && column.surface.is_flat())
+            .map(|s| SunBeam {
+                travel: travel_direction(s.zenith_deg, s.azimuth_deg),
+                half_angle: s.half_angle_deg.to_radians(),
+                e_normal: s.irradiance.clone(),
+            });
+        PathTracer {
+            column,
+            sky: Sky::new(scene),
+            sun,
+        }
+    }
+
+    /// True when the sun is added by next-event estimation (otherwise paths
+    /// must find it by chance, and convergence is slow).
+    pub fn sun_by_next_event(&self) -> bool {
+        self.sun.is_some()
+    }
+
+    /// One path's estimate of the radiance arriving at `pos` (in water) from
+    /// direction `dir` (light travelling along −dir), in `band`.
+    pub fn path(&self, mut pos: DVec3, mut dir: DVec3, band: usize, rng: &mut Rng) -> f64 {
+        let col = self.column;
+        let n = col.n[band];
+        let mut l = 0.0;
+        // Path throughput: the surface's facet weights (mean 1; exactly 1 when flat).
+        let mut w = 1.0;
+        // Only specular events since the sensor: the sun's disk is still visible.
+        let mut specular = true;
+        for _ in 0..MAX_EVENTS {
+            match self.fly(pos, dir, band, rng) {
+                Flight::Lost => break,
+                Flight::Collision(p, i) => {
+                    pos = p;
+                    let (_, _, _, albedo, mix) = &col.slabs[i];
+                    let albedo = albedo[band];
+                    if let Some((travel, e)) = self.sun_at(pos, band, rng) {
+                        l += w * albedo * e * mix.eval(band, travel.dot(-dir));
+                    }
+                    if rng.next_f64() >= albedo {
+                        break;
+                    }
+                    let cos = mix.sample_cos(band, rng.next_f64(), rng.next_f64());
+                    dir = scatter_direction(dir, cos, 2.0 * PI * rng.next_f64()).normalize();
+                    specular = false;
+                }
+                Flight::Bottom(p) => {
+                    pos = p;
+                    let Some((_, refl)) = &col.bottom else { break };
+                    let rho = refl[band];
+                    if let Some((travel, e)) = self.sun_at(pos, band, rng) {
+                        // Horizontal irradiance of the beam on the bottom.
+                        l += w * rho / PI * e * (-travel.z).max(0.0);
+                    }
+                    if rng.next_f64() >= rho {
+                        break;
+                    }
+                    dir = sample_cosine_hemisphere(DVec3::Z, rng.next_2d());
+                    pos.z += 1e-9;
+                    specular = false;
+                }
+                Flight::Surface(p) => {
+                    let c = col.surface.cross(p.x, p.y, dir, n, rng.next_2d());
+                    if c.weight <= 0.0 {
+                        break;
+                    }
+                    w *= c.weight;
+                    if rng.next_f64() < c.reflectance {
+                        let Some(r) = c.reflected else { break };
+                        dir = r;
+                        pos = DVec3::new(p.x, p.y, -1e-9);
+                        // A specular bounce: `specular` keeps its value.
+                    } else {
+                        let Some(out) = c.transmitted else { break };
+                        let with_sun = specular || self.sun.is_none();
+                        l += w * n * n * self.sky_radiance(out, band, with_sun);
+                        break;
+                    }
+                }
+            }
+        }
+        l
+    }
+
+    /// Sky radiance looking along `dir` (upward), with or without the sun's disk.
+    fn sky_radiance(&self, dir: DVec3, band: usize, with_sun: bool) -> f64 {
+        let nb = self.column.n.len();
+        let mut v = vec![0.0; nb];
+        if with_sun {
+            self.sky.add(dir, 1.0, &mut v);
+        } else {
+            self.sky.add_diffuse(dir, 1.0, &mut v);
+        }
+        v[band]
+    }
+
+    /// The sun's refracted beam at `pos`: its direction of travel in water
+    /// and its irradiance on a plane normal to it there (Fresnel
+    /// transmission, the beam's compression by refraction, attenuation along
+    /// the refracted path). None without next-event estimation.
+    fn sun_at(&self, pos: DVec3, band: usize, rng: &mut Rng) -> Option<(DVec3, f64)> {
+        let sun = self.sun.as_ref()?;
+        let air = sample_cone(sun.travel, sun.half_angle, rng.next_2d()).normalize();
+        let n = self.column.n[band];
+        let c = self.column.surface.cross(pos.x, pos.y, air, n, [0.5, 0.5]);
+        let t = c.transmitted?;
+        let (mu_a, mu_w) = (-air.z, -t.z);
+        if mu_a <= 0.0 || mu_w <= 0.0 {
+            return None;
+        }
+        let tau = self.optical_depth_to(-pos.z, band) / mu_w;
+        let e = sun.e_normal[band] * (1.0 - c.reflectance) * mu_a / mu_w * (-tau).exp();
+        Some((t, e))
+    }
+
+    /// Optical depth from the surface straight down to `depth`, in `band`.
+    fn optical_depth_to(&self, depth: f64, band: usize) -> f64 {
+        self.column
+            .slabs
+            .iter()
+            .take_while(|s| s.0 < depth)
+            .map(|(top, bot, c, _, _)| c[band] * (bot.min(depth) - top))
+            .sum()
+    }
+
+    /// Samples a free flight from `pos` along `dir` through the slabs.
+    fn fly(&self, mut pos: DVec3, dir: DVec3, band: usize, rng: &mut Rng) -> Flight {
+        let col = self.column;
+        let mu = -dir.z; // positive downward
+        let mut depth = -pos.z;
+        let mut tau = -(1.0 - rng.next_f64()).ln();
+        let mut i = col.slab_index(depth, mu > 0.0);
+        loop {
+            let (top, bot, c, _, _) = &col.slabs[i];
+            let c = c[band];
+            let going_down = mu > 0.0;
+            let bound = if going_down { *bot } else { *top };
+            let dist = if mu.abs() < 1e-12 {
+                f64::INFINITY
+            } else {
+                (bound - depth) / mu
+            };
+            if c > 0.0 && tau < c * dist {
+                return Flight::Collision(pos + dir * (tau / c), i);
+            }
+            if !dist.is_finite() {
+                return Flight::Lost;
+            }
+            tau -= c * dist;
+            pos += dir * dist;
+            depth = bound;
+            if going_down {
+                let at_bottom = col.bottom.as_ref().is_some_and(|b| bound >= b.0);
+                if at_bottom {
+                    pos.z = -bound;
+                    return Flight::Bottom(pos);
+                }
+                if i + 1 >= col.slabs.len() {
+                    return Flight::Lost;
+                }
+                i += 1;
+            } else {
+                if i == 0 || bound <= 0.0 {
+                    pos.z = 0.0;
+                    return Flight::Surface(pos);
+                }
+                i -= 1;
+            }
+        }
+    }
+}
+
+impl InWaterRadiance for PathTracer<'_> {
+    fn column(&self) -> &Column {
+        self.column
+    }
+
+    /// One path per band; everything the path meets (the surface included)
+    /// is in the estimate, so the caller adds nothing at the surface.
+    fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult {
+        let nb = self.column.n.len();
+        let radiance = (0..nb).map(|b| self.path(origin, dir, b, rng)).collect();
+        RayResult {
+            radiance,
+            transmittance: vec![0.0; nb],
+            at_surface: None,
+        }
+    }
+}
+
+/// Mean and standard error of `samples` independent path estimates of the
+/// radiance at `pos` from `dir`, per band.
+pub fn radiance_with_error(
+    tracer: &PathTracer,
+    pos: DVec3,
+    dir: DVec3,
+    samples: u64,
+    seed: u64,
+    stream: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    use rayon::prelude::*;
+    let nb = tracer.column.n.len();
+    // Fixed chunks summed in order: bit-identical at any thread count.
+    const CH: u64 = 256;
+    let parts: Vec<(Vec<f64>, Vec<f64>)> = (0..samples.div_ceil(CH))
+        .into_par_iter()
+        .map(|c| {
+            let mut s = vec![0.0; nb];
+            let mut s2 = vec![0.0; nb];
+            for k in c * CH..((c + 1) * CH).min(samples) {
+                let mut rng = Rng::new(seed ^ stream.rotate_left(32), k);
+                for b in 0..nb {
+                    let v = tracer.path(pos, dir, b, &mut rng);
+                    s[b] += v;
+                    s2[b] += v * v;
+                }
+            }
+            (s, s2)
+        })
+        .collect();
+    let mut s = vec![0.0; nb];
+    let mut s2 = vec![0.0; nb];
+    for (a, a2) in parts {
+        for b in 0..nb {
+            s[b] += a[b];
+            s2[b] += a2[b];
+        }
+    }
+    let n = samples.max(1) as f64;
+    let mean: Vec<f64> = s.iter().map(|v| v / n).collect();
+    let err = (0..nb)
+        .map(|b| {
+            let var = (s2[b] / n - mean[b] * mean[b]).max(0.0) * n / (n - 1.0).max(1.0);
+            (var / n).sqrt()
+        })
+        .collect();
+    (mean, err)
+}

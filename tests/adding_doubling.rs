@@ -1,0 +1,136 @@
+//! Peer-to-peer validation (phase IV) against an independent slab solution:
+//! total reflectance and transmittance from Prahl's adding-doubling code
+//! (iadpython; the table and the script that made it are in
+//! `validation/adding_doubling.csv` and `tools/adding_doubling_reference.py`).
+//! Shoal's forward Monte Carlo counts photons leaving through the top (R) and
+//! reaching the black bottom (T); the tolerance is 4 binomial standard errors
+//! plus the adding-doubling quadrature uncertainty recorded in the table.
+
+use shoal::render::{sources::Sources, transport};
+use shoal::scene::ir::Scene;
+use std::path::Path;
+
+const PHOTONS: u64 = 200_000;
+
+struct Case {
+    albedo: f64,
+    tau: f64,
+    g: f64,
+    n: f64,
+    /// (R, T) for collimated normal incidence and for diffuse incidence.
+    collimated: (f64, f64),
+    diffuse: (f64, f64),
+    /// Adding-doubling quadrature uncertainty (8 vs 16 points).
+    quad_err: f64,
+}
+
+fn cases() -> Vec<Case> {
+    let text = std::fs::read_to_string("validation/adding_doubling.csv").unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("albedo"))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            Case {
+                albedo: v[0],
+                tau: v[1],
+                g: v[2],
+                n: v[3],
+                collimated: (v[4], v[5]),
+                diffuse: (v[6], v[7]),
+                quad_err: v[8],
+            }
+        })
+        .collect()
+}
+
+/// R and T of pass 1 with a black bottom at 1 m (so c = τ per metre).
+fn reflect_transmit(scene: &Scene) -> (f64, f64) {
+    let sources = Sources::new(scene);
+    let column = transport::Column::new(scene).unwrap();
+    let set = transport::PassOneSettings {
+        photons: PHOTONS,
+        seed: 7,
+        planes: transport::Planes { depths: vec![] },
+        store_photons: false,
+        area_side: 10.0,
+        area_center: [0.0, 0.0],
+    };
+    let b = transport::trace(scene, &sources, &column, &set).budget;
+    let n = b.shot as f64;
+    (b.escaped_up as f64 / n, b.absorbed_bottom as f64 / n)
+}
+
+fn slab_scene(c: &Case) -> Scene {
+    let sets: Vec<(String, String)> = [
+        ("a", format!("{} /m", (1.0 - c.albedo) * c.tau)),
+        ("b", format!("{} /m", c.albedo * c.tau)),
+        ("phase", format!("hg({})", c.g)),
+        ("n", format!("{}", c.n)),
+        ("depth", "1 m".to_string()),
+        ("sun_zenith", "0 deg".to_string()),
+        ("depths", "[0 m]".to_string()),
+    ]
+    .into_iter()
+    .map(|(a, b)| (a.to_string(), b))
+    .collect();
+    let comp = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
+    assert!(!comp.has_errors(), "{}", comp.render_diagnostics());
+    comp.scene.unwrap()
+}
+
+/// The same slab lit only by a uniform sky.
+fn diffuse_scene(c: &Case) -> Scene {
+    let src = format!(
+        "import std.water\nbands 550 nm\n\
+         sky {{ radiance = std.sky.uniform(0.05 W/m^2/sr/nm)  quads = 32 x 8 }}\n\
+         medium slab {{ base = water.slab(a = {a} /m, b = {b} /m, phase = hg({g}), n = {n}) }}\n\
+         bottom {{ depth = 1 m  reflectance = 0 }}\n\
+         sensor profile = radiometer {{ at = (0 m, 0 m)  depths = [0 m]  measure = [Ed] }}\n",
+        a = (1.0 - c.albedo) * c.tau,
+        b = c.albedo * c.tau,
+        g = c.g,
+        n = c.n
+    );
+    let comp = shoal::compile_source("diffuse", &src, None, &shoal::FsResolver, &[]);
+    assert!(!comp.has_errors(), "{}", comp.render_diagnostics());
+    comp.scene.unwrap()
+}
+
+fn check(label: &str, got: f64, expect: f64, quad_err: f64) {
+    let se = (expect * (1.0 - expect) / PHOTONS as f64).sqrt();
+    let tol = 4.0 * se + quad_err;
+    eprintln!(
+        "{label}: Shoal {got:.5}, adding-doubling {expect:.5}, diff {:+.5}, tolerance {tol:.5}",
+        got - expect
+    );
+    assert!(
+        (got - expect).abs() <= tol,
+        "{label}: Shoal {got:.5} vs adding-doubling {expect:.5} (tolerance {tol:.5})"
+    );
+}
+
+#[test]
+fn collimated_slab_matches_adding_doubling() {
+    for c in cases() {
+        let (r, t) = reflect_transmit(&slab_scene(&c));
+        let label = format!("ω={} τ={} g={} n={}", c.albedo, c.tau, c.g, c.n);
+        check(&format!("{label} R"), r, c.collimated.0, c.quad_err);
+        // With n ≠ 1 the adding-doubling slab has a water/air bottom, Shoal a
+        // black one: only R of the optically thick cases is comparable.
+        if c.n == 1.0 {
+            check(&format!("{label} T"), t, c.collimated.1, c.quad_err);
+        }
+    }
+}
+
+#[test]
+fn diffusely_lit_slab_matches_adding_doubling() {
+    for c in cases() {
+        let (r, t) = reflect_transmit(&diffuse_scene(&c));
+        let label = format!("diffuse ω={} τ={} g={} n={}", c.albedo, c.tau, c.g, c.n);
+        check(&format!("{label} R"), r, c.diffuse.0, c.quad_err);
+        if c.n == 1.0 {
+            check(&format!("{label} T"), t, c.diffuse.1, c.quad_err);
+        }
+    }
+}
