@@ -29,6 +29,46 @@ fn inside_fraction(psi: f64, rho: f64, sigma: f64) -> f64 {
     c0.clamp(-1.0, 1.0).acos() / std::f64::consts::PI
 }
 
+/// The mean of one phase function over the cap of half-angle `sigma`
+/// (solid angle `omega`) whose axis is at angle `psi` from the forward
+/// direction: a sum over thin rings about the axis, each ring's probability
+/// from the CDF (exact even at an integrable forward singularity), times the
+/// fraction of the ring inside the cap.
+fn component_cap_average(
+    pf: &crate::optics::phase::PhaseFunction,
+    psi: f64,
+    sigma: f64,
+    omega: f64,
+) -> f64 {
+    let lo = (psi - sigma).max(0.0);
+    let hi = (psi + sigma).min(std::f64::consts::PI);
+    let mut sum = 0.0;
+    let mut prev = pf.cdf_t(1.0 - lo.cos());
+    for r in 0..N_RINGS {
+        let b = lo + (hi - lo) * (r + 1) as f64 / N_RINGS as f64;
+        let a = lo + (hi - lo) * r as f64 / N_RINGS as f64;
+        let cdf = pf.cdf_t(1.0 - b.cos());
+        let mass = (cdf - prev).max(0.0);
+        prev = cdf;
+        sum += mass * inside_fraction(psi, 0.5 * (a + b), sigma);
+    }
+    sum / omega
+}
+
+/// The mixture's phase function for `band` averaged over a cap of
+/// half-angle `sigma` whose axis is at scattering angle `psi`: what a source
+/// of angular radius `sigma` (the sun's disk) sees.
+pub fn cap_average(mix: &PhaseMixture, band: usize, psi: f64, sigma: f64) -> f64 {
+    let sigma = sigma.clamp(1e-9, std::f64::consts::FRAC_PI_2);
+    let omega = std::f64::consts::TAU * (1.0 - sigma.cos());
+    mix.weights(band)
+        .iter()
+        .zip(mix.components())
+        .filter(|(w, _)| **w > 0.0)
+        .map(|(w, pf)| w * component_cap_average(pf, psi, sigma, omega))
+        .sum()
+}
+
 /// The smoothed mixture of one slab: per band, β̃_s on the ψ grid (1/sr).
 pub struct SmoothedMixture {
     tables: Vec<Vec<f64>>,
@@ -51,20 +91,7 @@ impl SmoothedMixture {
                 (0..N_PSI)
                     .map(|j| {
                         let psi = std::f64::consts::PI * j as f64 / (N_PSI - 1) as f64;
-                        let lo = (psi - sigma).max(0.0);
-                        let hi = (psi + sigma).min(std::f64::consts::PI);
-                        let mut sum = 0.0;
-                        let mut prev = pf.cdf_t(1.0 - lo.cos());
-                        for r in 0..N_RINGS {
-                            let b = lo + (hi - lo) * (r + 1) as f64 / N_RINGS as f64;
-                            let a = lo + (hi - lo) * r as f64 / N_RINGS as f64;
-                            let cdf = pf.cdf_t(1.0 - b.cos());
-                            let mass = (cdf - prev).max(0.0);
-                            prev = cdf;
-                            let mid = 0.5 * (a + b);
-                            sum += mass * inside_fraction(psi, mid, sigma);
-                        }
-                        sum / omega
+                        component_cap_average(pf, psi, sigma, omega)
                     })
                     .collect()
             })

@@ -229,7 +229,7 @@ pub fn march_lu(
     );
 }
 
-/// Adds `Lu_path`: the nadir radiance from the reference path tracer at each
+/// Adds `Lu_path` and `Eu_path`: the nadir radiance and upwelling irradiance from the reference path tracer at each
 /// depth, the mean of `samples` independent paths per band with its
 /// standard error. (Just above the surface the water-leaving radiance is not
 /// separated: the value is the in-water radiance at the shallowest depth.)
@@ -256,6 +256,22 @@ pub fn path_lu(
         vals.push(v);
         errs.push(e);
     }
+    let mut eu = Vec::new();
+    let mut eu_err = Vec::new();
+    for d in &r.depths_m {
+        let pos = DVec3::new(at[0], at[1], -d.max(1e-9));
+        let (v, e) =
+            crate::render::reference::upwelling_irradiance(tracer, pos, samples, seed ^ 0xE0);
+        eu.push(v);
+        eu_err.push(e);
+    }
+    r.quantities.insert("Eu_path".into(), eu);
+    r.stderr.insert("Eu_path".into(), eu_err);
+    r.units.insert("Eu_path".into(), "W m^-2 nm^-1".into());
+    r.methods.insert(
+        "Eu_path".into(),
+        format!("reference backward path tracer: π × mean radiance over {samples} cosine-distributed downward views per band and depth (an independent check on the plane-crossing Eu)"),
+    );
     r.quantities.insert("Lu_path".into(), vals);
     r.stderr.insert("Lu_path".into(), errs);
     r.units

@@ -12,8 +12,8 @@
 //! The sun is a near-delta source, so a path that only hit it by chance would
 //! converge very slowly. Through a flat surface the sun's refracted beam is
 //! known exactly and every collision and bottom vertex adds it by next-event
-//! estimation (a direction drawn within the sun's disk, refracted, Fresnel
-//! transmitted, attenuated along the refracted beam); paths that escape then
+//! estimation (the disk refracted, Fresnel transmitted, attenuated along the
+//! refracted beam, and the phase function averaged over the disk); paths that escape then
 //! see the sky without the sun. A path that has only met specular events
 //! since the sensor (a camera looking through Snell's window) still sees the
 //! sun's disk, which next-event estimation cannot reach. With a rough surface
@@ -24,7 +24,6 @@ use crate::optics::phase::scatter_direction;
 use crate::render::camera::Sky;
 use crate::render::march::{InWaterRadiance, RayResult};
 use crate::render::rng::Rng;
-use crate::render::sampling::disk::sample_cone;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
 use crate::render::sources::travel_direction;
 use crate::render::transport::Column;
@@ -108,8 +107,8 @@ impl<'a> PathTracer<'a> {
                     pos = p;
                     let (_, _, _, albedo, mix) = &col.slabs[i];
                     let albedo = albedo[band];
-                    if let Some((travel, e)) = self.sun_at(pos, band, rng) {
-                        l += w * albedo * e * mix.eval(band, travel.dot(-dir));
+                    if let Some((travel, e, sigma)) = self.sun_at(pos, band) {
+                        l += w * albedo * e * sun_phase(mix, band, travel.dot(-dir), sigma);
                     }
                     if rng.next_f64() >= albedo {
                         break;
@@ -122,7 +121,7 @@ impl<'a> PathTracer<'a> {
                     pos = p;
                     let Some((_, refl)) = &col.bottom else { break };
                     let rho = refl[band];
-                    if let Some((travel, e)) = self.sun_at(pos, band, rng) {
+                    if let Some((travel, e, _)) = self.sun_at(pos, band) {
                         // Horizontal irradiance of the beam on the bottom.
                         l += w * rho / PI * e * (-travel.z).max(0.0);
                     }
@@ -168,23 +167,29 @@ impl<'a> PathTracer<'a> {
         v[band]
     }
 
-    /// The sun's refracted beam at `pos`: its direction of travel in water
-    /// and its irradiance on a plane normal to it there (Fresnel
-    /// transmission, the beam's compression by refraction, attenuation along
-    /// the refracted path). None without next-event estimation.
-    fn sun_at(&self, pos: DVec3, band: usize, rng: &mut Rng) -> Option<(DVec3, f64)> {
+    /// The sun's refracted beam at `pos`: the direction of travel in water
+    /// of the disk's centre, the beam's irradiance on a plane normal to it
+    /// there (Fresnel transmission, compression by refraction, attenuation
+    /// along the refracted path) and the disk's angular radius in water.
+    /// None without next-event estimation.
+    fn sun_at(&self, pos: DVec3, band: usize) -> Option<(DVec3, f64, f64)> {
         let sun = self.sun.as_ref()?;
-        let air = sample_cone(sun.travel, sun.half_angle, rng.next_2d()).normalize();
         let n = self.column.n[band];
-        let c = self.column.surface.cross(pos.x, pos.y, air, n, [0.5, 0.5]);
+        let c = self
+            .column
+            .surface
+            .cross(pos.x, pos.y, sun.travel, n, [0.5, 0.5]);
         let t = c.transmitted?;
-        let (mu_a, mu_w) = (-air.z, -t.z);
+        let (mu_a, mu_w) = (-sun.travel.z, -t.z);
         if mu_a <= 0.0 || mu_w <= 0.0 {
             return None;
         }
         let tau = self.optical_depth_to(-pos.z, band) / mu_w;
         let e = sun.e_normal[band] * (1.0 - c.reflectance) * mu_a / mu_w * (-tau).exp();
-        Some((t, e))
+        // Refraction maps solid angle as dΩw = dΩa·μa/(n² μw): the cone of
+        // equal solid angle (its ellipticity at oblique incidence is ignored).
+        let sigma = sun.half_angle * (mu_a / (n * n * mu_w)).sqrt();
+        Some((t, e, sigma))
     }
 
     /// Optical depth from the surface straight down to `depth`, in `band`.
@@ -262,6 +267,21 @@ impl InWaterRadiance for PathTracer<'_> {
     }
 }
 
+/// The phase function a collision sees the sun's disk (angular radius
+/// `sigma` in water) with: near the disk the cap average over the disk —
+/// its exact expectation, where a point value would give a forward-peaked
+/// phase function (Petzold's spans six decades) an unbounded variance — and
+/// farther out the point value, which differs from the cap average by
+/// O((σ/ψ)²) < 1 %.
+fn sun_phase(mix: &crate::optics::phase::PhaseMixture, band: usize, cos: f64, sigma: f64) -> f64 {
+    let psi = cos.clamp(-1.0, 1.0).acos();
+    if psi < 10.0 * sigma {
+        crate::render::phase_table::cap_average(mix, band, psi, sigma)
+    } else {
+        mix.eval(band, cos)
+    }
+}
+
 /// Mean and standard error of `samples` independent path estimates of the
 /// radiance at `pos` from `dir`, per band.
 pub fn radiance_with_error(
@@ -292,6 +312,48 @@ pub fn radiance_with_error(
             (s, s2)
         })
         .collect();
+    mean_and_error(parts, samples, nb)
+}
+
+/// Upwelling plane irradiance Eu at `pos` from the reference tracer: π times
+/// the mean radiance over cosine-distributed downward view directions, per
+/// band, with its standard error. Independent of the pass-1 plane-crossing
+/// tally, which makes the two a check on each other.
+pub fn upwelling_irradiance(
+    tracer: &PathTracer,
+    pos: DVec3,
+    samples: u64,
+    seed: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    use rayon::prelude::*;
+    let nb = tracer.column.n.len();
+    const CH: u64 = 256;
+    let parts: Vec<(Vec<f64>, Vec<f64>)> = (0..samples.div_ceil(CH))
+        .into_par_iter()
+        .map(|c| {
+            let mut s = vec![0.0; nb];
+            let mut s2 = vec![0.0; nb];
+            for k in c * CH..((c + 1) * CH).min(samples) {
+                let mut rng = Rng::new(seed ^ 0xE0_0000_0000, k);
+                let dir = sample_cosine_hemisphere(-DVec3::Z, rng.next_2d());
+                for b in 0..nb {
+                    let v = PI * tracer.path(pos, dir, b, &mut rng);
+                    s[b] += v;
+                    s2[b] += v * v;
+                }
+            }
+            (s, s2)
+        })
+        .collect();
+    mean_and_error(parts, samples, nb)
+}
+
+/// Combines per-chunk (Σx, Σx²) in order into the mean and its standard error.
+fn mean_and_error(
+    parts: Vec<(Vec<f64>, Vec<f64>)>,
+    samples: u64,
+    nb: usize,
+) -> (Vec<f64>, Vec<f64>) {
     let mut s = vec![0.0; nb];
     let mut s2 = vec![0.0; nb];
     for (a, a2) in parts {

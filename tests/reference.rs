@@ -1,0 +1,157 @@
+//! The reference path tracer (`integrator = path`): checked against analytic
+//! single scattering and against pass 1's independent forward estimators,
+//! then used to measure the photon map (validation phase IV). Fixed seeds;
+//! tolerances from the estimators' standard errors.
+
+use glam::DVec3;
+use shoal::optics::fresnel;
+use shoal::render::reference::{PathTracer, radiance_with_error, upwelling_irradiance};
+use shoal::render::{RenderOptions, render, transport};
+use shoal::scene::ir::{Integrator, Scene};
+use std::path::Path;
+
+fn slab(pairs: &[(&str, &str)]) -> Scene {
+    let sets: Vec<(String, String)> = pairs
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+    let c = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    c.scene.unwrap()
+}
+
+fn hg(g: f64, cos: f64) -> f64 {
+    (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
+}
+
+/// b ≪ a: the nadir radiance is the single-scattering sum
+/// Lu(z) = b β(ψ) E⊥(z) / (c (1 + 1/μw)), E⊥(z) the refracted beam's normal
+/// irradiance; multiple scattering adds O(ω) = 0.4 %.
+#[test]
+fn single_scattering_limit_is_analytic() {
+    let (a, b, zen) = (0.5, 0.002, 40.0f64);
+    for (phase, g) in [("isotropic", 0.0), ("hg(0.9)", 0.9)] {
+        let scene = slab(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", phase),
+            ("sun_zenith", &format!("{zen} deg")),
+        ]);
+        let column = transport::Column::new(&scene).unwrap();
+        let tracer = PathTracer::new(&scene, &column);
+        assert!(tracer.sun_by_next_event());
+        let n = scene.surface.n_water[0];
+        let mu0 = zen.to_radians().cos();
+        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
+        let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
+        let c = a + b;
+        for z in [0.0, 2.0] {
+            let (l, se) = radiance_with_error(
+                &tracer,
+                DVec3::new(0.0, 0.0, -z - 1e-9),
+                -DVec3::Z,
+                20_000,
+                3,
+                z as u64,
+            );
+            let e_perp = e_perp0 * (-c * z / mu_w).exp();
+            let expect = b * hg(g, -mu_w) * e_perp / (c * (1.0 + 1.0 / mu_w));
+            assert!(
+                (l[0] - expect).abs() <= 4.0 * se[0] + 0.01 * expect,
+                "{phase} z={z}: path {} ± {} vs analytic {expect}",
+                l[0],
+                se[0]
+            );
+            assert!(se[0] < 0.02 * expect, "{phase}: stderr {} too large", se[0]);
+        }
+    }
+}
+
+/// Two independent Monte Carlo codes on one scene: the backward tracer's
+/// Eu (π × mean radiance over cosine-distributed views) against pass 1's
+/// forward plane-crossing tally, with sun and (where set) a rough surface.
+#[test]
+fn path_tracer_eu_matches_forward_tally() {
+    for (a, b, phase, bottom) in [
+        ("0.1", "0.3", "hg(0.8)", "0"),
+        ("0.2", "0.5", "isotropic", "0"),
+        ("0.05", "0.2", "hg(0.5)", "0.3"),
+    ] {
+        let scene = slab(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", phase),
+            ("depth", "6 m"),
+            ("bottom_albedo", bottom),
+            ("depths", "[1 m, 4 m]"),
+            ("photons", "400000"),
+        ]);
+        let opts = RenderOptions::default();
+        let lf = shoal::render::trace_light(&scene, &opts).unwrap();
+        let out = shoal::render::sense(&scene, &lf, &opts, &|_| true).unwrap();
+        let r = &out.radiometers[0];
+        let tracer = PathTracer::new(&scene, &lf.column);
+        for (i, z) in [1.0, 4.0].into_iter().enumerate() {
+            let (eu, se) = upwelling_irradiance(&tracer, DVec3::new(0.0, 0.0, -z), 160_000, 11);
+            let (fwd, fse) = (r.quantities["Eu"][i][0], r.stderr["Eu"][i][0]);
+            let tol = 4.0 * (se[0] * se[0] + fse * fse).sqrt();
+            assert!(
+                (eu[0] - fwd).abs() <= tol,
+                "a={a} b={b} {phase} ρ={bottom} z={z}: path Eu {} ± {} vs tally {fwd} ± {fse}",
+                eu[0],
+                se[0]
+            );
+            eprintln!(
+                "a={a} b={b} {phase} ρ={bottom} z={z}: path Eu {:.5} ± {:.5}, tally {fwd:.5} ± {fse:.5}",
+                eu[0], se[0]
+            );
+            assert!(se[0] < 0.05 * fwd, "stderr {} too large to test", se[0]);
+        }
+    }
+}
+
+/// Phase IV: the photon-map march (`Lu_march`) against the reference
+/// (`Lu_path`) on the validation slab for several (a, b, phase function).
+/// Allowed: 4 combined standard errors plus the photon map's bias bound of
+/// 5 % (kernel and 5° phase smoothing; docs/validation.md gives the measured
+/// bias per case).
+#[test]
+fn photon_map_matches_reference_on_the_slab() {
+    for (a, b, phase) in [
+        ("0.1", "0.2", "isotropic"),
+        ("0.02", "0.3", "hg(0.7)"),
+        ("0.3", "0.3", "rayleigh"),
+    ] {
+        let pairs = [
+            ("a", format!("{a} /m")),
+            ("b", format!("{b} /m")),
+            ("phase", phase.to_string()),
+            ("depths", "[0.5 m, 5 m]".to_string()),
+            ("photons", "200000".to_string()),
+        ];
+        let pairs: Vec<(&str, &str)> = pairs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        let mut scene = slab(&pairs);
+        let pm = render(&scene, &RenderOptions::default()).unwrap();
+        scene.render.integrator = Integrator::Path;
+        let opts = RenderOptions {
+            reference_paths: Some(40_000),
+            ..RenderOptions::default()
+        };
+        let pt = render(&scene, &opts).unwrap();
+        assert_eq!(
+            pt.photons_stored, 0,
+            "the reference must not build a photon map"
+        );
+        let (m, p) = (&pm.radiometers[0], &pt.radiometers[0]);
+        for i in 0..2 {
+            let (lm, sm) = (m.quantities["Lu_march"][i][0], m.stderr["Lu_march"][i][0]);
+            let (lp, sp) = (p.quantities["Lu_path"][i][0], p.stderr["Lu_path"][i][0]);
+            let tol = 4.0 * (sm * sm + sp * sp).sqrt() + 0.05 * lp;
+            assert!(
+                (lm - lp).abs() <= tol,
+                "a={a} b={b} {phase} depth {i}: march {lm} ± {sm} vs path {lp} ± {sp}"
+            );
+        }
+    }
+}
