@@ -84,8 +84,11 @@ enum Cmd {
         integrator: Option<IntegratorArg>,
     },
     /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
-    /// and query rates, bytes per stored photon
+    /// and query rates, bytes per stored photon; `bench accuracy` for error against time
+    #[command(args_conflicts_with_subcommands = true)]
     Bench {
+        #[command(subcommand)]
+        what: Option<BenchCmd>,
         /// Scene whose pass 1 is timed
         #[arg(default_value = "lang_examples/validation/slab.shoal")]
         file: PathBuf,
@@ -97,6 +100,42 @@ enum Cmd {
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Error against a reference and wall time at each setting of each knob:
+    /// a CSV and an error-versus-time plot (PNG, SVG) in DIR
+    Accuracy {
+        file: PathBuf,
+        /// KNOB=V1,V2,… with KNOB one of photons, search, step, blur,
+        /// boundary, expansion, paths (repeatable; one curve per knob)
+        #[arg(long = "sweep", value_name = "KNOB=VALUES")]
+        sweeps: Vec<String>,
+        /// `path` (the brute-force path tracer at high sample count) or a
+        /// directory written by an earlier `shoal render`
+        #[arg(long, default_value = "path")]
+        reference: String,
+        /// Paths per radiometer depth for the path reference
+        #[arg(long, default_value_t = 1_000_000)]
+        reference_paths: u64,
+        /// Paths per pixel for the path reference
+        #[arg(long, default_value_t = 256)]
+        reference_spp: u32,
+        /// Photons for the reference's irradiances (pass 1)
+        #[arg(long, default_value_t = 20_000_000)]
+        reference_photons: u64,
+        /// Renders per setting, with different seeds (bias/noise split)
+        #[arg(long, default_value_t = 3)]
+        repeats: u32,
+        /// Quality preset the knobs are varied from
+        #[arg(long, value_enum, default_value = "standard")]
+        quality: QualityArg,
+        #[arg(short = 'o', long = "out", default_value = "out/accuracy")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+    },
 }
 
 fn parse_sets(sets: &Sets) -> Result<Vec<(String, String)>, String> {
@@ -230,9 +269,81 @@ fn run(cli: Cli) -> ExitCode {
             }
         }
         Cmd::Bench {
+            what:
+                Some(BenchCmd::Accuracy {
+                    file,
+                    sweeps,
+                    reference,
+                    reference_paths,
+                    reference_spp,
+                    reference_photons,
+                    repeats,
+                    quality,
+                    out,
+                    sets,
+                }),
+            ..
+        } => {
+            let c = match compile(&file, &sets) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let sweeps = match sweeps
+                .iter()
+                .map(|s| shoal::bench::accuracy::parse_sweep(s))
+                .collect::<Result<Vec<_>, _>>()
+            {
+                Ok(v) if !v.is_empty() => v,
+                Ok(_) => {
+                    eprintln!(
+                        "error: give at least one --sweep KNOB=V1,V2,… (e.g. --sweep photons=1e4,1e5,1e6)"
+                    );
+                    return ExitCode::from(1);
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let reference = if reference == "path" {
+                shoal::bench::accuracy::Reference::Path {
+                    paths: reference_paths,
+                    spp: reference_spp,
+                    photons: reference_photons,
+                }
+            } else {
+                let dir = PathBuf::from(&reference);
+                if !dir.is_dir() {
+                    eprintln!(
+                        "error: --reference is `path` or a render directory; `{reference}` is neither"
+                    );
+                    return ExitCode::from(1);
+                }
+                shoal::bench::accuracy::Reference::Stored(dir)
+            };
+            let opts = shoal::bench::accuracy::AccuracyOptions {
+                sweeps,
+                reference,
+                repeats,
+                seed: 1,
+                base: shoal::render::RenderOptions {
+                    quality: Some(quality_of(quality)),
+                    ..Default::default()
+                },
+            };
+            match bench_accuracy(c.scene.as_ref().expect("scene"), &opts, &out, &file) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Cmd::Bench {
             file,
             photons,
             sets,
+            what: None,
         } => match compile(&file, &sets) {
             Ok(c) => {
                 bench_perf(c.scene.as_ref().expect("scene"), photons);
@@ -245,6 +356,69 @@ fn run(cli: Cli) -> ExitCode {
             ExitCode::SUCCESS
         }
     }
+}
+
+fn quality_of(q: QualityArg) -> shoal::scene::ir::Quality {
+    match q {
+        QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+        QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+        QualityArg::Final => shoal::scene::ir::Quality::Final,
+    }
+}
+
+/// Runs the accuracy bench and writes accuracy.csv, accuracy.png and accuracy.svg.
+fn bench_accuracy(
+    scene: &shoal::scene::ir::Scene,
+    opts: &shoal::bench::accuracy::AccuracyOptions,
+    out: &std::path::Path,
+    file: &std::path::Path,
+) -> Result<(), String> {
+    use shoal::bench::accuracy;
+    use shoal::output::atomic::write_atomic_bytes;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    eprintln!("reference …");
+    let r = accuracy::reference(scene, opts)?;
+    if r.radiance.is_empty() && r.irradiance.is_empty() {
+        return Err("the reference has no values to compare with (no sensors?)".into());
+    }
+    eprintln!(
+        "reference: {} radiance and {} irradiance values in {:.1} s",
+        r.radiance.len(),
+        r.irradiance.len(),
+        r.time_s
+    );
+    eprintln!(
+        "{:<10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>10}",
+        "knob", "value", "time_s", "L rms err", "L bias", "L noise", "E rms err"
+    );
+    let rows = accuracy::run(scene, opts, &r, |row| {
+        eprintln!(
+            "{:<10} {:>10} {:>9.3} {:>10.4} {:>9.4} {:>9.4} {:>10.4}",
+            row.knob,
+            row.value,
+            row.time_s,
+            row.radiance.rms,
+            row.radiance.bias,
+            row.radiance.noise,
+            row.irradiance.rms
+        );
+    })?;
+    let csv = accuracy::to_csv(&rows, &r.bands_nm);
+    let p = out.join("accuracy.csv");
+    write_atomic_bytes(&p, csv.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+    let title = format!(
+        "{}: error against time",
+        file.file_name()
+            .map_or("scene".into(), |f| f.to_string_lossy())
+    );
+    let plot = accuracy::plot(&rows, &title);
+    plot.write_png(&out.join("accuracy.png"), 900, 600)
+        .map_err(|e| format!("plot: {e:?}"))?;
+    plot.write_svg(&out.join("accuracy.svg"), 900, 600)
+        .map_err(|e| format!("plot: {e:?}"))?;
+    eprintln!("→ {}", out.display());
+    Ok(())
 }
 
 /// Prints pass-1 and photon-map performance figures.

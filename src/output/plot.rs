@@ -181,17 +181,31 @@ impl LinePlot {
     fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         root.fill(&WHITE)
             .map_err(|e| PlotError::Draw(e.to_string()))?;
-        let data = self.clean();
+        // Log axes are drawn as linear axes of log10 values, labelled with
+        // the values themselves: plotters' own log axes leave narrow ranges
+        // without any labelled tick.
+        let (lx, ly) = (self.log_x, self.log_y);
+        let data: Vec<(String, Vec<(f64, f64)>)> = self
+            .clean()
+            .into_iter()
+            .map(|(n, p)| {
+                let p = p
+                    .into_iter()
+                    .map(|(x, y)| {
+                        (
+                            if lx { x.log10() } else { x },
+                            if ly { y.log10() } else { y },
+                        )
+                    })
+                    .collect();
+                (n, p)
+            })
+            .collect();
         let xs = data.iter().flat_map(|(_, p)| p.iter().map(|q| q.0));
         let ys = data.iter().flat_map(|(_, p)| p.iter().map(|q| q.1));
-        let xr = axis_range(xs, self.log_x);
-        let yr = axis_range(ys, self.log_y);
-        match (self.log_x, self.log_y) {
-            (false, false) => draw_chart(root, self, &data, xr, yr),
-            (true, false) => draw_chart(root, self, &data, xr.log_scale(), yr),
-            (false, true) => draw_chart(root, self, &data, xr, yr.log_scale()),
-            (true, true) => draw_chart(root, self, &data, xr.log_scale(), yr.log_scale()),
-        }
+        let xr = axis_range(xs);
+        let yr = axis_range(ys);
+        draw_chart(root, self, &data, xr, yr)
     }
 }
 
@@ -203,30 +217,39 @@ fn check_size(w: u32, h: u32) -> Result<(), PlotError> {
     }
 }
 
-/// Data range padded by 5 % (linear) or a factor (log); unit range if empty.
-fn axis_range(vals: impl Iterator<Item = f64>, log: bool) -> Range<f64> {
+/// A short tick label: at most 3 significant digits, no float noise.
+fn tick_label(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.1e}");
+    }
+    let s = format!("{:.*}", (2 - a.log10().floor() as i32).max(0) as usize, v);
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Data range padded by 5 %; unit range if empty.
+fn axis_range(vals: impl Iterator<Item = f64>) -> Range<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals {
         lo = lo.min(v);
         hi = hi.max(v);
     }
     if !(lo.is_finite() && hi.is_finite()) {
-        return if log { 1.0..10.0 } else { 0.0..1.0 };
+        return 0.0..1.0;
     }
-    if log {
-        if hi <= lo {
-            return lo / 2.0..hi * 2.0;
-        }
-        let f = (hi / lo).powf(0.05);
-        lo / f..hi * f
-    } else {
-        if hi <= lo {
-            let d = if lo == 0.0 { 1.0 } else { lo.abs() * 0.1 };
-            return lo - d..hi + d;
-        }
-        let pad = 0.05 * (hi - lo);
-        lo - pad..hi + pad
+    if hi <= lo {
+        let d = if lo == 0.0 { 1.0 } else { lo.abs() * 0.1 };
+        return lo - d..hi + d;
     }
+    let pad = 0.05 * (hi - lo);
+    lo - pad..hi + pad
 }
 
 fn draw_chart<DB, X, Y>(
@@ -257,12 +280,19 @@ where
         .y_desc(&plot.y_label)
         .label_style((FAMILY, 14))
         .axis_desc_style((FAMILY, 16))
+        .x_labels(12)
+        .y_labels(12)
+        .x_label_formatter(&|v: &f64| tick_label(if plot.log_x { 10f64.powf(*v) } else { *v }))
+        .y_label_formatter(&|v: &f64| tick_label(if plot.log_y { 10f64.powf(*v) } else { *v }))
         .draw()
         .map_err(|e| err(&e))?;
     let mut any_named = false;
     for (i, (name, pts)) in data.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         let style = ShapeStyle::from(&color).stroke_width(2);
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new(*p, 3, style.filled())))
+            .map_err(|e| err(&e))?;
         let s = chart
             .draw_series(LineSeries::new(pts.iter().cloned(), style))
             .map_err(|e| err(&e))?;

@@ -1,0 +1,574 @@
+//! `shoal bench accuracy`: what accuracy costs in time.
+//!
+//! Renders a scene at each setting of each knob (one knob varied at a time
+//! from the defaults), several times with different seeds, and measures the
+//! wall time and the error against a reference: relative error per
+//! observable (each radiometer value and each camera pixel, per band), its
+//! RMS over observables, and that error split into bias (the mean over the
+//! repeats against the reference) and noise (the spread over the repeats).
+//!
+//! The reference is the brute-force path tracer run once at a high sample
+//! count (its own standard error is reported as the floor below which
+//! differences mean nothing), or a stored render directory.
+
+use crate::render::march::MarchSettings;
+use crate::render::radiometer::RadiometerResult;
+use crate::render::{RenderOptions, RenderOutput, render};
+use crate::scene::ir;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A knob and the values it takes.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    pub knob: Knob,
+    pub values: Vec<f64>,
+}
+
+/// The settings that trade time for error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Knob {
+    /// Photons shot in pass 1 and stored in the map (both set to the value).
+    Photons,
+    /// Photons in the core k-nearest search.
+    Search,
+    /// Largest optical depth of a march segment.
+    Step,
+    /// Phase-function smoothing half-angle, degrees.
+    Blur,
+    /// Boundary-map correction of the search volume (0 off, 1 on).
+    Boundary,
+    /// Expanded / core radius of the two-step spectral collection (1 = core only).
+    Expansion,
+    /// The reference path tracer itself: paths per radiometer depth (and
+    /// paths per pixel = value / 1024, at least 1).
+    Paths,
+}
+
+impl Knob {
+    /// Parses a knob name as written after `--sweep`.
+    pub fn parse(s: &str) -> Result<Knob, String> {
+        Ok(match s {
+            "photons" => Knob::Photons,
+            "search" | "k" => Knob::Search,
+            "step" => Knob::Step,
+            "blur" => Knob::Blur,
+            "boundary" => Knob::Boundary,
+            "expansion" | "spectral" => Knob::Expansion,
+            "paths" => Knob::Paths,
+            _ => {
+                return Err(format!(
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion or paths"
+                ));
+            }
+        })
+    }
+    /// The knob's name in the CSV.
+    pub fn name(self) -> &'static str {
+        match self {
+            Knob::Photons => "photons",
+            Knob::Search => "search",
+            Knob::Step => "step",
+            Knob::Blur => "blur",
+            Knob::Boundary => "boundary",
+            Knob::Expansion => "expansion",
+            Knob::Paths => "paths",
+        }
+    }
+}
+
+/// Parses `KNOB=V1,V2,…` (values may use e notation: `photons=1e4,1e5`).
+pub fn parse_sweep(s: &str) -> Result<Sweep, String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("--sweep expects KNOB=V1,V2,…, got `{s}`"))?;
+    let knob = Knob::parse(k.trim())?;
+    let values = v
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v >= 0.0)
+                .ok_or_else(|| format!("`{x}` is not a non-negative number (in --sweep {s})"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if values.is_empty() {
+        return Err(format!("--sweep {s}: no values"));
+    }
+    Ok(Sweep { knob, values })
+}
+
+/// Where the reference comes from.
+#[derive(Clone, Debug)]
+pub enum Reference {
+    /// The path tracer with this many paths per radiometer depth and per
+    /// pixel, and pass 1 (irradiances) with this many photons.
+    Path { paths: u64, spp: u32, photons: u64 },
+    /// A render directory written earlier (radiometer JSON and ENVI images).
+    Stored(PathBuf),
+}
+
+/// Everything the bench needs.
+pub struct AccuracyOptions {
+    pub sweeps: Vec<Sweep>,
+    pub reference: Reference,
+    /// Runs per setting (different seeds) for the bias/noise split.
+    pub repeats: u32,
+    pub seed: u64,
+    /// The base options each knob is varied from.
+    pub base: RenderOptions,
+}
+
+/// Reference values: (observable key, band) → (value, standard error).
+#[derive(Default, Debug)]
+pub struct RefValues {
+    pub irradiance: BTreeMap<(String, usize), (f64, f64)>,
+    pub radiance: BTreeMap<(String, usize), (f64, f64)>,
+    pub bands_nm: Vec<f64>,
+    pub time_s: f64,
+}
+
+/// One row of the result table.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub knob: &'static str,
+    pub value: f64,
+    pub time_s: f64,
+    pub radiance: ErrorStats,
+    pub irradiance: ErrorStats,
+    /// RMS relative radiance error per band.
+    pub per_band: Vec<f64>,
+}
+
+/// RMS relative error, bias and noise over a set of observables.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ErrorStats {
+    pub rms: f64,
+    pub bias: f64,
+    pub noise: f64,
+    /// RMS relative standard error of the reference itself (the floor).
+    pub reference_noise: f64,
+    pub count: usize,
+}
+
+/// Observables of one render: (key, band) → value.
+type Observed = BTreeMap<(String, usize), f64>;
+
+fn observe(out: &RenderOutput) -> (Observed, Observed) {
+    let mut irr = Observed::new();
+    let mut rad = Observed::new();
+    for r in &out.radiometers {
+        for q in ["Ed", "Eu", "Eod", "Eou"] {
+            put(&mut irr, r, q, q);
+        }
+        // The radiance the method computes: the march (or the path tracer).
+        for (q, as_) in [("Lu_march", "Lu"), ("Lu_path", "Lu")] {
+            put(&mut rad, r, q, as_);
+        }
+    }
+    for (name, img) in &out.cameras {
+        for p in 0..img.width * img.height {
+            for b in 0..img.bands {
+                rad.insert((format!("{name}/{p}"), b), img.data[p * img.bands + b]);
+            }
+        }
+    }
+    (irr, rad)
+}
+
+fn put(map: &mut Observed, r: &RadiometerResult, q: &str, as_: &str) {
+    if let Some(v) = r.quantities.get(q) {
+        for (i, row) in v.iter().enumerate() {
+            for (b, x) in row.iter().enumerate() {
+                map.insert((format!("{}/{as_}/{}", r.sensor, r.depths_m[i]), b), *x);
+            }
+        }
+    }
+}
+
+fn errors_of<'a>(r: &'a RadiometerResult, q: &str) -> Option<&'a Vec<Vec<f64>>> {
+    r.stderr.get(q)
+}
+
+/// Renders the reference.
+pub fn reference(scene: &ir::Scene, opts: &AccuracyOptions) -> Result<RefValues, String> {
+    match &opts.reference {
+        Reference::Path {
+            paths,
+            spp,
+            photons,
+        } => {
+            let mut s = scene.clone();
+            s.render.integrator = ir::Integrator::Path;
+            let o = RenderOptions {
+                photons: Some(*photons),
+                seed: Some(opts.seed ^ 0xDEAD_BEEF),
+                reference_paths: Some(*paths),
+                reference_spp: Some(*spp),
+                ..opts.base.clone()
+            };
+            let t = Instant::now();
+            let out = render(&s, &o)?;
+            let time_s = t.elapsed().as_secs_f64();
+            let (irr, rad) = observe(&out);
+            let mut rv = RefValues {
+                bands_nm: scene.bands.center_nm.clone(),
+                time_s,
+                ..RefValues::default()
+            };
+            let se = |key: &(String, usize), q: &str| -> f64 {
+                out.radiometers
+                    .iter()
+                    .find_map(|r| {
+                        let (sensor, rest) = key.0.split_once('/')?;
+                        if sensor != r.sensor {
+                            return None;
+                        }
+                        let depth: f64 = rest.rsplit('/').next()?.parse().ok()?;
+                        let i = r.depths_m.iter().position(|d| *d == depth)?;
+                        Some(errors_of(r, q)?[i][key.1])
+                    })
+                    .unwrap_or(0.0)
+            };
+            for (k, v) in irr {
+                let q = k.0.split('/').nth(1).unwrap_or("").to_string();
+                let e = se(&k, &q);
+                rv.irradiance.insert(k, (v, e));
+            }
+            for (k, v) in rad {
+                let e = if k.0.contains("/Lu/") {
+                    se(&k, "Lu_path")
+                } else {
+                    0.0
+                };
+                rv.radiance.insert(k, (v, e));
+            }
+            Ok(rv)
+        }
+        Reference::Stored(dir) => stored_reference(scene, dir),
+    }
+}
+
+/// Reads a reference render directory: every radiometer JSON (irradiances,
+/// and `Lu_path`, else `Lu_march`, else `Lu`) and every camera's ENVI image.
+fn stored_reference(scene: &ir::Scene, dir: &Path) -> Result<RefValues, String> {
+    let mut rv = RefValues {
+        bands_nm: scene.bands.center_nm.clone(),
+        ..RefValues::default()
+    };
+    for s in &scene.sensors {
+        let name = s.name();
+        match s {
+            ir::Sensor::Radiometer { .. } => {
+                let p = dir.join(format!("{name}.json"));
+                let text = std::fs::read_to_string(&p)
+                    .map_err(|e| format!("reference {}: {e}", p.display()))?;
+                let j: serde_json::Value = serde_json::from_str(&text)
+                    .map_err(|e| format!("reference {}: {e}", p.display()))?;
+                let depths: Vec<f64> = serde_json::from_value(j["depths_m"].clone())
+                    .map_err(|e| format!("reference {}: depths_m: {e}", p.display()))?;
+                let get = |q: &str| -> Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+                    let v = serde_json::from_value(j["quantities"][q].clone()).ok()?;
+                    let e = serde_json::from_value(j["stderr"][q].clone()).ok()?;
+                    Some((v, e))
+                };
+                for q in ["Ed", "Eu", "Eod", "Eou"] {
+                    if let Some((v, e)) = get(q) {
+                        insert_profile(&mut rv.irradiance, name, q, &depths, &v, &e);
+                    }
+                }
+                if let Some((v, e)) = get("Lu_path")
+                    .or_else(|| get("Lu_march"))
+                    .or_else(|| get("Lu"))
+                {
+                    insert_profile(&mut rv.radiance, name, "Lu", &depths, &v, &e);
+                }
+            }
+            ir::Sensor::Camera { .. } => {
+                let (w, h, nb, data) = read_envi(&dir.join(name))?;
+                for p in 0..w * h {
+                    for b in 0..nb {
+                        rv.radiance.insert(
+                            (format!("{name}/{p}"), b),
+                            (data[b * w * h + p] as f64, 0.0),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    Ok(rv)
+}
+
+fn insert_profile(
+    map: &mut BTreeMap<(String, usize), (f64, f64)>,
+    sensor: &str,
+    q: &str,
+    depths: &[f64],
+    v: &[Vec<f64>],
+    e: &[Vec<f64>],
+) {
+    for (i, d) in depths.iter().enumerate() {
+        for (b, x) in v[i].iter().enumerate() {
+            map.insert((format!("{sensor}/{q}/{d}"), b), (*x, e[i][b]));
+        }
+    }
+}
+
+/// Reads a BSQ little-endian f32 ENVI image written by `shoal render`.
+fn read_envi(base: &Path) -> Result<(usize, usize, usize, Vec<f32>), String> {
+    let (hdr, img) = crate::output::envi::envi_paths(base);
+    let text =
+        std::fs::read_to_string(&hdr).map_err(|e| format!("reference {}: {e}", hdr.display()))?;
+    let field = |k: &str| -> Result<usize, String> {
+        text.lines()
+            .find_map(|l| {
+                let (a, b) = l.split_once('=')?;
+                (a.trim() == k).then(|| b.trim().parse().ok()).flatten()
+            })
+            .ok_or_else(|| format!("reference {}: no `{k}`", hdr.display()))
+    };
+    let (w, h, nb) = (field("samples")?, field("lines")?, field("bands")?);
+    let bytes = std::fs::read(&img).map_err(|e| format!("reference {}: {e}", img.display()))?;
+    if bytes.len() != w * h * nb * 4 {
+        return Err(format!(
+            "reference {}: {} bytes, expected {}",
+            img.display(),
+            bytes.len(),
+            w * h * nb * 4
+        ));
+    }
+    let data = bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    Ok((w, h, nb, data))
+}
+
+/// The render options for one knob setting.
+fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64) -> RenderOptions {
+    let mut o = base.clone();
+    o.seed = Some(seed);
+    let mut m: MarchSettings = o.march.unwrap_or_default();
+    match knob {
+        Knob::Photons => {
+            o.photons = Some(v as u64);
+            o.stored_photons = Some(v as u64);
+        }
+        Knob::Search => m.k = (v as usize).max(1),
+        Knob::Step => m.tau_step = v.max(1e-3),
+        Knob::Blur => m.phase_blur_deg = v,
+        Knob::Boundary => m.boundary_correction = v != 0.0,
+        Knob::Expansion => m.expansion = v.max(1.0),
+        Knob::Paths => {
+            o.reference_paths = Some((v as u64).max(2));
+            o.reference_spp = Some(((v / 1024.0) as u32).max(1));
+        }
+    }
+    o.march = Some(m);
+    o
+}
+
+/// Error statistics of repeated observations against the reference.
+fn stats(
+    runs: &[Observed],
+    reference: &BTreeMap<(String, usize), (f64, f64)>,
+    band: Option<usize>,
+) -> ErrorStats {
+    // Observables whose reference is too small to divide by are skipped:
+    // below 1e-3 of the largest reference value of the group.
+    let largest = reference.values().map(|v| v.0.abs()).fold(0.0, f64::max);
+    let floor = 1e-3 * largest;
+    let (mut sq, mut b2, mut n2, mut r2, mut count, mut samples) = (0.0, 0.0, 0.0, 0.0, 0, 0);
+    for (key, (rv, re)) in reference {
+        if band.is_some_and(|b| b != key.1) || rv.abs() <= floor {
+            continue;
+        }
+        let vals: Vec<f64> = runs.iter().filter_map(|r| r.get(key).copied()).collect();
+        if vals.is_empty() {
+            continue;
+        }
+        let rel: Vec<f64> = vals.iter().map(|v| (v - rv) / rv).collect();
+        let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+        sq += rel.iter().map(|x| x * x).sum::<f64>();
+        samples += rel.len();
+        b2 += mean * mean;
+        if rel.len() > 1 {
+            n2 += rel.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (rel.len() - 1) as f64;
+        }
+        r2 += (re / rv).powi(2);
+        count += 1;
+    }
+    if count == 0 {
+        return ErrorStats::default();
+    }
+    ErrorStats {
+        rms: (sq / samples as f64).sqrt(),
+        bias: (b2 / count as f64).sqrt(),
+        noise: (n2 / count as f64).sqrt(),
+        reference_noise: (r2 / count as f64).sqrt(),
+        count,
+    }
+}
+
+/// Runs every sweep; `progress` is told each finished row.
+pub fn run(
+    scene: &ir::Scene,
+    opts: &AccuracyOptions,
+    reference: &RefValues,
+    mut progress: impl FnMut(&Row),
+) -> Result<Vec<Row>, String> {
+    let mut rows = Vec::new();
+    for sw in &opts.sweeps {
+        for &v in &sw.values {
+            let mut s = scene.clone();
+            if sw.knob == Knob::Paths {
+                s.render.integrator = ir::Integrator::Path;
+            }
+            let mut observed_irr = Vec::new();
+            let mut observed_rad = Vec::new();
+            let mut time = 0.0;
+            for r in 0..opts.repeats.max(1) {
+                let o = options_for(&opts.base, sw.knob, v, opts.seed.wrapping_add(r as u64));
+                let t = Instant::now();
+                let out = render(&s, &o)?;
+                time += t.elapsed().as_secs_f64();
+                let (irr, rad) = observe(&out);
+                observed_irr.push(irr);
+                observed_rad.push(rad);
+            }
+            let nb = reference.bands_nm.len();
+            let row = Row {
+                knob: sw.knob.name(),
+                value: v,
+                time_s: time / opts.repeats.max(1) as f64,
+                radiance: stats(&observed_rad, &reference.radiance, None),
+                irradiance: stats(&observed_irr, &reference.irradiance, None),
+                per_band: (0..nb)
+                    .map(|b| stats(&observed_rad, &reference.radiance, Some(b)).rms)
+                    .collect(),
+            };
+            progress(&row);
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+/// The table as CSV: one row per run setting.
+pub fn to_csv(rows: &[Row], bands_nm: &[f64]) -> String {
+    let mut s = String::from(
+        "knob,value,time_s,radiance_rms_rel_err,radiance_bias,radiance_noise,radiance_reference_noise,radiance_count,irradiance_rms_rel_err,irradiance_bias,irradiance_noise,irradiance_reference_noise,irradiance_count",
+    );
+    for b in bands_nm {
+        s.push_str(&format!(",radiance_rms_rel_err_{b}nm"));
+    }
+    s.push('\n');
+    for r in rows {
+        let (a, i) = (&r.radiance, &r.irradiance);
+        s.push_str(&format!(
+            "{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.6},{:.6},{:.6},{}",
+            r.knob,
+            r.value,
+            r.time_s,
+            a.rms,
+            a.bias,
+            a.noise,
+            a.reference_noise,
+            a.count,
+            i.rms,
+            i.bias,
+            i.noise,
+            i.reference_noise,
+            i.count
+        ));
+        for e in &r.per_band {
+            s.push_str(&format!(",{e:.6}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Error against time, log–log, one curve per knob (radiance error where the
+/// scene has radiance sensors, else irradiance error).
+pub fn plot(rows: &[Row], title: &str) -> crate::output::plot::LinePlot {
+    let use_rad = rows.iter().any(|r| r.radiance.count > 0);
+    let mut p = crate::output::plot::LinePlot::new(
+        title,
+        "wall time per render (s)",
+        if use_rad {
+            "RMS relative error of radiance"
+        } else {
+            "RMS relative error of irradiance"
+        },
+    )
+    .log_log(true, true);
+    let mut knobs: Vec<&str> = rows.iter().map(|r| r.knob).collect();
+    knobs.dedup();
+    for k in knobs {
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.knob == k)
+            .map(|r| {
+                let e = if use_rad {
+                    r.radiance.rms
+                } else {
+                    r.irradiance.rms
+                };
+                (r.time_s.max(1e-4), e.max(1e-6))
+            })
+            .collect();
+        let label = if k == "paths" {
+            "paths (reference path tracer)".to_string()
+        } else {
+            k.to_string()
+        };
+        p = p.with_series(&label, pts);
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweeps_parse_and_reject_bad_values() {
+        let s = parse_sweep("photons=1e4,1e5").unwrap();
+        assert_eq!(s.knob, Knob::Photons);
+        assert_eq!(s.values, vec![1e4, 1e5]);
+        assert!(
+            parse_sweep("photon=1")
+                .unwrap_err()
+                .contains("unknown knob")
+        );
+        assert!(
+            parse_sweep("search=ten")
+                .unwrap_err()
+                .contains("not a non-negative")
+        );
+        assert!(parse_sweep("step").is_err());
+    }
+
+    #[test]
+    fn stats_split_bias_and_noise() {
+        let mut reference = BTreeMap::new();
+        reference.insert(("x".to_string(), 0), (1.0, 0.0));
+        // Two runs: 1.1 and 1.3 → mean rel. error 0.2 (bias), spread √0.02.
+        let runs: Vec<Observed> = [1.1, 1.3]
+            .iter()
+            .map(|v| {
+                let mut m = Observed::new();
+                m.insert(("x".to_string(), 0), *v);
+                m
+            })
+            .collect();
+        let s = stats(&runs, &reference, None);
+        assert!((s.bias - 0.2).abs() < 1e-12);
+        assert!((s.noise - 0.02f64.sqrt()).abs() < 1e-12);
+        assert!((s.rms - ((0.01 + 0.09) / 2.0f64).sqrt()).abs() < 1e-12);
+    }
+}
