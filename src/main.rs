@@ -79,6 +79,10 @@ enum Cmd {
         /// Photons to shoot (overrides the preset and the scene)
         #[arg(long)]
         photons: Option<u64>,
+        /// Relative standard error every radiometer value must reach, e.g. 2% or 0.02
+        /// (pass-1 photons chosen from a pilot run; instead of the preset's target)
+        #[arg(long, value_parser = parse_fraction)]
+        target_error: Option<f64>,
         /// Radiance integrator (overrides the scene's `render { integrator }`)
         #[arg(long, value_enum)]
         integrator: Option<IntegratorArg>,
@@ -224,6 +228,7 @@ fn run(cli: Cli) -> ExitCode {
             quality,
             photons,
             integrator,
+            target_error,
         } => {
             if let Some(t) = threads {
                 if t == 0 {
@@ -258,6 +263,7 @@ fn run(cli: Cli) -> ExitCode {
                 photons,
                 seed,
                 quality: q,
+                target_error,
                 ..Default::default()
             };
             match render_to(scene, &c.files, &opts, &out) {
@@ -355,6 +361,23 @@ fn run(cli: Cli) -> ExitCode {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
             ExitCode::SUCCESS
         }
+    }
+}
+
+/// Parses `2%` or `0.02` as a fraction in (0, 1).
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let v = match t.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().map(|x| x / 100.0),
+        None => t.parse::<f64>(),
+    }
+    .map_err(|_| format!("`{s}` is not a number or a percentage (e.g. 2% or 0.02)"))?;
+    if v > 0.0 && v < 1.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "`{s}`: the target error must be between 0 and 100 %"
+        ))
     }
 }
 
@@ -494,6 +517,17 @@ fn render_to(
             "skipped".into()
         };
         eprintln!("  {:<22} {state:<14} {}", p.name, p.reason);
+    }
+    if let Some(t) = &result.target {
+        eprintln!(
+            "  target error {:.2} %: pilot {} photons → {:.2} %; chose {} photons → achieved {:.2} %{}",
+            t.target * 100.0,
+            t.pilot_photons,
+            t.pilot_error * 100.0,
+            t.photons,
+            t.achieved * 100.0,
+            if t.capped { " (capped)" } else { "" }
+        );
     }
     eprintln!(
         "rendered {} photons in {:.2} s → {}",

@@ -1474,8 +1474,9 @@ impl<'a, 'r> Lower<'a, 'r> {
         let schema = ["photons", "quality", "seed", "integrator"];
         let mut ok = true;
         if let Some(p) = f.get("photons") {
-            match self.count(&p.value, p.value_span, "photons", 1) {
-                Some(n) => out.photons = Some(n),
+            // 0 = chosen by the quality preset (its target error).
+            match self.count(&p.value, p.value_span, "photons", 0) {
+                Some(n) => out.photons = (n > 0).then_some(n),
                 None => ok = false,
             }
         }

@@ -22,6 +22,9 @@ pub struct Report<'a> {
     pub passes: &'a [PassRecord],
     pub energy_budget: &'a crate::render::transport::Budget,
     pub warnings: Vec<String>,
+    /// Target error, pilot and achieved worst error, when the photon count
+    /// was chosen for a target (quality preset or `--target-error`).
+    pub target_error: Option<&'a crate::render::target::TargetReport>,
     pub total_time_s: f64,
     pub peak_memory_bytes: Option<u64>,
 }
@@ -69,6 +72,7 @@ pub fn build<'a>(
         passes: &out.passes,
         energy_budget: &out.budget,
         warnings,
+        target_error: out.target.as_ref(),
         total_time_s: total_s,
         peak_memory_bytes: peak_memory_bytes(),
     }

@@ -13,6 +13,7 @@ pub mod rng;
 pub mod sampling;
 pub mod sources;
 pub mod surface;
+pub mod target;
 pub mod transport;
 
 use crate::scene::ir;
@@ -35,6 +36,21 @@ pub struct RenderOptions {
     /// for `Lu_path`, and paths per pixel (default: [`reference_preset`]).
     pub reference_paths: Option<u64>,
     pub reference_spp: Option<u32>,
+    /// Relative standard error every radiometer value must reach (pass-1
+    /// photons chosen by a pilot run); default: the quality preset's target.
+    /// Ignored when the photon count is given (`--photons`, `render { photons }`).
+    pub target_error: Option<f64>,
+}
+
+/// Quality presets for scenes with radiometers: the target relative standard
+/// error of every radiometer value and the most pass-1 photons spent on it
+/// (see [`target`]).
+pub fn preset_target(q: ir::Quality) -> (f64, u64) {
+    match q {
+        ir::Quality::Draft => (0.05, 2_000_000),
+        ir::Quality::Standard => (0.01, 50_000_000),
+        ir::Quality::Final => (0.003, 500_000_000),
+    }
 }
 
 /// Reference path tracer presets: paths per radiometer depth, paths per pixel.
@@ -71,6 +87,8 @@ pub struct RenderOutput {
     pub photons: u64,
     pub march: march::MarchSettings,
     pub warnings: Vec<String>,
+    /// What a target-error run chose and achieved.
+    pub target: Option<target::TargetReport>,
 }
 
 /// Quality presets: photons shot for the tallies, photons stored in the map,
@@ -117,6 +135,8 @@ pub struct LightField {
     pub warnings: Vec<String>,
     /// Seconds per stage ("pass1", "photon_pass", "map_build").
     pub times: std::collections::BTreeMap<&'static str, f64>,
+    /// What a target-error run chose (None when the photon count was given).
+    pub target: Option<target::TargetReport>,
 }
 
 impl LightField {
@@ -159,10 +179,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let quality = opts.quality.unwrap_or(scene.render.quality);
     let (preset_shots, preset_stored, _) = preset(quality);
     let preset_stored = opts.stored_photons.unwrap_or(preset_stored);
-    let photons = opts
-        .photons
-        .or(scene.render.photons)
-        .unwrap_or(preset_shots);
+    let fixed_photons = opts.photons.or(scene.render.photons);
     let seed = opts.seed.unwrap_or(scene.render.seed);
     let plan = crate::scene::plan::plan(scene);
     let mut warnings = Vec::new();
@@ -181,7 +198,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let needs_map = plan.enabled("volume_photon_map");
     let area = &plan.propagation_area;
     let mut set = transport::PassOneSettings {
-        photons,
+        photons: 0, // set below: fixed, preset or target-driven
         seed,
         planes: transport::Planes {
             depths: depths.clone(),
@@ -190,7 +207,58 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         area_side: area.side_m,
         area_center: area.center_m,
     };
-    let p1 = timer.time("pass1", || transport::trace(scene, &sources, &column, &set));
+    let measured = measured_quantities(scene);
+    let mut target_report = None;
+    let p1 = match fixed_photons {
+        Some(n) => {
+            set.photons = n;
+            timer.time("pass1", || transport::trace(scene, &sources, &column, &set))
+        }
+        None if measured.is_empty() => {
+            set.photons = preset_shots;
+            timer.time("pass1", || transport::trace(scene, &sources, &column, &set))
+        }
+        None => {
+            let (preset_err, cap) = preset_target(quality);
+            let goal = opts.target_error.unwrap_or(preset_err);
+            let worst = |p: &transport::PassOne| {
+                target::worst_relative_error(
+                    p,
+                    &measured,
+                    sources.total_flux,
+                    &scene.bands.width_nm,
+                    &sources.ed_above,
+                )
+            };
+            set.photons = target::PILOT_PHOTONS;
+            let pilot = timer.time("pass1", || transport::trace(scene, &sources, &column, &set));
+            let pilot_error = worst(&pilot);
+            let (n, capped) = target::photons_for(target::PILOT_PHOTONS, pilot_error, goal, cap);
+            let p1 = if n == target::PILOT_PHOTONS {
+                pilot
+            } else {
+                set.photons = n;
+                timer.time("pass1", || transport::trace(scene, &sources, &column, &set))
+            };
+            target_report = Some(target::TargetReport {
+                target: goal,
+                pilot_photons: target::PILOT_PHOTONS,
+                pilot_error,
+                photons: n,
+                capped,
+                achieved: worst(&p1),
+            });
+            if capped {
+                warnings.push(format!(
+                    "target error {:.2} %: capped at {n} photons (achieved {:.2} %); pass --photons or a lower quality",
+                    goal * 100.0,
+                    worst(&p1) * 100.0
+                ));
+            }
+            p1
+        }
+    };
+    let photons = p1.budget.shot;
     let nb = scene.bands.len();
     let bottom_ed: Vec<f64> = match &scene.bottom {
         Some(b) if depths.contains(&b.depth_m) => {
@@ -243,7 +311,21 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         quality,
         warnings,
         times: timer.times,
+        target: target_report,
     })
+}
+
+/// The plane-crossing quantities the scene's radiometers measure.
+fn measured_quantities(scene: &ir::Scene) -> Vec<ir::Quantity> {
+    transport::TALLIED
+        .into_iter()
+        .filter(|t| {
+            scene
+                .sensors
+                .iter()
+                .any(|s| matches!(s, ir::Sensor::Radiometer { measure, .. } if measure.contains(t)))
+        })
+        .collect()
 }
 
 /// Pass 2 for the sensors `wanted` selects: radiometer profiles (from the
@@ -351,6 +433,7 @@ pub fn sense(
         photons: lf.photons,
         march: march_settings,
         warnings,
+        target: lf.target.clone(),
     })
 }
 

@@ -71,7 +71,6 @@ pub fn assemble(
     let mut stderr = BTreeMap::new();
     for q in measure {
         let qi = TALLIED.iter().position(|t| t == q).unwrap_or(0);
-        let solid = if *q == ir::Quantity::Lu { cone } else { 1.0 };
         let mut vals = Vec::new();
         let mut errs = Vec::new();
         for &p in plane_of {
@@ -79,8 +78,8 @@ pub fn assemble(
             let mut e = Vec::with_capacity(nb);
             for b in 0..nb {
                 let (m, s) = mean_err(p1.tally.sum[qi][p][b], p1.tally.sum_sq[qi][p][b], n);
-                v.push(scale[b] * m / solid);
-                e.push(scale[b] * s / solid);
+                v.push(scale[b] * m);
+                e.push(scale[b] * s);
             }
             vals.push(v);
             errs.push(e);
@@ -123,7 +122,11 @@ pub fn assemble(
     );
     methods.insert(
         "Lu".to_string(),
-        format!("photons crossing upward within {LU_CONE_DEG}° of nadir, per unit solid angle (cone-averaged radiance)"),
+        "collision estimator: every scattering event (and bottom arrival) below the depth adds its source strength toward the zenith, β̃(ψ)·Φ (or ρΦ/π), attenuated to the depth — the horizontally averaged nadir radiance, exact for plane-parallel water".to_string(),
+    );
+    methods.insert(
+        "above_surface.Lu".to_string(),
+        format!("photons leaving the surface within {LU_CONE_DEG}° of the zenith, per unit solid angle (cone-averaged)"),
     );
     methods.insert(
         "above_surface.Ed".to_string(),

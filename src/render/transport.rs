@@ -142,6 +142,15 @@ pub struct PassOneSettings {
     pub area_center: [f64; 2],
 }
 
+/// Optical depth from the surface down to `depth` in `band`.
+pub fn optical_depth(col: &Column, depth: f64, band: usize) -> f64 {
+    col.slabs
+        .iter()
+        .take_while(|s| s.0 < depth)
+        .map(|(top, bot, c, _, _)| c[band] * (bot.min(depth) - top))
+        .sum()
+}
+
 /// One homogeneous slab prepared for transport: (top, bottom or +inf,
 /// c per band, single-scattering albedo per band, phase mixture).
 pub type SlabOpt = (f64, f64, Vec<f64>, Vec<f64>, PhaseMixture);
@@ -316,16 +325,34 @@ impl PhotonTally {
     fn cross(&mut self, p: usize, mu: f64, w: f64) {
         self.touched = true;
         let a = mu.abs().max(1e-6);
-        let lu_cos = LU_CONE_DEG.to_radians().cos();
         if mu > 0.0 {
             self.x[0][p] += w;
             self.x[2][p] += w / a;
         } else {
             self.x[1][p] += w;
             self.x[3][p] += w / a;
-            if -mu >= lu_cos {
-                self.x[4][p] += w / a;
-            }
+        }
+    }
+
+    /// Adds to the nadir-radiance estimate of every plane above `depth` a
+    /// source of strength `s` (per sr) at `depth`, attenuated up to each
+    /// plane: `tau_planes[p]` and `tau_here` are optical depths from the
+    /// surface in the photon's band.
+    fn add_upward_source(
+        &mut self,
+        planes: &[f64],
+        tau_planes: &[f64],
+        depth: f64,
+        tau_here: f64,
+        s: f64,
+    ) {
+        let above = planes.partition_point(|&d| d <= depth);
+        if above == 0 || s == 0.0 {
+            return;
+        }
+        self.touched = true;
+        for p in 0..above {
+            self.x[4][p] += s * (tau_planes[p] - tau_here).exp();
         }
     }
     fn flush(&self, t: &mut Tally, band: usize) {
@@ -373,6 +400,17 @@ fn trace_one(
 ) -> Option<usize> {
     let (mut dir, band, _) = sources.sample(rng)?;
     let planes = &set.planes.depths;
+    // Optical depth to each plane in this band (for the nadir-radiance
+    // collision estimator); a handful of planes, so computed per photon.
+    let mut tau_planes = [0.0f64; 32];
+    let tau_planes: &[f64] = if planes.len() <= 32 {
+        for (t, d) in tau_planes.iter_mut().zip(planes) {
+            *t = optical_depth(col, *d, band);
+        }
+        &tau_planes[..planes.len()]
+    } else {
+        &[]
+    };
     let n = col.n[band];
     let half = set.area_side / 2.0;
     // Positions are kept relative to the area's centre (so scenes far from
@@ -495,6 +533,12 @@ fn trace_one(
                     budget.lost_below += 1;
                     return Some(band);
                 };
+                if tau_planes.len() == planes.len() {
+                    // Lambertian radiance ρE/π, E's estimate being this arrival.
+                    let s = weight * refl[band] / std::f64::consts::PI;
+                    let t = optical_depth(col, depth, band);
+                    pt.add_upward_source(planes, tau_planes, depth, t, s);
+                }
                 if rng.next_f64() >= refl[band] {
                     budget.absorbed_bottom += 1;
                     return Some(band);
@@ -541,6 +585,14 @@ fn trace_one(
                 }
                 order = order.saturating_add(1);
                 budget.scattered += 1;
+                if tau_planes.len() == planes.len() && planes.first().is_some_and(|p| *p < depth) {
+                    // Collision estimator of the nadir radiance: this event
+                    // scatters power into the upward direction with density
+                    // β̃(cos ψ = dir·ẑ) per sr.
+                    let s = weight * mix.eval(band, dir.z);
+                    let t = optical_depth(col, depth, band);
+                    pt.add_upward_source(planes, tau_planes, depth, t, s);
+                }
                 if set.store_photons {
                     stored.push(
                         StoredPhoton::new(pos + origin, origin, dir, flux * weight, band as u16)
