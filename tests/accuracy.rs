@@ -1,0 +1,142 @@
+//! What accuracy costs: the target-error photon choice, the collision
+//! estimator of nadir radiance, and `shoal bench accuracy`'s measurements.
+
+use shoal::bench::accuracy::{self, AccuracyOptions, Reference};
+use shoal::optics::fresnel;
+use shoal::render::{RenderOptions, render};
+use shoal::scene::ir::Scene;
+use std::path::Path;
+
+fn slab(pairs: &[(&str, &str)]) -> Scene {
+    let sets: Vec<(String, String)> = pairs
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+    let c = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    c.scene.unwrap()
+}
+
+/// `--target-error`: the pilot-chosen photon count brings every radiometer
+/// value (where Ed ≥ 1e-3 Ed(0⁺)) to the target, and the report says so.
+#[test]
+fn target_error_is_reached() {
+    let scene = slab(&[("depths", "[1 m, 5 m]")]);
+    let opts = RenderOptions {
+        target_error: Some(0.04),
+        stored_photons: Some(20_000),
+        ..RenderOptions::default()
+    };
+    let out = render(&scene, &opts).unwrap();
+    let t = out.target.as_ref().expect("a target report");
+    assert!(!t.capped);
+    assert!(
+        t.photons > t.pilot_photons,
+        "the pilot alone was not enough here"
+    );
+    assert!(
+        t.achieved <= 0.04 * 1.15,
+        "achieved {} for target 4 %",
+        t.achieved
+    );
+    let r = &out.radiometers[0];
+    for q in ["Ed", "Eu", "Eod", "Eou", "Lu"] {
+        for (v, e) in r.quantities[q].iter().zip(&r.stderr[q]) {
+            assert!(
+                e[0] / v[0] <= t.achieved + 1e-12,
+                "{q}: {} > achieved",
+                e[0] / v[0]
+            );
+        }
+    }
+    // A given photon count overrides the target.
+    let fixed = RenderOptions {
+        photons: Some(10_000),
+        ..opts
+    };
+    let out = render(&scene, &fixed).unwrap();
+    assert!(out.target.is_none());
+    assert_eq!(out.budget.shot, 10_000);
+}
+
+/// The collision estimator of Lu against single-scattering theory (b ≪ a):
+/// Lu(z) = b β̃(ψ) E⊥(z) / (c (1 + 1/μw)); ω = 2 %, so multiple scattering
+/// adds under 2 %.
+#[test]
+fn collision_lu_matches_single_scattering() {
+    let (a, b, zen) = (0.5, 0.01, 20.0f64);
+    let scene = slab(&[
+        ("a", &format!("{a} /m")),
+        ("b", &format!("{b} /m")),
+        ("phase", "hg(0.5)"),
+        ("sun_zenith", &format!("{zen} deg")),
+        ("depths", "[0 m, 1 m]"),
+        ("photons", "1000000"),
+    ]);
+    let out = render(
+        &scene,
+        &RenderOptions {
+            stored_photons: Some(10_000),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    let r = &out.radiometers[0];
+    let n = scene.surface.n_water[0];
+    let mu0 = zen.to_radians().cos();
+    let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+    let e0 = scene.sun.as_ref().unwrap().irradiance[0];
+    let e_perp0 = e0 * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
+    // HG(0.5) at the angle between the refracted beam (down) and the zenith.
+    let (g, cos) = (0.5f64, -mu_w);
+    let beta =
+        (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5));
+    let c = a + b;
+    for (i, z) in [0.0, 1.0].into_iter().enumerate() {
+        let expect = b * beta * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w));
+        let (got, se) = (r.quantities["Lu"][i][0], r.stderr["Lu"][i][0]);
+        assert!(
+            (got - expect).abs() <= 4.0 * se + 0.02 * expect,
+            "z={z}: Lu {got} ± {se} vs single scattering {expect}"
+        );
+        assert!(se < 0.02 * expect, "stderr {se} too large for a test");
+    }
+}
+
+/// The bench measures what it should: more photons, less irradiance error
+/// (noise ∝ 1/√N), against a reference whose own noise is reported; and
+/// the CSV has one row per setting.
+#[test]
+fn accuracy_bench_measures_error_falling_with_photons() {
+    let scene = slab(&[("depths", "[1 m, 5 m]")]);
+    let opts = AccuracyOptions {
+        sweeps: vec![accuracy::parse_sweep("photons=5e3,2e5").unwrap()],
+        reference: Reference::Path {
+            paths: 4_000,
+            spp: 1,
+            photons: 2_000_000,
+        },
+        repeats: 2,
+        seed: 3,
+        base: RenderOptions::default(),
+    };
+    let reference = accuracy::reference(&scene, &opts).unwrap();
+    assert_eq!(
+        reference.irradiance.len(),
+        2 * 5 - 2,
+        "Ed, Eu, Eod, Eou at two depths"
+    );
+    let rows = accuracy::run(&scene, &opts, &reference, |_| {}).unwrap();
+    assert_eq!(rows.len(), 2);
+    let (lo, hi) = (&rows[0].irradiance, &rows[1].irradiance);
+    assert!(
+        hi.rms < lo.rms / 2.0,
+        "40× the photons should cut the error well over 2×: {} → {}",
+        lo.rms,
+        hi.rms
+    );
+    assert!(lo.noise > 0.0 && lo.reference_noise > 0.0);
+    let csv = accuracy::to_csv(&rows, &reference.bands_nm);
+    assert_eq!(csv.lines().count(), 3);
+    assert!(csv.starts_with("knob,value,time_s,radiance_rms_rel_err"));
+}
