@@ -132,6 +132,9 @@ enum BenchCmd {
         /// Renders per setting, with different seeds (bias/noise split)
         #[arg(long, default_value_t = 3)]
         repeats: u32,
+        /// Pass-1 photons of every run whose knob is not `photons`
+        #[arg(long, default_value_t = 1_000_000)]
+        photons: u64,
         /// Quality preset the knobs are varied from
         #[arg(long, value_enum, default_value = "standard")]
         quality: QualityArg,
@@ -284,6 +287,7 @@ fn run(cli: Cli) -> ExitCode {
                     reference_spp,
                     reference_photons,
                     repeats,
+                    photons,
                     quality,
                     out,
                     sets,
@@ -334,6 +338,7 @@ fn run(cli: Cli) -> ExitCode {
                 seed: 1,
                 base: shoal::render::RenderOptions {
                     quality: Some(quality_of(quality)),
+                    photons: Some(photons),
                     ..Default::default()
                 },
             };

@@ -59,7 +59,7 @@ fn slab_accepts_the_documented_overrides() {
         ("depths", "[1 m, 5 m, 10 m]"),
         ("wind", "8m/s"),
         ("a", "0.5 /m"),
-        ("band", "440 nm"),
+        ("band", "[440 nm]"),
     ] {
         let c = shoal::compile_file(slab, &[(n.into(), v.into())]);
         assert!(
