@@ -86,6 +86,13 @@ enum Cmd {
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
+    /// Explain what differs between two runs' inputs (from their report.json)
+    Diff {
+        /// Run folder (or its report.json)
+        run_a: PathBuf,
+        /// Run folder (or its report.json)
+        run_b: PathBuf,
+    },
 }
 
 fn parse_sets(sets: &Sets) -> Result<Vec<(String, String)>, String> {
@@ -217,6 +224,16 @@ fn run(cli: Cli) -> ExitCode {
                 ExitCode::SUCCESS
             }
             Err(code) => code,
+        },
+        Cmd::Diff { run_a, run_b } => match shoal::experiment::diff::explain(&run_a, &run_b) {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
+            }
         },
         Cmd::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());

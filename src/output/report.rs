@@ -14,9 +14,14 @@ pub struct Report<'a> {
     pub scene_hash: String,
     /// SHA-256 of every source file read (main file and imports).
     pub input_hashes: BTreeMap<String, String>,
+    /// SHA-256 of the standard library embedded in this binary.
+    pub stdlib_hash: String,
+    /// Effective value of every param (defaults and `--set` overrides).
     pub params: &'a BTreeMap<String, String>,
     pub seed: u64,
     pub threads: usize,
+    pub quality: crate::experiment::provenance::QualitySettings,
+    pub machine: crate::experiment::provenance::Machine,
     pub photons_shot: u64,
     pub photons_stored: usize,
     pub passes: &'a [PassRecord],
@@ -61,9 +66,12 @@ pub fn build<'a>(
             .iter()
             .map(|(n, t)| (n.clone(), sha256_hex(t.as_bytes())))
             .collect(),
+        stdlib_hash: crate::experiment::provenance::stdlib_hash(),
         params: &scene.params,
         seed: out.seed,
         threads: rayon::current_num_threads(),
+        quality: crate::experiment::provenance::QualitySettings::of(out),
+        machine: crate::experiment::provenance::Machine::current(),
         photons_shot: out.budget.shot,
         photons_stored: out.photons_stored,
         passes: &out.passes,

@@ -106,6 +106,31 @@ pub fn render_camera(
     seed: u64,
     samples: u32,
 ) -> Option<CameraImage> {
+    render_camera_tile(sensor, marcher, sky, seed, samples, None)
+}
+
+/// Rows `[y0, y1)` of tile `k` of `n` of an image `height` rows high:
+/// contiguous bands of rows, the first `height % n` one row taller.
+pub fn tile_rows(height: usize, k: usize, n: usize) -> (usize, usize) {
+    let n = n.max(1);
+    let (q, r) = (height / n, height % n);
+    let y0 = k * q + k.min(r);
+    let y1 = y0 + q + usize::from(k < r);
+    (y0.min(height), y1.min(height))
+}
+
+/// Renders one camera, or only the rows of tile `(k, n)` (see [`tile_rows`]):
+/// then the image holds just those rows. Every pixel draws from its own
+/// random stream keyed by its index in the full image, so stitched tiles are
+/// bit-identical to the whole image.
+pub fn render_camera_tile(
+    sensor: &ir::Sensor,
+    marcher: &Marcher,
+    sky: &Sky,
+    seed: u64,
+    samples: u32,
+    tile: Option<(usize, usize)>,
+) -> Option<CameraImage> {
     let ir::Sensor::Camera {
         position_m,
         look_at_m,
@@ -125,7 +150,8 @@ pub fn render_camera(
     let cam_up = right.cross(fwd);
     let tan_half = (fov_deg.to_radians() / 2.0).tan();
     let aspect = h as f64 / w as f64;
-    let rows: Vec<Vec<f64>> = (0..h)
+    let (y0, y1) = tile.map_or((0, h), |(k, n)| tile_rows(h, k, n));
+    let rows: Vec<Vec<f64>> = (y0..y1)
         .into_par_iter()
         .map(|y| {
             let mut row = vec![0.0; w * nb];
@@ -156,7 +182,7 @@ pub fn render_camera(
         .collect();
     Some(CameraImage {
         width: w,
-        height: h,
+        height: y1 - y0,
         bands: nb,
         data: rows.concat(),
     })

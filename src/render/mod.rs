@@ -30,6 +30,9 @@ pub struct RenderOptions {
     pub march: Option<march::MarchSettings>,
     /// Photons to store in the map (default: the quality preset's).
     pub stored_photons: Option<u64>,
+    /// Render only tile `k` of `n` of every camera (a band of rows, see
+    /// [`camera::tile_rows`]); radiometers are skipped.
+    pub tile: Option<(usize, usize)>,
 }
 
 /// A pass and whether it ran, with the reason.
@@ -57,6 +60,12 @@ pub struct RenderOutput {
     pub photons: u64,
     pub march: march::MarchSettings,
     pub warnings: Vec<String>,
+    /// The quality preset used, the map's stored-photon target and samples per pixel.
+    pub quality: ir::Quality,
+    pub stored_target: u64,
+    pub samples_per_pixel: u32,
+    /// The camera tile rendered (k, n), if only one was.
+    pub tile: Option<(usize, usize)>,
 }
 
 /// Quality presets: photons shot for the tallies, photons stored in the map,
@@ -100,6 +109,8 @@ pub struct LightField {
     pub seed: u64,
     pub photons: u64,
     pub quality: ir::Quality,
+    /// Photons the map was sized to store.
+    pub stored_target: u64,
     pub warnings: Vec<String>,
     /// Seconds per stage ("pass1", "photon_pass", "map_build").
     pub times: std::collections::BTreeMap<&'static str, f64>,
@@ -227,6 +238,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         seed,
         photons,
         quality,
+        stored_target: preset_stored,
         warnings,
         times: timer.times,
     })
@@ -274,7 +286,11 @@ pub fn sense(
     );
 
     let mut radiometers = Vec::new();
-    for s in scene.sensors.iter().filter(|s| wanted(s)) {
+    for s in scene
+        .sensors
+        .iter()
+        .filter(|s| wanted(s) && opts.tile.is_none())
+    {
         if let ir::Sensor::Radiometer {
             depths_m,
             at_m,
@@ -298,7 +314,7 @@ pub fn sense(
         let sky = camera::Sky::new(scene);
         for s in scene.sensors.iter().filter(|s| wanted(s)) {
             if let Some(img) = timer.time("camera_march", || {
-                camera::render_camera(s, &marcher, &sky, seed, spp)
+                camera::render_camera_tile(s, &marcher, &sky, seed, spp, opts.tile)
             }) {
                 cameras.push((s.name().to_string(), img));
             }
@@ -321,6 +337,10 @@ pub fn sense(
         photons: lf.photons,
         march: march_settings,
         warnings,
+        quality,
+        stored_target: lf.stored_target,
+        samples_per_pixel: spp,
+        tile: opts.tile,
     })
 }
 

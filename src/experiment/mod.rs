@@ -1,0 +1,7 @@
+//! Experiments as code: provenance in every report, `shoal diff` of two
+//! runs' inputs, parameter sweeps with a look-up-table manifest that resume
+//! by content hash, deterministic shards for batch schedulers (Slurm,
+//! Kubernetes), saved photon maps and camera tiles, and `shoal merge`.
+//! See docs/experiments.md.
+pub mod diff;
+pub mod provenance;
