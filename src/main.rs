@@ -29,6 +29,12 @@ enum Emit {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum SchedulerArg {
+    Slurm,
+    K8s,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum QualityArg {
     Draft,
     Standard,
@@ -86,6 +92,50 @@ enum Cmd {
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
+    /// Run a parameter sweep: the cartesian product of --vary axes (and the scene's
+    /// sweep block), each run in DIR/runs/NAME, a manifest DIR/runs.json + runs.csv
+    Sweep {
+        file: PathBuf,
+        /// Sweep a param over values: NAME=V1,V2,… (a trailing unit applies to bare numbers)
+        #[arg(long = "vary", value_name = "NAME=V1,V2,…")]
+        vary: Vec<String>,
+        /// Sweep folder
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (results are identical for any count)
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Quality preset
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
+        /// Rerun every run, even those whose inputs and outputs are unchanged
+        #[arg(long)]
+        force: bool,
+        /// Run only shard K of N (runs with index mod N = K; K from 0)
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Print a batch job (Slurm job array, Kubernetes Indexed Job) running the shards, instead of running
+        #[arg(long, value_enum)]
+        emit: Option<SchedulerArg>,
+        /// Shards in the emitted job (default: one per run)
+        #[arg(long, value_name = "N")]
+        shards: Option<usize>,
+    },
+    /// Merge sweep shard manifests (folders or runs*.json) into one, or stitch camera tiles
+    Merge {
+        inputs: Vec<PathBuf>,
+        /// Output folder (default for manifests: the first input folder)
+        #[arg(short = 'o', long = "out")]
+        out: Option<PathBuf>,
+    },
     /// Explain what differs between two runs' inputs (from their report.json)
     Diff {
         /// Run folder (or its report.json)
@@ -225,6 +275,71 @@ fn run(cli: Cli) -> ExitCode {
             }
             Err(code) => code,
         },
+        Cmd::Sweep {
+            file,
+            vary,
+            out,
+            sets,
+            seed,
+            threads,
+            quality,
+            photons,
+            force,
+            shard,
+            emit,
+            shards,
+        } => {
+            if let Some(t) = threads {
+                if t == 0 {
+                    eprintln!("error: --threads must be at least 1");
+                    return ExitCode::from(1);
+                }
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global();
+            }
+            let parsed = (|| -> Result<_, String> {
+                let axes = vary
+                    .iter()
+                    .map(|v| shoal::experiment::vary::parse_vary(v))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let shard = shard
+                    .as_deref()
+                    .map(shoal::experiment::shard::parse_shard)
+                    .transpose()?;
+                Ok((parse_sets(&sets)?, axes, shard))
+            })();
+            let (sets, axes, shard) = match parsed {
+                Ok(x) => x,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let opts = shoal::experiment::sweep::SweepOptions {
+                file,
+                sets,
+                vary: axes,
+                seed,
+                quality: quality.map(|q| match q {
+                    QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+                    QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+                    QualityArg::Final => shoal::scene::ir::Quality::Final,
+                }),
+                photons,
+                out,
+                force,
+                shard,
+            };
+            let emit = emit.map(|e| match e {
+                SchedulerArg::Slurm => shoal::experiment::cli::Scheduler::Slurm,
+                SchedulerArg::K8s => shoal::experiment::cli::Scheduler::K8s,
+            });
+            ExitCode::from(shoal::experiment::cli::sweep(&opts, emit, shards))
+        }
+        Cmd::Merge { inputs, out } => {
+            ExitCode::from(shoal::experiment::cli::merge(&inputs, out.as_deref()))
+        }
         Cmd::Diff { run_a, run_b } => match shoal::experiment::diff::explain(&run_a, &run_b) {
             Ok(text) => {
                 print!("{text}");

@@ -3,5 +3,11 @@
 //! by content hash, deterministic shards for batch schedulers (Slurm,
 //! Kubernetes), saved photon maps and camera tiles, and `shoal merge`.
 //! See docs/experiments.md.
+pub mod cli;
 pub mod diff;
+pub mod manifest;
 pub mod provenance;
+pub mod shard;
+pub mod sweep;
+pub mod tiles;
+pub mod vary;

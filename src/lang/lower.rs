@@ -156,6 +156,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         render: render?,
         params,
         warnings,
+        sweep: Vec::new(),
     })
 }
 

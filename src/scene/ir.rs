@@ -47,6 +47,17 @@ pub struct Scene {
     pub params: BTreeMap<String, String>,
     /// Warnings the compiler raised (placeholders, sun below horizon, ...).
     pub warnings: Vec<String>,
+    /// Axes of the scene's `sweep { … }` block (used by `shoal sweep`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sweep: Vec<SweepAxis>,
+}
+
+/// One axis of a `sweep { param = [v1, v2, …] }` block: the param and the
+/// source text of each value (compiled as an override, like `--set`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepAxis {
+    pub param: String,
+    pub values: Vec<String>,
 }
 
 /// The spectral grid. Bands are contiguous or not; each has a centre and a

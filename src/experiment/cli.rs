@@ -1,0 +1,187 @@
+//! The experiment subcommands as the command line runs them (`shoal sweep`,
+//! `shoal merge`, `shoal photons`): each returns the exit code (0 ok, 1 user
+//! error, 2 internal) after printing to stdout/stderr.
+
+use crate::experiment::sweep::{SweepError, SweepOptions};
+use std::path::{Path, PathBuf};
+
+/// Batch schedulers `--emit` writes for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scheduler {
+    Slurm,
+    K8s,
+}
+
+/// `shoal sweep`: check every combination, then run (or emit a job for) them.
+pub fn sweep(opts: &SweepOptions, emit: Option<Scheduler>, shards: Option<usize>) -> u8 {
+    let plan = match crate::experiment::sweep::plan(opts) {
+        Ok(p) => p,
+        Err(SweepError::User(t)) => {
+            eprint!("{t}");
+            return 1;
+        }
+        Err(SweepError::Internal(t)) => {
+            eprintln!("internal error: {t}");
+            return 2;
+        }
+    };
+    let total = plan.runs.len();
+    if let Some(s) = emit {
+        let n = shards.unwrap_or(total).clamp(1, total.max(1));
+        let args = crate::experiment::sweep::command_args(opts);
+        let out = opts.out.to_string_lossy();
+        let text = match s {
+            Scheduler::Slurm => crate::experiment::shard::slurm_script(&args, n, total, &out),
+            Scheduler::K8s => crate::experiment::shard::k8s_job(&args, n, total, &out),
+        };
+        print!("{text}");
+        eprintln!("{total} run(s) checked; {n} shard(s)");
+        return 0;
+    }
+    if shards.is_some() {
+        eprintln!(
+            "error: --shards N only sizes the job --emit writes; to run one shard give --shard K/N"
+        );
+        return 1;
+    }
+    eprintln!(
+        "{total} run(s) checked{}",
+        opts.shard
+            .map(|(k, n)| format!("; shard {k}/{n} runs those with index mod {n} = {k}"))
+            .unwrap_or_default()
+    );
+    match crate::experiment::sweep::execute(&plan, opts, &mut |l| eprintln!("{l}")) {
+        Ok(m) => {
+            let (j, c) = crate::experiment::manifest::manifest_names(m.shard);
+            let failed = m.rows.iter().filter(|r| r.status == "failed").count();
+            eprintln!(
+                "manifest: {} and {}",
+                opts.out.join(j).display(),
+                opts.out.join(c).display()
+            );
+            if failed > 0 {
+                eprintln!("error: {failed} run(s) failed");
+                2
+            } else {
+                0
+            }
+        }
+        Err(SweepError::User(t)) => {
+            eprint!("{t}");
+            1
+        }
+        Err(SweepError::Internal(t)) => {
+            eprintln!("error: {t}");
+            2
+        }
+    }
+}
+
+/// `shoal merge INPUT… [-o OUT]`: shard manifests into one, or camera tiles
+/// into whole images — whichever the inputs hold.
+pub fn merge(inputs: &[PathBuf], out: Option<&Path>) -> u8 {
+    if inputs.is_empty() {
+        eprintln!("error: give the sweep folders (or manifest files) or tile folders to merge");
+        return 1;
+    }
+    let tile_dirs: Vec<&PathBuf> = inputs
+        .iter()
+        .filter(|p| p.is_dir() && crate::experiment::tiles::is_tile_dir(p))
+        .collect();
+    if !tile_dirs.is_empty() {
+        if tile_dirs.len() != inputs.len() {
+            eprintln!(
+                "error: mix of tile folders and other inputs: merge tiles and sweeps separately"
+            );
+            return 1;
+        }
+        let Some(out) = out else {
+            eprintln!("error: merging tiles needs -o DIR for the stitched images");
+            return 1;
+        };
+        return match crate::experiment::tiles::merge_tiles(inputs, out) {
+            Ok(msg) => {
+                eprintln!("{msg}");
+                0
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                1
+            }
+        };
+    }
+    merge_manifests(inputs, out)
+}
+
+fn merge_manifests(inputs: &[PathBuf], out: Option<&Path>) -> u8 {
+    use crate::experiment::manifest::{Manifest, manifests_in, merge};
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let found = manifests_in(p);
+            if found.is_empty() {
+                eprintln!(
+                    "error: {} holds no sweep manifest (runs.json, runs.shard-K-of-N.json) and no camera tiles",
+                    p.display()
+                );
+                return 1;
+            }
+            files.extend(found);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    let mut ms = Vec::new();
+    for f in &files {
+        match Manifest::read(f) {
+            Ok(m) => ms.push(m),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return 1;
+            }
+        }
+    }
+    let (merged, missing) = match merge(&ms) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 1;
+        }
+    };
+    let dir = out
+        .map(Path::to_path_buf)
+        .or_else(|| {
+            inputs.first().map(|p| {
+                if p.is_dir() {
+                    p.clone()
+                } else {
+                    p.parent().map(Path::to_path_buf).unwrap_or_default()
+                }
+            })
+        })
+        .unwrap_or_default();
+    match merged.write(&dir) {
+        Ok((j, c)) => eprintln!(
+            "merged {} manifest(s): {} of {} run(s) → {} and {}",
+            ms.len(),
+            merged.rows.len(),
+            merged.runs_total,
+            j.display(),
+            c.display()
+        ),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    }
+    if missing.is_empty() {
+        0
+    } else {
+        let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
+        eprintln!(
+            "error: incomplete: no manifest holds run(s) {} (rerun their shards)",
+            list.join(", ")
+        );
+        1
+    }
+}
