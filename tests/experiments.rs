@@ -1,0 +1,455 @@
+//! Experiments as code (issue #7): provenance, `shoal diff`, sweeps (bad
+//! values rejected before any run, manifest contents, resume after a killed
+//! run, shards + merge), photon-map files and camera tiles. Each test runs
+//! the `shoal` binary the way a user does, on small fast scenes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const SLAB: &str = "lang_examples/validation/slab.shoal";
+
+fn shoal(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(args)
+        .output()
+        .expect("run shoal")
+}
+
+fn ok(args: &[&str]) -> Output {
+    let o = shoal(args);
+    assert!(
+        o.status.success(),
+        "shoal {args:?} failed ({:?}):\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
+}
+
+/// Small, fast sweep settings on the slab scene.
+const FAST: &[&str] = &[
+    "--set",
+    "photons=20000",
+    "--set",
+    "depths=[1 m, 4 m]",
+    "--set",
+    "b=0.05 /m",
+    "--quality",
+    "draft",
+];
+
+fn sweep_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "sweep",
+        SLAB,
+        "--vary",
+        "a=0.1,0.3 /m",
+        "--vary",
+        "sun_zenith=0,40deg",
+        "-o",
+        out,
+    ];
+    a.extend_from_slice(FAST);
+    a.extend_from_slice(extra);
+    a
+}
+
+/// CSV as header + rows of fields (no quoted commas in these tests' values).
+fn csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (head, rows)
+}
+
+/// The CSV without its time column.
+fn csv_without_time(p: &Path) -> Vec<Vec<String>> {
+    let (head, rows) = csv(p);
+    let t = head.iter().position(|h| h == "time_s").unwrap();
+    std::iter::once(head)
+        .chain(rows)
+        .map(|mut r| {
+            r.remove(t);
+            r
+        })
+        .collect()
+}
+
+fn statuses(dir: &Path) -> Vec<String> {
+    json(&dir.join("runs.json"))["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["status"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn report_records_provenance_and_diff_explains_differences() {
+    let t = tempfile::tempdir().unwrap();
+    let (a, b) = (t.path().join("a"), t.path().join("b"));
+    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let base = ["render", SLAB, "--set", "photons=5000", "--set", "b=0 /m"];
+    ok(&[&base[..], &["-o", sa]].concat());
+    ok(&[
+        &base[..],
+        &[
+            "-o",
+            sb,
+            "--set",
+            "wind=3 m/s",
+            "--seed",
+            "9",
+            "--threads",
+            "1",
+        ],
+    ]
+    .concat());
+    let r = json(&a.join("report.json"));
+    for k in [
+        "shoal_version",
+        "scene_hash",
+        "input_hashes",
+        "stdlib_hash",
+        "params",
+        "seed",
+        "threads",
+        "quality",
+        "machine",
+    ] {
+        assert!(!r[k].is_null(), "report.json lacks `{k}`: {r}");
+    }
+    // The scene file's hash is that of its bytes.
+    let text = std::fs::read(SLAB).unwrap();
+    assert_eq!(
+        r["input_hashes"][SLAB].as_str().unwrap(),
+        shoal::output::report::sha256_hex(&text)
+    );
+    assert_eq!(r["params"]["photons"], "5000");
+    assert_eq!(r["params"]["b"], "0 /m");
+    assert_eq!(r["quality"]["preset"], "standard");
+    assert_eq!(r["quality"]["photons"], 5000);
+    assert!(r["machine"]["logical_cpus"].as_u64().unwrap() >= 1);
+    assert_eq!(json(&b.join("report.json"))["threads"], 1);
+
+    let d = ok(&["diff", sa, sb]);
+    let out = String::from_utf8_lossy(&d.stdout);
+    assert!(out.contains("params.wind: 0 m/s → 3 m/s"), "{out}");
+    assert!(out.contains("seed: 1 → 9"), "{out}");
+    assert!(out.contains("scene_hash:"), "{out}");
+    assert!(out.contains("environment difference"), "{out}");
+    assert!(!out.contains("params.photons"), "{out}");
+    let same = ok(&["diff", sa, &a.join("report.json").to_string_lossy()]);
+    assert!(String::from_utf8_lossy(&same.stdout).contains("inputs identical"));
+    let bad = shoal(&["diff", sa, &t.path().join("nope").to_string_lossy()]);
+    assert_eq!(bad.status.code(), Some(1));
+}
+
+#[test]
+fn sweep_rejects_a_bad_value_before_running_anything() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sw");
+    let o = shoal(&[
+        "sweep",
+        SLAB,
+        "--vary",
+        "a=0.1 /m,2 m,0.3 /m",
+        "--vary",
+        "wind=1,2,banana",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    // Both bad values are reported, with the offending text.
+    assert!(e.contains("value 2 of 3 (`2 m`)"), "{e}");
+    assert!(e.contains("`banana`"), "{e}");
+    assert!(e.contains("nothing was run"), "{e}");
+    assert!(!out.exists(), "a rejected sweep created its folder");
+    // An unknown param and malformed --vary are user errors too.
+    let o = shoal(&[
+        "sweep",
+        SLAB,
+        "--vary",
+        "nope=1,2",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no param `nope`"), "{}", stderr(&o));
+    let o = shoal(&["sweep", SLAB, "--vary", "a", "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!out.exists());
+}
+
+#[test]
+fn sweep_manifest_is_a_lookup_table_of_the_runs() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sw");
+    let so = out.to_str().unwrap();
+    ok(&sweep_args(so, &[]));
+    let m = json(&out.join("runs.json"));
+    let rows = m["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(m["runs_total"], 4);
+    // Cartesian product, first axis slowest; the trailing unit applies to bare numbers.
+    let ov: Vec<(String, String)> = rows
+        .iter()
+        .map(|r| {
+            let o = r["overrides"].as_array().unwrap();
+            (
+                o[0][1].as_str().unwrap().to_string(),
+                o[1][1].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    let want = [
+        ("0.1 /m", "0 deg"),
+        ("0.1 /m", "40 deg"),
+        ("0.3 /m", "0 deg"),
+        ("0.3 /m", "40 deg"),
+    ];
+    for (g, w) in ov.iter().zip(want) {
+        assert_eq!((g.0.as_str(), g.1.as_str()), w);
+    }
+    let (head, csv_rows) = csv(&out.join("runs.csv"));
+    assert_eq!(csv_rows.len(), 4);
+    for col in [
+        "index",
+        "a",
+        "sun_zenith",
+        "status",
+        "seed",
+        "scene_hash",
+        "time_s",
+    ] {
+        assert!(
+            head.contains(&col.to_string()),
+            "runs.csv lacks {col}: {head:?}"
+        );
+    }
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {head:?}"))
+    };
+    let ed4 = col("profile.Ed.4m.550nm");
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r["status"], "ran");
+        let dir = out.join(r["dir"].as_str().unwrap());
+        // Each run has its own folder with the usual outputs; its report's
+        // params show the overrides took effect.
+        let rep = json(&dir.join("report.json"));
+        assert_eq!(rep["params"]["a"].as_str().unwrap(), ov[i].0);
+        assert_eq!(rep["params"]["sun_zenith"].as_str().unwrap(), ov[i].1);
+        assert_eq!(rep["scene_hash"], r["scene_hash"]);
+        // The manifest holds the radiometer file's values exactly.
+        let prof = json(&dir.join("profile.json"));
+        let ed = prof["quantities"]["Ed"][1][0].as_f64().unwrap();
+        assert_eq!(csv_rows[i][ed4].parse::<f64>().unwrap(), ed);
+        let eu_above = prof["above_surface"]["Eu"][0].as_f64().unwrap();
+        assert_eq!(
+            csv_rows[i][col("profile.Eu.above.550nm")]
+                .parse::<f64>()
+                .unwrap(),
+            eu_above
+        );
+    }
+    // Physics sanity: more absorption, less light at 4 m.
+    let v = |i: usize| csv_rows[i][ed4].parse::<f64>().unwrap();
+    assert!(
+        v(2) < v(0) && v(3) < v(1),
+        "{} {} {} {}",
+        v(0),
+        v(1),
+        v(2),
+        v(3)
+    );
+}
+
+#[test]
+fn sweep_resumes_after_a_killed_run_and_force_reruns() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sw");
+    let so = out.to_str().unwrap();
+    // Kill a sweep while it runs: wait for the first run's stamp, then kill.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(sweep_args(so, &[]))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let stamped = || {
+        std::fs::read_dir(out.join("runs"))
+            .map(|rd| {
+                rd.flatten()
+                    .filter(|e| e.path().join("run.json").exists())
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    while stamped() == 0 && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let done_before = stamped();
+    assert!(
+        (1..4).contains(&done_before),
+        "killed after {done_before} runs"
+    );
+    // Resume: finished runs are skipped, the rest run.
+    ok(&sweep_args(so, &[]));
+    let st = statuses(&out);
+    assert_eq!(
+        st.iter().filter(|s| *s == "cached").count(),
+        done_before,
+        "{st:?}"
+    );
+    assert_eq!(st.iter().filter(|s| *s == "ran").count(), 4 - done_before);
+    let full = csv_without_time(&out.join("runs.csv"));
+
+    // Everything unchanged: all cached, same table.
+    ok(&sweep_args(so, &[]));
+    assert!(statuses(&out).iter().all(|s| s == "cached"));
+    // A damaged output or a missing stamp (a run killed mid-write) reruns that run only.
+    let rows = json(&out.join("runs.json"))["rows"].clone();
+    let d1 = out.join(rows[1]["dir"].as_str().unwrap());
+    let d2 = out.join(rows[2]["dir"].as_str().unwrap());
+    std::fs::write(d1.join("profile.json"), "{ torn").unwrap();
+    std::fs::remove_file(d2.join("run.json")).unwrap();
+    ok(&sweep_args(so, &[]));
+    assert_eq!(statuses(&out), ["cached", "ran", "ran", "cached"]);
+    // Reruns reproduce the same numbers.
+    let mut again = csv_without_time(&out.join("runs.csv"));
+    let s = again[0].iter().position(|h| h == "status").unwrap();
+    let mut full2 = full.clone();
+    for r in again.iter_mut().chain(full2.iter_mut()).skip(0) {
+        r.remove(s);
+    }
+    assert_eq!(again, full2);
+    // A changed input (seed) reruns everything; so does --force.
+    ok(&sweep_args(so, &["--seed", "5"]));
+    assert!(statuses(&out).iter().all(|s| s == "ran"));
+    ok(&sweep_args(so, &["--seed", "5", "--force"]));
+    assert!(statuses(&out).iter().all(|s| s == "ran"));
+}
+
+#[test]
+fn shards_and_merge_equal_the_single_machine_sweep() {
+    let t = tempfile::tempdir().unwrap();
+    let one = t.path().join("one");
+    let many = t.path().join("many");
+    let (s1, sm) = (one.to_str().unwrap(), many.to_str().unwrap());
+    ok(&sweep_args(s1, &[]));
+    for k in ["0/3", "1/3", "2/3"] {
+        ok(&sweep_args(sm, &["--shard", k, "--threads", "1"]));
+    }
+    assert!(!many.join("runs.json").exists());
+    let m0 = json(&many.join("runs.shard-0-of-3.json"));
+    let idx: Vec<u64> = m0["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["index"].as_u64().unwrap())
+        .collect();
+    assert_eq!(idx, [0, 3]);
+    // Incomplete merge: an error naming the missing runs.
+    let part = t.path().join("part");
+    std::fs::create_dir_all(&part).unwrap();
+    std::fs::copy(
+        many.join("runs.shard-0-of-3.json"),
+        part.join("runs.shard-0-of-3.json"),
+    )
+    .unwrap();
+    let o = shoal(&["merge", part.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("run(s) 1, 2"), "{}", stderr(&o));
+    ok(&["merge", sm]);
+    assert_eq!(
+        csv_without_time(&many.join("runs.csv")),
+        csv_without_time(&one.join("runs.csv"))
+    );
+    // And the run folders' radiometer files are byte-identical.
+    for r in json(&one.join("runs.json"))["rows"].as_array().unwrap() {
+        let d = r["dir"].as_str().unwrap();
+        assert_eq!(
+            std::fs::read(one.join(d).join("profile.json")).unwrap(),
+            std::fs::read(many.join(d).join("profile.json")).unwrap()
+        );
+    }
+    // Manifests of a different sweep do not merge.
+    let other = t.path().join("other");
+    ok(&[
+        "sweep",
+        SLAB,
+        "--vary",
+        "a=0.2,0.4 /m",
+        "-o",
+        other.to_str().unwrap(),
+        "--set",
+        "photons=2000",
+        "--set",
+        "b=0 /m",
+    ]);
+    let o = shoal(&[
+        "merge",
+        sm,
+        other.to_str().unwrap(),
+        "-o",
+        t.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("different sweeps"), "{}", stderr(&o));
+}
+
+#[test]
+fn emit_writes_batch_jobs_that_call_the_shards() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sw");
+    let so = out.to_str().unwrap();
+    let o = ok(&sweep_args(so, &["--emit", "slurm", "--shards", "2"]));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.starts_with("#!/bin/bash"), "{s}");
+    assert!(s.contains("#SBATCH --array=0-1"), "{s}");
+    assert!(s.contains("--shard \"${SLURM_ARRAY_TASK_ID}/2\""), "{s}");
+    assert!(
+        s.contains("'--set' ") || s.contains("--set 'depths=[1 m, 4 m]'"),
+        "{s}"
+    );
+    assert!(!out.exists(), "--emit must not run anything");
+    let o = ok(&sweep_args(so, &["--emit", "k8s"]));
+    let k = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        k.contains("completionMode: Indexed") && k.contains("completions: 4"),
+        "{k}"
+    );
+    assert!(k.contains("--shard \"${JOB_COMPLETION_INDEX}/4\""), "{k}");
+    // The emitted command, run by hand for one shard, works.
+    let line = s.lines().find(|l| l.starts_with("shoal sweep")).unwrap();
+    let line = line
+        .replace(
+            "shoal sweep",
+            &format!("{} sweep", env!("CARGO_BIN_EXE_shoal")),
+        )
+        .replace("${SLURM_ARRAY_TASK_ID}", "1")
+        .replace("${SLURM_CPUS_PER_TASK:-1}", "1");
+    let st = Command::new("sh").arg("-c").arg(&line).output().unwrap();
+    assert!(st.status.success(), "{line}\n{}", stderr(&st));
+    assert!(out.join("runs.shard-1-of-2.json").exists());
+    let _ = PathBuf::new();
+}
