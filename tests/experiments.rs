@@ -44,7 +44,7 @@ const FAST: &[&str] = &[
     "--set",
     "depths=[1 m, 4 m]",
     "--set",
-    "b=0.05 /m",
+    "b=0 /m",
     "--quality",
     "draft",
 ];
@@ -452,4 +452,56 @@ fn emit_writes_batch_jobs_that_call_the_shards() {
     assert!(st.status.success(), "{line}\n{}", stderr(&st));
     assert!(out.join("runs.shard-1-of-2.json").exists());
     let _ = PathBuf::new();
+}
+
+#[test]
+fn sweep_block_in_the_scene_is_the_experiment_and_vary_extends_it() {
+    let t = tempfile::tempdir().unwrap();
+    let scene = t.path().join("lut.shoal");
+    let text = std::fs::read_to_string(SLAB).unwrap()
+        + "\nsweep {\n    a = [0.1 /m, 0.3 /m]\n    sun_zenith = [0 deg, 40 deg]\n}\n";
+    std::fs::write(&scene, &text).unwrap();
+    let sc = scene.to_str().unwrap();
+    ok(&["check", sc]);
+    let (blk, cli) = (t.path().join("blk"), t.path().join("cli"));
+    let mut a = vec!["sweep", sc, "-o", blk.to_str().unwrap()];
+    a.extend_from_slice(FAST);
+    ok(&a);
+    ok(&sweep_args(cli.to_str().unwrap(), &[]));
+    // Same runs, same numbers as the same sweep given on the command line.
+    let strip = |p: &Path| -> Vec<Vec<String>> {
+        let (h, rows) = csv(p);
+        let keep: Vec<usize> = (0..h.len())
+            .filter(|&i| h[i].starts_with("profile.") || h[i] == "a" || h[i] == "sun_zenith")
+            .collect();
+        std::iter::once(h)
+            .chain(rows)
+            .map(|r| keep.iter().map(|&i| r[i].clone()).collect())
+            .collect()
+    };
+    assert_eq!(strip(&blk.join("runs.csv")), strip(&cli.join("runs.csv")));
+    // --vary replaces the block's axis of the same name.
+    let one = t.path().join("one");
+    let mut a = vec![
+        "sweep",
+        sc,
+        "--vary",
+        "a=0.2 /m",
+        "-o",
+        one.to_str().unwrap(),
+    ];
+    a.extend_from_slice(FAST);
+    ok(&a);
+    let rows = json(&one.join("runs.json"))["rows"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["overrides"][0], serde_json::json!(["a", "0.2 /m"]));
+    // A bad value in the block is a compile error: nothing runs.
+    std::fs::write(&scene, text.replace("0.3 /m]", "0.3 m]")).unwrap();
+    let o = shoal(&["sweep", sc, "-o", t.path().join("bad").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("shoal::sweep::type"), "{}", stderr(&o));
+    assert!(!t.path().join("bad").exists());
 }

@@ -64,6 +64,7 @@ pub enum BlockKind {
     Object,
     Sensor,
     Render,
+    Sweep,
 }
 
 impl BlockKind {
@@ -80,6 +81,7 @@ impl BlockKind {
             BlockKind::Object => "object",
             BlockKind::Sensor => "sensor",
             BlockKind::Render => "render",
+            BlockKind::Sweep => "sweep",
         }
     }
 }

@@ -132,6 +132,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         );
     }
     let params = cx.params(main);
+    let sweep = cx.sweep(first(BlockKind::Sweep), main);
     if cx.ev.diags.has_errors() {
         return None;
     }
@@ -156,7 +157,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         render: render?,
         params,
         warnings,
-        sweep: Vec::new(),
+        sweep,
     })
 }
 
@@ -1507,6 +1508,130 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
         self.finish(f, &schema);
         ok.then_some(out)
+    }
+
+    /// The `sweep { param = [v1, v2, …] }` block: each field names a param of
+    /// the main file and lists its values; each value must have the param's
+    /// type. The values are kept as source text, compiled as overrides per run.
+    fn sweep(&mut self, b: Option<&Block>, main: usize) -> Vec<ir::SweepAxis> {
+        let Some(body) = b.and_then(|b| b.body.as_ref()) else {
+            return Vec::new();
+        };
+        let params = self.ev.param_names(main);
+        let env = self.env.clone();
+        let mut axes: Vec<ir::SweepAxis> = Vec::new();
+        let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+        for st in &body.stmts {
+            let Stmt::Field {
+                path, vars, value, ..
+            } = st
+            else {
+                self.err(Diagnostic::error(
+                    "shoal::sweep::syntax",
+                    "a `sweep` block holds only `param = [values]` lines",
+                    st.span(),
+                    "not a param = [values] line",
+                ));
+                continue;
+            };
+            let name = &path[0];
+            if path.len() > 1 || !vars.is_empty() {
+                self.err(Diagnostic::error(
+                    "shoal::sweep::syntax",
+                    "a `sweep` block holds only `param = [values]` lines",
+                    st.span(),
+                    "not a param = [values] line",
+                ));
+                continue;
+            }
+            if !params.contains(&name.name) {
+                let mut d = Diagnostic::error(
+                    "shoal::sweep::unknown",
+                    format!(
+                        "`sweep` varies `{}`, but the scene has no param `{}`",
+                        name.name, name.name
+                    ),
+                    name.span,
+                    "not a param",
+                );
+                d = match suggest(&name.name, params.iter().map(String::as_str)) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None if params.is_empty() => {
+                        d.with_help("declare it with `param NAME = default`")
+                    }
+                    None => d.with_help(format!("the scene's params are: {}", params.join(", "))),
+                };
+                self.err(d);
+                continue;
+            }
+            if let Some(prev) = seen.insert(name.name.clone(), name.span) {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::sweep::duplicate",
+                        format!("`sweep` varies `{}` twice", name.name),
+                        name.span,
+                        "again here",
+                    )
+                    .with_label(prev, "first here"),
+                );
+                continue;
+            }
+            let ExprKind::List(items) = &value.kind else {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::sweep::not_list",
+                        format!("`sweep` needs a list of values for `{}`", name.name),
+                        value.span,
+                        "not a list",
+                    )
+                    .with_help(format!("write `{} = [v1, v2, …]`", name.name)),
+                );
+                continue;
+            };
+            if items.is_empty() {
+                self.err(Diagnostic::error(
+                    "shoal::sweep::empty",
+                    format!("`sweep` gives `{}` no values", name.name),
+                    value.span,
+                    "empty list",
+                ));
+                continue;
+            }
+            let default = match self.ev.global(main, &name.name, name.span) {
+                Ok(Some(v)) => v,
+                _ => continue,
+            };
+            let mut values = Vec::new();
+            for it in items {
+                match self.ev.eval(it, &env) {
+                    Ok(v) if v.same_type(&default) => {}
+                    Ok(v) => self.err(
+                        Diagnostic::error(
+                            "shoal::sweep::type",
+                            format!(
+                                "`sweep` gives `{}` {}, but the param is {}",
+                                name.name,
+                                v.type_name(),
+                                default.type_name()
+                            ),
+                            it.span,
+                            format!("this is {}", v.type_name()),
+                        )
+                        .with_label(
+                            name.span,
+                            format!("`{}` is {}", name.name, default.type_name()),
+                        ),
+                    ),
+                    Err(e) => self.fail(e),
+                }
+                values.push(self.ev.sources.slice(it.span).to_string());
+            }
+            axes.push(ir::SweepAxis {
+                param: name.name.clone(),
+                values,
+            });
+        }
+        axes
     }
 
     fn params(&mut self, main: usize) -> BTreeMap<String, String> {

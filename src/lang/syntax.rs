@@ -456,6 +456,7 @@ impl Builder {
                     Rule::bottom_item => BlockKind::Bottom,
                     Rule::object_item => BlockKind::Object,
                     Rule::sensor_item => BlockKind::Sensor,
+                    Rule::sweep_item => BlockKind::Sweep,
                     _ => BlockKind::Render,
                 };
                 let mut block = Block {
