@@ -286,9 +286,12 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("sw");
     let so = out.to_str().unwrap();
+    // Runs that scatter (and so build a photon map) take long enough to be
+    // killed in the middle of the sweep.
+    const SLOW: &[&str] = &["--set", "b=0.05 /m"];
     // Kill a sweep while it runs: wait for the first run's stamp, then kill.
     let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .args(sweep_args(so, &[]))
+        .args(sweep_args(so, SLOW))
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -313,7 +316,7 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
         "killed after {done_before} runs"
     );
     // Resume: finished runs are skipped, the rest run.
-    ok(&sweep_args(so, &[]));
+    ok(&sweep_args(so, SLOW));
     let st = statuses(&out);
     assert_eq!(
         st.iter().filter(|s| *s == "cached").count(),
@@ -324,7 +327,7 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
     let full = csv_without_time(&out.join("runs.csv"));
 
     // Everything unchanged: all cached, same table.
-    ok(&sweep_args(so, &[]));
+    ok(&sweep_args(so, SLOW));
     assert!(statuses(&out).iter().all(|s| s == "cached"));
     // A damaged output or a missing stamp (a run killed mid-write) reruns that run only.
     let rows = json(&out.join("runs.json"))["rows"].clone();
@@ -332,7 +335,7 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
     let d2 = out.join(rows[2]["dir"].as_str().unwrap());
     std::fs::write(d1.join("profile.json"), "{ torn").unwrap();
     std::fs::remove_file(d2.join("run.json")).unwrap();
-    ok(&sweep_args(so, &[]));
+    ok(&sweep_args(so, SLOW));
     assert_eq!(statuses(&out), ["cached", "ran", "ran", "cached"]);
     // Reruns reproduce the same numbers.
     let mut again = csv_without_time(&out.join("runs.csv"));
@@ -343,9 +346,9 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
     }
     assert_eq!(again, full2);
     // A changed input (seed) reruns everything; so does --force.
-    ok(&sweep_args(so, &["--seed", "5"]));
+    ok(&sweep_args(so, &[SLOW, &["--seed", "5"]].concat()));
     assert!(statuses(&out).iter().all(|s| s == "ran"));
-    ok(&sweep_args(so, &["--seed", "5", "--force"]));
+    ok(&sweep_args(so, &[SLOW, &["--seed", "5", "--force"]].concat()));
     assert!(statuses(&out).iter().all(|s| s == "ran"));
 }
 
