@@ -77,6 +77,33 @@ enum Cmd {
         /// Photons to shoot (overrides the preset and the scene)
         #[arg(long)]
         photons: Option<u64>,
+        /// Read pass 1 and the photon map from a file `shoal photons` wrote
+        #[arg(long, value_name = "FILE")]
+        photon_map: Option<PathBuf>,
+        /// Render only camera tile K of N (row bands, K from 0); `shoal merge` stitches them
+        #[arg(long, value_name = "K/N")]
+        tiles: Option<String>,
+    },
+    /// Trace pass 1 and the photon map once and save them (for --photon-map)
+    Photons {
+        file: PathBuf,
+        /// The map file to write
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (results are identical for any count)
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Quality preset
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
     },
     /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
     /// and query rates, bytes per stored photon
@@ -230,6 +257,8 @@ fn run(cli: Cli) -> ExitCode {
             threads,
             quality,
             photons,
+            photon_map,
+            tiles,
         } => {
             if let Some(t) = threads {
                 if t == 0 {
@@ -256,6 +285,27 @@ fn run(cli: Cli) -> ExitCode {
                 quality: q,
                 ..Default::default()
             };
+            if photon_map.is_some() || tiles.is_some() {
+                let tile = match tiles
+                    .as_deref()
+                    .map(shoal::experiment::shard::parse_shard)
+                    .transpose()
+                {
+                    Ok(t) => t,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(1);
+                    }
+                };
+                return ExitCode::from(shoal::experiment::cli::render_with_map(
+                    scene,
+                    &c.files,
+                    &opts,
+                    photon_map.as_deref(),
+                    tile,
+                    &out,
+                ));
+            }
             match render_to(scene, &c.files, &opts, &out) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
@@ -336,6 +386,44 @@ fn run(cli: Cli) -> ExitCode {
                 SchedulerArg::K8s => shoal::experiment::cli::Scheduler::K8s,
             });
             ExitCode::from(shoal::experiment::cli::sweep(&opts, emit, shards))
+        }
+        Cmd::Photons {
+            file,
+            out,
+            sets,
+            seed,
+            threads,
+            quality,
+            photons,
+        } => {
+            if let Some(t) = threads {
+                if t == 0 {
+                    eprintln!("error: --threads must be at least 1");
+                    return ExitCode::from(1);
+                }
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global();
+            }
+            let c = match compile(&file, &sets) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let opts = shoal::render::RenderOptions {
+                photons,
+                seed,
+                quality: quality.map(|q| match q {
+                    QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+                    QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+                    QualityArg::Final => shoal::scene::ir::Quality::Final,
+                }),
+                ..Default::default()
+            };
+            ExitCode::from(shoal::experiment::cli::photons(
+                c.scene.as_ref().expect("scene without errors"),
+                &opts,
+                &out,
+            ))
         }
         Cmd::Merge { inputs, out } => {
             ExitCode::from(shoal::experiment::cli::merge(&inputs, out.as_deref()))

@@ -348,7 +348,10 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
     // A changed input (seed) reruns everything; so does --force.
     ok(&sweep_args(so, &[SLOW, &["--seed", "5"]].concat()));
     assert!(statuses(&out).iter().all(|s| s == "ran"));
-    ok(&sweep_args(so, &[SLOW, &["--seed", "5", "--force"]].concat()));
+    ok(&sweep_args(
+        so,
+        &[SLOW, &["--seed", "5", "--force"]].concat(),
+    ));
     assert!(statuses(&out).iter().all(|s| s == "ran"));
 }
 

@@ -185,3 +185,104 @@ fn merge_manifests(inputs: &[PathBuf], out: Option<&Path>) -> u8 {
         1
     }
 }
+
+/// `shoal photons FILE -o map.bin`: pass 1 and the photon map, saved.
+pub fn photons(
+    scene: &crate::scene::ir::Scene,
+    opts: &crate::render::RenderOptions,
+    out: &Path,
+) -> u8 {
+    let t0 = std::time::Instant::now();
+    let opts = crate::render::RenderOptions {
+        keep_photons: true,
+        ..opts.clone()
+    };
+    let lf = match crate::render::trace_light(scene, &opts) {
+        Ok(lf) => lf,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    match crate::experiment::mapfile::save(out, scene, &lf) {
+        Ok(bytes) => {
+            eprintln!(
+                "{} photons shot, {} stored in the map ({} shot for it), {:.1} MB in {:.2} s → {}",
+                lf.photons,
+                lf.stored.len(),
+                lf.map_shots,
+                bytes as f64 / 1e6,
+                t0.elapsed().as_secs_f64(),
+                out.display()
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
+        }
+    }
+}
+
+/// `shoal render … --photon-map map.bin [--tiles K/N]`: sensors against a
+/// saved photon map (or, without one, a freshly traced one), whole or one
+/// camera tile.
+pub fn render_with_map(
+    scene: &crate::scene::ir::Scene,
+    files: &[(String, String)],
+    opts: &crate::render::RenderOptions,
+    map: Option<&Path>,
+    tile: Option<(usize, usize)>,
+    out: &Path,
+) -> u8 {
+    let t0 = std::time::Instant::now();
+    let (lf, opts) = match map {
+        Some(p) => {
+            let loaded = crate::experiment::mapfile::read_checked(p)
+                .and_then(|(h, _, _)| crate::experiment::mapfile::reconcile(p, &h, opts))
+                .and_then(|o| crate::experiment::mapfile::load(p, scene).map(|(lf, _)| (lf, o)));
+            match loaded {
+                Ok(x) => x,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return e.exit_code();
+                }
+            }
+        }
+        None => match crate::render::trace_light(scene, opts) {
+            Ok(lf) => (lf, opts.clone()),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return 2;
+            }
+        },
+    };
+    let opts = crate::render::RenderOptions { tile, ..opts };
+    let result = match crate::render::sense(scene, &lf, &opts, &|_| true) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    let total = t0.elapsed().as_secs_f64();
+    let written = match tile {
+        Some(_) => crate::experiment::tiles::write_tile(out, scene, files, &result, total)
+            .map(|m| format!("tile {}/{} of {} camera(s)", m.k, m.n, m.cameras.len())),
+        None => crate::output::write::write_all(scene, files, &result, out, total)
+            .map(|()| "all sensors".to_string()),
+    };
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    match written {
+        Ok(what) => {
+            eprintln!("rendered {what} in {total:.2} s → {}", out.display());
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
+        }
+    }
+}

@@ -6,6 +6,7 @@
 pub mod cli;
 pub mod diff;
 pub mod manifest;
+pub mod mapfile;
 pub mod provenance;
 pub mod shard;
 pub mod sweep;

@@ -1,15 +1,233 @@
-//! Camera tiles (placeholder; filled in below).
+//! Camera tiles: one large camera render split into `N` deterministic row
+//! bands (`shoal render --tiles K/N`, see [`crate::render::camera::tile_rows`]),
+//! each rendered against the same photon map and written as
+//! `NAME.tile-K-of-N.exr` plus `tile.json`; `shoal merge` stitches them into
+//! `NAME.exr`, `NAME.hdr`/`.img` and `NAME.png` bit-identical to a single
+//! render (every pixel keeps its own random stream).
+
+use crate::output::exr;
+use crate::output::image::SpectralImage;
+use crate::render::RenderOutput;
+use crate::render::camera::tile_rows;
+use crate::scene::ir;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Name of the tile description in a tile folder.
 pub const TILE_META: &str = "tile.json";
+
+/// One camera's part in a tile.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct TileCamera {
+    pub name: String,
+    pub width: usize,
+    pub height: usize,
+    /// Rows `[y0, y1)` of the full image this tile holds.
+    pub y0: usize,
+    pub y1: usize,
+    pub file: String,
+}
+
+/// `tile.json`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct TileMeta {
+    pub k: usize,
+    pub n: usize,
+    pub scene_hash: String,
+    pub seed: u64,
+    pub cameras: Vec<TileCamera>,
+}
 
 /// True when `dir` holds a camera tile.
 pub fn is_tile_dir(dir: &Path) -> bool {
     dir.join(TILE_META).is_file()
 }
 
-/// Stitches tiles into whole images in `out`.
-pub fn merge_tiles(_dirs: &[PathBuf], _out: &Path) -> Result<String, String> {
-    Err("tile merging is not implemented yet".into())
+/// Writes the tile a render produced (`result.tile` must be set) into `out`:
+/// one EXR per camera, `tile.json` and `report.json`.
+pub fn write_tile(
+    out: &Path,
+    scene: &ir::Scene,
+    files: &[(String, String)],
+    result: &RenderOutput,
+    total_s: f64,
+) -> Result<TileMeta, String> {
+    let (k, n) = result.tile.ok_or("not a tile render")?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut cameras = Vec::new();
+    for (name, img) in &result.cameras {
+        let full_h = scene
+            .sensors
+            .iter()
+            .find_map(|s| match s {
+                ir::Sensor::Camera {
+                    name: n2,
+                    resolution,
+                    ..
+                } if n2 == name => Some(resolution[1] as usize),
+                _ => None,
+            })
+            .ok_or_else(|| format!("camera `{name}` not in the scene"))?;
+        let (y0, y1) = tile_rows(full_h, k, n);
+        let (w, h, nb) = (img.width, img.height, img.bands);
+        if h != y1 - y0 {
+            return Err(format!(
+                "camera `{name}`: tile has {h} rows, expected {}",
+                y1 - y0
+            ));
+        }
+        let mut planar = vec![0f32; w * h * nb];
+        for p in 0..w * h {
+            for b in 0..nb {
+                planar[b * w * h + p] = img.data[p * nb + b] as f32;
+            }
+        }
+        if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
+            return Err(format!(
+                "camera `{name}`: a sample is {} — tile not written",
+                planar[bad]
+            ));
+        }
+        let si = SpectralImage::new(
+            w,
+            h,
+            scene.bands.center_nm.clone(),
+            scene.bands.width_nm.clone(),
+            planar,
+        )
+        .map_err(|e| format!("{e:?}"))?;
+        let file = format!("{name}.tile-{k}-of-{n}.exr");
+        exr::write_exr(&out.join(&file), &si, "radiance", "W m^-2 sr^-1 nm^-1")
+            .map_err(|e| format!("{e:?}"))?;
+        cameras.push(TileCamera {
+            name: name.clone(),
+            width: w,
+            height: full_h,
+            y0,
+            y1,
+            file,
+        });
+    }
+    let meta = TileMeta {
+        k,
+        n,
+        scene_hash: crate::output::report::scene_hash(scene),
+        seed: result.seed,
+        cameras,
+    };
+    let write = |name: &str, bytes: &[u8]| {
+        crate::output::atomic::write_atomic_bytes(&out.join(name), bytes)
+            .map_err(|e| format!("cannot write {name}: {e}"))
+    };
+    let report = crate::output::report::build(scene, files, result, total_s);
+    write(
+        "report.json",
+        serde_json::to_string_pretty(&report)
+            .map_err(|e| e.to_string())?
+            .as_bytes(),
+    )?;
+    write(
+        TILE_META,
+        serde_json::to_string_pretty(&meta)
+            .map_err(|e| e.to_string())?
+            .as_bytes(),
+    )?;
+    Ok(meta)
+}
+
+/// Stitches the tiles in `dirs` (all `N` of one render, each once) into
+/// whole images in `out`.
+pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
+    let mut metas = Vec::new();
+    for d in dirs {
+        let p = d.join(TILE_META);
+        let text =
+            std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        let m: TileMeta = serde_json::from_str(&text)
+            .map_err(|e| format!("{} is not a tile description: {e}", p.display()))?;
+        metas.push((d.clone(), m));
+    }
+    let (_, first) = metas.first().ok_or("no tiles")?;
+    let n = first.n;
+    for (d, m) in &metas {
+        if m.n != n || m.scene_hash != first.scene_hash || m.seed != first.seed {
+            return Err(format!(
+                "{} is a tile of a different render (scene, seed or tile count differ)",
+                d.display()
+            ));
+        }
+    }
+    let mut have = vec![0usize; n];
+    for (_, m) in &metas {
+        have[m.k] += 1;
+    }
+    let missing: Vec<String> = (0..n)
+        .filter(|k| have[*k] == 0)
+        .map(|k| k.to_string())
+        .collect();
+    let twice: Vec<String> = (0..n)
+        .filter(|k| have[*k] > 1)
+        .map(|k| k.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!("missing tile(s) {} of {n}", missing.join(", ")));
+    }
+    if !twice.is_empty() {
+        return Err(format!("tile(s) {} given twice", twice.join(", ")));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut done = Vec::new();
+    for cam in &first.cameras {
+        let (w, h) = (cam.width, cam.height);
+        let mut full: Option<(Vec<f32>, Vec<f64>, Vec<f64>, usize)> = None;
+        for (d, m) in &metas {
+            let c = m
+                .cameras
+                .iter()
+                .find(|c| c.name == cam.name)
+                .ok_or_else(|| format!("{} has no camera `{}`", d.display(), cam.name))?;
+            let (y0, y1) = tile_rows(h, m.k, n);
+            if (c.y0, c.y1, c.width, c.height) != (y0, y1, w, h) {
+                return Err(format!(
+                    "{}: camera `{}` has the wrong rows",
+                    d.display(),
+                    cam.name
+                ));
+            }
+            if y1 == y0 {
+                continue;
+            }
+            let p = d.join(&c.file);
+            let (img, _) = exr::read_exr(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            if img.width() != w || img.height() != y1 - y0 {
+                return Err(format!("{}: wrong size", p.display()));
+            }
+            let nb = img.bands();
+            let slot = full.get_or_insert_with(|| {
+                (
+                    vec![0f32; w * h * nb],
+                    img.center_nm().to_vec(),
+                    img.width_nm().to_vec(),
+                    nb,
+                )
+            });
+            if slot.1 != img.center_nm() || slot.2 != img.width_nm() {
+                return Err(format!("{}: different bands", p.display()));
+            }
+            for b in 0..nb {
+                let src = img.band(b);
+                let dst = &mut slot.0[b * w * h + y0 * w..b * w * h + y1 * w];
+                dst.copy_from_slice(src);
+            }
+        }
+        let (planar, centers, widths, _) = full.ok_or("empty image")?;
+        let si = SpectralImage::new(w, h, centers, widths, planar).map_err(|e| format!("{e:?}"))?;
+        crate::output::write::write_spectral(out, &cam.name, &si)?;
+        done.push(cam.name.clone());
+    }
+    Ok(format!(
+        "stitched {n} tile(s) of {} → {}",
+        done.join(", "),
+        out.display()
+    ))
 }

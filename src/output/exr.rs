@@ -98,7 +98,65 @@ pub fn encode_exr(
     img.write()
         .to_buffered(&mut buf)
         .map_err(|e| ExrError::Exr(e.to_string()))?;
-    Ok(buf.into_inner())
+    let mut bytes = buf.into_inner();
+    sort_header_attributes(&mut bytes);
+    Ok(bytes)
+}
+
+/// Puts the attributes of a single-part EXR header in name order, in place.
+///
+/// Why: the exr crate keeps custom attributes in a `HashMap` and writes them
+/// in its (per-process random) iteration order, so the same image gave
+/// different bytes from run to run. Attribute order carries no meaning in
+/// EXR, and reordering keeps the header's length, so the offset table after
+/// it stays valid. Files it cannot parse are left as they are.
+pub fn sort_header_attributes(bytes: &mut [u8]) {
+    const MULTIPART: u32 = 0x1000;
+    if bytes.len() < 8 || bytes[..4] != [0x76, 0x2f, 0x31, 0x01] {
+        return;
+    }
+    let flags = u32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]);
+    if flags & MULTIPART != 0 {
+        return;
+    }
+    let mut at = 8;
+    let mut attrs: Vec<(Vec<u8>, std::ops::Range<usize>)> = Vec::new();
+    let cstr = |b: &[u8], from: usize| b[from..].iter().position(|c| *c == 0).map(|n| from + n);
+    loop {
+        let Some(&first) = bytes.get(at) else { return };
+        if first == 0 {
+            break;
+        }
+        let start = at;
+        let Some(name_end) = cstr(bytes, at) else {
+            return;
+        };
+        let Some(type_end) = cstr(bytes, name_end + 1) else {
+            return;
+        };
+        let size_at = type_end + 1;
+        let Some(size) = bytes.get(size_at..size_at + 4) else {
+            return;
+        };
+        let size = i32::from_le_bytes([size[0], size[1], size[2], size[3]]);
+        if size < 0 {
+            return;
+        }
+        let end = size_at + 4 + size as usize;
+        if end > bytes.len() {
+            return;
+        }
+        attrs.push((bytes[start..name_end].to_vec(), start..end));
+        at = end;
+    }
+    let header_end = at;
+    let mut sorted = attrs.clone();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out = Vec::with_capacity(header_end - 8);
+    for (_, r) in &sorted {
+        out.extend_from_slice(&bytes[r.clone()]);
+    }
+    bytes[8..header_end].copy_from_slice(&out);
 }
 
 /// Writes `image` to `path` atomically (see [`encode_exr`]).

@@ -44,7 +44,7 @@ pub fn write_camera(
     img: &CameraImage,
     scene: &ir::Scene,
 ) -> Result<(), String> {
-    use crate::output::{envi, exr, image::SpectralImage, preview};
+    use crate::output::image::SpectralImage;
     let (w, h, nb) = (img.width, img.height, img.bands);
     let mut planar = vec![0f32; w * h * nb];
     for p in 0..w * h {
@@ -70,18 +70,29 @@ pub fn write_camera(
         planar,
     )
     .map_err(|e| format!("{e:?}"))?;
+    write_spectral(out, name, &si)
+}
+
+/// Writes a spectral radiance image as `NAME.exr`, `NAME.hdr` + `NAME.img`
+/// (ENVI) and `NAME.png` (preview) in `out`.
+pub fn write_spectral(
+    out: &Path,
+    name: &str,
+    si: &crate::output::image::SpectralImage,
+) -> Result<(), String> {
+    use crate::output::{envi, exr, preview};
     let units = "W m^-2 sr^-1 nm^-1";
-    exr::write_exr(&out.join(format!("{name}.exr")), &si, "radiance", units)
+    exr::write_exr(&out.join(format!("{name}.exr")), si, "radiance", units)
         .map_err(|e| format!("{e:?}"))?;
     envi::write_envi(
         &out.join(name),
-        &si,
+        si,
         &format!("Shoal camera {name}, spectral radiance {units}"),
     )
     .map_err(|e| e.to_string())?;
     preview::write_preview_png(
         &out.join(format!("{name}.png")),
-        &si,
+        si,
         &preview::PreviewOptions::default(),
     )
     .map_err(|e| format!("{e:?}"))?;

@@ -33,6 +33,8 @@ pub struct RenderOptions {
     /// Render only tile `k` of `n` of every camera (a band of rows, see
     /// [`camera::tile_rows`]); radiometers are skipped.
     pub tile: Option<(usize, usize)>,
+    /// Keep the stored photons in [`LightField::stored`] (to save the map).
+    pub keep_photons: bool,
 }
 
 /// A pass and whether it ran, with the reason.
@@ -104,6 +106,9 @@ pub struct LightField {
     /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
     pub bottom_ed: Vec<f64>,
     pub map: Option<photon_map::PhotonMap>,
+    /// The photons the map was built from, in storing order, when
+    /// [`RenderOptions::keep_photons`] asked for them (else empty).
+    pub stored: Vec<photon::StoredPhoton>,
     /// Photons shot for the photon map (its flux normalisation).
     pub map_shots: u64,
     pub seed: u64,
@@ -205,6 +210,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     // The photon map: a second, storing run sized for the preset's photon count.
     let mut map_shots = 0;
     let mut map = None;
+    let mut kept = Vec::new();
     if needs_map {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
         map_shots = ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000);
@@ -225,6 +231,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 })
                 .map_err(|e| e.to_string())?,
         );
+        if opts.keep_photons {
+            kept = stored;
+        }
     }
     Ok(LightField {
         column,
@@ -234,6 +243,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         p1,
         bottom_ed,
         map,
+        stored: kept,
         map_shots,
         seed,
         photons,
