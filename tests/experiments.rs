@@ -511,3 +511,162 @@ fn sweep_block_in_the_scene_is_the_experiment_and_vary_extends_it() {
     assert!(stderr(&o).contains("shoal::sweep::type"), "{}", stderr(&o));
     assert!(!t.path().join("bad").exists());
 }
+
+/// The slab scene with a tiny under-water camera (7 rows: uneven tiles).
+fn camera_scene(dir: &Path) -> PathBuf {
+    let p = dir.join("cam.shoal");
+    let text = std::fs::read_to_string(SLAB).unwrap()
+        + "\nsensor cam = camera {\n    position = (0 m, 0 m, -3 m)\n    look_at = (0 m, 0 m, 0 m)\n    up = (0, 1, 0)\n    fov = 100 deg\n    resolution = 8 x 7\n}\n";
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const CAM: &[&str] = &["--set", "photons=20000", "--set", "depths=[1 m, 4 m]"];
+
+#[test]
+fn photon_map_round_trip_and_tiles_merge_bit_identical_to_one_render() {
+    let t = tempfile::tempdir().unwrap();
+    let scene = camera_scene(t.path());
+    let sc = scene.to_str().unwrap();
+    let d = |n: &str| t.path().join(n).to_string_lossy().into_owned();
+    ok(&[&["render", sc, "-o", &d("one"), "--quality", "draft"], CAM].concat());
+    let map = d("map.bin");
+    ok(&[&["photons", sc, "-o", &map, "--quality", "draft"], CAM].concat());
+    let bytes = std::fs::read(&map).unwrap();
+    assert_eq!(&bytes[..8], b"SHOALPHM");
+    // Loaded map: every output identical to the render that traced its own.
+    ok(&[
+        &["render", sc, "--photon-map", &map, "-o", &d("loaded")],
+        CAM,
+    ]
+    .concat());
+    let same = |a: &str, b: &str, f: &str| {
+        let (x, y) = (Path::new(a).join(f), Path::new(b).join(f));
+        assert!(
+            std::fs::read(&x).unwrap() == std::fs::read(&y).unwrap(),
+            "{} and {} differ",
+            x.display(),
+            y.display()
+        );
+    };
+    for f in [
+        "cam.exr",
+        "cam.img",
+        "cam.png",
+        "profile.json",
+        "profile.csv",
+    ] {
+        same(&d("one"), &d("loaded"), f);
+    }
+    // Three tiles (rows 3 + 2 + 2), one at another thread count, then stitched.
+    let mut tiles = Vec::new();
+    for k in 0..3 {
+        let dir = d(&format!("tile{k}"));
+        let spec = format!("{k}/3");
+        let th = if k == 1 { "1" } else { "2" };
+        ok(&[
+            &[
+                "render",
+                sc,
+                "--photon-map",
+                &map,
+                "--tiles",
+                &spec,
+                "--threads",
+                th,
+                "-o",
+                &dir,
+            ],
+            CAM,
+        ]
+        .concat());
+        let meta = json(&Path::new(&dir).join("tile.json"));
+        assert_eq!(
+            meta["cameras"][0]["y1"].as_u64().unwrap() - meta["cameras"][0]["y0"].as_u64().unwrap(),
+            [3, 2, 2][k]
+        );
+        assert!(!Path::new(&dir).join("cam.exr").exists());
+        tiles.push(dir);
+    }
+    // A missing tile is an error, not a partial image.
+    let o = shoal(&["merge", &tiles[0], &tiles[2], "-o", &d("bad")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("missing tile(s) 1 of 3"),
+        "{}",
+        stderr(&o)
+    );
+    ok(&[
+        "merge",
+        &tiles[2],
+        &tiles[0],
+        &tiles[1],
+        "-o",
+        &d("stitched"),
+    ]);
+    for f in ["cam.exr", "cam.hdr", "cam.img", "cam.png"] {
+        same(&d("one"), &d("stitched"), f);
+    }
+    // The pixels are real data, not all zeros.
+    let (img, _) = shoal::output::exr::read_exr(&t.path().join("stitched/cam.exr")).unwrap();
+    assert!(img.data().iter().any(|v| *v > 0.0));
+}
+
+#[test]
+fn photon_map_files_that_are_foreign_old_damaged_or_for_another_scene_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let scene = camera_scene(t.path());
+    let sc = scene.to_str().unwrap();
+    let p = |n: &str| t.path().join(n).to_string_lossy().into_owned();
+    let b0 = ["--set", "b=0 /m"];
+    ok(&[&["photons", sc, "-o", &p("map.bin")], CAM, &b0].concat());
+    let good = std::fs::read(p("map.bin")).unwrap();
+    let mut old = good.clone();
+    old[8..12].copy_from_slice(&0u32.to_le_bytes());
+    std::fs::write(p("old.bin"), &old).unwrap();
+    std::fs::write(p("short.bin"), &good[..good.len() / 2]).unwrap();
+    let mut flipped = good.clone();
+    let mid = flipped.len() - 40;
+    flipped[mid] ^= 1;
+    std::fs::write(p("flipped.bin"), &flipped).unwrap();
+    std::fs::write(p("foreign.bin"), b"P6\n8 8\n255\n just some other file").unwrap();
+    let cases: &[(&str, &[&str], &str)] = &[
+        ("foreign.bin", &[], "not a Shoal photon map"),
+        ("old.bin", &[], "format version 0"),
+        ("short.bin", &[], "truncated or damaged"),
+        ("flipped.bin", &[], "truncated or damaged"),
+        ("map.bin", &["--set", "a=0.3 /m"], "different scene"),
+        (
+            "map.bin",
+            &["--seed", "7"],
+            "seed 1, but this run asks for 7",
+        ),
+        ("missing.bin", &[], "cannot read"),
+    ];
+    for (file, extra, msg) in cases {
+        let o = shoal(
+            &[
+                &["render", sc, "--photon-map", &p(file), "-o", &p("out")],
+                CAM,
+                &b0,
+                extra,
+            ]
+            .concat(),
+        );
+        assert_eq!(o.status.code(), Some(1), "{file}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(msg),
+            "{file}: expected `{msg}` in {}",
+            stderr(&o)
+        );
+        assert!(!stderr(&o).contains("panicked"));
+    }
+    assert!(!t.path().join("out").exists());
+    // The good file still works.
+    ok(&[
+        &["render", sc, "--photon-map", &p("map.bin"), "-o", &p("out")],
+        CAM,
+        &b0,
+    ]
+    .concat());
+}
