@@ -341,7 +341,7 @@ fn sweep_resumes_after_a_killed_run_and_force_reruns() {
     let mut again = csv_without_time(&out.join("runs.csv"));
     let s = again[0].iter().position(|h| h == "status").unwrap();
     let mut full2 = full.clone();
-    for r in again.iter_mut().chain(full2.iter_mut()).skip(0) {
+    for r in again.iter_mut().chain(full2.iter_mut()) {
         r.remove(s);
     }
     assert_eq!(again, full2);
@@ -457,7 +457,6 @@ fn emit_writes_batch_jobs_that_call_the_shards() {
     let st = Command::new("sh").arg("-c").arg(&line).output().unwrap();
     assert!(st.status.success(), "{line}\n{}", stderr(&st));
     assert!(out.join("runs.shard-1-of-2.json").exists());
-    let _ = PathBuf::new();
 }
 
 #[test]

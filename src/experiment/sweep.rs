@@ -319,11 +319,14 @@ pub fn valid_stamp(dir: &Path, input_hash: &str) -> Option<Stamp> {
     Some(stamp)
 }
 
-/// The flattened radiometer values of a finished run folder.
+/// Named values in column order.
+pub type Columns = Vec<(String, f64)>;
+
+/// The flattened radiometer values (and standard errors) of a finished run folder.
 pub fn run_values(
     scene: &ir::Scene,
     dir: &Path,
-) -> Result<(Vec<(String, f64)>, Vec<(String, f64)>), String> {
+) -> Result<(Columns, Columns), String> {
     let mut values = Vec::new();
     let mut stderr = Vec::new();
     for s in &scene.sensors {

@@ -179,7 +179,9 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
     let mut done = Vec::new();
     for cam in &first.cameras {
         let (w, h) = (cam.width, cam.height);
-        let mut full: Option<(Vec<f32>, Vec<f64>, Vec<f64>, usize)> = None;
+        // (planar samples, band centres, band widths, band count)
+        type Stitch = (Vec<f32>, Vec<f64>, Vec<f64>, usize);
+        let mut full: Option<Stitch> = None;
         for (d, m) in &metas {
             let c = m
                 .cameras
