@@ -243,12 +243,13 @@ pub fn merge(manifests: &[Manifest]) -> Result<(Manifest, Vec<usize>), String> {
     let mut rows: BTreeMap<usize, Row> = BTreeMap::new();
     for m in manifests {
         if m.sweep_hash != first.sweep_hash {
+            let short = |h: &str| h.chars().take(12).collect::<String>();
             return Err(format!(
                 "manifests of different sweeps: {} (sweep {}) and {} (sweep {})",
                 first.scene,
-                &first.sweep_hash[..12.min(first.sweep_hash.len())],
+                short(&first.sweep_hash),
                 m.scene,
-                &m.sweep_hash[..12.min(m.sweep_hash.len())]
+                short(&m.sweep_hash)
             ));
         }
         for r in &m.rows {
@@ -267,8 +268,10 @@ pub fn merge(manifests: &[Manifest]) -> Result<(Manifest, Vec<usize>), String> {
             }
         }
     }
+    // (At most 1000 listed: a manifest is data, and data can be wrong.)
     let missing = (0..first.runs_total)
         .filter(|i| !rows.contains_key(i))
+        .take(1000)
         .collect();
     Ok((
         Manifest {
@@ -278,4 +281,114 @@ pub fn merge(manifests: &[Manifest]) -> Result<(Manifest, Vec<usize>), String> {
         },
         missing,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(index: usize, hash: &str, status: &str) -> Row {
+        Row {
+            index,
+            name: format!("{index:03}"),
+            dir: format!("runs/{index:03}"),
+            overrides: vec![("a".into(), format!("{index} /m"))],
+            scene_hash: "s".into(),
+            input_hash: hash.into(),
+            seed: 1,
+            status: status.into(),
+            time_s: 0.5,
+            error: None,
+            values: vec![("p.Ed.1m.550nm".into(), index as f64 + 0.125)],
+            stderr: vec![],
+        }
+    }
+
+    fn manifest(sweep: &str, shard: Option<[usize; 2]>, rows: Vec<Row>) -> Manifest {
+        Manifest {
+            shoal_version: "x".into(),
+            scene: "s.shoal".into(),
+            sweep_hash: sweep.into(),
+            axes: vec![],
+            sets: vec![],
+            runs_total: 3,
+            shard,
+            rows,
+        }
+    }
+
+    #[test]
+    fn merge_orders_rows_and_reports_gaps_and_conflicts() {
+        let a = manifest(
+            "h",
+            Some([0, 2]),
+            vec![row(0, "x0", "ran"), row(2, "x2", "ran")],
+        );
+        let b = manifest("h", Some([1, 2]), vec![row(1, "x1", "ran")]);
+        let (m, missing) = merge(&[b.clone(), a.clone()]).unwrap();
+        assert!(missing.is_empty());
+        assert_eq!(m.shard, None);
+        assert_eq!(
+            m.rows.iter().map(|r| r.index).collect::<Vec<_>>(),
+            [0, 1, 2]
+        );
+        let (_, missing) = merge(std::slice::from_ref(&a)).unwrap();
+        assert_eq!(missing, [1]);
+        let other = manifest("other", None, vec![]);
+        assert!(
+            merge(&[a.clone(), other])
+                .unwrap_err()
+                .contains("different sweeps")
+        );
+        let clash = manifest("h", None, vec![row(0, "changed", "ran")]);
+        assert!(
+            merge(&[a.clone(), clash])
+                .unwrap_err()
+                .contains("different inputs")
+        );
+        // A failed row is replaced by a successful one of the same run.
+        let failed = manifest("h", None, vec![row(0, "x0", "failed")]);
+        let (m, _) = merge(&[failed, a]).unwrap();
+        assert_eq!(m.rows[0].status, "ran");
+        assert!(merge(&[]).is_err());
+    }
+
+    #[test]
+    fn csv_quotes_fields_and_keeps_exact_values() {
+        let mut r = row(0, "x", "ran");
+        r.overrides = vec![("depths".into(), "[1 m, 5 m]".into())];
+        r.values = vec![("p.Ed.1m.550nm".into(), 0.1 + 0.2)];
+        let m = manifest("h", None, vec![r]);
+        let csv = m.to_csv();
+        assert!(csv.contains(",\"[1 m, 5 m]\","), "{csv}");
+        let last = csv.lines().nth(1).unwrap().rsplit(',').next().unwrap();
+        assert_eq!(last.parse::<f64>().unwrap(), 0.1 + 0.2);
+    }
+
+    #[test]
+    fn radiometer_json_flattens_to_named_columns() {
+        let j = serde_json::json!({
+            "sensor": "prof", "bands_nm": [440.0, 550.0], "depths_m": [0.0, 2.5],
+            "quantities": {"Ed": [[1.0, 2.0], [3.0, 4.0]]},
+            "stderr": {"Ed": [[0.1, 0.2], [0.3, 0.4]]},
+            "above_surface": {"Eu": [5.0, 6.0]}, "above_surface_stderr": {"Eu": [0.0, 0.0]}
+        });
+        let (mut v, mut e) = (vec![], vec![]);
+        flatten_radiometer(&j, &mut v, &mut e).unwrap();
+        let names: Vec<&str> = v.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "prof.Ed.0m.440nm",
+                "prof.Ed.0m.550nm",
+                "prof.Ed.2.5m.440nm",
+                "prof.Ed.2.5m.550nm",
+                "prof.Eu.above.440nm",
+                "prof.Eu.above.550nm"
+            ]
+        );
+        assert_eq!(v[2].1, 3.0);
+        assert_eq!(e[3].1, 0.4);
+        assert!(flatten_radiometer(&serde_json::json!({}), &mut v, &mut e).is_err());
+    }
 }

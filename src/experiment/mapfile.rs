@@ -297,8 +297,8 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     if h.scene_hash != want {
         return Err(MapFileError::SceneMismatch {
             path: name,
-            found: h.scene_hash[..12.min(h.scene_hash.len())].to_string(),
-            want: want[..12].to_string(),
+            found: h.scene_hash.chars().take(12).collect(),
+            want: want.chars().take(12).collect(),
         });
     }
     let damaged = || MapFileError::Damaged(name.clone());

@@ -323,10 +323,7 @@ pub fn valid_stamp(dir: &Path, input_hash: &str) -> Option<Stamp> {
 pub type Columns = Vec<(String, f64)>;
 
 /// The flattened radiometer values (and standard errors) of a finished run folder.
-pub fn run_values(
-    scene: &ir::Scene,
-    dir: &Path,
-) -> Result<(Columns, Columns), String> {
+pub fn run_values(scene: &ir::Scene, dir: &Path) -> Result<(Columns, Columns), String> {
     let mut values = Vec::new();
     let mut stderr = Vec::new();
     for s in &scene.sensors {

@@ -158,7 +158,14 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
         }
     }
     let mut have = vec![0usize; n];
-    for (_, m) in &metas {
+    for (d, m) in &metas {
+        if m.k >= n {
+            return Err(format!(
+                "{}: tile {} of {n} does not exist",
+                d.display(),
+                m.k
+            ));
+        }
         have[m.k] += 1;
     }
     let missing: Vec<String> = (0..n)
@@ -213,7 +220,7 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
                     nb,
                 )
             });
-            if slot.1 != img.center_nm() || slot.2 != img.width_nm() {
+            if slot.3 != nb || slot.1 != img.center_nm() || slot.2 != img.width_nm() {
                 return Err(format!("{}: different bands", p.display()));
             }
             for b in 0..nb {

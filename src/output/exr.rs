@@ -224,6 +224,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn same_image_gives_the_same_bytes() {
+        let mut im = SpectralImage::zeros(4, 3, vec![440.0, 550.0], vec![10.0, 10.0]).unwrap();
+        im.set(1, 2, 1, 0.5);
+        let first = encode_exr(&im, "radiance", "W m^-2 sr^-1 nm^-1").unwrap();
+        // Each encode builds a fresh attribute HashMap with its own random order.
+        for _ in 0..20 {
+            assert_eq!(
+                encode_exr(&im, "radiance", "W m^-2 sr^-1 nm^-1").unwrap(),
+                first
+            );
+        }
+        // Sorting keeps a valid file.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.exr");
+        std::fs::write(&p, &first).unwrap();
+        let (back, _) = read_exr(&p).unwrap();
+        assert_eq!(back.get(1, 2, 1), 0.5);
+        // Garbage is left alone, never a panic.
+        let mut junk = vec![
+            0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0, b'a', 0, b'b', 0, 0xff, 0xff,
+        ];
+        sort_header_attributes(&mut junk);
+        sort_header_attributes(&mut []);
+    }
+
+    #[test]
     fn round_trip_with_names_and_attributes() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("cam.exr");
