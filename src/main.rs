@@ -86,6 +86,7 @@ enum Cmd {
     },
     /// Trace pass 1 and the photon map once and save them (for --photon-map)
     Photons {
+        /// Scene file
         file: PathBuf,
         /// The map file to write
         #[arg(short = 'o', long = "out")]
@@ -122,6 +123,7 @@ enum Cmd {
     /// Run a parameter sweep: the cartesian product of --vary axes (and the scene's
     /// sweep block), each run in DIR/runs/NAME, a manifest DIR/runs.json + runs.csv
     Sweep {
+        /// Scene file
         file: PathBuf,
         /// Sweep a param over values: NAME=V1,V2,… (a trailing unit applies to bare numbers)
         #[arg(long = "vary", value_name = "NAME=V1,V2,…")]
@@ -158,6 +160,7 @@ enum Cmd {
     },
     /// Merge sweep shard manifests (folders or runs*.json) into one, or stitch camera tiles
     Merge {
+        /// Sweep folders (or runs*.json files), or camera tile folders
         inputs: Vec<PathBuf>,
         /// Output folder (default for manifests: the first input folder)
         #[arg(short = 'o', long = "out")]
