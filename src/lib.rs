@@ -10,6 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
+pub mod experiment;
 pub mod lang;
 pub mod optics;
 pub mod output;

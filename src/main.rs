@@ -37,6 +37,12 @@ enum IntegratorArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum SchedulerArg {
+    Slurm,
+    K8s,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum QualityArg {
     Draft,
     Standard,
@@ -86,6 +92,34 @@ enum Cmd {
         /// Radiance integrator (overrides the scene's `render { integrator }`)
         #[arg(long, value_enum)]
         integrator: Option<IntegratorArg>,
+        /// Read pass 1 and the photon map from a file `shoal photons` wrote
+        #[arg(long, value_name = "FILE")]
+        photon_map: Option<PathBuf>,
+        /// Render only camera tile K of N (row bands, K from 0); `shoal merge` stitches them
+        #[arg(long, value_name = "K/N")]
+        tiles: Option<String>,
+    },
+    /// Trace pass 1 and the photon map once and save them (for --photon-map)
+    Photons {
+        /// Scene file
+        file: PathBuf,
+        /// The map file to write
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (results are identical for any count)
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Quality preset
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
     },
     /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
     /// and query rates, bytes per stored photon; `bench accuracy` for error against time
@@ -104,6 +138,59 @@ enum Cmd {
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
+    /// Run a parameter sweep: the cartesian product of --vary axes (and the scene's
+    /// sweep block), each run in DIR/runs/NAME, a manifest DIR/runs.json + runs.csv
+    Sweep {
+        /// Scene file
+        file: PathBuf,
+        /// Sweep a param over values: NAME=V1,V2,… (a trailing unit applies to bare numbers)
+        #[arg(long = "vary", value_name = "NAME=V1,V2,…")]
+        vary: Vec<String>,
+        /// Sweep folder
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (results are identical for any count)
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Quality preset
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
+        /// Rerun every run, even those whose inputs and outputs are unchanged
+        #[arg(long)]
+        force: bool,
+        /// Run only shard K of N (runs with index mod N = K; K from 0)
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Print a batch job (Slurm job array, Kubernetes Indexed Job) running the shards, instead of running
+        #[arg(long, value_enum)]
+        emit: Option<SchedulerArg>,
+        /// Shards in the emitted job (default: one per run)
+        #[arg(long, value_name = "N")]
+        shards: Option<usize>,
+    },
+    /// Merge sweep shard manifests (folders or runs*.json) into one, or stitch camera tiles
+    Merge {
+        /// Sweep folders (or runs*.json files), or camera tile folders
+        inputs: Vec<PathBuf>,
+        /// Output folder (default for manifests: the first input folder)
+        #[arg(short = 'o', long = "out")]
+        out: Option<PathBuf>,
+    },
+    /// Explain what differs between two runs' inputs (from their report.json)
+    Diff {
+        /// Run folder (or its report.json)
+        run_a: PathBuf,
+        /// Run folder (or its report.json)
+        run_b: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -232,6 +319,8 @@ fn run(cli: Cli) -> ExitCode {
             photons,
             integrator,
             target_error,
+            photon_map,
+            tiles,
         } => {
             if let Some(t) = threads {
                 if t == 0 {
@@ -269,6 +358,27 @@ fn run(cli: Cli) -> ExitCode {
                 target_error,
                 ..Default::default()
             };
+            if photon_map.is_some() || tiles.is_some() {
+                let tile = match tiles
+                    .as_deref()
+                    .map(shoal::experiment::shard::parse_shard)
+                    .transpose()
+                {
+                    Ok(t) => t,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(1);
+                    }
+                };
+                return ExitCode::from(shoal::experiment::cli::render_with_map(
+                    scene,
+                    &c.files,
+                    &opts,
+                    photon_map.as_deref(),
+                    tile,
+                    &out,
+                ));
+            }
             match render_to(scene, &c.files, &opts, &out) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
@@ -361,6 +471,119 @@ fn run(cli: Cli) -> ExitCode {
                 ExitCode::SUCCESS
             }
             Err(code) => code,
+        },
+        Cmd::Sweep {
+            file,
+            vary,
+            out,
+            sets,
+            seed,
+            threads,
+            quality,
+            photons,
+            force,
+            shard,
+            emit,
+            shards,
+        } => {
+            if let Some(t) = threads {
+                if t == 0 {
+                    eprintln!("error: --threads must be at least 1");
+                    return ExitCode::from(1);
+                }
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global();
+            }
+            let parsed = (|| -> Result<_, String> {
+                let axes = vary
+                    .iter()
+                    .map(|v| shoal::experiment::vary::parse_vary(v))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let shard = shard
+                    .as_deref()
+                    .map(shoal::experiment::shard::parse_shard)
+                    .transpose()?;
+                Ok((parse_sets(&sets)?, axes, shard))
+            })();
+            let (sets, axes, shard) = match parsed {
+                Ok(x) => x,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let opts = shoal::experiment::sweep::SweepOptions {
+                file,
+                sets,
+                vary: axes,
+                seed,
+                quality: quality.map(|q| match q {
+                    QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+                    QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+                    QualityArg::Final => shoal::scene::ir::Quality::Final,
+                }),
+                photons,
+                out,
+                force,
+                shard,
+            };
+            let emit = emit.map(|e| match e {
+                SchedulerArg::Slurm => shoal::experiment::cli::Scheduler::Slurm,
+                SchedulerArg::K8s => shoal::experiment::cli::Scheduler::K8s,
+            });
+            ExitCode::from(shoal::experiment::cli::sweep(&opts, emit, shards))
+        }
+        Cmd::Photons {
+            file,
+            out,
+            sets,
+            seed,
+            threads,
+            quality,
+            photons,
+        } => {
+            if let Some(t) = threads {
+                if t == 0 {
+                    eprintln!("error: --threads must be at least 1");
+                    return ExitCode::from(1);
+                }
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build_global();
+            }
+            let c = match compile(&file, &sets) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let opts = shoal::render::RenderOptions {
+                photons,
+                seed,
+                quality: quality.map(|q| match q {
+                    QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+                    QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+                    QualityArg::Final => shoal::scene::ir::Quality::Final,
+                }),
+                ..Default::default()
+            };
+            ExitCode::from(shoal::experiment::cli::photons(
+                c.scene.as_ref().expect("scene without errors"),
+                &opts,
+                &out,
+            ))
+        }
+        Cmd::Merge { inputs, out } => {
+            ExitCode::from(shoal::experiment::cli::merge(&inputs, out.as_deref()))
+        }
+        Cmd::Diff { run_a, run_b } => match shoal::experiment::diff::explain(&run_a, &run_b) {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
+            }
         },
         Cmd::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());

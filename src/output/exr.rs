@@ -98,7 +98,65 @@ pub fn encode_exr(
     img.write()
         .to_buffered(&mut buf)
         .map_err(|e| ExrError::Exr(e.to_string()))?;
-    Ok(buf.into_inner())
+    let mut bytes = buf.into_inner();
+    sort_header_attributes(&mut bytes);
+    Ok(bytes)
+}
+
+/// Puts the attributes of a single-part EXR header in name order, in place.
+///
+/// Why: the exr crate keeps custom attributes in a `HashMap` and writes them
+/// in its (per-process random) iteration order, so the same image gave
+/// different bytes from run to run. Attribute order carries no meaning in
+/// EXR, and reordering keeps the header's length, so the offset table after
+/// it stays valid. Files it cannot parse are left as they are.
+pub fn sort_header_attributes(bytes: &mut [u8]) {
+    const MULTIPART: u32 = 0x1000;
+    if bytes.len() < 8 || bytes[..4] != [0x76, 0x2f, 0x31, 0x01] {
+        return;
+    }
+    let flags = u32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]);
+    if flags & MULTIPART != 0 {
+        return;
+    }
+    let mut at = 8;
+    let mut attrs: Vec<(Vec<u8>, std::ops::Range<usize>)> = Vec::new();
+    let cstr = |b: &[u8], from: usize| b[from..].iter().position(|c| *c == 0).map(|n| from + n);
+    loop {
+        let Some(&first) = bytes.get(at) else { return };
+        if first == 0 {
+            break;
+        }
+        let start = at;
+        let Some(name_end) = cstr(bytes, at) else {
+            return;
+        };
+        let Some(type_end) = cstr(bytes, name_end + 1) else {
+            return;
+        };
+        let size_at = type_end + 1;
+        let Some(size) = bytes.get(size_at..size_at + 4) else {
+            return;
+        };
+        let size = i32::from_le_bytes([size[0], size[1], size[2], size[3]]);
+        if size < 0 {
+            return;
+        }
+        let end = size_at + 4 + size as usize;
+        if end > bytes.len() {
+            return;
+        }
+        attrs.push((bytes[start..name_end].to_vec(), start..end));
+        at = end;
+    }
+    let header_end = at;
+    let mut sorted = attrs.clone();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out = Vec::with_capacity(header_end - 8);
+    for (_, r) in &sorted {
+        out.extend_from_slice(&bytes[r.clone()]);
+    }
+    bytes[8..header_end].copy_from_slice(&out);
 }
 
 /// Writes `image` to `path` atomically (see [`encode_exr`]).
@@ -164,6 +222,32 @@ pub fn read_exr(path: &Path) -> Result<(SpectralImage, String), ExrError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn same_image_gives_the_same_bytes() {
+        let mut im = SpectralImage::zeros(4, 3, vec![440.0, 550.0], vec![10.0, 10.0]).unwrap();
+        im.set(1, 2, 1, 0.5);
+        let first = encode_exr(&im, "radiance", "W m^-2 sr^-1 nm^-1").unwrap();
+        // Each encode builds a fresh attribute HashMap with its own random order.
+        for _ in 0..20 {
+            assert_eq!(
+                encode_exr(&im, "radiance", "W m^-2 sr^-1 nm^-1").unwrap(),
+                first
+            );
+        }
+        // Sorting keeps a valid file.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.exr");
+        std::fs::write(&p, &first).unwrap();
+        let (back, _) = read_exr(&p).unwrap();
+        assert_eq!(back.get(1, 2, 1), 0.5);
+        // Garbage is left alone, never a panic.
+        let mut junk = vec![
+            0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0, b'a', 0, b'b', 0, 0xff, 0xff,
+        ];
+        sort_header_attributes(&mut junk);
+        sort_header_attributes(&mut []);
+    }
 
     #[test]
     fn round_trip_with_names_and_attributes() {

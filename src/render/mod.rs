@@ -40,6 +40,11 @@ pub struct RenderOptions {
     /// photons chosen by a pilot run); default: the quality preset's target.
     /// Ignored when the photon count is given (`--photons`, `render { photons }`).
     pub target_error: Option<f64>,
+    /// Render only tile `k` of `n` of every camera (a band of rows, see
+    /// [`camera::tile_rows`]); radiometers are skipped.
+    pub tile: Option<(usize, usize)>,
+    /// Keep the stored photons in [`LightField::stored`] (to save the map).
+    pub keep_photons: bool,
 }
 
 /// Quality presets for scenes with radiometers: the target relative standard
@@ -89,6 +94,12 @@ pub struct RenderOutput {
     pub warnings: Vec<String>,
     /// What a target-error run chose and achieved.
     pub target: Option<target::TargetReport>,
+    /// The quality preset used, the map's stored-photon target and samples per pixel.
+    pub quality: ir::Quality,
+    pub stored_target: u64,
+    pub samples_per_pixel: u32,
+    /// The camera tile rendered (k, n), if only one was.
+    pub tile: Option<(usize, usize)>,
 }
 
 /// Quality presets: photons shot for the tallies, photons stored in the map,
@@ -127,11 +138,16 @@ pub struct LightField {
     /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
     pub bottom_ed: Vec<f64>,
     pub map: Option<photon_map::PhotonMap>,
+    /// The photons the map was built from, in storing order, when
+    /// [`RenderOptions::keep_photons`] asked for them (else empty).
+    pub stored: Vec<photon::StoredPhoton>,
     /// Photons shot for the photon map (its flux normalisation).
     pub map_shots: u64,
     pub seed: u64,
     pub photons: u64,
     pub quality: ir::Quality,
+    /// Photons the map was sized to store.
+    pub stored_target: u64,
     pub warnings: Vec<String>,
     /// Seconds per stage ("pass1", "photon_pass", "map_build").
     pub times: std::collections::BTreeMap<&'static str, f64>,
@@ -276,6 +292,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     // The photon map: a second, storing run sized for the preset's photon count.
     let mut map_shots = 0;
     let mut map = None;
+    let mut kept = Vec::new();
     if needs_map {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
         map_shots = ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000);
@@ -296,6 +313,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 })
                 .map_err(|e| e.to_string())?,
         );
+        if opts.keep_photons {
+            kept = stored;
+        }
     }
     Ok(LightField {
         column,
@@ -305,10 +325,12 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         p1,
         bottom_ed,
         map,
+        stored: kept,
         map_shots,
         seed,
         photons,
         quality,
+        stored_target: preset_stored,
         warnings,
         times: timer.times,
         target: target_report,
@@ -378,7 +400,11 @@ pub fn sense(
     );
 
     let mut radiometers = Vec::new();
-    for s in scene.sensors.iter().filter(|s| wanted(s)) {
+    for s in scene
+        .sensors
+        .iter()
+        .filter(|s| wanted(s) && opts.tile.is_none())
+    {
         if let ir::Sensor::Radiometer {
             depths_m,
             at_m,
@@ -410,7 +436,7 @@ pub fn sense(
                 None => (&marcher, spp),
             };
             if let Some(img) = timer.time("camera_march", || {
-                camera::render_camera(s, estimator, &sky, seed, spp)
+                camera::render_camera_tile(s, estimator, &sky, seed, spp, opts.tile)
             }) {
                 cameras.push((s.name().to_string(), img));
             }
@@ -434,6 +460,10 @@ pub fn sense(
         march: march_settings,
         warnings,
         target: lf.target.clone(),
+        quality,
+        stored_target: lf.stored_target,
+        samples_per_pixel: spp,
+        tile: opts.tile,
     })
 }
 
