@@ -14,6 +14,7 @@ pub mod optics;
 pub mod output;
 pub mod render;
 pub mod scene;
+pub mod watch;
 
 use lang::diagnostics::Diagnostic;
 pub use lang::eval::{FileResolver, FsResolver, NoFiles};

@@ -35,6 +35,16 @@ enum QualityArg {
     Final,
 }
 
+impl QualityArg {
+    fn ir(self) -> shoal::scene::ir::Quality {
+        match self {
+            QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+            QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+            QualityArg::Final => shoal::scene::ir::Quality::Final,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Check scene files and print diagnostics (exit 0 clean, 1 on errors)
@@ -71,6 +81,28 @@ enum Cmd {
         /// Photons to shoot (overrides the preset and the scene)
         #[arg(long)]
         photons: Option<u64>,
+    },
+    /// Watch a scene and everything it imports; re-render on save, reusing the
+    /// photon map when only sensors changed (preview first, then refine)
+    Watch {
+        file: PathBuf,
+        /// Output directory
+        #[arg(short = 'o', long = "out", default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Quality of the last stage
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
+        /// Render once (all stages) and exit
+        #[arg(long)]
+        once: bool,
     },
     /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
     /// and query rates, bytes per stored photon
@@ -204,6 +236,37 @@ fn run(cli: Cli) -> ExitCode {
                 Err(e) => {
                     eprintln!("error: {e}");
                     ExitCode::from(2)
+                }
+            }
+        }
+        Cmd::Watch {
+            file,
+            out,
+            sets,
+            seed,
+            quality,
+            photons,
+            once,
+        } => {
+            let overrides = match parse_sets(&sets) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let opts = shoal::watch::session::WatchOptions {
+                out,
+                photons,
+                seed,
+                quality: quality.map(QualityArg::ir),
+            };
+            let stop = shoal::watch::stop_on_signals();
+            match shoal::watch::run(&file, &overrides, opts, once, stop) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {}", e.message);
+                    ExitCode::from(e.code)
                 }
             }
         }

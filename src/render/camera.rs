@@ -98,13 +98,27 @@ pub struct CameraImage {
     pub data: Vec<f64>,
 }
 
-/// Renders one camera.
+/// Renders one camera (None for a sensor that is not a camera).
 pub fn render_camera(
     sensor: &ir::Sensor,
     marcher: &Marcher,
     sky: &Sky,
     seed: u64,
     samples: u32,
+) -> Option<CameraImage> {
+    render_camera_cancellable(sensor, marcher, sky, seed, samples, None)
+}
+
+/// [`render_camera`], checking `cancel` before every row: once it is set the
+/// remaining rows are left black and the caller must discard the image.
+/// Without cancellation the image is bit-identical to [`render_camera`]'s.
+pub fn render_camera_cancellable(
+    sensor: &ir::Sensor,
+    marcher: &Marcher,
+    sky: &Sky,
+    seed: u64,
+    samples: u32,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Option<CameraImage> {
     let ir::Sensor::Camera {
         position_m,
@@ -129,6 +143,9 @@ pub fn render_camera(
         .into_par_iter()
         .map(|y| {
             let mut row = vec![0.0; w * nb];
+            if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                return row;
+            }
             let mut px = vec![0.0; nb];
             for x in 0..w {
                 px.iter_mut().for_each(|v| *v = 0.0);

@@ -18,7 +18,12 @@ use crate::scene::ir;
 use crate::scene::plan::Plan;
 use radiometer::RadiometerResult;
 use serde::Serialize;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+/// The error [`trace_light`] and [`sense`] return when their cancel flag was set.
+pub const CANCELLED: &str = "render cancelled";
 
 /// Options the command line (or a host) adds to the scene's render settings.
 #[derive(Clone, Debug, Default)]
@@ -30,6 +35,20 @@ pub struct RenderOptions {
     pub march: Option<march::MarchSettings>,
     /// Photons to store in the map (default: the quality preset's).
     pub stored_photons: Option<u64>,
+    /// Marches averaged per radiometer depth for `Lu_march` (default
+    /// [`radiometer::LU_MARCHES`]).
+    pub lu_marches: Option<usize>,
+    /// Set from another thread to stop a render promptly (checked between
+    /// pass-1 chunks, camera rows and sensors); the render then returns
+    /// [`CANCELLED`] and nothing partial. Unset, results are unchanged.
+    pub cancel: Option<Arc<AtomicBool>>,
+}
+
+impl RenderOptions {
+    /// Whether the cancel flag is set.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed))
+    }
 }
 
 /// A pass and whether it ran, with the reason.
@@ -176,7 +195,12 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         area_side: area.side_m,
         area_center: area.center_m,
     };
-    let p1 = timer.time("pass1", || transport::trace(scene, &sources, &column, &set));
+    let cancel = opts.cancel.as_deref();
+    let p1 = timer
+        .time("pass1", || {
+            transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+        })
+        .ok_or(CANCELLED)?;
     let nb = scene.bands.len();
     let bottom_ed: Vec<f64> = match &scene.bottom {
         Some(b) if depths.contains(&b.depth_m) => {
@@ -203,9 +227,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.planes = transport::Planes { depths: Vec::new() };
         let stored = timer
             .time("photon_pass", || {
-                transport::trace(scene, &sources, &column, &set)
+                transport::trace_cancellable(scene, &sources, &column, &set, cancel)
             })
+            .ok_or(CANCELLED)?
             .stored;
+        if opts.cancelled() {
+            return Err(CANCELLED.into());
+        }
         let origin = glam::DVec3::new(area.center_m[0], area.center_m[1], 0.0);
         map = Some(
             timer
@@ -273,8 +301,12 @@ pub fn sense(
         march_settings,
     );
 
+    let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
     let mut radiometers = Vec::new();
     for s in scene.sensors.iter().filter(|s| wanted(s)) {
+        if opts.cancelled() {
+            return Err(CANCELLED.into());
+        }
         if let ir::Sensor::Radiometer {
             depths_m,
             at_m,
@@ -286,7 +318,7 @@ pub fn sense(
             if let Some(mut r) = radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources) {
                 if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
                     timer.time("radiometer_march", || {
-                        radiometer::march_lu(&mut r, &marcher, *at_m, scene, seed)
+                        radiometer::march_lu(&mut r, &marcher, *at_m, scene, seed, lu_marches)
                     });
                 }
                 radiometers.push(r);
@@ -297,9 +329,20 @@ pub fn sense(
     if plan.enabled("camera_march") {
         let sky = camera::Sky::new(scene);
         for s in scene.sensors.iter().filter(|s| wanted(s)) {
-            if let Some(img) = timer.time("camera_march", || {
-                camera::render_camera(s, &marcher, &sky, seed, spp)
-            }) {
+            let img = timer.time("camera_march", || {
+                camera::render_camera_cancellable(
+                    s,
+                    &marcher,
+                    &sky,
+                    seed,
+                    spp,
+                    opts.cancel.as_deref(),
+                )
+            });
+            if opts.cancelled() {
+                return Err(CANCELLED.into());
+            }
+            if let Some(img) = img {
                 cameras.push((s.name().to_string(), img));
             }
         }

@@ -173,14 +173,17 @@ pub const LU_MARCHES: usize = 256;
 /// Replaces the cone estimate of Lu by the ray-marched radiance (pass 2):
 /// at each depth, the radiance arriving from below along the nadir, and just
 /// above the surface the water-leaving part plus the reflected zenith sky.
+/// `reps` marches are averaged per depth ([`LU_MARCHES`] in a normal render).
 pub fn march_lu(
     r: &mut RadiometerResult,
     m: &crate::render::march::Marcher,
     at: [f64; 2],
     scene: &ir::Scene,
     seed: u64,
+    reps: usize,
 ) {
     use glam::DVec3;
+    let reps = reps.max(2);
     let nb = scene.bands.len();
     let mut vals = Vec::new();
     let mut errs = Vec::new();
@@ -190,7 +193,6 @@ pub fn march_lu(
         // positions spread over the propagation area. Each draws on different
         // photons, so the spread of the results is an honest standard error
         // (one position alone would reuse the same few photons every time).
-        let reps = LU_MARCHES;
         let mut acc = vec![Vec::new(); nb];
         for k in 0..reps {
             let mut rng =
@@ -225,6 +227,6 @@ pub fn march_lu(
         .insert("Lu_march".into(), "W m^-2 sr^-1 nm^-1".into());
     r.methods.insert(
         "Lu_march".into(),
-        format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {LU_MARCHES} positions across the propagation area (the scene is horizontally homogeneous); stderr from their spread"),
+        format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {reps} positions across the propagation area (the scene is horizontally homogeneous); stderr from their spread"),
     );
 }

@@ -215,6 +215,21 @@ pub fn trace(
     column: &Column,
     set: &PassOneSettings,
 ) -> PassOne {
+    trace_cancellable(scene, sources, column, set, None)
+        .expect("pass 1 without a cancel flag always finishes")
+}
+
+/// Runs pass 1, checking `cancel` before every chunk: None when it was set
+/// (the partial sums are dropped). Without cancellation the result is
+/// bit-identical to [`trace`].
+pub fn trace_cancellable(
+    scene: &ir::Scene,
+    sources: &Sources,
+    column: &Column,
+    set: &PassOneSettings,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Option<PassOne> {
+    let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
     let nb = scene.bands.len();
     let np = set.planes.depths.len();
     let chunks = set.photons.div_ceil(CHUNK);
@@ -229,6 +244,9 @@ pub fn trace(
                 ..Budget::default()
             };
             let mut stored = Vec::new();
+            if cancelled() {
+                return (t, above, above_sq, budget, stored);
+            }
             let mut local = PhotonTally::new(np);
             let end = ((c + 1) * CHUNK).min(set.photons);
             for i in c * CHUNK..end {
@@ -256,6 +274,9 @@ pub fn trace(
             (t, above, above_sq, budget, stored)
         })
         .collect();
+    if cancelled() {
+        return None;
+    }
     let mut tally = Tally::new(np, nb);
     let mut above_sum = [vec![0.0; nb], vec![0.0; nb]];
     let mut above_sq = [vec![0.0; nb], vec![0.0; nb]];
@@ -275,13 +296,13 @@ pub fn trace(
         budget.add(&b);
         stored.extend(s);
     }
-    PassOne {
+    Some(PassOne {
         tally,
         above_sum,
         above_sq,
         budget,
         stored,
-    }
+    })
 }
 
 /// One photon's contributions, before they are added to the sums (so the

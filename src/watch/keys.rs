@@ -1,0 +1,221 @@
+//! What a scene edit changed: hashes of the parts of the scene graph that
+//! feed pass 1 (the light field) and of each sensor.
+//!
+//! Source spans (`src`) are left out of every hash, so an edit that only
+//! moves text (a comment, a blank line) changes nothing.
+
+use crate::output::report::sha256_hex;
+use crate::scene::ir;
+use crate::scene::plan::Plan;
+use serde_json::Value;
+use std::collections::BTreeMap;
+
+/// Hashes of one compiled scene.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SceneKeys {
+    /// Per light input (`bands`, `sun`, `sky`, `surface`, `medium`, `bottom`,
+    /// `objects`, `render`, `tally_depths`, `plan`), its hash.
+    pub light_parts: BTreeMap<&'static str, String>,
+    /// One hash of all light inputs: the photon map's cache key.
+    pub light: String,
+    /// Per sensor name, the hash of its definition.
+    pub sensors: BTreeMap<String, String>,
+}
+
+/// What changed between two compiles.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Change {
+    /// The first compile of a session.
+    First,
+    /// Nothing the renderer reads.
+    Nothing,
+    /// Only sensors (added, removed or edited; names listed): the light field is reused.
+    Sensors(Vec<String>),
+    /// Light inputs (listed): pass 1 and the photon map are rebuilt.
+    Light(Vec<&'static str>),
+}
+
+impl std::fmt::Display for Change {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Change::First => write!(f, "first render"),
+            Change::Nothing => write!(f, "nothing the renderer reads changed"),
+            Change::Sensors(s) => write!(f, "sensors changed: {}", s.join(", ")),
+            Change::Light(p) => write!(f, "light inputs changed: {}", p.join(", ")),
+        }
+    }
+}
+
+/// Drops every `src` key (source spans) from a JSON value.
+fn strip_src(v: &mut Value) {
+    match v {
+        Value::Object(m) => {
+            m.remove("src");
+            m.values_mut().for_each(strip_src);
+        }
+        Value::Array(a) => a.iter_mut().for_each(strip_src),
+        _ => {}
+    }
+}
+
+fn hash_of<T: serde::Serialize>(x: &T) -> String {
+    let mut v = serde_json::to_value(x).unwrap_or(Value::Null);
+    strip_src(&mut v);
+    sha256_hex(v.to_string().as_bytes())
+}
+
+/// The depths pass 1 tallies: every radiometer depth (the bottom's is
+/// covered by `bottom`).
+fn tally_depths(scene: &ir::Scene) -> Vec<f64> {
+    let mut d: Vec<f64> = scene
+        .sensors
+        .iter()
+        .filter_map(|s| match s {
+            ir::Sensor::Radiometer { depths_m, .. } => Some(depths_m.clone()),
+            _ => None,
+        })
+        .flatten()
+        .collect();
+    d.sort_by(f64::total_cmp);
+    d.dedup();
+    d
+}
+
+/// What of the plan the light field depends on: which passes are enabled
+/// (a camera added to a radiometer-only scene needs a photon map) and the
+/// propagation area (its centre only where the scene is not periodic: in a
+/// horizontally homogeneous scene the light field is the same everywhere).
+fn plan_key(plan: &Plan) -> Value {
+    let flags: Vec<(&str, bool)> = plan.passes.iter().map(|p| (p.name, p.enabled)).collect();
+    let a = &plan.propagation_area;
+    serde_json::json!({
+        "passes": flags,
+        "bands_simulated": plan.bands_simulated,
+        "area_side_m": a.side_m,
+        "periodic": a.periodic,
+        "center_m": if a.periodic { Value::Null } else { serde_json::json!(a.center_m) },
+    })
+}
+
+/// Hash of a mesh file's bytes (objects name their glTF by path: an edit of
+/// the file must rebuild the light field even though the scene text did not change).
+fn mesh_hashes(scene: &ir::Scene) -> Vec<(String, String)> {
+    scene
+        .objects
+        .iter()
+        .map(|o| {
+            let h = std::fs::read(&o.mesh)
+                .map(|b| sha256_hex(&b))
+                .unwrap_or_else(|e| format!("unreadable: {e}"));
+            (o.mesh.clone(), h)
+        })
+        .collect()
+}
+
+/// Computes the keys of a scene.
+pub fn keys(scene: &ir::Scene) -> SceneKeys {
+    let plan = crate::scene::plan::plan(scene);
+    let mut parts = BTreeMap::new();
+    parts.insert("bands", hash_of(&scene.bands));
+    parts.insert("sun", hash_of(&scene.sun));
+    parts.insert("sky", hash_of(&scene.sky));
+    parts.insert("surface", hash_of(&scene.surface));
+    parts.insert("medium", hash_of(&scene.medium));
+    parts.insert("bottom", hash_of(&scene.bottom));
+    parts.insert("objects", hash_of(&(&scene.objects, mesh_hashes(scene))));
+    parts.insert("render", hash_of(&scene.render));
+    parts.insert("tally_depths", hash_of(&tally_depths(scene)));
+    parts.insert("plan", hash_of(&plan_key(&plan)));
+    let light = sha256_hex(serde_json::to_string(&parts).unwrap_or_default().as_bytes());
+    let sensors = scene
+        .sensors
+        .iter()
+        .map(|s| (s.name().to_string(), hash_of(s)))
+        .collect();
+    SceneKeys {
+        light_parts: parts,
+        light,
+        sensors,
+    }
+}
+
+/// Classifies the change from `old` (None: first compile) to `new`.
+pub fn classify(old: Option<&SceneKeys>, new: &SceneKeys) -> Change {
+    let Some(old) = old else {
+        return Change::First;
+    };
+    if old.light != new.light {
+        let parts = new
+            .light_parts
+            .iter()
+            .filter(|(k, v)| old.light_parts.get(*k) != Some(v))
+            .map(|(k, _)| *k)
+            .collect();
+        return Change::Light(parts);
+    }
+    let mut names: Vec<String> = new
+        .sensors
+        .iter()
+        .filter(|(k, v)| old.sensors.get(*k) != Some(v))
+        .map(|(k, _)| k.clone())
+        .collect();
+    names.extend(
+        old.sensors
+            .keys()
+            .filter(|k| !new.sensors.contains_key(*k))
+            .map(|k| format!("{k} (removed)")),
+    );
+    if names.is_empty() {
+        Change::Nothing
+    } else {
+        Change::Sensors(names)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SCENE: &str = "import std.water\nbands 550 nm\n// comment\nsun { zenith = 10 deg irradiance = 1 W/m^2/nm }\nmedium m { base = water.slab(a = A, b = 0.2 /m) }\nsensor p = radiometer { depths = [1 m, 2 m] measure = [Ed, Lu] }\nsensor c = camera { position = (0 m, 0 m, 10 m) look_at = (0 m, 0 m, 0 m) up = (0, 1, 0) fov = FOV resolution = 8 x 8 }\n";
+
+    fn k(a: &str, fov: &str, extra: &str) -> SceneKeys {
+        let src = format!("{extra}{}", SCENE.replace("A", a).replace("FOV", fov));
+        let c = crate::compile_source("t", &src, None, &crate::NoFiles, &[]);
+        assert!(!c.has_errors(), "{}", c.render_diagnostics());
+        keys(c.scene.as_ref().unwrap())
+    }
+
+    #[test]
+    fn sensor_edit_is_a_sensor_change() {
+        let a = k("0.1 /m", "20 deg", "");
+        let b = k("0.1 /m", "25 deg", "");
+        assert_eq!(classify(Some(&a), &b), Change::Sensors(vec!["c".into()]));
+    }
+
+    #[test]
+    fn medium_edit_is_a_light_change() {
+        let a = k("0.1 /m", "20 deg", "");
+        let b = k("0.2 /m", "20 deg", "");
+        assert_eq!(classify(Some(&a), &b), Change::Light(vec!["medium"]));
+    }
+
+    #[test]
+    fn moved_text_changes_nothing() {
+        let a = k("0.1 /m", "20 deg", "");
+        let b = k("0.1 /m", "20 deg", "// a new comment shifts every span\n\n");
+        assert_eq!(classify(Some(&a), &b), Change::Nothing);
+        assert_eq!(classify(None, &b), Change::First);
+    }
+
+    #[test]
+    fn radiometer_depths_are_a_light_change() {
+        let a = k("0.1 /m", "20 deg", "");
+        let src = SCENE
+            .replace("A", "0.1 /m")
+            .replace("FOV", "20 deg")
+            .replace("[1 m, 2 m]", "[1 m, 3 m]");
+        let c = crate::compile_source("t", &src, None, &crate::NoFiles, &[]);
+        let b = keys(c.scene.as_ref().unwrap());
+        assert_eq!(classify(Some(&a), &b), Change::Light(vec!["tally_depths"]));
+    }
+}

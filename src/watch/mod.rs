@@ -1,0 +1,227 @@
+//! `shoal watch FILE`: re-compile on save and re-render only what changed.
+//!
+//! - [`keys`] classifies an edit by hashing the parts of the scene graph:
+//!   light inputs (bands, sun, sky, surface, medium, bottom, objects and
+//!   their mesh files, render settings, radiometer depths — pass 1 tallies at
+//!   them — and the plan's pass flags) against each sensor's definition.
+//! - [`session`] keeps the light field (pass 1 + photon map) in memory and
+//!   records which sensor outputs on disk are current; it renders in stages,
+//!   a fast preview and then each quality preset up to the requested one,
+//!   writing the outputs atomically after each.
+//! - [`files`] watches the parent directory of the scene and of every file it
+//!   imports.
+//!
+//! The loop runs each render on a worker thread; a save during a render sets
+//! its cancel flag, the render stops within a chunk of photons or a camera
+//! row, and the new scene is compiled and rendered from what is cached.
+
+pub mod files;
+pub mod keys;
+pub mod session;
+
+use session::{RenderEnd, Session, WatchOptions};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Why `run` returned with an error: the exit code to use and the message.
+#[derive(Debug)]
+pub struct WatchError {
+    /// 1 user error (the scene does not compile, with `--once`), 2 internal.
+    pub code: u8,
+    pub message: String,
+}
+
+enum Msg {
+    Changed(Vec<PathBuf>),
+    WatchError(String),
+    RenderDone,
+}
+
+fn stamp() -> String {
+    let s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    format!("{:02}:{:02}:{:02}", s / 3600 % 24, s / 60 % 60, s % 60)
+}
+
+/// The files to watch: the last good compile's (imports included), the
+/// latest compile's (which may have failed before reading them all), the
+/// scene file itself and the mesh files of objects.
+fn watch_set(
+    main: &Path,
+    latest: &crate::Compiled,
+    last_good: &[(String, String)],
+    meshes: &[String],
+) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = vec![main.to_path_buf()];
+    v.extend(latest.files.iter().map(|(n, _)| PathBuf::from(n)));
+    v.extend(last_good.iter().map(|(n, _)| PathBuf::from(n)));
+    v.extend(meshes.iter().map(PathBuf::from));
+    v
+}
+
+/// Runs `shoal watch`: renders `file` into `opts.out`, then (unless `once`)
+/// waits for saves and re-renders until `stop` is set (by Ctrl-C).
+pub fn run(
+    file: &Path,
+    overrides: &[(String, String)],
+    opts: WatchOptions,
+    once: bool,
+    stop: Arc<AtomicBool>,
+) -> Result<(), WatchError> {
+    let internal = |message: String| WatchError { code: 2, message };
+    let (tx, rx) = mpsc::channel::<Msg>();
+    let mut watcher = if once {
+        None
+    } else {
+        let tx = tx.clone();
+        Some(
+            files::FileWatcher::new(move |r| {
+                let _ = tx.send(match r {
+                    Ok(p) => Msg::Changed(p),
+                    Err(e) => Msg::WatchError(e),
+                });
+            })
+            .map_err(internal)?,
+        )
+    };
+    let mut session = Some(Session::new(opts.clone()));
+    let mut last_good: Vec<(String, String)> = Vec::new();
+    let mut meshes: Vec<String> = Vec::new();
+    type Job = std::thread::JoinHandle<(Session, RenderEnd)>;
+    let mut job: Option<(Job, Arc<AtomicBool>)> = None;
+    let mut pending = Some(Instant::now());
+    let mut failed_once: Option<WatchError> = None;
+    loop {
+        if let (Some(t_save), None) = (pending, &job) {
+            pending = None;
+            let c = crate::compile_file(file, overrides);
+            let diags = crate::lang::diagnostics::render_terminal(&c.diagnostics, &c.sources);
+            if !diags.is_empty() {
+                eprint!("{diags}");
+            }
+            if let Some(s) = &c.scene {
+                meshes = s.objects.iter().map(|o| o.mesh.clone()).collect();
+            }
+            if let Some(w) = &mut watcher {
+                let set = watch_set(file, &c, &last_good, &meshes);
+                match w.set_files(set.iter().map(PathBuf::as_path)) {
+                    Ok(f) => {
+                        if session.as_ref().is_some_and(|s| s.generation == 0) {
+                            eprintln!("[{}] watching {} file(s)", stamp(), f.len());
+                        }
+                    }
+                    Err(e) => eprintln!("warning: {e}"),
+                }
+            }
+            match c.scene.clone() {
+                None => {
+                    eprintln!(
+                        "[{}] {} does not compile: keeping the last good outputs in {}",
+                        stamp(),
+                        file.display(),
+                        opts.out.display()
+                    );
+                    if once {
+                        return Err(WatchError {
+                            code: 1,
+                            message: "the scene does not compile".into(),
+                        });
+                    }
+                }
+                Some(scene) => {
+                    last_good = c.files.clone();
+                    let mut s = session.take().expect("session is home when no job runs");
+                    let change = s.classify(&scene);
+                    eprintln!("[{}] {change}", stamp());
+                    let cancel = Arc::new(AtomicBool::new(false));
+                    let flag = cancel.clone();
+                    let files = c.files.clone();
+                    let tx = tx.clone();
+                    let handle = std::thread::Builder::new()
+                        .name("shoal-render".into())
+                        .spawn(move || {
+                            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                                s.render(&scene, &files, flag, t_save)
+                            }));
+                            let end = r.unwrap_or_else(|_| {
+                                RenderEnd::Failed("internal error: the render panicked".into())
+                            });
+                            let _ = tx.send(Msg::RenderDone);
+                            (s, end)
+                        })
+                        .map_err(|e| internal(format!("cannot start the render thread: {e}")))?;
+                    job = Some((handle, cancel));
+                }
+            }
+            if !once {
+                eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
+            }
+        }
+        if once && job.is_none() {
+            return failed_once.map_or(Ok(()), Err);
+        }
+        match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(Msg::Changed(paths)) => {
+                let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+                eprintln!("[{}] saved: {}", stamp(), names.join(", "));
+                if let Some((_, cancel)) = &job {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+                pending = Some(Instant::now());
+            }
+            Ok(Msg::WatchError(e)) => eprintln!("warning: file watcher: {e}"),
+            Ok(Msg::RenderDone) => {
+                if let Some((h, _)) = job.take() {
+                    let (s, end) = h
+                        .join()
+                        .map_err(|_| internal("the render thread panicked".into()))?;
+                    session = Some(s);
+                    match end {
+                        RenderEnd::Finished => eprintln!("[{}] up to date", stamp()),
+                        RenderEnd::Cancelled => eprintln!(
+                            "[{}] render cancelled (the stage in progress wrote nothing)",
+                            stamp()
+                        ),
+                        RenderEnd::Failed(e) => {
+                            eprintln!(
+                                "[{}] error: {e} (the last good outputs are kept)",
+                                stamp()
+                            );
+                            if once {
+                                failed_once = Some(internal(e));
+                            }
+                        }
+                    }
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(internal("event channel closed".into()));
+            }
+        }
+        if stop.load(Ordering::Relaxed) {
+            if let Some((h, cancel)) = job.take() {
+                cancel.store(true, Ordering::Relaxed);
+                let _ = h.join();
+            }
+            eprintln!("[{}] stopped", stamp());
+            return Ok(());
+        }
+    }
+}
+
+/// A flag set by Ctrl-C (SIGINT) or SIGTERM, for [`run`]'s `stop`; a second
+/// signal while stopping ends the process at once (exit status 1).
+pub fn stop_on_signals() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone());
+        let _ = signal_hook::flag::register(sig, stop.clone());
+    }
+    stop
+}

@@ -1,0 +1,450 @@
+//! A watch session: the cached light field, which sensor outputs on disk are
+//! up to date, and the staged (progressive) render of one compiled scene.
+
+use super::keys::{Change, SceneKeys, classify, keys};
+use crate::output::atomic::write_atomic_bytes;
+use crate::render::{self, LightField, PassRecord, RenderOptions, RenderOutput, march};
+use crate::scene::ir;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// One stage of the progressive render.
+#[derive(Clone, Debug)]
+pub struct Stage {
+    /// `preview`, `draft`, `standard` or `final`.
+    pub name: &'static str,
+    pub quality: ir::Quality,
+    /// Cameras are rendered at 1/`downscale` of their resolution per axis
+    /// (then enlarged by pixel replication to the requested size).
+    pub downscale: u32,
+    /// Photons shot and stored (None: the quality preset's, or the scene's / `--photons`).
+    pub photons: Option<u64>,
+    pub stored_photons: Option<u64>,
+    pub march: Option<march::MarchSettings>,
+    pub lu_marches: Option<usize>,
+}
+
+/// Photons shot and stored at most in the preview stage.
+pub const PREVIEW_PHOTONS: u64 = 50_000;
+/// Camera downscale of the preview stage, per axis.
+pub const PREVIEW_DOWNSCALE: u32 = 4;
+
+/// The stages from a fast preview up to `requested`: `preview`, then every
+/// quality preset from draft to the requested one. `photons` is the photon
+/// count the final render would shoot (`--photons`, the scene's, or None for
+/// the preset's); the preview shoots at most [`PREVIEW_PHOTONS`].
+pub fn stages(requested: ir::Quality, photons: Option<u64>) -> Vec<Stage> {
+    let requested_stored = render::preset(requested).1;
+    let preview_shots = photons
+        .unwrap_or(PREVIEW_PHOTONS)
+        .min(PREVIEW_PHOTONS)
+        .max(1);
+    let mut v = vec![Stage {
+        name: "preview",
+        quality: ir::Quality::Draft,
+        downscale: PREVIEW_DOWNSCALE,
+        photons: Some(preview_shots),
+        stored_photons: Some(PREVIEW_PHOTONS.min(requested_stored)),
+        march: Some(march::MarchSettings {
+            k: 30,
+            tau_step: 1.0,
+            ..Default::default()
+        }),
+        lu_marches: Some(16),
+    }];
+    let all = [
+        ("draft", ir::Quality::Draft),
+        ("standard", ir::Quality::Standard),
+        ("final", ir::Quality::Final),
+    ];
+    for (name, q) in all {
+        v.push(Stage {
+            name,
+            quality: q,
+            downscale: 1,
+            photons,
+            stored_photons: None,
+            march: None,
+            lu_marches: None,
+        });
+        if q == requested {
+            break;
+        }
+    }
+    v
+}
+
+/// Settings of a watch session.
+#[derive(Clone, Debug)]
+pub struct WatchOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Overrides `--photons`, `--seed`, `--quality` (the requested, last stage).
+    pub photons: Option<u64>,
+    pub seed: Option<u64>,
+    pub quality: Option<ir::Quality>,
+}
+
+/// The light field kept in memory.
+struct Cached {
+    light_key: String,
+    stage: usize,
+    lf: Arc<LightField>,
+}
+
+/// What the outputs on disk of one sensor were rendered from.
+#[derive(Clone, PartialEq)]
+struct Done {
+    sensor_key: String,
+    light_key: String,
+    stage: usize,
+}
+
+/// How a staged render ended.
+#[derive(Debug)]
+pub enum RenderEnd {
+    /// Every stage finished (or nothing needed rendering).
+    Finished,
+    /// The cancel flag was set: the stage in progress wrote nothing.
+    Cancelled,
+    /// The render failed (the message); earlier stages' outputs stay.
+    Failed(String),
+}
+
+/// One finished stage, for the log and the tests.
+#[derive(Clone, Debug)]
+pub struct StageSummary {
+    pub stage: &'static str,
+    /// Whether pass 1 and the photon map came from memory.
+    pub light_reused: bool,
+    pub sensors_rendered: Vec<String>,
+    /// Seconds: pass 1 (tallies), photon pass + map build, sensing, writing.
+    pub times: BTreeMap<String, f64>,
+    /// Seconds from the save that triggered the render to this stage's outputs on disk.
+    pub since_save_s: f64,
+}
+
+/// A watch session.
+pub struct Session {
+    pub opts: WatchOptions,
+    cache: Option<Cached>,
+    done: BTreeMap<String, Done>,
+    last_keys: Option<SceneKeys>,
+    /// Renders started (written into report.json as `watch.generation`).
+    pub generation: u64,
+    /// Called after every finished stage.
+    pub on_stage: Box<dyn FnMut(&StageSummary) + Send>,
+}
+
+impl Session {
+    /// A session writing into `opts.out`, logging stages to stderr.
+    pub fn new(opts: WatchOptions) -> Session {
+        Session {
+            opts,
+            cache: None,
+            done: BTreeMap::new(),
+            last_keys: None,
+            generation: 0,
+            on_stage: Box::new(|s| eprintln!("{}", format_stage(s))),
+        }
+    }
+
+    /// The classification of `scene` against the last scene rendered.
+    pub fn classify(&self, scene: &ir::Scene) -> Change {
+        classify(self.last_keys.as_ref(), &keys(scene))
+    }
+
+    /// Renders `scene` progressively, re-using what the last render left:
+    /// the light field (when no light input changed) and every sensor output
+    /// already on disk for the same sensor and light field. `t_save` is when
+    /// the triggering save was seen. Outputs are written after each stage.
+    pub fn render(
+        &mut self,
+        scene: &ir::Scene,
+        files: &[(String, String)],
+        cancel: Arc<AtomicBool>,
+        t_save: Instant,
+    ) -> RenderEnd {
+        let k = keys(scene);
+        self.last_keys = Some(k.clone());
+        self.generation += 1;
+        // Forget sensors that are gone.
+        self.done.retain(|n, _| k.sensors.contains_key(n));
+        let requested = self.opts.quality.unwrap_or(scene.render.quality);
+        let stages = stages(requested, self.opts.photons.or(scene.render.photons));
+        let last = stages.len() - 1;
+        for (si, st) in stages.iter().enumerate() {
+            let cached_stage = self
+                .cache
+                .as_ref()
+                .filter(|c| c.light_key == k.light)
+                .map(|c| c.stage);
+            // A middle stage adds nothing when a better light field is already in memory.
+            if si > 0 && si < last && cached_stage.is_some_and(|c| c > si) {
+                continue;
+            }
+            let wanted: BTreeSet<String> = scene
+                .sensors
+                .iter()
+                .map(|s| s.name().to_string())
+                .filter(|n| {
+                    !self.done.get(n).is_some_and(|d| {
+                        d.sensor_key == k.sensors[n] && d.light_key == k.light && d.stage >= si
+                    })
+                })
+                .collect();
+            if wanted.is_empty() {
+                continue;
+            }
+            match self.stage(scene, files, &k, si, st, &wanted, &cancel, t_save) {
+                Ok(summary) => (self.on_stage)(&summary),
+                Err(e) if e == render::CANCELLED => return RenderEnd::Cancelled,
+                Err(e) => return RenderEnd::Failed(e),
+            }
+        }
+        RenderEnd::Finished
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn stage(
+        &mut self,
+        scene: &ir::Scene,
+        files: &[(String, String)],
+        k: &SceneKeys,
+        si: usize,
+        st: &Stage,
+        wanted: &BTreeSet<String>,
+        cancel: &Arc<AtomicBool>,
+        t_save: Instant,
+    ) -> Result<StageSummary, String> {
+        let t0 = Instant::now();
+        let opts = RenderOptions {
+            photons: st.photons.or(self.opts.photons),
+            seed: self.opts.seed,
+            quality: Some(st.quality),
+            march: st.march,
+            stored_photons: st.stored_photons,
+            lu_marches: st.lu_marches,
+            cancel: Some(cancel.clone()),
+        };
+        let mut times = BTreeMap::new();
+        let reuse = self
+            .cache
+            .as_ref()
+            .filter(|c| c.light_key == k.light && c.stage >= si)
+            .map(|c| c.lf.clone());
+        let light_reused = reuse.is_some();
+        let lf = match reuse {
+            Some(lf) => lf,
+            None => {
+                let lf = Arc::new(render::trace_light(scene, &opts)?);
+                for (n, t) in &lf.times {
+                    times.insert(n.to_string(), *t);
+                }
+                // Kept as soon as it exists: a cancelled sensing still leaves it.
+                self.cache = Some(Cached {
+                    light_key: k.light.clone(),
+                    stage: si,
+                    lf: lf.clone(),
+                });
+                lf
+            }
+        };
+        // The preview renders cameras small.
+        let mut small;
+        let sensed_scene = if st.downscale > 1 {
+            small = scene.clone();
+            for s in &mut small.sensors {
+                if let ir::Sensor::Camera { resolution, .. } = s {
+                    for r in resolution.iter_mut() {
+                        *r = r.div_ceil(st.downscale).max(1);
+                    }
+                }
+            }
+            &small
+        } else {
+            scene
+        };
+        let t_sense = Instant::now();
+        let mut out = render::sense(sensed_scene, &lf, &opts, &|s| wanted.contains(s.name()))?;
+        times.insert("sense".into(), t_sense.elapsed().as_secs_f64());
+        if st.downscale > 1 {
+            for (name, img) in &mut out.cameras {
+                if let Some(ir::Sensor::Camera { resolution, .. }) =
+                    scene.sensors.iter().find(|s| s.name() == name)
+                {
+                    *img = enlarge(img, resolution[0] as usize, resolution[1] as usize);
+                }
+            }
+        }
+        mark_passes(&mut out.passes, light_reused, scene, wanted);
+        if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(render::CANCELLED.into());
+        }
+        let t_write = Instant::now();
+        let kept: Vec<String> = scene
+            .sensors
+            .iter()
+            .map(|s| s.name().to_string())
+            .filter(|n| !wanted.contains(n))
+            .collect();
+        let watch_info = serde_json::json!({
+            "generation": self.generation,
+            "stage": st.name,
+            "stage_index": si,
+            "final": si + 1 == stages_len(scene, &self.opts),
+            "light_reused": light_reused,
+            "sensors_rendered": wanted,
+            "sensors_kept": kept,
+            "camera_downscale": st.downscale,
+        });
+        write_outputs(
+            scene,
+            files,
+            &out,
+            &self.opts.out,
+            t0.elapsed().as_secs_f64(),
+            watch_info,
+        )?;
+        times.insert("write".into(), t_write.elapsed().as_secs_f64());
+        for n in wanted {
+            self.done.insert(
+                n.clone(),
+                Done {
+                    sensor_key: k.sensors[n].clone(),
+                    light_key: k.light.clone(),
+                    stage: si,
+                },
+            );
+        }
+        Ok(StageSummary {
+            stage: st.name,
+            light_reused,
+            sensors_rendered: wanted.iter().cloned().collect(),
+            times,
+            since_save_s: t_save.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+fn stages_len(scene: &ir::Scene, o: &WatchOptions) -> usize {
+    stages(o.quality.unwrap_or(scene.render.quality), None).len()
+}
+
+/// Passes of pass 1 (the light field).
+pub const LIGHT_PASSES: [&str; 6] = [
+    "sun_photons",
+    "sky_photons",
+    "wave_surface",
+    "bottom",
+    "volume_photon_map",
+    "boundary_map",
+];
+
+/// Marks in the pass records what came from memory: the light passes when
+/// the light field was reused, and sensor passes none of whose sensors was
+/// rendered this time (their outputs on disk are kept).
+fn mark_passes(
+    passes: &mut [PassRecord],
+    light_reused: bool,
+    scene: &ir::Scene,
+    wanted: &BTreeSet<String>,
+) {
+    let any = |camera: bool| {
+        scene.sensors.iter().any(|s| {
+            wanted.contains(s.name()) && matches!(s, ir::Sensor::Camera { .. }) == camera
+        })
+    };
+    for p in passes.iter_mut().filter(|p| p.enabled && p.ran) {
+        let reused = match p.name.as_str() {
+            n if LIGHT_PASSES.contains(&n) => light_reused,
+            "camera_march" => !any(true),
+            "radiometers" => !any(false),
+            "spectral_collection" => !any(true) && !any(false),
+            _ => false,
+        };
+        if reused {
+            p.ran = false;
+            p.reused = true;
+            p.time_s = 0.0;
+        }
+    }
+}
+
+/// Enlarges an image to `w` × `h` by pixel replication.
+fn enlarge(img: &render::camera::CameraImage, w: usize, h: usize) -> render::camera::CameraImage {
+    let nb = img.bands;
+    let mut data = vec![0.0; w * h * nb];
+    for y in 0..h {
+        let sy = (y * img.height / h).min(img.height - 1);
+        for x in 0..w {
+            let sx = (x * img.width / w).min(img.width - 1);
+            let src = (sy * img.width + sx) * nb;
+            data[(y * w + x) * nb..(y * w + x + 1) * nb].copy_from_slice(&img.data[src..src + nb]);
+        }
+    }
+    render::camera::CameraImage {
+        width: w,
+        height: h,
+        bands: nb,
+        data,
+    }
+}
+
+/// Writes the sensors of `out` and then `report.json` (with a `watch`
+/// section), every file atomically.
+fn write_outputs(
+    scene: &ir::Scene,
+    files: &[(String, String)],
+    out: &RenderOutput,
+    dir: &std::path::Path,
+    total_s: f64,
+    watch: serde_json::Value,
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let p = dir.join(name);
+        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    };
+    for r in &out.radiometers {
+        let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+        write(&format!("{}.json", r.sensor), json.as_bytes())?;
+        write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
+    }
+    for (name, img) in &out.cameras {
+        crate::output::write::write_camera(dir, name, img, scene)?;
+    }
+    let report = crate::output::report::build(scene, files, out, total_s);
+    let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("watch".into(), watch);
+    }
+    let json = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
+    write("report.json", json.as_bytes())
+}
+
+/// One line per stage: what was reused and how long each part took.
+pub fn format_stage(s: &StageSummary) -> String {
+    let t = |k: &str| s.times.get(k).copied().unwrap_or(0.0);
+    let light = if s.light_reused {
+        "pass 1 + photon map reused from memory".to_string()
+    } else {
+        format!(
+            "pass 1 {:.2} s, photon pass {:.2} s, map build {:.2} s",
+            t("pass1"),
+            t("photon_pass"),
+            t("map_build")
+        )
+    };
+    format!(
+        "  {:<8} {light}; sensed {} in {:.2} s; wrote in {:.2} s — {:.2} s after the save",
+        s.stage,
+        s.sensors_rendered.join(", "),
+        t("sense"),
+        t("write"),
+        s.since_save_s
+    )
+}
