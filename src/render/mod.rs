@@ -47,7 +47,9 @@ pub struct RenderOptions {
 impl RenderOptions {
     /// Whether the cancel flag is set.
     pub fn cancelled(&self) -> bool {
-        self.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed))
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
     }
 }
 
@@ -377,6 +379,7 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
         .map(|p| {
             let ran = p.enabled && !not_yet.contains(&p.name);
             let time_s = match p.name {
+                _ if !ran => 0.0,
                 "sun_photons" | "sky_photons" | "bottom" => t("pass1") + t("photon_pass"),
                 "radiometers" => t("radiometer_march"),
                 "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),

@@ -103,4 +103,3 @@ impl FileWatcher {
         Ok(&self.files)
     }
 }
-

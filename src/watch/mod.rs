@@ -132,6 +132,7 @@ pub fn run(
                             message: "the scene does not compile".into(),
                         });
                     }
+                    eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
                 }
                 Some(scene) => {
                     last_good = c.files.clone();
@@ -158,9 +159,6 @@ pub fn run(
                     job = Some((handle, cancel));
                 }
             }
-            if !once {
-                eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
-            }
         }
         if once && job.is_none() {
             return failed_once.map_or(Ok(()), Err);
@@ -181,6 +179,7 @@ pub fn run(
                         .join()
                         .map_err(|_| internal("the render thread panicked".into()))?;
                     session = Some(s);
+                    let idle = pending.is_none() && !once;
                     match end {
                         RenderEnd::Finished => eprintln!("[{}] up to date", stamp()),
                         RenderEnd::Cancelled => eprintln!(
@@ -188,14 +187,14 @@ pub fn run(
                             stamp()
                         ),
                         RenderEnd::Failed(e) => {
-                            eprintln!(
-                                "[{}] error: {e} (the last good outputs are kept)",
-                                stamp()
-                            );
+                            eprintln!("[{}] error: {e} (the last good outputs are kept)", stamp());
                             if once {
                                 failed_once = Some(internal(e));
                             }
                         }
+                    }
+                    if idle {
+                        eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
                     }
                 }
             }

@@ -354,9 +354,10 @@ fn mark_passes(
     wanted: &BTreeSet<String>,
 ) {
     let any = |camera: bool| {
-        scene.sensors.iter().any(|s| {
-            wanted.contains(s.name()) && matches!(s, ir::Sensor::Camera { .. }) == camera
-        })
+        scene
+            .sensors
+            .iter()
+            .any(|s| wanted.contains(s.name()) && matches!(s, ir::Sensor::Camera { .. }) == camera)
     };
     for p in passes.iter_mut().filter(|p| p.enabled && p.ran) {
         let reused = match p.name.as_str() {

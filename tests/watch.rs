@@ -1,0 +1,326 @@
+//! `shoal watch` end to end: the real binary on a real file system in a
+//! temporary directory, with bounded waits (every wait polls with a timeout;
+//! nothing sleeps unbounded). Scenes are tiny (a few thousand photons, an
+//! 8 × 8 camera) so each test takes a few seconds.
+
+use serde_json::Value;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const LIB: &str = "let absorb = 0.1 /m\n";
+
+const SCENE: &str = r#"import std.water
+import "lib.shoal" as lib
+bands 450 nm .. 550 nm step 50 nm
+sun { zenith = 30 deg irradiance = 1 W/m^2/nm }
+medium m { base = water.slab(a = lib.absorb, b = SCATTER) }
+sensor p = radiometer { depths = [1 m, 2 m] measure = [Ed, Eu] }
+sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = FOV resolution = 8 x 8 }
+render { photons = PHOTONS quality = draft seed = 1 }
+"#;
+
+fn scene(scatter: &str, fov: &str, photons: &str) -> String {
+    SCENE
+        .replace("SCATTER", scatter)
+        .replace("FOV", fov)
+        .replace("PHOTONS", photons)
+}
+
+/// Writes like an editor that saves by rename (temp file, then rename over).
+fn save(path: &Path, text: &str) {
+    let tmp = path.with_extension("tmp~");
+    std::fs::write(&tmp, text).unwrap();
+    std::fs::rename(&tmp, path).unwrap();
+}
+
+const WAIT: Duration = Duration::from_secs(30);
+
+struct Watch {
+    child: Child,
+    stderr: Arc<Mutex<String>>,
+    dir: tempfile::TempDir,
+}
+
+impl Watch {
+    fn start(text: &str, extra: &[&str]) -> Watch {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("lib.shoal"), LIB).unwrap();
+        std::fs::write(dir.path().join("scene.shoal"), text).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .arg("watch")
+            .arg(dir.path().join("scene.shoal"))
+            .arg("-o")
+            .arg(dir.path().join("out"))
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stderr = Arc::new(Mutex::new(String::new()));
+        let mut pipe = child.stderr.take().unwrap();
+        let sink = stderr.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = pipe.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                sink.lock()
+                    .unwrap()
+                    .push_str(&String::from_utf8_lossy(&buf[..n]));
+            }
+        });
+        Watch { child, stderr, dir }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn log(&self) -> String {
+        self.stderr.lock().unwrap().clone()
+    }
+
+    /// Polls report.json until `pred` holds.
+    fn report_where(&mut self, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
+        let t = Instant::now();
+        while t.elapsed() < WAIT {
+            if let Ok(text) = std::fs::read_to_string(self.path("out/report.json"))
+                && let Ok(v) = serde_json::from_str::<Value>(&text)
+                && pred(&v)
+            {
+                return v;
+            }
+            if let Ok(Some(status)) = self.child.try_wait() {
+                panic!(
+                    "shoal watch exited ({status}) waiting for {what}:\n{}",
+                    self.log()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        panic!("timed out waiting for {what}; log:\n{}", self.log());
+    }
+
+    /// The final stage of render number `generation`.
+    fn finished(&mut self, generation: u64) -> Value {
+        self.report_where(&format!("generation {generation} finished"), |v| {
+            v["watch"]["generation"] == generation && v["watch"]["final"] == true
+        })
+    }
+
+    fn wait_log(&self, needle: &str) {
+        let t = Instant::now();
+        while t.elapsed() < WAIT {
+            if self.log().contains(needle) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        panic!(
+            "timed out waiting for `{needle}` in the log:\n{}",
+            self.log()
+        );
+    }
+
+    /// Ctrl-C, then a bounded wait for a clean exit.
+    fn stop(mut self) {
+        let pid = self.child.id().to_string();
+        let ok = Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill -INT failed");
+        let t = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                assert!(
+                    status.success(),
+                    "exit {status} after Ctrl-C:\n{}",
+                    self.log()
+                );
+                assert!(self.log().contains("stopped"), "{}", self.log());
+                return;
+            }
+            if t.elapsed() > Duration::from_secs(10) {
+                let _ = self.child.kill();
+                panic!("no exit within 10 s of Ctrl-C:\n{}", self.log());
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+fn pass<'a>(report: &'a Value, name: &str) -> &'a Value {
+    report["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("no pass {name}"))
+}
+
+fn read(p: PathBuf) -> Vec<u8> {
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn a_sensor_edit_reuses_the_photon_map_and_renders_only_that_sensor() {
+    let mut w = Watch::start(&scene("0.2 /m", "40 deg", "5000"), &[]);
+    let first = w.finished(1);
+    assert_eq!(first["watch"]["light_reused"], false);
+    assert_eq!(pass(&first, "volume_photon_map")["ran"], true);
+    let profile = read(w.path("out/p.json"));
+    let image = read(w.path("out/c.exr"));
+
+    save(&w.path("scene.shoal"), &scene("0.2 /m", "30 deg", "5000"));
+    let r = w.finished(2);
+    assert_eq!(r["watch"]["light_reused"], true, "{r:#}");
+    assert_eq!(r["watch"]["sensors_rendered"], serde_json::json!(["c"]));
+    for name in ["sun_photons", "volume_photon_map", "boundary_map"] {
+        let p = pass(&r, name);
+        assert_eq!(p["reused"], true, "{name}: {p}");
+        assert_eq!(p["ran"], false, "{name}: {p}");
+    }
+    assert_eq!(pass(&r, "camera_march")["ran"], true);
+    assert_eq!(pass(&r, "radiometers")["reused"], true);
+    // The camera was re-rendered; the radiometer's outputs were not touched.
+    assert_ne!(read(w.path("out/c.exr")), image);
+    assert_eq!(read(w.path("out/p.json")), profile);
+    w.wait_log("sensors changed: c");
+    w.wait_log("pass 1 + photon map reused from memory");
+    w.stop();
+}
+
+#[test]
+fn a_medium_edit_rebuilds_the_photon_map() {
+    let mut w = Watch::start(&scene("0.2 /m", "40 deg", "5000"), &[]);
+    w.finished(1);
+    let profile = read(w.path("out/p.json"));
+    save(&w.path("scene.shoal"), &scene("0.4 /m", "40 deg", "5000"));
+    let r = w.finished(2);
+    assert_eq!(r["watch"]["light_reused"], false, "{r:#}");
+    for name in ["sun_photons", "volume_photon_map"] {
+        let p = pass(&r, name);
+        assert_eq!(p["ran"], true, "{name}: {p}");
+        assert_eq!(p["reused"], false, "{name}: {p}");
+    }
+    assert_eq!(
+        r["watch"]["sensors_rendered"],
+        serde_json::json!(["c", "p"])
+    );
+    assert_ne!(read(w.path("out/p.json")), profile);
+    w.wait_log("light inputs changed: medium");
+    w.stop();
+}
+
+/// Every output file's bytes and modification time.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>, std::time::SystemTime)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let m = std::fs::metadata(&p).unwrap().modified().unwrap();
+            (p.clone(), read(p), m)
+        })
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+#[test]
+fn a_broken_edit_prints_diagnostics_keeps_the_outputs_and_the_next_good_edit_renders() {
+    let mut w = Watch::start(&scene("0.2 /m", "40 deg", "5000"), &[]);
+    w.finished(1);
+    let before = snapshot(&w.path("out"));
+    assert!(before.len() >= 6, "{before:?}");
+
+    let broken = scene("0.2 /m", "40 deg", "5000").replace("fov = 40 deg", "fov = 40 deg +");
+    save(&w.path("scene.shoal"), &broken);
+    w.wait_log("does not compile: keeping the last good outputs");
+    // A diagnostic with its span: the file, line and column, and the source line.
+    let log = w.log();
+    assert!(log.contains("scene.shoal:7:"), "{log}");
+    assert!(log.contains("fov = 40 deg +"), "{log}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(
+        snapshot(&w.path("out")),
+        before,
+        "outputs changed after a broken edit"
+    );
+
+    save(&w.path("scene.shoal"), &scene("0.2 /m", "35 deg", "5000"));
+    let r = w.finished(2);
+    assert_eq!(r["watch"]["light_reused"], true);
+    w.stop();
+}
+
+#[test]
+fn an_edit_of_an_imported_file_re_renders() {
+    let mut w = Watch::start(&scene("0.2 /m", "40 deg", "5000"), &[]);
+    w.finished(1);
+    w.wait_log("watching 2 file(s)");
+    save(&w.path("lib.shoal"), "let absorb = 0.3 /m\n");
+    let r = w.finished(2);
+    assert_eq!(r["watch"]["light_reused"], false, "{r:#}");
+    assert_eq!(pass(&r, "volume_photon_map")["ran"], true);
+    w.wait_log("light inputs changed: medium");
+    // The report hashes the imported file's new text.
+    let hashes = r["input_hashes"].as_object().unwrap();
+    assert!(
+        hashes.keys().any(|k| k.ends_with("lib.shoal")),
+        "{hashes:?}"
+    );
+    w.stop();
+}
+
+#[test]
+fn an_edit_during_a_render_cancels_it_promptly() {
+    // Big enough that the draft stage takes seconds even on a fast machine.
+    let mut w = Watch::start(&scene("0.2 /m", "40 deg", "20_000_000"), &[]);
+    w.report_where("the preview", |v| v["watch"]["stage"] == "preview");
+    let t = Instant::now();
+    save(&w.path("scene.shoal"), &scene("0.2 /m", "40 deg", "5000"));
+    w.wait_log("render cancelled");
+    let cancel_s = t.elapsed().as_secs_f64();
+    let r = w.finished(2);
+    assert_eq!(r["photons_shot"], 5000, "{r:#}");
+    assert!(cancel_s < 5.0, "cancelling took {cancel_s:.2} s");
+    // The cancelled stage wrote nothing: the only draft stage logged is generation 2's.
+    assert_eq!(w.log().matches("\n  draft ").count(), 1, "{}", w.log());
+    w.stop();
+}
+
+#[test]
+fn once_renders_every_stage_and_exits() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("lib.shoal"), LIB).unwrap();
+    let f = dir.path().join("scene.shoal");
+    std::fs::write(&f, scene("0.2 /m", "40 deg", "5000")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["watch", "--once", "-o"])
+        .arg(dir.path().join("out"))
+        .arg(&f)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("preview") && log.contains("draft"), "{log}");
+    let r: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("out/report.json")).unwrap())
+            .unwrap();
+    assert_eq!(r["watch"]["stage"], "draft");
+    assert_eq!(r["watch"]["final"], true);
+
+    std::fs::write(&f, "bands 500 nm\nsun {").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["watch", "--once"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}
