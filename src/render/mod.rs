@@ -140,7 +140,8 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
 }
 
 /// The tally planes a scene needs: every radiometer depth, and the bottom
-/// (its irradiance lights the bottom in pass 2).
+/// (its irradiance lights the bottom in pass 2) unless the plan skips the
+/// bottom as out of reach (transport still stops any photon that gets there).
 fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
     let mut depths: Vec<f64> = scene
         .sensors
@@ -152,7 +153,8 @@ fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
         .flatten()
         .collect();
     let needs_map = plan.enabled("volume_photon_map");
-    if let (Some(b), true) = (&scene.bottom, needs_map || plan.enabled("camera_march")) {
+    let lit = plan.enabled("bottom") && (needs_map || plan.enabled("camera_march"));
+    if let (Some(b), true) = (&scene.bottom, lit) {
         depths.push(b.depth_m);
     }
     depths.sort_by(f64::total_cmp);

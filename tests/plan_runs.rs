@@ -1,0 +1,277 @@
+//! The effects plan is obeyed: for each rule, a scene that triggers it, and a
+//! check — on the renderer's counters and data, not on timing — that the
+//! skipped pass did not run (and, beside it, a scene where it does run).
+
+use shoal::render::{LightField, PassRecord, RenderOptions, RenderOutput, sense, trace_light};
+use shoal::scene::ir::Scene;
+use shoal::scene::plan::plan;
+
+const SUN: &str = "sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n";
+const CAM: &str = "sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 4 x 4 }\n";
+const RAD: &str = "sensor p = radiometer { depths = [1 m, 2 m] measure = [Ed, Eu] }\n";
+const SCATTER: &str = "medium m { base = water.slab(a = 0.1 /m, b = 0.3 /m) }\n";
+const RENDER: &str = "render { photons = 4000 quality = draft seed = 1 }\n";
+
+fn compile(body: &str) -> Scene {
+    compile_bands("bands 550 nm", body)
+}
+
+fn compile_bands(bands: &str, body: &str) -> Scene {
+    let src = format!("import std.water\n{bands}\n{body}{RENDER}");
+    let c = shoal::compile_source("t.shoal", &src, None, &shoal::NoFiles, &[]);
+    assert!(!c.has_errors(), "{}\n{src}", c.render_diagnostics());
+    c.scene.unwrap()
+}
+
+fn opts() -> RenderOptions {
+    RenderOptions {
+        stored_photons: Some(5000),
+        lu_marches: Some(4),
+        ..Default::default()
+    }
+}
+
+fn run(scene: &Scene) -> (LightField, RenderOutput) {
+    let o = opts();
+    let lf = trace_light(scene, &o).unwrap();
+    let out = sense(scene, &lf, &o, &|_| true).unwrap();
+    (lf, out)
+}
+
+fn rec<'a>(out: &'a RenderOutput, name: &str) -> &'a PassRecord {
+    out.passes
+        .iter()
+        .find(|p| p.name == name)
+        .unwrap_or_else(|| panic!("no pass {name}"))
+}
+
+/// Planned off, recorded as not run, no time charged.
+fn assert_skipped(scene: &Scene, out: &RenderOutput, name: &str) {
+    assert!(!plan(scene).enabled(name), "{name} planned on");
+    let r = rec(out, name);
+    assert!(!r.enabled && !r.ran && !r.reused, "{r:?}");
+    assert_eq!(r.time_s, 0.0, "{r:?}");
+}
+
+#[test]
+fn no_scattering_builds_no_photon_map() {
+    let scene = compile(&format!(
+        "{SUN}medium m {{ base = water.slab(a = 0.1 /m, b = 0 /m) }}\n{CAM}"
+    ));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "volume_photon_map");
+    assert_skipped(&scene, &out, "boundary_map");
+    assert!(lf.map.is_none());
+    assert_eq!(
+        (out.photons_stored, out.map_shots, out.map_bytes),
+        (0, 0, 0)
+    );
+    assert_eq!(out.budget.scattered, 0);
+    // The camera still renders (transmittance and boundary terms).
+    assert_eq!(out.cameras.len(), 1);
+
+    let scene = compile(&format!("{SUN}{SCATTER}{CAM}"));
+    let (lf, out) = run(&scene);
+    assert!(rec(&out, "volume_photon_map").ran);
+    assert!(lf.map.is_some() && out.photons_stored > 0 && out.map_shots > 0);
+}
+
+#[test]
+fn no_waves_synthesises_no_height_field() {
+    let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "wave_surface");
+    assert_eq!(lf.column.surface.resolved_sigma2, 0.0);
+
+    let scene = compile(&format!(
+        "{SUN}surface {{ waves = jonswap(wind = 5 m/s, fetch = 10 km) extent = 20 m x 20 m grid = 32 x 32 }}\n{SCATTER}{RAD}"
+    ));
+    let (lf, out) = run(&scene);
+    assert!(rec(&out, "wave_surface").ran);
+    assert!(lf.column.surface.resolved_sigma2 > 0.0);
+}
+
+fn count_elements(lf: &LightField) -> (usize, usize) {
+    use shoal::render::sources::Element;
+    let sun = lf
+        .sources
+        .elements
+        .iter()
+        .filter(|e| matches!(e, Element::Sun { .. }))
+        .count();
+    (sun, lf.sources.elements.len() - sun)
+}
+
+#[test]
+fn no_sky_shoots_no_sky_photons() {
+    let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "sky_photons");
+    assert_eq!(count_elements(&lf), (1, 0));
+
+    let scene = compile(&format!(
+        "{SUN}sky {{ radiance = 0.01 W/m^2/sr/nm quads = 4 x 8 }}\n{SCATTER}{RAD}"
+    ));
+    let (lf, out) = run(&scene);
+    assert!(rec(&out, "sky_photons").ran);
+    assert_eq!(count_elements(&lf), (1, 32));
+}
+
+#[test]
+fn a_sun_below_the_horizon_shoots_no_sun_photons_and_warns() {
+    let scene = compile(&format!(
+        "sun {{ zenith = 95 deg irradiance = 1 W/m^2/nm }}\nsky {{ radiance = 0.01 W/m^2/sr/nm quads = 4 x 8 }}\n{SCATTER}{RAD}"
+    ));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "sun_photons");
+    assert_eq!(count_elements(&lf).0, 0);
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("below the horizon")),
+        "{:?}",
+        scene.warnings
+    );
+    // Every photon came from the sky.
+    assert!(out.budget.shot > 0 && rec(&out, "sky_photons").ran);
+}
+
+#[test]
+fn a_bottom_out_of_reach_is_not_tallied_or_lit() {
+    let deep = "medium m { base = water.slab(a = 1 /m, b = 1 /m) }\nbottom { depth = 100 m reflectance = 0.3 }\n";
+    let scene = compile(&format!("{SUN}{deep}{CAM}"));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "bottom");
+    assert!(!lf.depths.contains(&100.0), "{:?}", lf.depths);
+    assert!(lf.bottom_ed.iter().all(|e| *e == 0.0));
+    assert_eq!(out.budget.absorbed_bottom, 0);
+
+    let near = "medium m { base = water.slab(a = 0.1 /m, b = 0.3 /m) }\nbottom { depth = 3 m reflectance = 0.3 }\n";
+    let scene = compile(&format!("{SUN}{near}{CAM}"));
+    let (lf, out) = run(&scene);
+    assert!(rec(&out, "bottom").ran);
+    assert!(lf.depths.contains(&3.0));
+    assert!(lf.bottom_ed.iter().all(|e| *e > 0.0));
+    assert!(out.budget.absorbed_bottom > 0);
+}
+
+#[test]
+fn no_objects_builds_no_bvh() {
+    let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
+    let (_, out) = run(&scene);
+    assert_skipped(&scene, &out, "objects");
+    assert!(rec(&out, "objects").reason.contains("no BVH"));
+}
+
+#[test]
+fn only_radiometers_run_no_camera_pass() {
+    let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "camera_march");
+    assert!(out.cameras.is_empty());
+    // Irradiances come from the plane-crossing tallies: no map either.
+    assert_skipped(&scene, &out, "volume_photon_map");
+    assert!(lf.map.is_none() && out.photons_stored == 0);
+    assert_eq!(out.radiometers.len(), 1);
+    assert!(rec(&out, "radiometers").ran);
+}
+
+#[test]
+fn only_cameras_run_no_plane_crossing_tallies() {
+    let scene = compile(&format!("{SUN}{SCATTER}{CAM}"));
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, "radiometers");
+    assert!(lf.depths.is_empty(), "{:?}", lf.depths);
+    assert!(lf.p1.tally.sum.iter().all(|q| q.is_empty()));
+    assert!(out.radiometers.is_empty());
+    assert_eq!(out.cameras.len(), 1);
+
+    let scene = compile(&format!("{SUN}{SCATTER}{CAM}{RAD}"));
+    let (lf, _) = run(&scene);
+    assert_eq!(lf.depths, vec![1.0, 2.0]);
+}
+
+#[test]
+fn the_bands_simulated_are_the_bands_the_sensors_report() {
+    // Every sensor reports every band of the grid (the language has no
+    // per-sensor band selection yet), so all are simulated and no other.
+    let scene = compile_bands(
+        "bands 450 nm .. 550 nm step 50 nm",
+        &format!("{SUN}{SCATTER}{RAD}"),
+    );
+    let p = plan(&scene);
+    assert_eq!(p.bands_simulated, vec![0, 1, 2]);
+    let (_, out) = run(&scene);
+    assert_eq!(out.budget.shot_per_band.len(), 3);
+    assert!(out.budget.shot_per_band.iter().all(|n| *n > 0));
+    assert_eq!(out.radiometers[0].bands_nm.len(), 3);
+}
+
+#[test]
+fn one_band_runs_no_spectral_collection() {
+    let scene = compile(&format!("{SUN}{SCATTER}{CAM}"));
+    let (_, out) = run(&scene);
+    assert_skipped(&scene, &out, "spectral_collection");
+    assert!(rec(&out, "spectral_collection").reason.contains("one band"));
+
+    let scene = compile_bands(
+        "bands 450 nm .. 550 nm step 50 nm",
+        &format!("{SUN}{SCATTER}{CAM}"),
+    );
+    let (_, out) = run(&scene);
+    assert!(rec(&out, "spectral_collection").ran);
+}
+
+#[test]
+fn the_propagation_area_is_centred_on_the_sensors() {
+    let two = "sensor a = radiometer { at = (0 m, 0 m) depths = [1 m] measure = [Ed, Lu] }\nsensor b = radiometer { at = (4 m, 2 m) depths = [1 m] measure = [Ed, Lu] }\n";
+    let scene = compile(&format!("{SUN}{SCATTER}{two}"));
+    let p = plan(&scene);
+    assert_eq!(p.propagation_area.center_m, [2.0, 1.0]);
+    assert!(p.propagation_area.periodic);
+    let (lf, _) = run(&scene);
+    let origin = lf.map.as_ref().expect("Lu needs the map").origin();
+    assert_eq!([origin.x, origin.y], [2.0, 1.0]);
+}
+
+#[test]
+fn effects_not_asked_for_are_listed_off() {
+    let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
+    let (_, out) = run(&scene);
+    for name in ["inelastic_scattering", "polarisation", "emission"] {
+        let r = rec(&out, name);
+        assert!(
+            !r.enabled && !r.ran && r.reason.starts_with("not asked for"),
+            "{r:?}"
+        );
+    }
+}
+
+#[test]
+fn without_a_cancel_flag_results_are_unchanged_by_one() {
+    // The cancel checks must not perturb a render that is not cancelled.
+    let scene = compile(&format!("{SUN}{SCATTER}{CAM}{RAD}"));
+    let (_, a) = run(&scene);
+    let o = RenderOptions {
+        cancel: Some(Default::default()),
+        ..opts()
+    };
+    let lf = trace_light(&scene, &o).unwrap();
+    let b = sense(&scene, &lf, &o, &|_| true).unwrap();
+    assert_eq!(a.cameras[0].1.data, b.cameras[0].1.data);
+    assert_eq!(
+        serde_json::to_string(&a.radiometers).unwrap(),
+        serde_json::to_string(&b.radiometers).unwrap()
+    );
+    // And a set flag stops the render with the cancelled error, writing nothing.
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let o = RenderOptions {
+        cancel: Some(flag),
+        ..opts()
+    };
+    assert_eq!(
+        trace_light(&scene, &o).err().as_deref(),
+        Some(shoal::render::CANCELLED)
+    );
+}
