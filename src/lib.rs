@@ -9,6 +9,7 @@
 // index loop reads clearer than zipped iterators there.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 pub mod lang;
 pub mod optics;
 pub mod output;

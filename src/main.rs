@@ -115,6 +115,10 @@ enum Cmd {
         photons: u64,
         #[command(flatten)]
         sets: Sets,
+        /// Instead: what the effects plan saves — each skipped pass forced on,
+        /// pass 1 timed both ways, on every example (or on FILE if given)
+        #[arg(long)]
+        skip: bool,
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
@@ -273,7 +277,31 @@ fn run(cli: Cli) -> ExitCode {
         Cmd::Bench {
             file,
             photons,
+            skip: true,
+            ..
+        } => {
+            let explicit = std::env::args_os().any(|a| a == file.as_os_str());
+            let files = if explicit { vec![file] } else { Vec::new() };
+            match shoal::bench::examples_rows(&files, photons.min(200_000)) {
+                Ok(rows) => {
+                    println!(
+                        "pass 1 + photon map, best of 3, {} photons shot and stored per run",
+                        photons.min(200_000)
+                    );
+                    print!("{}", shoal::bench::format_rows(&rows));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Cmd::Bench {
+            file,
+            photons,
             sets,
+            ..
         } => match compile(&file, &sets) {
             Ok(c) => {
                 bench_perf(c.scene.as_ref().expect("scene"), photons);

@@ -324,3 +324,60 @@ fn once_renders_every_stage_and_exits() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
 }
+
+/// Benchmark (run with `cargo test --release --test watch -- --ignored --nocapture`):
+/// seconds from a save to the first updated preview of `harbor.shoal` at
+/// draft quality — cold start, a sensor edit and a medium edit.
+#[test]
+#[ignore]
+fn bench_harbor_save_to_preview() {
+    let harbor = std::fs::read_to_string("lang_examples/harbor.shoal").unwrap();
+    let t = Instant::now();
+    let mut w = Watch::start(&harbor, &["--quality", "draft"]);
+    w.report_where("the first preview", |v| v["watch"]["stage"] == "preview");
+    let cold = t.elapsed().as_secs_f64();
+    let mut generation = 1;
+    let mut times = Vec::new();
+    for (what, from, to) in [
+        ("sensor edit (camera fov)", "fov = 8 deg", "fov = 9 deg"),
+        ("sensor edit (camera fov)", "fov = 9 deg", "fov = 8 deg"),
+        (
+            "medium edit (chl)",
+            "param chl  = 2 mg/m^3",
+            "param chl  = 3 mg/m^3",
+        ),
+        (
+            "medium edit (chl)",
+            "param chl  = 3 mg/m^3",
+            "param chl  = 2 mg/m^3",
+        ),
+    ] {
+        let text = std::fs::read_to_string(w.path("scene.shoal")).unwrap();
+        assert!(text.contains(from), "{from}");
+        generation += 1;
+        let t = Instant::now();
+        save(&w.path("scene.shoal"), &text.replace(from, to));
+        let g = generation;
+        let r = w.report_where(what, |v| {
+            v["watch"]["generation"] == g && v["watch"]["stage"] == "preview"
+        });
+        times.push((
+            what,
+            t.elapsed().as_secs_f64(),
+            r["watch"]["light_reused"].clone(),
+        ));
+    }
+    eprintln!("harbor.shoal, draft: process start to first preview {cold:.2} s");
+    for (what, s, reused) in &times {
+        eprintln!("  {what}: save to preview {s:.2} s (light field reused: {reused})");
+    }
+    let log = w.log();
+    w.stop();
+    eprintln!(
+        "{}",
+        log.lines()
+            .filter(|l| l.contains("preview"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+}
