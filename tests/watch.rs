@@ -336,9 +336,8 @@ fn bench_harbor_save_to_preview() {
     let mut w = Watch::start(&harbor, &["--quality", "draft"]);
     w.report_where("the first preview", |v| v["watch"]["stage"] == "preview");
     let cold = t.elapsed().as_secs_f64();
-    let mut generation = 1;
     let mut times = Vec::new();
-    for (what, from, to) in [
+    for (i, (what, from, to)) in [
         ("sensor edit (camera fov)", "fov = 8 deg", "fov = 9 deg"),
         ("sensor edit (camera fov)", "fov = 9 deg", "fov = 8 deg"),
         (
@@ -351,13 +350,15 @@ fn bench_harbor_save_to_preview() {
             "param chl  = 3 mg/m^3",
             "param chl  = 2 mg/m^3",
         ),
-    ] {
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let text = std::fs::read_to_string(w.path("scene.shoal")).unwrap();
         assert!(text.contains(from), "{from}");
-        generation += 1;
         let t = Instant::now();
         save(&w.path("scene.shoal"), &text.replace(from, to));
-        let g = generation;
+        let g = i as u64 + 2;
         let r = w.report_where(what, |v| {
             v["watch"]["generation"] == g && v["watch"]["stage"] == "preview"
         });

@@ -38,10 +38,7 @@ pub const PREVIEW_DOWNSCALE: u32 = 4;
 /// the preset's); the preview shoots at most [`PREVIEW_PHOTONS`].
 pub fn stages(requested: ir::Quality, photons: Option<u64>) -> Vec<Stage> {
     let requested_stored = render::preset(requested).1;
-    let preview_shots = photons
-        .unwrap_or(PREVIEW_PHOTONS)
-        .min(PREVIEW_PHOTONS)
-        .max(1);
+    let preview_shots = photons.unwrap_or(PREVIEW_PHOTONS).clamp(1, PREVIEW_PHOTONS);
     let mut v = vec![Stage {
         name: "preview",
         quality: ir::Quality::Draft,
