@@ -290,7 +290,9 @@ fn an_edit_during_a_render_cancels_it_promptly() {
     let r = w.finished(2);
     assert_eq!(r["photons_shot"], 5000, "{r:#}");
     assert!(cancel_s < 5.0, "cancelling took {cancel_s:.2} s");
-    // The cancelled stage wrote nothing: the only draft stage logged is generation 2's.
+    // The cancelled stage wrote nothing: the only draft stage logged is generation 2's
+    // (the stage's log line follows its report.json: wait for the end of the render).
+    w.wait_log("up to date");
     assert_eq!(w.log().matches("\n  draft ").count(), 1, "{}", w.log());
     w.stop();
 }

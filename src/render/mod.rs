@@ -322,8 +322,19 @@ pub fn sense(
             if let Some(mut r) = radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources) {
                 if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
                     timer.time("radiometer_march", || {
-                        radiometer::march_lu(&mut r, &marcher, *at_m, scene, seed, lu_marches)
+                        radiometer::march_lu(
+                            &mut r,
+                            &marcher,
+                            *at_m,
+                            scene,
+                            seed,
+                            lu_marches,
+                            opts.cancel.as_deref(),
+                        )
                     });
+                }
+                if opts.cancelled() {
+                    return Err(CANCELLED.into());
                 }
                 radiometers.push(r);
             }

@@ -173,7 +173,8 @@ pub const LU_MARCHES: usize = 256;
 /// Replaces the cone estimate of Lu by the ray-marched radiance (pass 2):
 /// at each depth, the radiance arriving from below along the nadir, and just
 /// above the surface the water-leaving part plus the reflected zenith sky.
-/// `reps` marches are averaged per depth ([`LU_MARCHES`] in a normal render).
+/// `reps` marches are averaged per depth ([`LU_MARCHES`] in a normal render);
+/// `cancel` is checked before each depth (a cancelled result is incomplete).
 pub fn march_lu(
     r: &mut RadiometerResult,
     m: &crate::render::march::Marcher,
@@ -181,6 +182,7 @@ pub fn march_lu(
     scene: &ir::Scene,
     seed: u64,
     reps: usize,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) {
     use glam::DVec3;
     let reps = reps.max(2);
@@ -188,6 +190,10 @@ pub fn march_lu(
     let mut vals = Vec::new();
     let mut errs = Vec::new();
     for (i, d) in r.depths_m.iter().enumerate() {
+        if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+            // The caller sees the flag and discards the result.
+            return;
+        }
         // The scene is horizontally homogeneous, so the radiance at the
         // radiometer equals that anywhere at its depth: march at many
         // positions spread over the propagation area. Each draws on different
