@@ -279,10 +279,18 @@ fn an_edit_of_an_imported_file_re_renders() {
 }
 
 #[test]
-fn an_edit_during_a_render_cancels_it_promptly() {
+fn an_edit_during_a_render_cancels_it_promptly_but_a_broken_one_does_not() {
     // Big enough that the draft stage takes seconds even on a fast machine.
     let mut w = Watch::start(&scene("0.2 /m", "40 deg", "20_000_000"), &[]);
     w.report_where("the preview", |v| v["watch"]["stage"] == "preview");
+    // A broken edit, or one that changes nothing, does not stop the render.
+    save(&w.path("scene.shoal"), "bands 500 nm\nsun {");
+    w.wait_log("the render of the last good scene goes on");
+    let mut same = scene("0.2 /m", "40 deg", "20_000_000");
+    same.push_str("// a comment\n");
+    save(&w.path("scene.shoal"), &same);
+    w.wait_log("nothing the renderer reads changed: the render goes on");
+    assert!(!w.log().contains("render cancelled"), "{}", w.log());
     let t = Instant::now();
     save(&w.path("scene.shoal"), &scene("0.2 /m", "40 deg", "5000"));
     w.wait_log("render cancelled");

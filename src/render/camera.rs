@@ -109,8 +109,8 @@ pub fn render_camera(
     render_camera_cancellable(sensor, marcher, sky, seed, samples, None)
 }
 
-/// [`render_camera`], checking `cancel` before every row: once it is set the
-/// remaining rows are left black and the caller must discard the image.
+/// [`render_camera`], checking `cancel` before every row and pixel: once it
+/// is set the remaining pixels are left black and the caller must discard the image.
 /// Without cancellation the image is bit-identical to [`render_camera`]'s.
 pub fn render_camera_cancellable(
     sensor: &ir::Sensor,
@@ -148,6 +148,9 @@ pub fn render_camera_cancellable(
             }
             let mut px = vec![0.0; nb];
             for x in 0..w {
+                if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                    break;
+                }
                 px.iter_mut().for_each(|v| *v = 0.0);
                 let mut rng = Rng::new(seed ^ 0xCA3E_7A00, (y * w + x) as u64);
                 for _ in 0..samples {

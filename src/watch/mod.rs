@@ -64,8 +64,79 @@ fn watch_set(
     v
 }
 
+/// A compiled scene waiting to be rendered.
+struct Next {
+    scene: crate::scene::ir::Scene,
+    files: Vec<(String, String)>,
+    keys: keys::SceneKeys,
+    t_save: Instant,
+}
+
+/// The loop's state between events.
+struct Loop<'a> {
+    file: &'a Path,
+    overrides: &'a [(String, String)],
+    out: PathBuf,
+    watcher: Option<files::FileWatcher>,
+    last_good: Vec<(String, String)>,
+    announced: bool,
+}
+
+impl Loop<'_> {
+    /// Compiles the scene, prints its diagnostics, updates the watched files;
+    /// the scene when it compiled.
+    fn compile(&mut self, t_save: Instant) -> Option<Next> {
+        let c = crate::compile_file(self.file, self.overrides);
+        let diags = crate::lang::diagnostics::render_terminal(&c.diagnostics, &c.sources);
+        if !diags.is_empty() {
+            eprint!("{diags}");
+        }
+        let meshes: Vec<String> = c
+            .scene
+            .as_ref()
+            .map(|s| s.objects.iter().map(|o| o.mesh.clone()).collect())
+            .unwrap_or_default();
+        if let Some(w) = &mut self.watcher {
+            let set = watch_set(self.file, &c, &self.last_good, &meshes);
+            match w.set_files(set.iter().map(PathBuf::as_path)) {
+                Ok(f) if !self.announced => {
+                    self.announced = true;
+                    eprintln!("[{}] watching {} file(s)", stamp(), f.len());
+                }
+                Ok(_) => {}
+                Err(e) => eprintln!("warning: {e}"),
+            }
+        }
+        match c.scene {
+            None => {
+                eprintln!(
+                    "[{}] {} does not compile: keeping the last good outputs in {}",
+                    stamp(),
+                    self.file.display(),
+                    self.out.display()
+                );
+                None
+            }
+            Some(scene) => {
+                self.last_good = c.files.clone();
+                Some(Next {
+                    keys: keys::keys(&scene),
+                    scene,
+                    files: c.files,
+                    t_save,
+                })
+            }
+        }
+    }
+}
+
 /// Runs `shoal watch`: renders `file` into `opts.out`, then (unless `once`)
 /// waits for saves and re-renders until `stop` is set (by Ctrl-C).
+///
+/// A save is compiled at once, while any render goes on: a scene that does
+/// not compile, or that changes nothing the renderer reads, leaves the
+/// render running; otherwise the render is cancelled and the new scene
+/// rendered from what is cached.
 pub fn run(
     file: &Path,
     overrides: &[(String, String)],
@@ -75,7 +146,7 @@ pub fn run(
 ) -> Result<(), WatchError> {
     let internal = |message: String| WatchError { code: 2, message };
     let (tx, rx) = mpsc::channel::<Msg>();
-    let mut watcher = if once {
+    let watcher = if once {
         None
     } else {
         let tx = tx.clone();
@@ -89,92 +160,89 @@ pub fn run(
             .map_err(internal)?,
         )
     };
+    let mut lp = Loop {
+        file,
+        overrides,
+        out: opts.out.clone(),
+        watcher,
+        last_good: Vec::new(),
+        announced: false,
+    };
     let mut session = Some(Session::new(opts.clone()));
-    let mut last_good: Vec<(String, String)> = Vec::new();
-    let mut meshes: Vec<String> = Vec::new();
     type Job = std::thread::JoinHandle<(Session, RenderEnd)>;
-    let mut job: Option<(Job, Arc<AtomicBool>)> = None;
-    let mut pending = Some(Instant::now());
+    // The render in progress, its cancel flag and the keys of its scene.
+    let mut job: Option<(Job, Arc<AtomicBool>, keys::SceneKeys)> = None;
+    let mut pending = lp.compile(Instant::now());
+    if pending.is_none() {
+        if once {
+            return Err(WatchError {
+                code: 1,
+                message: "the scene does not compile".into(),
+            });
+        }
+        eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
+    }
     let mut failed_once: Option<WatchError> = None;
     loop {
-        if let (Some(t_save), None) = (pending, &job) {
-            pending = None;
-            let c = crate::compile_file(file, overrides);
-            let diags = crate::lang::diagnostics::render_terminal(&c.diagnostics, &c.sources);
-            if !diags.is_empty() {
-                eprint!("{diags}");
-            }
-            if let Some(s) = &c.scene {
-                meshes = s.objects.iter().map(|o| o.mesh.clone()).collect();
-            }
-            if let Some(w) = &mut watcher {
-                let set = watch_set(file, &c, &last_good, &meshes);
-                match w.set_files(set.iter().map(PathBuf::as_path)) {
-                    Ok(f) => {
-                        if session.as_ref().is_some_and(|s| s.generation == 0) {
-                            eprintln!("[{}] watching {} file(s)", stamp(), f.len());
-                        }
-                    }
-                    Err(e) => eprintln!("warning: {e}"),
-                }
-            }
-            match c.scene.clone() {
-                None => {
-                    eprintln!(
-                        "[{}] {} does not compile: keeping the last good outputs in {}",
-                        stamp(),
-                        file.display(),
-                        opts.out.display()
-                    );
-                    if once {
-                        return Err(WatchError {
-                            code: 1,
-                            message: "the scene does not compile".into(),
-                        });
-                    }
-                    eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
-                }
-                Some(scene) => {
-                    last_good = c.files.clone();
-                    let mut s = session.take().expect("session is home when no job runs");
-                    let change = s.classify(&scene);
-                    eprintln!("[{}] {change}", stamp());
-                    let cancel = Arc::new(AtomicBool::new(false));
-                    let flag = cancel.clone();
-                    let files = c.files.clone();
-                    let tx = tx.clone();
-                    let handle = std::thread::Builder::new()
-                        .name("shoal-render".into())
-                        .spawn(move || {
-                            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                                s.render(&scene, &files, flag, t_save)
-                            }));
-                            let end = r.unwrap_or_else(|_| {
-                                RenderEnd::Failed("internal error: the render panicked".into())
-                            });
-                            let _ = tx.send(Msg::RenderDone);
-                            (s, end)
-                        })
-                        .map_err(|e| internal(format!("cannot start the render thread: {e}")))?;
-                    job = Some((handle, cancel));
-                }
-            }
+        if job.is_none()
+            && let Some(next) = pending.take()
+        {
+            let mut s = session.take().expect("session is home when no job runs");
+            eprintln!("[{}] {}", stamp(), s.classify(&next.scene));
+            let cancel = Arc::new(AtomicBool::new(false));
+            let flag = cancel.clone();
+            let tx = tx.clone();
+            let keys = next.keys.clone();
+            let handle = std::thread::Builder::new()
+                .name("shoal-render".into())
+                .spawn(move || {
+                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        s.render(&next.scene, &next.files, flag, next.t_save)
+                    }));
+                    let end = r.unwrap_or_else(|_| {
+                        RenderEnd::Failed("internal error: the render panicked".into())
+                    });
+                    let _ = tx.send(Msg::RenderDone);
+                    (s, end)
+                })
+                .map_err(|e| internal(format!("cannot start the render thread: {e}")))?;
+            job = Some((handle, cancel, keys));
         }
         if once && job.is_none() {
             return failed_once.map_or(Ok(()), Err);
         }
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(Msg::Changed(paths)) => {
+                let t_save = Instant::now();
                 let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
                 eprintln!("[{}] saved: {}", stamp(), names.join(", "));
-                if let Some((_, cancel)) = &job {
-                    cancel.store(true, Ordering::Relaxed);
+                match lp.compile(t_save) {
+                    None => {
+                        if job.is_some() {
+                            eprintln!("[{}] the render of the last good scene goes on", stamp());
+                        } else {
+                            eprintln!("[{}] watching for changes (Ctrl-C to stop)", stamp());
+                        }
+                    }
+                    Some(next) => match &job {
+                        Some((_, _, k)) if *k == next.keys => {
+                            eprintln!(
+                                "[{}] nothing the renderer reads changed: the render goes on",
+                                stamp()
+                            );
+                            pending = None;
+                        }
+                        Some((_, cancel, _)) => {
+                            cancel.store(true, Ordering::Relaxed);
+                            pending = Some(next);
+                        }
+                        None => pending = Some(next),
+                    },
                 }
-                pending = Some(Instant::now());
             }
             Ok(Msg::WatchError(e)) => eprintln!("warning: file watcher: {e}"),
             Ok(Msg::RenderDone) => {
-                if let Some((h, _)) = job.take() {
+                if let Some((h, _, _)) = job.take() {
                     let (s, end) = h
                         .join()
                         .map_err(|_| internal("the render thread panicked".into()))?;
@@ -204,7 +272,7 @@ pub fn run(
             }
         }
         if stop.load(Ordering::Relaxed) {
-            if let Some((h, cancel)) = job.take() {
+            if let Some((h, cancel, _)) = job.take() {
                 cancel.store(true, Ordering::Relaxed);
                 let _ = h.join();
             }
