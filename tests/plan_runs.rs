@@ -275,3 +275,38 @@ fn without_a_cancel_flag_results_are_unchanged_by_one() {
         Some(shoal::render::CANCELLED)
     );
 }
+
+#[test]
+fn one_band_does_no_expanded_search() {
+    use glam::DVec3;
+    use shoal::render::photon::StoredPhoton;
+    use shoal::render::photon_map::{PhotonMap, SpectralQuery, ball_volume};
+    let photons = |bands: u16| -> Vec<StoredPhoton> {
+        (0..2000)
+            .map(|i| {
+                let f = i as f64;
+                let p = DVec3::new(
+                    (f * 0.618).fract(),
+                    (f * 0.414).fract(),
+                    -(f * 0.732).fract(),
+                );
+                StoredPhoton::new(p, DVec3::ZERO, -DVec3::Z, 1e-3, (i % bands as usize) as u16)
+            })
+            .collect()
+    };
+    let q = DVec3::new(0.5, 0.5, -0.5);
+    let sq = SpectralQuery {
+        k_core: 50,
+        max_radius: 1.0,
+        expansion: 1.5,
+    };
+    let one = PhotonMap::build(&photons(1), DVec3::ZERO).unwrap();
+    let mut out = [0.0];
+    let st = one.estimate_spectral(q, &sq, |_| 1.0, ball_volume, &mut out);
+    assert_eq!(st.n_expanded, 0, "one band ran the expanded search");
+    assert!(out[0] > 0.0 && out[0] == st.core.value);
+    let three = PhotonMap::build(&photons(3), DVec3::ZERO).unwrap();
+    let mut out = [0.0; 3];
+    let st = three.estimate_spectral(q, &sq, |_| 1.0, ball_volume, &mut out);
+    assert!(st.n_expanded > 50, "{}", st.n_expanded);
+}

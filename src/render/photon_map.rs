@@ -442,6 +442,12 @@ impl PhotonMap {
         if core.value == 0.0 || nb == 0 {
             return stats;
         }
+        if nb == 1 {
+            // One band: the core search alone gives the estimate (the plan's
+            // `spectral_collection` is off), no expanded search.
+            out[0] = core.value;
+            return stats;
+        }
         // Step 2: relative spectral shape from the expanded ball.
         let mut n_exp = 0;
         self.visit_within(q, r_exp, |f| {
