@@ -72,15 +72,16 @@ impl FileWatcher {
         })
     }
 
-    /// Watches exactly `paths` (names that are not files on disk, such as
-    /// embedded stdlib modules, are skipped). Returns the files now watched.
+    /// Watches exactly `paths` whose directory exists (a file that does not
+    /// exist yet is watched for its creation; directories are skipped).
+    /// Returns the files now watched.
     pub fn set_files<'a>(
         &mut self,
         paths: impl IntoIterator<Item = &'a Path>,
     ) -> Result<&BTreeSet<PathBuf>, String> {
         let files: BTreeSet<PathBuf> = paths
             .into_iter()
-            .filter(|p| p.is_file())
+            .filter(|p| !p.is_dir())
             .filter_map(normalise)
             .collect();
         let dirs: BTreeSet<PathBuf> = files
