@@ -16,6 +16,7 @@ pub mod optics;
 pub mod output;
 pub mod render;
 pub mod scene;
+pub mod watch;
 
 use lang::diagnostics::Diagnostic;
 pub use lang::eval::{FileResolver, FsResolver, NoFiles};

@@ -49,6 +49,16 @@ enum QualityArg {
     Final,
 }
 
+impl QualityArg {
+    fn ir(self) -> shoal::scene::ir::Quality {
+        match self {
+            QualityArg::Draft => shoal::scene::ir::Quality::Draft,
+            QualityArg::Standard => shoal::scene::ir::Quality::Standard,
+            QualityArg::Final => shoal::scene::ir::Quality::Final,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Check scene files and print diagnostics (exit 0 clean, 1 on errors)
@@ -121,6 +131,28 @@ enum Cmd {
         #[arg(long)]
         photons: Option<u64>,
     },
+    /// Watch a scene and everything it imports; re-render on save, reusing the
+    /// photon map when only sensors changed (preview first, then refine)
+    Watch {
+        file: PathBuf,
+        /// Output directory
+        #[arg(short = 'o', long = "out", default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        sets: Sets,
+        /// Random seed (overrides the scene's)
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Quality of the last stage
+        #[arg(long, value_enum)]
+        quality: Option<QualityArg>,
+        /// Photons to shoot (overrides the preset and the scene)
+        #[arg(long)]
+        photons: Option<u64>,
+        /// Render once (all stages) and exit
+        #[arg(long)]
+        once: bool,
+    },
     /// Performance benchmarks: pass-1 throughput (1 and all threads), photon-map build
     /// and query rates, bytes per stored photon; `bench accuracy` for error against time
     #[command(args_conflicts_with_subcommands = true)]
@@ -135,6 +167,10 @@ enum Cmd {
         photons: u64,
         #[command(flatten)]
         sets: Sets,
+        /// Instead: what the effects plan saves — each skipped pass forced on,
+        /// pass 1 timed both ways, on every example (or on FILE if given)
+        #[arg(long)]
+        skip: bool,
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
@@ -387,6 +423,60 @@ fn run(cli: Cli) -> ExitCode {
                 }
             }
         }
+        Cmd::Watch {
+            file,
+            out,
+            sets,
+            seed,
+            quality,
+            photons,
+            once,
+        } => {
+            let overrides = match parse_sets(&sets) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let opts = shoal::watch::session::WatchOptions {
+                out,
+                photons,
+                seed,
+                quality: quality.map(QualityArg::ir),
+            };
+            let stop = shoal::watch::stop_on_signals();
+            match shoal::watch::run(&file, &overrides, opts, once, stop) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {}", e.message);
+                    ExitCode::from(e.code)
+                }
+            }
+        }
+        Cmd::Bench {
+            file,
+            photons,
+            skip: true,
+            ..
+        } => {
+            let explicit = std::env::args_os().any(|a| a == file.as_os_str());
+            let files = if explicit { vec![file] } else { Vec::new() };
+            match shoal::bench::examples_rows(&files, photons.min(200_000)) {
+                Ok(rows) => {
+                    println!(
+                        "pass 1 + photon map, best of 3, {} photons shot and stored per run",
+                        photons.min(200_000)
+                    );
+                    print!("{}", shoal::bench::format_rows(&rows));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Cmd::Bench {
             what:
                 Some(BenchCmd::Accuracy {
@@ -465,6 +555,7 @@ fn run(cli: Cli) -> ExitCode {
             photons,
             sets,
             what: None,
+            ..
         } => match compile(&file, &sets) {
             Ok(c) => {
                 bench_perf(c.scene.as_ref().expect("scene"), photons);

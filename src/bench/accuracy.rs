@@ -153,6 +153,9 @@ pub struct ErrorStats {
     pub count: usize,
 }
 
+/// A radiometer profile: [depth][band].
+type Profile = Vec<Vec<f64>>;
+
 /// Observables of one render: (key, band) → value.
 type Observed = BTreeMap<(String, usize), f64>;
 
@@ -269,7 +272,7 @@ fn stored_reference(scene: &ir::Scene, dir: &Path) -> Result<RefValues, String> 
                     .map_err(|e| format!("reference {}: {e}", p.display()))?;
                 let depths: Vec<f64> = serde_json::from_value(j["depths_m"].clone())
                     .map_err(|e| format!("reference {}: depths_m: {e}", p.display()))?;
-                let get = |q: &str| -> Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+                let get = |q: &str| -> Option<(Profile, Profile)> {
                     let v = serde_json::from_value(j["quantities"][q].clone()).ok()?;
                     let e = serde_json::from_value(j["stderr"][q].clone()).ok()?;
                     Some((v, e))

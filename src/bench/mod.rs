@@ -1,4 +1,8 @@
-//! Benchmarks a user runs from the command line (`shoal bench …`): what
-//! accuracy costs in time. (Throughput figures are in `main.rs`'s
-//! `bench` default; the front end has `cargo bench --bench compile`.)
+//! Benchmarks a user runs from the command line: `shoal bench accuracy`
+//! (what accuracy costs in time) and `shoal bench --skip` (what the effects
+//! plan saves). Throughput figures are `shoal bench`'s default (in
+//! `main.rs`); the front end has `cargo bench --bench compile`.
 pub mod accuracy;
+pub mod skip;
+
+pub use skip::*;

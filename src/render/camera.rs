@@ -108,7 +108,7 @@ pub struct CameraImage {
     pub data: Vec<f64>,
 }
 
-/// Renders one camera.
+/// Renders one camera (None for a sensor that is not a camera).
 pub fn render_camera(
     sensor: &ir::Sensor,
     marcher: &dyn InWaterRadiance,
@@ -116,7 +116,21 @@ pub fn render_camera(
     seed: u64,
     samples: u32,
 ) -> Option<CameraImage> {
-    render_camera_tile(sensor, marcher, sky, seed, samples, None)
+    render_camera_tile(sensor, marcher, sky, seed, samples, None, None)
+}
+
+/// [`render_camera`], checking `cancel` before every row and pixel: once it
+/// is set the remaining pixels are left black and the caller must discard the image.
+/// Without cancellation the image is bit-identical to [`render_camera`]'s.
+pub fn render_camera_cancellable(
+    sensor: &ir::Sensor,
+    marcher: &dyn InWaterRadiance,
+    sky: &Sky,
+    seed: u64,
+    samples: u32,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Option<CameraImage> {
+    render_camera_tile(sensor, marcher, sky, seed, samples, None, cancel)
 }
 
 /// Rows `[y0, y1)` of tile `k` of `n` of an image `height` rows high:
@@ -132,7 +146,7 @@ pub fn tile_rows(height: usize, k: usize, n: usize) -> (usize, usize) {
 /// Renders one camera, or only the rows of tile `(k, n)` (see [`tile_rows`]):
 /// then the image holds just those rows. Every pixel draws from its own
 /// random stream keyed by its index in the full image, so stitched tiles are
-/// bit-identical to the whole image.
+/// bit-identical to the whole image. `cancel` as in [`render_camera_cancellable`].
 pub fn render_camera_tile(
     sensor: &ir::Sensor,
     marcher: &dyn InWaterRadiance,
@@ -140,6 +154,7 @@ pub fn render_camera_tile(
     seed: u64,
     samples: u32,
     tile: Option<(usize, usize)>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Option<CameraImage> {
     let ir::Sensor::Camera {
         position_m,
@@ -165,8 +180,14 @@ pub fn render_camera_tile(
         .into_par_iter()
         .map(|y| {
             let mut row = vec![0.0; w * nb];
+            if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                return row;
+            }
             let mut px = vec![0.0; nb];
             for x in 0..w {
+                if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                    break;
+                }
                 px.iter_mut().for_each(|v| *v = 0.0);
                 let mut rng = Rng::new(seed ^ 0xCA3E_7A00, (y * w + x) as u64);
                 for _ in 0..samples {

@@ -20,7 +20,12 @@ use crate::scene::ir;
 use crate::scene::plan::Plan;
 use radiometer::RadiometerResult;
 use serde::Serialize;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+/// The error [`trace_light`] and [`sense`] return when their cancel flag was set.
+pub const CANCELLED: &str = "render cancelled";
 
 /// Options the command line (or a host) adds to the scene's render settings.
 #[derive(Clone, Debug, Default)]
@@ -45,6 +50,22 @@ pub struct RenderOptions {
     pub tile: Option<(usize, usize)>,
     /// Keep the stored photons in [`LightField::stored`] (to save the map).
     pub keep_photons: bool,
+    /// Marches averaged per radiometer depth for `Lu_march` (default
+    /// [`radiometer::LU_MARCHES`]).
+    pub lu_marches: Option<usize>,
+    /// Set from another thread to stop a render promptly (checked between
+    /// pass-1 chunks, camera rows and sensors); the render then returns
+    /// [`CANCELLED`] and nothing partial. Unset, results are unchanged.
+    pub cancel: Option<Arc<AtomicBool>>,
+}
+
+impl RenderOptions {
+    /// Whether the cancel flag is set.
+    pub fn cancelled(&self) -> bool {
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+    }
 }
 
 /// Quality presets for scenes with radiometers: the target relative standard
@@ -169,7 +190,8 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
 }
 
 /// The tally planes a scene needs: every radiometer depth, and the bottom
-/// (its irradiance lights the bottom in pass 2).
+/// (its irradiance lights the bottom in pass 2) unless the plan skips the
+/// bottom as out of reach (transport still stops any photon that gets there).
 fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
     let mut depths: Vec<f64> = scene
         .sensors
@@ -181,7 +203,8 @@ fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
         .flatten()
         .collect();
     let needs_map = plan.enabled("volume_photon_map");
-    if let (Some(b), true) = (&scene.bottom, needs_map || plan.enabled("camera_march")) {
+    let lit = plan.enabled("bottom") && (needs_map || plan.enabled("camera_march"));
+    if let (Some(b), true) = (&scene.bottom, lit) {
         depths.push(b.depth_m);
     }
     depths.sort_by(f64::total_cmp);
@@ -223,16 +246,25 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         area_side: area.side_m,
         area_center: area.center_m,
     };
+    let cancel = opts.cancel.as_deref();
     let measured = measured_quantities(scene);
     let mut target_report = None;
     let p1 = match fixed_photons {
         Some(n) => {
             set.photons = n;
-            timer.time("pass1", || transport::trace(scene, &sources, &column, &set))
+            timer
+                .time("pass1", || {
+                    transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                })
+                .ok_or(CANCELLED)?
         }
         None if measured.is_empty() => {
             set.photons = preset_shots;
-            timer.time("pass1", || transport::trace(scene, &sources, &column, &set))
+            timer
+                .time("pass1", || {
+                    transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                })
+                .ok_or(CANCELLED)?
         }
         None => {
             let (preset_err, cap) = preset_target(quality);
@@ -247,14 +279,22 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 )
             };
             set.photons = target::PILOT_PHOTONS;
-            let pilot = timer.time("pass1", || transport::trace(scene, &sources, &column, &set));
+            let pilot = timer
+                .time("pass1", || {
+                    transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                })
+                .ok_or(CANCELLED)?;
             let pilot_error = worst(&pilot);
             let (n, capped) = target::photons_for(target::PILOT_PHOTONS, pilot_error, goal, cap);
             let p1 = if n == target::PILOT_PHOTONS {
                 pilot
             } else {
                 set.photons = n;
-                timer.time("pass1", || transport::trace(scene, &sources, &column, &set))
+                timer
+                    .time("pass1", || {
+                        transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                    })
+                    .ok_or(CANCELLED)?
             };
             target_report = Some(target::TargetReport {
                 target: goal,
@@ -302,9 +342,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.planes = transport::Planes { depths: Vec::new() };
         let stored = timer
             .time("photon_pass", || {
-                transport::trace(scene, &sources, &column, &set)
+                transport::trace_cancellable(scene, &sources, &column, &set, cancel)
             })
+            .ok_or(CANCELLED)?
             .stored;
+        if opts.cancelled() {
+            return Err(CANCELLED.into());
+        }
         let origin = glam::DVec3::new(area.center_m[0], area.center_m[1], 0.0);
         map = Some(
             timer
@@ -399,12 +443,16 @@ pub fn sense(
         march_settings,
     );
 
+    let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
     let mut radiometers = Vec::new();
     for s in scene
         .sensors
         .iter()
         .filter(|s| wanted(s) && opts.tile.is_none())
     {
+        if opts.cancelled() {
+            return Err(CANCELLED.into());
+        }
         if let ir::Sensor::Radiometer {
             depths_m,
             at_m,
@@ -420,8 +468,19 @@ pub fn sense(
                     });
                 } else if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
                     timer.time("radiometer_march", || {
-                        radiometer::march_lu(&mut r, &marcher, *at_m, scene, seed)
+                        radiometer::march_lu(
+                            &mut r,
+                            &marcher,
+                            *at_m,
+                            scene,
+                            seed,
+                            lu_marches,
+                            opts.cancel.as_deref(),
+                        )
                     });
+                }
+                if opts.cancelled() {
+                    return Err(CANCELLED.into());
                 }
                 radiometers.push(r);
             }
@@ -435,9 +494,21 @@ pub fn sense(
                 Some(t) => (t, ref_spp),
                 None => (&marcher, spp),
             };
-            if let Some(img) = timer.time("camera_march", || {
-                camera::render_camera_tile(s, estimator, &sky, seed, spp, opts.tile)
-            }) {
+            let img = timer.time("camera_march", || {
+                camera::render_camera_tile(
+                    s,
+                    estimator,
+                    &sky,
+                    seed,
+                    spp,
+                    opts.tile,
+                    opts.cancel.as_deref(),
+                )
+            });
+            if opts.cancelled() {
+                return Err(CANCELLED.into());
+            }
+            if let Some(img) = img {
                 cameras.push((s.name().to_string(), img));
             }
         }
@@ -477,6 +548,7 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
         .map(|p| {
             let ran = p.enabled && !not_yet.contains(&p.name);
             let time_s = match p.name {
+                _ if !ran => 0.0,
                 "sun_photons" | "sky_photons" | "bottom" => t("pass1") + t("photon_pass"),
                 "radiometers" => t("radiometer_march"),
                 "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),
