@@ -7,9 +7,10 @@
 //! RMS over observables, and that error split into bias (the mean over the
 //! repeats against the reference) and noise (the spread over the repeats).
 //!
-//! The reference is the brute-force path tracer run once at a high sample
-//! count (its own standard error is reported as the floor below which
-//! differences mean nothing), or a stored render directory.
+//! The reference is the brute-force path tracer at a high sample count (its
+//! own standard error is reported as the floor below which differences mean
+//! nothing: from its paths' spread for radiometers, and for images from two
+//! renders with different seeds), or a stored render directory.
 
 use crate::render::march::MarchSettings;
 use crate::render::radiometer::RadiometerResult;
@@ -142,7 +143,9 @@ pub struct Row {
     pub per_band: Vec<f64>,
 }
 
-/// RMS relative error, bias and noise over a set of observables.
+/// RMS relative error, bias and noise over a set of observables. `bias` is
+/// net of the noise left in the mean of the repeats and of the reference's
+/// own error (so an unbiased estimator reads ≈ 0, up to its noise).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ErrorStats {
     pub rms: f64,
@@ -214,8 +217,32 @@ pub fn reference(scene: &ir::Scene, opts: &AccuracyOptions) -> Result<RefValues,
             };
             let t = Instant::now();
             let out = render(&s, &o)?;
+            // Camera pixels carry no standard error of their own: render the
+            // images a second time with another seed, take the mean as the
+            // reference and half the difference as its standard error.
+            let second = if out.cameras.is_empty() {
+                None
+            } else {
+                let o2 = RenderOptions {
+                    seed: Some(opts.seed ^ 0xFEED_F00D),
+                    ..o.clone()
+                };
+                Some(observe(&render(&s, &o2)?).1)
+            };
             let time_s = t.elapsed().as_secs_f64();
-            let (irr, rad) = observe(&out);
+            let (irr, mut rad) = observe(&out);
+            let mut pixel_err = BTreeMap::new();
+            if let Some(r2) = second {
+                for (k, v) in rad.iter_mut() {
+                    if k.0.contains("/Lu/") {
+                        continue;
+                    }
+                    if let Some(v2) = r2.get(k) {
+                        pixel_err.insert(k.clone(), (*v - v2).abs() / 2.0);
+                        *v = 0.5 * (*v + v2);
+                    }
+                }
+            }
             let mut rv = RefValues {
                 bands_nm: scene.bands.center_nm.clone(),
                 time_s,
@@ -244,7 +271,7 @@ pub fn reference(scene: &ir::Scene, opts: &AccuracyOptions) -> Result<RefValues,
                 let e = if k.0.contains("/Lu/") {
                     se(&k, "Lu_path")
                 } else {
-                    0.0
+                    pixel_err.get(&k).copied().unwrap_or(0.0)
                 };
                 rv.radiance.insert(k, (v, e));
             }
@@ -397,10 +424,15 @@ fn stats(
         let mean = rel.iter().sum::<f64>() / rel.len() as f64;
         sq += rel.iter().map(|x| x * x).sum::<f64>();
         samples += rel.len();
-        b2 += mean * mean;
-        if rel.len() > 1 {
-            n2 += rel.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (rel.len() - 1) as f64;
-        }
+        let var = if rel.len() > 1 {
+            rel.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (rel.len() - 1) as f64
+        } else {
+            0.0
+        };
+        n2 += var;
+        // Squared bias, unbiased: the mean of R runs carries var/R of noise,
+        // and the reference its own squared relative error.
+        b2 += mean * mean - var / rel.len() as f64 - (re / rv).powi(2);
         r2 += (re / rv).powi(2);
         count += 1;
     }
@@ -409,7 +441,7 @@ fn stats(
     }
     ErrorStats {
         rms: (sq / samples as f64).sqrt(),
-        bias: (b2 / count as f64).sqrt(),
+        bias: (b2 / count as f64).max(0.0).sqrt(),
         noise: (n2 / count as f64).sqrt(),
         reference_noise: (r2 / count as f64).sqrt(),
         count,
@@ -560,7 +592,8 @@ mod tests {
     fn stats_split_bias_and_noise() {
         let mut reference = BTreeMap::new();
         reference.insert(("x".to_string(), 0), (1.0, 0.0));
-        // Two runs: 1.1 and 1.3 → mean rel. error 0.2 (bias), spread √0.02.
+        // Two runs: 1.1 and 1.3 → mean rel. error 0.2, spread √0.02; the
+        // squared bias is 0.2² less the mean's noise 0.02/2.
         let runs: Vec<Observed> = [1.1, 1.3]
             .iter()
             .map(|v| {
@@ -570,7 +603,7 @@ mod tests {
             })
             .collect();
         let s = stats(&runs, &reference, None);
-        assert!((s.bias - 0.2).abs() < 1e-12);
+        assert!((s.bias - 0.03f64.sqrt()).abs() < 1e-12);
         assert!((s.noise - 0.02f64.sqrt()).abs() < 1e-12);
         assert!((s.rms - ((0.01 + 0.09) / 2.0f64).sqrt()).abs() < 1e-12);
     }
