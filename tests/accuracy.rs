@@ -140,3 +140,35 @@ fn accuracy_bench_measures_error_falling_with_photons() {
     assert_eq!(csv.lines().count(), 3);
     assert!(csv.starts_with("knob,value,time_s,radiance_rms_rel_err"));
 }
+
+/// In forward-peaked water the truncated march (the default) agrees with
+/// pass 1's exact collision estimate of Lu — two estimators that share only
+/// the photons' physics — to a few per cent, with ~1 % standard error
+/// (before truncation the march was +12–16 % ± 5–8 % here).
+#[test]
+fn truncated_march_agrees_with_the_exact_lu_in_forward_peaked_water() {
+    for (a, b, phase) in [
+        ("0.1", "0.2", "hg(0.9)"),
+        ("0.2", "0.1", "std.particles.petzold"),
+    ] {
+        let scene = slab(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", phase),
+            ("depths", "[0.5 m, 5 m]"),
+            ("photons", "2000000"),
+        ]);
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        for i in 0..2 {
+            let (m, sm) = (r.quantities["Lu_march"][i][0], r.stderr["Lu_march"][i][0]);
+            let (l, sl) = (r.quantities["Lu"][i][0], r.stderr["Lu"][i][0]);
+            let tol = 4.0 * (sm * sm + sl * sl).sqrt() + 0.06 * l;
+            assert!(
+                (m - l).abs() <= tol,
+                "{phase} depth {i}: march {m} ± {sm} vs collision {l} ± {sl}"
+            );
+            assert!(sm < 0.03 * m, "{phase}: march stderr {sm} too large");
+        }
+    }
+}

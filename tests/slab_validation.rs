@@ -158,6 +158,9 @@ fn single_scattering_lu_matches_the_analytic_sum() {
                 max_order: Some(1),
                 k: 400,
                 max_radius: 3.0,
+                // Single scattering alone has no smooth light field to
+                // truncate the forward peak against: the exact estimator.
+                truncation_deg: 0.0,
                 ..MarchSettings::default()
             }),
             stored_photons: Some(1_000_000),

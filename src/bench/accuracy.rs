@@ -42,6 +42,8 @@ pub enum Knob {
     Boundary,
     /// Expanded / core radius of the two-step spectral collection (1 = core only).
     Expansion,
+    /// Forward-peak truncation angle, degrees (delta-M; 0 = off).
+    Truncation,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -57,10 +59,11 @@ impl Knob {
             "blur" => Knob::Blur,
             "boundary" => Knob::Boundary,
             "expansion" | "spectral" => Knob::Expansion,
+            "truncation" => Knob::Truncation,
             "paths" => Knob::Paths,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion or paths"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation or paths"
                 ));
             }
         })
@@ -74,6 +77,7 @@ impl Knob {
             Knob::Blur => "blur",
             Knob::Boundary => "boundary",
             Knob::Expansion => "expansion",
+            Knob::Truncation => "truncation",
             Knob::Paths => "paths",
         }
     }
@@ -392,6 +396,7 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64) -> RenderOpt
         Knob::Blur => m.phase_blur_deg = v,
         Knob::Boundary => m.boundary_correction = v != 0.0,
         Knob::Expansion => m.expansion = v.max(1.0),
+        Knob::Truncation => m.truncation_deg = v,
         Knob::Paths => {
             o.reference_paths = Some((v as u64).max(2));
             o.reference_spp = Some(((v / 1024.0) as u32).max(1));

@@ -43,6 +43,51 @@ pub struct MarchSettings {
     /// Half-angle of the cone over which the phase function is averaged in
     /// the in-scatter estimate (see render::phase_table); 0 = exact.
     pub phase_blur_deg: f64,
+    /// Forward-peak truncation angle, degrees (0 = off): scattering within
+    /// this angle of the forward direction is treated as no scattering at
+    /// all (delta-M): the in-scatter weight is capped at β̃(θt) and the
+    /// march's extinction drops by the truncated fraction f·b. Exact where
+    /// the radiance is constant across θt; bounds the weight a single photon
+    /// can carry, which is what makes forward-peaked estimates noisy.
+    pub truncation_deg: f64,
+}
+
+/// Forward-peak truncation of one slab, per band: (cap on β̃, truncated
+/// fraction f of the scattering).
+#[derive(Clone, Debug, Default)]
+pub struct Truncation {
+    pub cap: Vec<f64>,
+    pub fraction: Vec<f64>,
+    /// cos θt: the cap applies only within the forward cone.
+    pub cos_theta: f64,
+}
+
+impl Truncation {
+    /// β̃ capped at its value at `theta` (radians) inside the forward cone
+    /// ψ < θ (a backward lobe above the cap, as Rayleigh's, is left alone):
+    /// f = P(ψ < θ) − cap·2π(1 − cos θ), for a phase function that does not
+    /// rise toward θ inside the cone.
+    pub fn new(mix: &crate::optics::phase::PhaseMixture, theta: f64) -> Truncation {
+        let t = 1.0 - theta.cos();
+        let (mut cap, mut fraction) = (Vec::new(), Vec::new());
+        for b in 0..mix.bands() {
+            let c = mix.eval_t(b, t);
+            let p: f64 = mix
+                .weights(b)
+                .iter()
+                .zip(mix.components())
+                .filter(|(w, _)| **w > 0.0)
+                .map(|(w, pf)| w * pf.cdf_t(t))
+                .sum();
+            cap.push(c);
+            fraction.push((p - c * std::f64::consts::TAU * t).clamp(0.0, 1.0));
+        }
+        Truncation {
+            cap,
+            fraction,
+            cos_theta: theta.cos(),
+        }
+    }
 }
 
 impl Default for MarchSettings {
@@ -56,7 +101,8 @@ impl Default for MarchSettings {
             min_transmittance: 1e-3,
             boundary_correction: true,
             max_order: None,
-            phase_blur_deg: 5.0,
+            phase_blur_deg: 0.0,
+            truncation_deg: 20.0,
         }
     }
 }
@@ -75,6 +121,8 @@ pub struct Marcher<'a> {
     pub settings: MarchSettings,
     /// Smoothed phase tables per slab (when `phase_blur_deg > 0`).
     pub smoothed: Vec<SmoothedMixture>,
+    /// Forward-peak truncation per slab (when `truncation_deg > 0`).
+    pub truncation: Vec<Truncation>,
 }
 
 /// What cameras need from an in-water radiance estimator: the photon-map
@@ -116,11 +164,22 @@ impl<'a> Marcher<'a> {
         area: &crate::scene::plan::PropagationArea,
         settings: MarchSettings,
     ) -> Marcher<'a> {
-        let smoothed = if settings.phase_blur_deg > 0.0 {
+        // Truncation replaces smoothing (its fraction is of the exact phase function).
+        let smoothed = if settings.phase_blur_deg > 0.0 && settings.truncation_deg <= 0.0 {
             column
                 .slabs
                 .iter()
                 .map(|s| SmoothedMixture::new(&s.4, settings.phase_blur_deg.to_radians()))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let truncation = if settings.truncation_deg > 0.0 {
+            let theta = settings.truncation_deg.clamp(0.0, 90.0).to_radians();
+            column
+                .slabs
+                .iter()
+                .map(|s| Truncation::new(&s.4, theta))
                 .collect()
         } else {
             Vec::new()
@@ -134,6 +193,7 @@ impl<'a> Marcher<'a> {
             area_side: area.side_m,
             settings,
             smoothed,
+            truncation,
         }
     }
 
@@ -189,7 +249,24 @@ impl<'a> Marcher<'a> {
         for _ in 0..100_000 {
             let depth = -pos.z;
             let i = self.column.slab_index(depth, mu > 0.0);
-            let (top, bot, c, _, mix) = &self.column.slabs[i];
+            let (top, bot, c_full, albedo, mix) = &self.column.slabs[i];
+            let trunc = self.truncation.get(i);
+            // Extinction along the view, less the truncated forward scattering.
+            let c_eff: Vec<f64>;
+            let c: &Vec<f64> = match trunc {
+                Some(t) => {
+                    c_eff = (0..nb)
+                        .map(|b| {
+                            // A slab without scatterers has no fractions (nothing to truncate).
+                            let f = t.fraction.get(b).copied().unwrap_or(0.0);
+                            c_full[b] * (1.0 - f * albedo[b])
+                        })
+                        .collect();
+                    &c_eff
+                }
+                None => c_full,
+            };
+            // Segments are sized by the extinction the march applies.
             let c_max = c.iter().cloned().fold(0.0, f64::max);
             // Distance to the slab boundary along the ray.
             let to_bound = if mu > 1e-12 {
@@ -225,9 +302,17 @@ impl<'a> Marcher<'a> {
                 if p.order > max_order {
                     return 0.0;
                 }
-                match self.smoothed.get(i) {
-                    Some(t) => t.eval(p.band as usize, p.direction().dot(w_out)),
-                    None => mix.eval(p.band as usize, p.direction().dot(w_out)),
+                let b = p.band as usize;
+                let cos = p.direction().dot(w_out);
+                let v = match self.smoothed.get(i) {
+                    Some(t) => t.eval(b, cos),
+                    None => mix.eval(b, cos),
+                };
+                match trunc {
+                    Some(t) if cos > t.cos_theta => {
+                        v.min(t.cap.get(b).copied().unwrap_or(f64::INFINITY))
+                    }
+                    _ => v,
                 }
             };
             self.map.estimate_spectral(q, &query, weight, vol, &mut est);
@@ -278,5 +363,56 @@ impl<'a> Marcher<'a> {
             transmittance: trans,
             at_surface,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optics::phase::PhaseMixture;
+    use crate::scene::ir;
+
+    fn mixture(p: ir::Phase) -> PhaseMixture {
+        PhaseMixture::from_scatterers(&[ir::Scatterer {
+            name: "x".into(),
+            phase: p,
+            b: vec![1.0],
+        }])
+        .unwrap()
+    }
+
+    /// The capped phase function plus the truncated fraction is the whole
+    /// phase function: ∫ min(β̃, cap) dΩ + f = 1, by fine quadrature; and an
+    /// isotropic phase function has nothing to truncate.
+    #[test]
+    fn truncation_conserves_the_scattered_power() {
+        for (p, theta) in [
+            (ir::Phase::HenyeyGreenstein { g: 0.9 }, 20f64),
+            (ir::Phase::HenyeyGreenstein { g: 0.99 }, 5.0),
+            (ir::Phase::Rayleigh, 30.0),
+        ] {
+            let m = mixture(p.clone());
+            let t = Truncation::new(&m, theta.to_radians());
+            let n = 200_000;
+            let mut total = 0.0;
+            for j in 0..n {
+                let psi = std::f64::consts::PI * (j as f64 + 0.5) / n as f64;
+                let v = if psi.cos() > t.cos_theta {
+                    m.eval(0, psi.cos()).min(t.cap[0])
+                } else {
+                    m.eval(0, psi.cos())
+                };
+                total += v * psi.sin() * std::f64::consts::PI / n as f64;
+            }
+            total *= std::f64::consts::TAU;
+            assert!(
+                (total + t.fraction[0] - 1.0).abs() < 1e-4,
+                "{p:?}: ∫ capped {total} + f {} ≠ 1",
+                t.fraction[0]
+            );
+            assert!(t.fraction[0] > 0.0);
+        }
+        let iso = Truncation::new(&mixture(ir::Phase::Isotropic), 0.3);
+        assert!(iso.fraction[0].abs() < 1e-12);
     }
 }
