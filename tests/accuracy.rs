@@ -172,3 +172,24 @@ fn truncated_march_agrees_with_the_exact_lu_in_forward_peaked_water() {
         }
     }
 }
+
+/// A profile with many depths (more than any fixed-size buffer) keeps the
+/// collision estimate of Lu at every depth, identical to a short profile's
+/// at the depths they share (the tallies do not interact).
+#[test]
+fn long_profiles_keep_lu_at_every_depth() {
+    let long = slab(&[("depths", "0 m .. 40 m step 1 m"), ("photons", "20000")]);
+    let short = slab(&[("depths", "[0 m, 1 m]"), ("photons", "20000")]);
+    let opts = RenderOptions {
+        stored_photons: Some(10_000),
+        ..RenderOptions::default()
+    };
+    let l = render(&long, &opts).unwrap();
+    let s = render(&short, &opts).unwrap();
+    let lu = &l.radiometers[0].quantities["Lu"];
+    assert_eq!(lu.len(), 41);
+    assert!(lu.iter().take(20).all(|v| v[0] > 0.0 && v[0].is_finite()));
+    for i in 0..2 {
+        assert_eq!(lu[i][0], s.radiometers[0].quantities["Lu"][i][0]);
+    }
+}

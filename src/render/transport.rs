@@ -241,6 +241,17 @@ pub fn trace_cancellable(
     let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
     let nb = scene.bands.len();
     let np = set.planes.depths.len();
+    // Optical depth from the surface to each plane, per band (for the
+    // nadir-radiance collision estimator).
+    let plane_tau: Vec<Vec<f64>> = (0..nb)
+        .map(|b| {
+            set.planes
+                .depths
+                .iter()
+                .map(|d| optical_depth(column, *d, b))
+                .collect()
+        })
+        .collect();
     let chunks = set.photons.div_ceil(CHUNK);
     let results: Vec<ChunkResult> = (0..chunks)
         .into_par_iter()
@@ -265,6 +276,7 @@ pub fn trace_cancellable(
                     sources,
                     column,
                     set,
+                    &plane_tau,
                     &mut rng,
                     &mut local,
                     &mut budget,
@@ -414,6 +426,7 @@ fn trace_one(
     sources: &Sources,
     col: &Column,
     set: &PassOneSettings,
+    plane_tau: &[Vec<f64>],
     rng: &mut Rng,
     pt: &mut PhotonTally,
     budget: &mut Budget,
@@ -421,17 +434,7 @@ fn trace_one(
 ) -> Option<usize> {
     let (mut dir, band, _) = sources.sample(rng)?;
     let planes = &set.planes.depths;
-    // Optical depth to each plane in this band (for the nadir-radiance
-    // collision estimator); a handful of planes, so computed per photon.
-    let mut tau_planes = [0.0f64; 32];
-    let tau_planes: &[f64] = if planes.len() <= 32 {
-        for (t, d) in tau_planes.iter_mut().zip(planes) {
-            *t = optical_depth(col, *d, band);
-        }
-        &tau_planes[..planes.len()]
-    } else {
-        &[]
-    };
+    let tau_planes = &plane_tau[band];
     let n = col.n[band];
     let half = set.area_side / 2.0;
     // Positions are kept relative to the area's centre (so scenes far from
@@ -554,7 +557,7 @@ fn trace_one(
                     budget.lost_below += 1;
                     return Some(band);
                 };
-                if tau_planes.len() == planes.len() {
+                {
                     // Lambertian radiance ρE/π, E's estimate being this arrival.
                     let s = weight * refl[band] / std::f64::consts::PI;
                     let t = optical_depth(col, depth, band);
@@ -606,7 +609,7 @@ fn trace_one(
                 }
                 order = order.saturating_add(1);
                 budget.scattered += 1;
-                if tau_planes.len() == planes.len() && planes.first().is_some_and(|p| *p < depth) {
+                if planes.first().is_some_and(|p| *p < depth) {
                     // Collision estimator of the nadir radiance: this event
                     // scatters power into the upward direction with density
                     // β̃(cos ψ = dir·ẑ) per sr.
