@@ -142,8 +142,8 @@ fn accuracy_bench_measures_error_falling_with_photons() {
 }
 
 /// In forward-peaked water the truncated march (the default) agrees with
-/// pass 1's exact collision estimate of Lu — two estimators that share only
-/// the photons' physics — to a few per cent, with ~1 % standard error
+/// pass 1's collision estimate of Lu — density estimation in pass 2 against
+/// per-event tallies in pass 1 — to a few per cent, with ~1 % standard error
 /// (before truncation the march was +12–16 % ± 5–8 % here).
 #[test]
 fn truncated_march_agrees_with_the_exact_lu_in_forward_peaked_water() {
@@ -189,7 +189,7 @@ fn long_profiles_keep_lu_at_every_depth() {
     let lu = &l.radiometers[0].quantities["Lu"];
     assert_eq!(lu.len(), 41);
     assert!(lu.iter().take(20).all(|v| v[0] > 0.0 && v[0].is_finite()));
-    for i in 0..2 {
-        assert_eq!(lu[i][0], s.radiometers[0].quantities["Lu"][i][0]);
+    for (a, b) in lu.iter().zip(&s.radiometers[0].quantities["Lu"]) {
+        assert_eq!(a[0], b[0]);
     }
 }

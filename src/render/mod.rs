@@ -269,9 +269,21 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         None => {
             let (preset_err, cap) = preset_target(quality);
             let goal = opts.target_error.unwrap_or(preset_err);
+            // The planes radiometers asked for (not the bottom's own plane).
+            let asked: Vec<usize> = scene
+                .sensors
+                .iter()
+                .filter_map(|s| match s {
+                    ir::Sensor::Radiometer { depths_m, .. } => Some(depths_m.clone()),
+                    _ => None,
+                })
+                .flatten()
+                .map(|d| depths.partition_point(|x| *x < d))
+                .collect();
             let worst = |p: &transport::PassOne| {
                 target::worst_relative_error(
                     p,
+                    &asked,
                     &measured,
                     sources.total_flux,
                     &scene.bands.width_nm,

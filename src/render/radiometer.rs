@@ -122,7 +122,7 @@ pub fn assemble(
     );
     methods.insert(
         "Lu".to_string(),
-        "collision estimator: every scattering event (and bottom arrival) below the depth adds its source strength toward the zenith, β̃(ψ)·Φ (or ρΦ/π), attenuated to the depth — the horizontally averaged nadir radiance, exact for plane-parallel water".to_string(),
+        "collision estimator: every scattering event (and bottom arrival) below the depth adds its source strength toward the zenith, β̃(ψ)·Φ (or ρΦ/π), attenuated to the depth — the horizontally averaged nadir radiance of plane-parallel water; β̃ is capped inside 20° of forward with the extinction reduced to match (delta-M), as in the march".to_string(),
     );
     methods.insert(
         "above_surface.Lu".to_string(),

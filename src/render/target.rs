@@ -17,6 +17,12 @@ pub const PILOT_PHOTONS: u64 = 50_000;
 /// toward the worst error (the "where Ed ≥ 1e-3·Ed(0⁺)").
 pub const FAINT: f64 = 1e-3;
 
+/// Nor do values that are themselves below this fraction of Ed(0⁺) (an
+/// irradiance, or π × a radiance): in a strongly absorbing band the upwelling
+/// light can be 10⁻⁵ of the incident, and chasing 1 % on it would cost
+/// hundreds of millions of photons for a value no instrument resolves.
+pub const FAINT_VALUE: f64 = 1e-4;
+
 /// What a target-driven run chose and achieved (written to report.json).
 #[derive(Clone, Debug, Serialize)]
 pub struct TargetReport {
@@ -33,10 +39,13 @@ pub struct TargetReport {
 }
 
 /// The worst relative standard error over the tallied quantities in
-/// `measured`, at every plane and band where Ed ≥ FAINT·Ed(0⁺). Planes not
-/// reached by any photon count as error 1 (nothing is known there).
+/// `measured`, at the `planes` radiometers asked for and every band where
+/// Ed ≥ FAINT·Ed(0⁺), for values ≥ FAINT_VALUE·Ed(0⁺). A value that is
+/// exactly zero (Eu over a black bottom, say) has no relative error and
+/// does not count.
 pub fn worst_relative_error(
     p1: &PassOne,
+    planes: &[usize],
     measured: &[ir::Quantity],
     total_flux: f64,
     widths_nm: &[f64],
@@ -49,7 +58,7 @@ pub fn worst_relative_error(
         if !measured.contains(quantity) {
             continue;
         }
-        for p in 0..t.sum[q].len() {
+        for &p in planes.iter().filter(|p| **p < t.sum[q].len()) {
             for b in 0..t.sum[q][p].len() {
                 if ed_above[b] <= 0.0 {
                     continue;
@@ -60,7 +69,15 @@ pub fn worst_relative_error(
                 }
                 let mean = t.sum[q][p][b] / n;
                 if mean <= 0.0 {
-                    worst = worst.max(1.0);
+                    continue;
+                }
+                let value = total_flux / widths_nm[b] * mean;
+                let as_irradiance = if *quantity == ir::Quantity::Lu {
+                    std::f64::consts::PI * value
+                } else {
+                    value
+                };
+                if as_irradiance < FAINT_VALUE * ed_above[b] {
                     continue;
                 }
                 let var = (t.sum_sq[q][p][b] / n - mean * mean).max(0.0) * n / (n - 1.0).max(1.0);

@@ -17,6 +17,7 @@
 //! chunk order, so results are bit-identical at any thread count.
 
 use crate::optics::phase::{PhaseMixture, scatter_direction};
+use crate::render::march::Truncation;
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
@@ -151,6 +152,27 @@ pub fn optical_depth(col: &Column, depth: f64, band: usize) -> f64 {
         .sum()
 }
 
+/// Forward-peak truncation angle of the nadir-radiance collision estimator,
+/// degrees: as in the march (delta-M), a photon's weight toward the zenith
+/// is capped at β̃(θt) inside the forward cone and the attenuation up to the
+/// plane uses the extinction less the truncated fraction. Without it a
+/// photon travelling almost straight up in water with a Petzold-like peak
+/// (β̃ up to 10¹⁰ /sr) would carry an unbounded weight.
+pub const LU_TRUNCATION_DEG: f64 = 20.0;
+
+/// Optical depth from the surface to `depth` with the truncated extinction.
+fn truncated_optical_depth(col: &Column, trunc: &[Truncation], depth: f64, band: usize) -> f64 {
+    col.slabs
+        .iter()
+        .zip(trunc)
+        .take_while(|(s, _)| s.0 < depth)
+        .map(|((top, bot, c, w, _), t)| {
+            let f = t.fraction.get(band).copied().unwrap_or(0.0);
+            c[band] * (1.0 - f * w[band]) * (bot.min(depth) - top)
+        })
+        .sum()
+}
+
 /// One homogeneous slab prepared for transport: (top, bottom or +inf,
 /// c per band, single-scattering albedo per band, phase mixture).
 pub type SlabOpt = (f64, f64, Vec<f64>, Vec<f64>, PhaseMixture);
@@ -243,15 +265,21 @@ pub fn trace_cancellable(
     let np = set.planes.depths.len();
     // Optical depth from the surface to each plane, per band (for the
     // nadir-radiance collision estimator).
+    let trunc: Vec<Truncation> = column
+        .slabs
+        .iter()
+        .map(|s| Truncation::new(&s.4, LU_TRUNCATION_DEG.to_radians()))
+        .collect();
     let plane_tau: Vec<Vec<f64>> = (0..nb)
         .map(|b| {
             set.planes
                 .depths
                 .iter()
-                .map(|d| optical_depth(column, *d, b))
+                .map(|d| truncated_optical_depth(column, &trunc, *d, b))
                 .collect()
         })
         .collect();
+    let lu = (&plane_tau[..], &trunc[..]);
     let chunks = set.photons.div_ceil(CHUNK);
     let results: Vec<ChunkResult> = (0..chunks)
         .into_par_iter()
@@ -276,7 +304,7 @@ pub fn trace_cancellable(
                     sources,
                     column,
                     set,
-                    &plane_tau,
+                    lu,
                     &mut rng,
                     &mut local,
                     &mut budget,
@@ -426,7 +454,7 @@ fn trace_one(
     sources: &Sources,
     col: &Column,
     set: &PassOneSettings,
-    plane_tau: &[Vec<f64>],
+    (plane_tau, trunc): (&[Vec<f64>], &[Truncation]),
     rng: &mut Rng,
     pt: &mut PhotonTally,
     budget: &mut Budget,
@@ -560,7 +588,7 @@ fn trace_one(
                 {
                     // Lambertian radiance ρE/π, E's estimate being this arrival.
                     let s = weight * refl[band] / std::f64::consts::PI;
-                    let t = optical_depth(col, depth, band);
+                    let t = truncated_optical_depth(col, trunc, depth, band);
                     pt.add_upward_source(planes, tau_planes, depth, t, s);
                 }
                 if rng.next_f64() >= refl[band] {
@@ -613,8 +641,15 @@ fn trace_one(
                     // Collision estimator of the nadir radiance: this event
                     // scatters power into the upward direction with density
                     // β̃(cos ψ = dir·ẑ) per sr.
-                    let s = weight * mix.eval(band, dir.z);
-                    let t = optical_depth(col, depth, band);
+                    let slab = col.slab_index(depth, mu > 0.0);
+                    let mut beta = mix.eval(band, dir.z);
+                    if let Some(t) = trunc.get(slab)
+                        && dir.z > t.cos_theta
+                    {
+                        beta = beta.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY));
+                    }
+                    let s = weight * beta;
+                    let t = truncated_optical_depth(col, trunc, depth, band);
                     pt.add_upward_source(planes, tau_planes, depth, t, s);
                 }
                 if set.store_photons {
