@@ -382,11 +382,7 @@ fn run(cli: Cli) -> ExitCode {
                 None => {}
             }
             let scene = &scene;
-            let q = quality.map(|q| match q {
-                QualityArg::Draft => shoal::scene::ir::Quality::Draft,
-                QualityArg::Standard => shoal::scene::ir::Quality::Standard,
-                QualityArg::Final => shoal::scene::ir::Quality::Final,
-            });
+            let q = quality.map(QualityArg::ir);
             let opts = shoal::render::RenderOptions {
                 photons,
                 seed,
@@ -537,7 +533,7 @@ fn run(cli: Cli) -> ExitCode {
                 repeats,
                 seed: 1,
                 base: shoal::render::RenderOptions {
-                    quality: Some(quality_of(quality)),
+                    quality: Some(quality.ir()),
                     photons: Some(photons),
                     ..Default::default()
                 },
@@ -609,11 +605,7 @@ fn run(cli: Cli) -> ExitCode {
                 sets,
                 vary: axes,
                 seed,
-                quality: quality.map(|q| match q {
-                    QualityArg::Draft => shoal::scene::ir::Quality::Draft,
-                    QualityArg::Standard => shoal::scene::ir::Quality::Standard,
-                    QualityArg::Final => shoal::scene::ir::Quality::Final,
-                }),
+                quality: quality.map(QualityArg::ir),
                 photons,
                 out,
                 force,
@@ -650,11 +642,7 @@ fn run(cli: Cli) -> ExitCode {
             let opts = shoal::render::RenderOptions {
                 photons,
                 seed,
-                quality: quality.map(|q| match q {
-                    QualityArg::Draft => shoal::scene::ir::Quality::Draft,
-                    QualityArg::Standard => shoal::scene::ir::Quality::Standard,
-                    QualityArg::Final => shoal::scene::ir::Quality::Final,
-                }),
+                quality: quality.map(QualityArg::ir),
                 ..Default::default()
             };
             ExitCode::from(shoal::experiment::cli::photons(
@@ -697,14 +685,6 @@ fn parse_fraction(s: &str) -> Result<f64, String> {
         Err(format!(
             "`{s}`: the target error must be between 0 and 100 %"
         ))
-    }
-}
-
-fn quality_of(q: QualityArg) -> shoal::scene::ir::Quality {
-    match q {
-        QualityArg::Draft => shoal::scene::ir::Quality::Draft,
-        QualityArg::Standard => shoal::scene::ir::Quality::Standard,
-        QualityArg::Final => shoal::scene::ir::Quality::Final,
     }
 }
 

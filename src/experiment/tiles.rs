@@ -69,33 +69,14 @@ pub fn write_tile(
             })
             .ok_or_else(|| format!("camera `{name}` not in the scene"))?;
         let (y0, y1) = tile_rows(full_h, k, n);
-        let (w, h, nb) = (img.width, img.height, img.bands);
+        let (w, h) = (img.width, img.height);
         if h != y1 - y0 {
             return Err(format!(
                 "camera `{name}`: tile has {h} rows, expected {}",
                 y1 - y0
             ));
         }
-        let mut planar = vec![0f32; w * h * nb];
-        for p in 0..w * h {
-            for b in 0..nb {
-                planar[b * w * h + p] = img.data[p * nb + b] as f32;
-            }
-        }
-        if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
-            return Err(format!(
-                "camera `{name}`: a sample is {} — tile not written",
-                planar[bad]
-            ));
-        }
-        let si = SpectralImage::new(
-            w,
-            h,
-            scene.bands.center_nm.clone(),
-            scene.bands.width_nm.clone(),
-            planar,
-        )
-        .map_err(|e| format!("{e:?}"))?;
+        let si = crate::output::write::camera_spectral_image(name, img, scene, y0)?;
         let file = format!("{name}.tile-{k}-of-{n}.exr");
         exr::write_exr(&out.join(&file), &si, "radiance", "W m^-2 sr^-1 nm^-1")
             .map_err(|e| format!("{e:?}"))?;

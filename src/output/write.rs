@@ -36,40 +36,14 @@ pub fn write_all(
 }
 
 /// Writes a camera as EXR, ENVI and an sRGB PNG preview, after checking every
-/// sample: the first NaN, infinite or negative one is reported with its pixel
-/// and band instead of being written.
+/// sample (see [`camera_spectral_image`]).
 pub fn write_camera(
     out: &Path,
     name: &str,
     img: &CameraImage,
     scene: &ir::Scene,
 ) -> Result<(), String> {
-    use crate::output::image::SpectralImage;
-    let (w, h, nb) = (img.width, img.height, img.bands);
-    let mut planar = vec![0f32; w * h * nb];
-    for p in 0..w * h {
-        for b in 0..nb {
-            planar[b * w * h + p] = img.data[p * nb + b] as f32;
-        }
-    }
-    if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
-        let (b, p) = (bad / (w * h), bad % (w * h));
-        return Err(format!(
-            "camera `{name}`: pixel ({}, {}) band {} nm is {} — not written",
-            p % w,
-            p / w,
-            scene.bands.center_nm[b],
-            planar[bad]
-        ));
-    }
-    let si = SpectralImage::new(
-        w,
-        h,
-        scene.bands.center_nm.clone(),
-        scene.bands.width_nm.clone(),
-        planar,
-    )
-    .map_err(|e| format!("{e:?}"))?;
+    let si = camera_spectral_image(name, img, scene, 0)?;
     write_spectral(out, name, &si)
 }
 
@@ -97,4 +71,41 @@ pub fn write_spectral(
     )
     .map_err(|e| format!("{e:?}"))?;
     Ok(())
+}
+
+/// A camera image as a band-sequential spectral image, after checking every
+/// sample: the first NaN, infinite or negative one is reported with its pixel
+/// (rows counted from `row0`, the first row of a tile) and band instead of
+/// being written.
+pub fn camera_spectral_image(
+    name: &str,
+    img: &CameraImage,
+    scene: &ir::Scene,
+    row0: usize,
+) -> Result<crate::output::image::SpectralImage, String> {
+    let (w, h, nb) = (img.width, img.height, img.bands);
+    let mut planar = vec![0f32; w * h * nb];
+    for p in 0..w * h {
+        for b in 0..nb {
+            planar[b * w * h + p] = img.data[p * nb + b] as f32;
+        }
+    }
+    if let Some(bad) = planar.iter().position(|v| !v.is_finite() || *v < 0.0) {
+        let (b, p) = (bad / (w * h), bad % (w * h));
+        return Err(format!(
+            "camera `{name}`: pixel ({}, {}) band {} nm is {} — not written",
+            p % w,
+            row0 + p / w,
+            scene.bands.center_nm[b],
+            planar[bad]
+        ));
+    }
+    crate::output::image::SpectralImage::new(
+        w,
+        h,
+        scene.bands.center_nm.clone(),
+        scene.bands.width_nm.clone(),
+        planar,
+    )
+    .map_err(|e| format!("{e:?}"))
 }

@@ -193,15 +193,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
 /// (its irradiance lights the bottom in pass 2) unless the plan skips the
 /// bottom as out of reach (transport still stops any photon that gets there).
 fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
-    let mut depths: Vec<f64> = scene
-        .sensors
-        .iter()
-        .filter_map(|s| match s {
-            ir::Sensor::Radiometer { depths_m, .. } => Some(depths_m.clone()),
-            _ => None,
-        })
-        .flatten()
-        .collect();
+    let mut depths: Vec<f64> = radiometer_depths(scene).collect();
     let needs_map = plan.enabled("volume_photon_map");
     let lit = plan.enabled("bottom") && (needs_map || plan.enabled("camera_march"));
     if let (Some(b), true) = (&scene.bottom, lit) {
@@ -270,14 +262,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             let (preset_err, cap) = preset_target(quality);
             let goal = opts.target_error.unwrap_or(preset_err);
             // The planes radiometers asked for (not the bottom's own plane).
-            let asked: Vec<usize> = scene
-                .sensors
-                .iter()
-                .filter_map(|s| match s {
-                    ir::Sensor::Radiometer { depths_m, .. } => Some(depths_m.clone()),
-                    _ => None,
-                })
-                .flatten()
+            let asked: Vec<usize> = radiometer_depths(scene)
                 .map(|d| depths.partition_point(|x| *x < d))
                 .collect();
             let worst = |p: &transport::PassOne| {
@@ -391,6 +376,18 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         times: timer.times,
         target: target_report,
     })
+}
+
+/// Every depth any radiometer asks for (with repeats).
+fn radiometer_depths(scene: &ir::Scene) -> impl Iterator<Item = f64> + '_ {
+    scene
+        .sensors
+        .iter()
+        .flat_map(|s| match s {
+            ir::Sensor::Radiometer { depths_m, .. } => depths_m.as_slice(),
+            _ => &[],
+        })
+        .copied()
 }
 
 /// The plane-crossing quantities the scene's radiometers measure.

@@ -31,7 +31,9 @@ pub struct RadiometerResult {
     pub methods: BTreeMap<String, String>,
 }
 
-fn mean_err(sum: f64, sq: f64, n: f64) -> (f64, f64) {
+/// Mean and standard error of per-sample values from their sum and sum of
+/// squares over `n` samples.
+pub(crate) fn mean_err(sum: f64, sq: f64, n: f64) -> (f64, f64) {
     if n < 2.0 {
         return (sum / n.max(1.0), 0.0);
     }

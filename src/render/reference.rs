@@ -184,22 +184,12 @@ impl<'a> PathTracer<'a> {
         if mu_a <= 0.0 || mu_w <= 0.0 {
             return None;
         }
-        let tau = self.optical_depth_to(-pos.z, band) / mu_w;
+        let tau = crate::render::transport::optical_depth(self.column, -pos.z, band) / mu_w;
         let e = sun.e_normal[band] * (1.0 - c.reflectance) * mu_a / mu_w * (-tau).exp();
         // Refraction maps solid angle as dΩw = dΩa·μa/(n² μw): the cone of
         // equal solid angle (its ellipticity at oblique incidence is ignored).
         let sigma = sun.half_angle * (mu_a / (n * n * mu_w)).sqrt();
         Some((t, e, sigma))
-    }
-
-    /// Optical depth from the surface straight down to `depth`, in `band`.
-    fn optical_depth_to(&self, depth: f64, band: usize) -> f64 {
-        self.column
-            .slabs
-            .iter()
-            .take_while(|s| s.0 < depth)
-            .map(|(top, bot, c, _, _)| c[band] * (bot.min(depth) - top))
-            .sum()
     }
 
     /// Samples a free flight from `pos` along `dir` through the slabs.
@@ -292,27 +282,13 @@ pub fn radiance_with_error(
     seed: u64,
     stream: u64,
 ) -> (Vec<f64>, Vec<f64>) {
-    use rayon::prelude::*;
-    let nb = tracer.column.n.len();
-    // Fixed chunks summed in order: bit-identical at any thread count.
-    const CH: u64 = 256;
-    let parts: Vec<(Vec<f64>, Vec<f64>)> = (0..samples.div_ceil(CH))
-        .into_par_iter()
-        .map(|c| {
-            let mut s = vec![0.0; nb];
-            let mut s2 = vec![0.0; nb];
-            for k in c * CH..((c + 1) * CH).min(samples) {
-                let mut rng = Rng::new(seed ^ stream.rotate_left(32), k);
-                for b in 0..nb {
-                    let v = tracer.path(pos, dir, b, &mut rng);
-                    s[b] += v;
-                    s2[b] += v * v;
-                }
-            }
-            (s, s2)
-        })
-        .collect();
-    mean_and_error(parts, samples, nb)
+    mean_of_paths(
+        tracer,
+        samples,
+        seed ^ stream.rotate_left(32),
+        |_| (dir, 1.0),
+        pos,
+    )
 }
 
 /// Upwelling plane irradiance Eu at `pos` from the reference tracer: π times
@@ -325,6 +301,25 @@ pub fn upwelling_irradiance(
     samples: u64,
     seed: u64,
 ) -> (Vec<f64>, Vec<f64>) {
+    mean_of_paths(
+        tracer,
+        samples,
+        seed ^ 0xE0_0000_0000,
+        |rng| (sample_cosine_hemisphere(-DVec3::Z, rng.next_2d()), PI),
+        pos,
+    )
+}
+
+/// Mean and standard error per band of `samples` path estimates from `pos`,
+/// sample k drawing from stream (seed, k): `view` picks its direction and a
+/// factor. Fixed chunks summed in order, so bit-identical at any thread count.
+fn mean_of_paths(
+    tracer: &PathTracer,
+    samples: u64,
+    seed: u64,
+    view: impl Fn(&mut Rng) -> (DVec3, f64) + Sync,
+    pos: DVec3,
+) -> (Vec<f64>, Vec<f64>) {
     use rayon::prelude::*;
     let nb = tracer.column.n.len();
     const CH: u64 = 256;
@@ -334,10 +329,10 @@ pub fn upwelling_irradiance(
             let mut s = vec![0.0; nb];
             let mut s2 = vec![0.0; nb];
             for k in c * CH..((c + 1) * CH).min(samples) {
-                let mut rng = Rng::new(seed ^ 0xE0_0000_0000, k);
-                let dir = sample_cosine_hemisphere(-DVec3::Z, rng.next_2d());
+                let mut rng = Rng::new(seed, k);
+                let (dir, factor) = view(&mut rng);
                 for b in 0..nb {
-                    let v = PI * tracer.path(pos, dir, b, &mut rng);
+                    let v = factor * tracer.path(pos, dir, b, &mut rng);
                     s[b] += v;
                     s2[b] += v * v;
                 }
@@ -345,15 +340,6 @@ pub fn upwelling_irradiance(
             (s, s2)
         })
         .collect();
-    mean_and_error(parts, samples, nb)
-}
-
-/// Combines per-chunk (Σx, Σx²) in order into the mean and its standard error.
-fn mean_and_error(
-    parts: Vec<(Vec<f64>, Vec<f64>)>,
-    samples: u64,
-    nb: usize,
-) -> (Vec<f64>, Vec<f64>) {
     let mut s = vec![0.0; nb];
     let mut s2 = vec![0.0; nb];
     for (a, a2) in parts {
@@ -362,13 +348,7 @@ fn mean_and_error(
             s2[b] += a2[b];
         }
     }
-    let n = samples.max(1) as f64;
-    let mean: Vec<f64> = s.iter().map(|v| v / n).collect();
-    let err = (0..nb)
-        .map(|b| {
-            let var = (s2[b] / n - mean[b] * mean[b]).max(0.0) * n / (n - 1.0).max(1.0);
-            (var / n).sqrt()
-        })
-        .collect();
-    (mean, err)
+    (0..nb)
+        .map(|b| crate::render::radiometer::mean_err(s[b], s2[b], samples as f64))
+        .unzip()
 }

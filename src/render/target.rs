@@ -80,8 +80,9 @@ pub fn worst_relative_error(
                 if as_irradiance < FAINT_VALUE * ed_above[b] {
                     continue;
                 }
-                let var = (t.sum_sq[q][p][b] / n - mean * mean).max(0.0) * n / (n - 1.0).max(1.0);
-                worst = worst.max((var / n).sqrt() / mean);
+                let (_, se) =
+                    crate::render::radiometer::mean_err(t.sum[q][p][b], t.sum_sq[q][p][b], n);
+                worst = worst.max(se / mean);
             }
         }
     }
