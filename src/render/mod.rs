@@ -3,6 +3,7 @@
 //! cameras), run as the effects plan says.
 pub mod boundary;
 pub mod camera;
+pub mod geometry;
 pub mod march;
 pub mod phase_table;
 pub mod photon;
