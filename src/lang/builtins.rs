@@ -699,6 +699,23 @@ fn f_mesh(_: &mut Evaluator, b: Bound) -> R<Value> {
     Ok(pass_through("mesh", b))
 }
 
+fn f_bathymetry(_: &mut Evaluator, b: Bound) -> R<Value> {
+    for (k, what) in [("path", "a file path"), ("values", "\"depth\" or \"elevation\"")] {
+        if let Some((v, s)) = b.args.get(k)
+            && !matches!(v, Value::Text(_))
+        {
+            return Err(Diagnostic::error(
+                "shoal::type::mismatch",
+                format!("`bathymetry` needs {what} for `{k}`, found {}", v.type_name()),
+                *s,
+                "not text",
+            )
+            .into());
+        }
+    }
+    Ok(pass_through("bathymetry", b))
+}
+
 fn sky_model(kind: &'static str, b: Bound) -> Value {
     let span = b.span;
     let (v, s) = b.req("radiance").clone();
@@ -915,6 +932,12 @@ pub static BUILTINS: &[Builtin] = &[
         [Param("reflectance", true)],
         "Lambertian material",
         f_lambertian
+    ),
+    builtin!(
+        "bathymetry",
+        [Param("path", true), Param("values", false)],
+        "a sea-floor depth grid (ESRI ASCII .asc)",
+        f_bathymetry
     ),
     builtin!(
         "mesh",

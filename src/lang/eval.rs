@@ -466,6 +466,16 @@ impl<'r> Evaluator<'r> {
         }
     }
 
+    /// Reads a data file named by the scene (a bathymetry grid) through the
+    /// host's resolver, recording it like an import so provenance hashes it
+    /// and watch mode reloads on its change.
+    pub fn read_data_file(&mut self, full: &Path) -> Result<String, String> {
+        let text = self.resolver.read(full)?;
+        self.files_read
+            .push((full.to_string_lossy().to_string(), text.clone()));
+        Ok(text)
+    }
+
     /// Evaluates a global of a module by name (memoised).
     pub fn global(&mut self, module: usize, name: &str, use_span: Span) -> R<Option<Value>> {
         let Some(g) = self.modules[module].globals.get_mut(name) else {

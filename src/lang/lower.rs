@@ -102,7 +102,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     );
     let mut sensors = Vec::new();
     for b in blocks.iter().filter(|b| b.kind == BlockKind::Sensor) {
-        if let Some(s) = cx.sensor(b) {
+        if let Some(s) = cx.sensor(b, bottom.as_ref()) {
             sensors.push(s);
         }
     }
@@ -1092,13 +1092,27 @@ impl<'a, 'r> Lower<'a, 'r> {
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`bottom`");
         let schema = ["depth", "reflectance"];
-        let depth = self.required_quantity(
-            &mut f,
-            "depth",
-            Dim::LENGTH,
-            "(depth of the sea floor)",
-            "e.g. `depth = 10 m`",
-        );
+        let grid = match f.rec.fields.get("depth").map(|d| d.value.clone()) {
+            Some(Value::Record(r)) if r.kind_name() == "bathymetry" => {
+                f.used.insert("depth");
+                Some(self.bathymetry(&r))
+            }
+            _ => None,
+        };
+        let depth = match &grid {
+            Some(Some(g)) => Some((
+                g.depths_m.iter().cloned().fold(0.0, f64::max),
+                f.rec.fields["depth"].value_span,
+            )),
+            Some(None) => None,
+            None => self.required_quantity(
+                &mut f,
+                "depth",
+                Dim::LENGTH,
+                "(depth of the sea floor)",
+                "e.g. `depth = 10 m` or `depth = bathymetry(\"floor.asc\")`",
+            ),
+        };
         let rfield = f.rec.fields.get("reflectance").cloned();
         let refl = match &rfield {
             Some(_) => self.spectrum(&mut f, "reflectance", Dim::NONE, 1.0, bands),
@@ -1135,8 +1149,89 @@ impl<'a, 'r> Lower<'a, 'r> {
         Some(ir::Bottom {
             depth_m: depth,
             reflectance: refl,
+            bathymetry: grid.flatten(),
             src: self.src(b.keyword_span),
         })
+    }
+
+    /// Loads a `bathymetry(..)` grid; mistakes in the file are labelled on
+    /// the path, with the line they concern.
+    fn bathymetry(&mut self, r: &crate::lang::value::Record) -> Option<ir::Bathymetry> {
+        let path = r.fields.get("path")?;
+        let Value::Text(p) = &path.value else {
+            return None;
+        };
+        let values = match r.fields.get("values").map(|v| (&v.value, v.value_span)) {
+            None => crate::scene::asc::Values::Depth,
+            Some((Value::Text(t), _)) if t == "depth" => crate::scene::asc::Values::Depth,
+            Some((Value::Text(t), _)) if t == "elevation" => crate::scene::asc::Values::Elevation,
+            Some((v, span)) => {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::range::value",
+                        format!("`values` is \"depth\" or \"elevation\", found {}", display_value(v)),
+                        span,
+                        "unknown convention",
+                    )
+                    .with_help("\"depth\": positive down; \"elevation\": positive up, as DEMs store it"),
+                );
+                return None;
+            }
+        };
+        let ps = path.value_span;
+        if !p.to_ascii_lowercase().ends_with(".asc") {
+            self.err(
+                Diagnostic::error(
+                    "shoal::bathymetry::format",
+                    format!("`{p}` is not an ESRI ASCII grid (.asc)"),
+                    ps,
+                    "unsupported format",
+                )
+                .with_help("convert it, e.g. `gdal_translate -of AAIGrid floor.tif floor.asc`"),
+            );
+            return None;
+        }
+        let dir = self.ev.modules[0].dir.clone().unwrap_or_default();
+        let full = dir.join(p);
+        let text = match self.ev.read_data_file(&full) {
+            Ok(t) => t,
+            Err(e) => {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::bathymetry::file",
+                        format!("cannot read `{p}`: {e}"),
+                        ps,
+                        "bathymetry file",
+                    )
+                    .with_help(format!(
+                        "paths are relative to the scene file (looked for {})",
+                        full.display()
+                    )),
+                );
+                return None;
+            }
+        };
+        match crate::scene::asc::parse(&full.to_string_lossy(), &text, values) {
+            Ok(g) => Some(g),
+            Err(e) => {
+                let at = if e.line > 0 {
+                    format!("{p}, line {}: ", e.line)
+                } else {
+                    format!("{p}: ")
+                };
+                let mut d = Diagnostic::error(
+                    "shoal::bathymetry::grid",
+                    format!("{at}{}", e.message),
+                    ps,
+                    "in this grid",
+                );
+                if let Some(h) = e.help {
+                    d = d.with_help(h);
+                }
+                self.err(d);
+                None
+            }
+        }
     }
 
     fn object(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Object> {
@@ -1206,7 +1301,7 @@ impl<'a, 'r> Lower<'a, 'r> {
         })
     }
 
-    fn sensor(&mut self, b: &Block) -> Option<ir::Sensor> {
+    fn sensor(&mut self, b: &Block, bottom: Option<&ir::Bottom>) -> Option<ir::Sensor> {
         let name = b.name.as_ref()?.name.clone();
         let e = b.value.as_ref()?;
         let v = match self.ev.eval(e, &self.env.clone()) {
@@ -1323,7 +1418,7 @@ impl<'a, 'r> Lower<'a, 'r> {
             });
         }
         let mut f = Fields::new(rec, "a radiometer");
-        let schema = ["at", "depths", "measure"];
+        let schema = ["at", "depths", "measure", "footprint"];
         let at = if f.rec.fields.contains_key("at") {
             self.vector(&mut f, "at", 2, Dim::LENGTH)
         } else {
@@ -1340,13 +1435,50 @@ impl<'a, 'r> Lower<'a, 'r> {
             Some(m) => self.measure_list(&m),
             None => Some(ir::Quantity::ALL.to_vec()),
         };
+        let footprint = match f.rec.fields.contains_key("footprint") {
+            true => match self.quantity(&mut f, "footprint", Dim::LENGTH, "(side of the square the radiometer averages over)") {
+                Some((w, _)) if w > 0.0 && w.is_finite() => Some(w),
+                Some((w, span)) => {
+                    self.err(Diagnostic::error(
+                        "shoal::range::value",
+                        format!("a footprint must be a positive length, found {w} m"),
+                        span,
+                        "not positive",
+                    ));
+                    return None;
+                }
+                None => return None,
+            },
+            false => None,
+        };
+        let depth_span = f.rec.fields.get("depths").map(|d| d.value_span);
         self.finish(f, &schema);
         let at = at?;
+        let depths = depths?;
+        if let (Some(bot), Some(span)) = (bottom, depth_span) {
+            let floor = bot
+                .bathymetry
+                .as_ref()
+                .map_or(bot.depth_m, |g| g.depth_at(at[0], at[1]));
+            if let Some(d) = depths.iter().find(|d| **d > floor + 1e-9) {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::range::depth",
+                        format!("depth {d} m is below the sea floor, which is {floor:.3} m deep at ({} m, {} m)", at[0], at[1]),
+                        span,
+                        "deeper than the floor",
+                    )
+                    .with_help(format!("keep the radiometer's depths within 0 m .. {floor:.3} m")),
+                );
+                return None;
+            }
+        }
         Some(ir::Sensor::Radiometer {
             name,
             at_m: [at[0], at[1]],
-            depths_m: depths?,
+            depths_m: depths,
             measure: measure?,
+            footprint_m: footprint,
             src,
         })
     }

@@ -243,13 +243,70 @@ pub struct Medium {
     pub src: SrcRef,
 }
 
-/// The sea floor: a Lambertian reflector at constant depth (bathymetry rasters later).
+/// The sea floor: a Lambertian reflector, flat or shaped by a bathymetry grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bottom {
+    /// The deepest point of the floor, m (the whole floor when flat): the
+    /// water column ends here.
     pub depth_m: f64,
     /// Lambertian reflectance (albedo) per band, in [0, 1].
     pub reflectance: Vec<f64>,
+    /// The floor's shape, when it is not flat.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bathymetry: Option<Bathymetry>,
     pub src: SrcRef,
+}
+
+impl Bottom {
+    /// The shallowest point of the floor, m.
+    pub fn shallowest_m(&self) -> f64 {
+        self.bathymetry
+            .as_ref()
+            .map_or(self.depth_m, |b| b.depths_m.iter().cloned().fold(f64::INFINITY, f64::min))
+    }
+}
+
+/// A regular grid of sea-floor depths (positive down, m), sampled at cell
+/// centres and interpolated bilinearly between them; beyond the grid the
+/// edge values continue.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bathymetry {
+    /// The file it came from (resolved path), for reports and watch.
+    pub file: String,
+    /// Scene (x, y) of the centre of cell (0, 0), m: the south-west corner cell.
+    pub origin_m: [f64; 2],
+    /// Cell size in x and y, m.
+    pub cell_m: [f64; 2],
+    /// Cells in x (columns) and y (rows).
+    pub size: [usize; 2],
+    /// Depths, m, row by row from the south (row 0 = smallest y).
+    pub depths_m: Vec<f64>,
+}
+
+impl Bathymetry {
+    /// The (x, y) extent covered by the cells: min and max corners, m.
+    pub fn extent_m(&self) -> ([f64; 2], [f64; 2]) {
+        let lo = [
+            self.origin_m[0] - 0.5 * self.cell_m[0],
+            self.origin_m[1] - 0.5 * self.cell_m[1],
+        ];
+        let hi = [
+            lo[0] + self.size[0] as f64 * self.cell_m[0],
+            lo[1] + self.size[1] as f64 * self.cell_m[1],
+        ];
+        (lo, hi)
+    }
+
+    /// Floor depth at scene (x, y), m (bilinear between cell centres).
+    pub fn depth_at(&self, x: f64, y: f64) -> f64 {
+        let [nx, ny] = self.size;
+        let fx = ((x - self.origin_m[0]) / self.cell_m[0]).clamp(0.0, (nx - 1) as f64);
+        let fy = ((y - self.origin_m[1]) / self.cell_m[1]).clamp(0.0, (ny - 1) as f64);
+        let (i, j) = ((fx as usize).min(nx.saturating_sub(2)), (fy as usize).min(ny.saturating_sub(2)));
+        let (u, v) = (fx - i as f64, fy - j as f64);
+        let at = |i: usize, j: usize| self.depths_m[j.min(ny - 1) * nx + i.min(nx - 1)];
+        (1.0 - v) * ((1.0 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1.0 - u) * at(i, j + 1) + u * at(i + 1, j + 1))
+    }
 }
 
 /// Surface material of an object.
@@ -328,6 +385,10 @@ pub enum Sensor {
         /// Depths, m, positive downward, increasing.
         depths_m: Vec<f64>,
         measure: Vec<Quantity>,
+        /// Side of the square it averages over, m, in scenes that are not
+        /// horizontally homogeneous (None: the plan's default).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        footprint_m: Option<f64>,
         src: SrcRef,
     },
 }

@@ -1,3 +1,4 @@
 //! The scene graph (IR) and the effects plan.
+pub mod asc;
 pub mod ir;
 pub mod plan;

@@ -6,6 +6,8 @@
 //! which way does that surface face? Coordinates are the scene's: x east,
 //! y north, z up, z = 0 the mean water surface.
 
+pub mod bathymetry;
+
 use glam::DVec3;
 
 /// Which solid a ray hit.
