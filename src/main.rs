@@ -758,10 +758,9 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
     let set = transport::PassOneSettings {
         photons,
         seed: 1,
-        planes: transport::Planes {
-            depths: vec![1.0, 5.0],
-        },
+        planes: transport::Planes::global(vec![1.0, 5.0]),
         store_photons: false,
+        store_surface: false,
         area_side: plan.propagation_area.side_m,
         area_center: plan.propagation_area.center_m,
     };

@@ -50,8 +50,9 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
     let set = transport::PassOneSettings {
         photons: PHOTONS,
         seed: 7,
-        planes: transport::Planes { depths: vec![] },
+        planes: transport::Planes::default(),
         store_photons: false,
+        store_surface: false,
         area_side: 10.0,
         area_center: [0.0, 0.0],
     };

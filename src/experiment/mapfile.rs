@@ -116,6 +116,9 @@ pub fn encode(scene: &ir::Scene, lf: &LightField) -> Result<Vec<u8>, String> {
     if lf.map.is_some() && lf.stored.len() != lf.map.as_ref().map_or(0, |m| m.len()) {
         return Err("the light field does not hold its photons (keep_photons)".into());
     }
+    if lf.surface_map.is_some() || lf.owners.iter().any(Option::is_some) {
+        return Err("photon-map files do not hold scenes with a bathymetry grid or objects yet (their floor photons and footprint tallies)".into());
+    }
     let nb = scene.bands.len();
     let area = &lf.plan.propagation_area;
     let header = Header {
@@ -378,6 +381,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         above_sq: [next(), next()],
         budget,
         stored: Vec::new(),
+        surface: Vec::new(),
     };
     let mut warnings = h.warnings.clone();
     warnings.push(format!("pass 1 and the photon map were loaded from {name}"));
@@ -386,9 +390,11 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         sources: crate::render::sources::Sources::new(scene),
         plan,
         depths: h.depths.clone(),
+        owners: vec![None; h.depths.len()],
         p1,
         bottom_ed,
         map,
+        surface_map: None,
         stored: Vec::new(),
         map_shots: h.map_shots,
         seed: h.seed,

@@ -123,6 +123,9 @@ pub struct Marcher<'a> {
     pub smoothed: Vec<SmoothedMixture>,
     /// Forward-peak truncation per slab (when `truncation_deg > 0`).
     pub truncation: Vec<Truncation>,
+    /// Photons that arrived on a shaped floor (see
+    /// [`crate::render::LightField::surface_map`]): its local irradiance.
+    pub floor_map: Option<&'a PhotonMap>,
 }
 
 /// What cameras need from an in-water radiance estimator: the photon-map
@@ -194,6 +197,27 @@ impl<'a> Marcher<'a> {
             settings,
             smoothed,
             truncation,
+            floor_map: None,
+        }
+    }
+
+    /// Downwelling irradiance on a shaped floor at `p` (normal `n`) per
+    /// band, W m⁻² nm⁻¹: the density of the photons that arrived there,
+    /// Σ Φ / (π r²), from those on faces turned the same way (so a search
+    /// near a ridge does not count the far slope). Two-step spectral
+    /// collection, as for the volume.
+    fn floor_irradiance(&self, map: &PhotonMap, p: DVec3, n: DVec3, out: &mut [f64]) {
+        let s = &self.settings;
+        let query = SpectralQuery {
+            k_core: s.k,
+            max_radius: s.max_radius,
+            expansion: s.expansion,
+        };
+        let weight = |ph: &StoredPhoton| if ph.direction().dot(n) > 0.7 { 1.0 } else { 0.0 };
+        let area = |r: f64| std::f64::consts::PI * r * r;
+        map.estimate_spectral(self.wrap(p), &query, weight, area, out);
+        for (e, w) in out.iter_mut().zip(self.widths_nm) {
+            *e /= w;
         }
     }
 
@@ -213,11 +237,11 @@ impl<'a> Marcher<'a> {
         let dx = p.x - self.area_center[0];
         let dy = p.y - self.area_center[1];
         let depth = -p.z;
-        let down = self
-            .column
-            .bottom
-            .as_ref()
-            .map_or(f64::INFINITY, |b| b.0 - depth);
+        let down = match (&self.column.floor, &self.column.bottom) {
+            (Some(f), _) => f.depth_at(p.x, p.y) - depth,
+            (None, Some(b)) => b.0 - depth,
+            _ => f64::INFINITY,
+        };
         [
             h + dx,
             h - dx,
@@ -280,10 +304,22 @@ impl<'a> Marcher<'a> {
             if c_max > 0.0 {
                 step = step.min(s.tau_step / c_max);
             }
-            let hits = to_bound <= step;
-            let step = step.min(to_bound);
+            let mut hits = to_bound <= step;
+            let mut step = step.min(to_bound);
+            // A shaped floor may end the segment early.
+            let mut floor_hit = None;
+            if let Some(f) = &self.column.floor
+                && let Some((t, n)) = f.intersect(pos, dir, step)
+            {
+                step = t;
+                hits = true;
+                floor_hit = Some(n);
+            }
             if !step.is_finite() || step <= 0.0 {
-                break;
+                if floor_hit.is_none() {
+                    break;
+                }
+                step = 0.0;
             }
             // Jittered sample point within the segment.
             let t = step * rng.next_f64();
@@ -328,6 +364,17 @@ impl<'a> Marcher<'a> {
                 trans[b] *= (-c[b] * step).exp();
             }
             pos += dir * step;
+            if let Some(n) = floor_hit {
+                // Lambertian floor: L = ρ E / π with E from the arrivals there.
+                if let (Some(m), Some((_, refl))) = (self.floor_map, &self.column.bottom) {
+                    let mut e = vec![0.0; nb];
+                    self.floor_irradiance(m, pos, n, &mut e);
+                    for b in 0..nb {
+                        radiance[b] += trans[b] * refl[b] * e[b] / std::f64::consts::PI;
+                    }
+                }
+                break;
+            }
             if hits {
                 let depth = -pos.z;
                 if mu > 0.0

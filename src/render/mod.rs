@@ -154,12 +154,18 @@ pub struct LightField {
     pub column: transport::Column,
     pub sources: sources::Sources,
     pub plan: Plan,
-    /// Depths of the tally planes (radiometer depths and the bottom), increasing.
+    /// Depths of the tally planes (radiometer depths and the bottom), non-decreasing.
     pub depths: Vec<f64>,
+    /// Per plane, the sensor (index in the scene's list) whose footprint it
+    /// tallies over; None = the whole area, shared by every radiometer.
+    pub owners: Vec<Option<usize>>,
     pub p1: transport::PassOne,
     /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
     pub bottom_ed: Vec<f64>,
     pub map: Option<photon_map::PhotonMap>,
+    /// Photons arriving on a shaped floor (their direction is its normal),
+    /// whose density is the floor's irradiance in pass 2.
+    pub surface_map: Option<photon_map::PhotonMap>,
     /// The photons the map was built from, in storing order, when
     /// [`RenderOptions::keep_photons`] asked for them (else empty).
     pub stored: Vec<photon::StoredPhoton>,
@@ -178,9 +184,13 @@ pub struct LightField {
 }
 
 impl LightField {
-    /// Index of the tally plane at depth `d` (which must be one of `depths`).
-    pub fn plane_of(&self, d: f64) -> usize {
-        self.depths.partition_point(|x| *x < d)
+    /// Index of the tally plane at depth `d` for sensor `sensor` (the depth
+    /// must be one the sensor asked for).
+    pub fn plane_of(&self, sensor: usize, d: f64) -> usize {
+        let first = self.depths.partition_point(|x| *x < d);
+        (first..self.depths.len())
+            .find(|&p| self.owners.get(p).copied().flatten().is_none_or(|o| o == sensor))
+            .unwrap_or(first)
     }
 }
 
@@ -190,19 +200,63 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     sense(scene, &lf, opts, &|_| true)
 }
 
-/// The tally planes a scene needs: every radiometer depth, and the bottom
-/// (its irradiance lights the bottom in pass 2) unless the plan skips the
-/// bottom as out of reach (transport still stops any photon that gets there).
-fn tally_depths(scene: &ir::Scene, plan: &Plan) -> Vec<f64> {
-    let mut depths: Vec<f64> = radiometer_depths(scene).collect();
-    let needs_map = plan.enabled("volume_photon_map");
-    let lit = plan.enabled("bottom") && (needs_map || plan.enabled("camera_march"));
-    if let (Some(b), true) = (&scene.bottom, lit) {
-        depths.push(b.depth_m);
+/// Whether the light field varies across the water (a shaped floor or
+/// objects), so radiometers must tally over their own footprints.
+fn inhomogeneous(scene: &ir::Scene) -> bool {
+    !scene.objects.is_empty() || scene.bottom.as_ref().is_some_and(|b| b.bathymetry.is_some())
+}
+
+/// The tally planes a scene needs and each plane's owner (see
+/// [`LightField::owners`]).
+///
+/// Horizontally homogeneous: every radiometer depth once, over the whole
+/// area, and a flat bottom's depth (its irradiance lights the bottom in
+/// pass 2) unless the plan skips the bottom as out of reach (transport still
+/// stops any photon that gets there). Otherwise each radiometer's depths
+/// over its footprint square.
+fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Option<usize>>) {
+    if !inhomogeneous(scene) {
+        let mut depths: Vec<f64> = radiometer_depths(scene).collect();
+        let needs_map = plan.enabled("volume_photon_map");
+        let lit = plan.enabled("bottom") && (needs_map || plan.enabled("camera_march"));
+        if let (Some(b), true) = (&scene.bottom, lit) {
+            depths.push(b.depth_m);
+        }
+        depths.sort_by(f64::total_cmp);
+        depths.dedup();
+        let n = depths.len();
+        return (transport::Planes::global(depths), vec![None; n]);
     }
-    depths.sort_by(f64::total_cmp);
-    depths.dedup();
-    depths
+    let area = &plan.propagation_area;
+    let mut planes: Vec<(f64, transport::Window, usize)> = Vec::new();
+    for (k, s) in scene.sensors.iter().enumerate() {
+        if let ir::Sensor::Radiometer {
+            at_m,
+            depths_m,
+            footprint_m,
+            ..
+        } = s
+        {
+            let w = footprint_m
+                .unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M)
+                .min(area.side_m);
+            let win = transport::Window {
+                center: [at_m[0] - area.center_m[0], at_m[1] - area.center_m[1]],
+                half: 0.5 * w,
+                gain: (area.side_m * area.side_m) / (w * w),
+                period_half: 0.5 * area.side_m,
+            };
+            planes.extend(depths_m.iter().map(|d| (*d, win, k)));
+        }
+    }
+    planes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (
+        transport::Planes {
+            depths: planes.iter().map(|p| p.0).collect(),
+            windows: planes.iter().map(|p| Some(p.1)).collect(),
+        },
+        planes.iter().map(|p| Some(p.2)).collect(),
+    )
 }
 
 /// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
@@ -225,17 +279,21 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     if !scene.objects.is_empty() {
         warnings.push("objects are not rendered yet in this build".to_string());
     }
+    if inhomogeneous(scene) && scene.sensors.iter().any(|s| matches!(s, ir::Sensor::Radiometer { .. })) {
+        warnings.push("radiometers average over their footprint squares; above-surface Eu and Lu average the whole propagation area".to_string());
+    }
     let column = transport::Column::new(scene)?;
-    let depths = tally_depths(scene, &plan);
+    let (planes, owners) = tally_planes(scene, &plan);
+    let depths = planes.depths.clone();
     let needs_map = plan.enabled("volume_photon_map");
+    let needs_surface = plan.enabled("surface_photon_map");
     let area = &plan.propagation_area;
     let mut set = transport::PassOneSettings {
         photons: 0, // set below: fixed, preset or target-driven
         seed,
-        planes: transport::Planes {
-            depths: depths.clone(),
-        },
+        planes,
         store_photons: false,
+        store_surface: false,
         area_side: area.side_m,
         area_center: area.center_m,
     };
@@ -263,9 +321,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             let (preset_err, cap) = preset_target(quality);
             let goal = opts.target_error.unwrap_or(preset_err);
             // The planes radiometers asked for (not the bottom's own plane).
-            let asked: Vec<usize> = radiometer_depths(scene)
-                .map(|d| depths.partition_point(|x| *x < d))
-                .collect();
+            let asked: Vec<usize> = if inhomogeneous(scene) {
+                (0..depths.len()).collect()
+            } else {
+                radiometer_depths(scene)
+                    .map(|d| depths.partition_point(|x| *x < d))
+                    .collect()
+            };
             let worst = |p: &transport::PassOne| {
                 target::worst_relative_error(
                     p,
@@ -330,33 +392,47 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     // The photon map: a second, storing run sized for the preset's photon count.
     let mut map_shots = 0;
     let mut map = None;
+    let mut surface_map = None;
     let mut kept = Vec::new();
-    if needs_map {
+    if needs_map || needs_surface {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
-        map_shots = ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000);
+        map_shots = if needs_map {
+            ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000)
+        } else {
+            preset_shots
+        };
         set.photons = map_shots;
         set.seed = seed ^ 0x9E37_79B9_7F4A_7C15;
-        set.store_photons = true;
-        set.planes = transport::Planes { depths: Vec::new() };
-        let stored = timer
+        set.store_photons = needs_map;
+        set.store_surface = needs_surface;
+        set.planes = transport::Planes::default();
+        let pass = timer
             .time("photon_pass", || {
                 transport::trace_cancellable(scene, &sources, &column, &set, cancel)
             })
-            .ok_or(CANCELLED)?
-            .stored;
+            .ok_or(CANCELLED)?;
         if opts.cancelled() {
             return Err(CANCELLED.into());
         }
         let origin = glam::DVec3::new(area.center_m[0], area.center_m[1], 0.0);
-        map = Some(
-            timer
-                .time("map_build", || {
-                    photon_map::PhotonMap::build(&stored, origin)
-                })
-                .map_err(|e| e.to_string())?,
-        );
-        if opts.keep_photons {
-            kept = stored;
+        if needs_map {
+            map = Some(
+                timer
+                    .time("map_build", || {
+                        photon_map::PhotonMap::build(&pass.stored, origin)
+                    })
+                    .map_err(|e| e.to_string())?,
+            );
+        }
+        if needs_surface {
+            surface_map = Some(
+                timer
+                    .time("map_build", || photon_map::PhotonMap::build(&pass.surface, origin))
+                    .map_err(|e| e.to_string())?,
+            );
+        }
+        if opts.keep_photons && needs_map {
+            kept = pass.stored;
         }
     }
     Ok(LightField {
@@ -364,9 +440,11 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         sources,
         plan,
         depths,
+        owners,
         p1,
         bottom_ed,
         map,
+        surface_map,
         stored: kept,
         map_shots,
         seed,
@@ -444,7 +522,7 @@ pub fn sense(
             &empty
         }
     };
-    let marcher = march::Marcher::new(
+    let mut marcher = march::Marcher::new(
         column,
         map,
         &scene.bands.width_nm,
@@ -452,13 +530,15 @@ pub fn sense(
         area,
         march_settings,
     );
+    marcher.floor_map = lf.surface_map.as_ref();
 
     let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
     let mut radiometers = Vec::new();
-    for s in scene
+    for (k, s) in scene
         .sensors
         .iter()
-        .filter(|s| wanted(s) && opts.tile.is_none())
+        .enumerate()
+        .filter(|(_, s)| wanted(s) && opts.tile.is_none())
     {
         if opts.cancelled() {
             return Err(CANCELLED.into());
@@ -470,7 +550,7 @@ pub fn sense(
             ..
         } = s
         {
-            let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(*d)).collect();
+            let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(k, *d)).collect();
             if let Some(mut r) = radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources) {
                 if let (Some(t), true) = (&tracer, measure.contains(&ir::Quantity::Lu)) {
                     timer.time("reference_paths", || {

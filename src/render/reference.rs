@@ -57,8 +57,8 @@ pub struct PathTracer<'a> {
 enum Flight {
     /// A collision in slab `slab` at the given position.
     Collision(DVec3, usize),
-    /// Reached the bottom at this position.
-    Bottom(DVec3),
+    /// On the floor, with its upward normal.
+    Bottom(DVec3, DVec3),
     /// Reached the surface from below at this position.
     Surface(DVec3),
     /// Left through an unbounded column, or flew horizontally forever.
@@ -117,19 +117,18 @@ impl<'a> PathTracer<'a> {
                     dir = scatter_direction(dir, cos, 2.0 * PI * rng.next_f64()).normalize();
                     specular = false;
                 }
-                Flight::Bottom(p) => {
-                    pos = p;
+                Flight::Bottom(p, normal) => {
+                    pos = p + normal * 1e-7;
                     let Some((_, refl)) = &col.bottom else { break };
                     let rho = refl[band];
                     if let Some((travel, e, _)) = self.sun_at(pos, band) {
-                        // Horizontal irradiance of the beam on the bottom.
-                        l += w * rho / PI * e * (-travel.z).max(0.0);
+                        // The beam's irradiance on the (possibly sloping) floor.
+                        l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
                     }
                     if rng.next_f64() >= rho {
                         break;
                     }
-                    dir = sample_cosine_hemisphere(DVec3::Z, rng.next_2d());
-                    pos.z += 1e-9;
+                    dir = sample_cosine_hemisphere(normal, rng.next_2d());
                     specular = false;
                 }
                 Flight::Surface(p) => {
@@ -184,6 +183,12 @@ impl<'a> PathTracer<'a> {
         if mu_a <= 0.0 || mu_w <= 0.0 {
             return None;
         }
+        // A shaped floor can shade the point from the refracted beam.
+        if let Some(f) = &self.column.floor
+            && f.intersect(pos, -t, -pos.z / mu_w).is_some()
+        {
+            return None;
+        }
         let tau = crate::render::transport::optical_depth(self.column, -pos.z, band) / mu_w;
         let e = sun.e_normal[band] * (1.0 - c.reflectance) * mu_a / mu_w * (-tau).exp();
         // Refraction maps solid angle as dΩw = dΩa·μa/(n² μw): the cone of
@@ -209,6 +214,12 @@ impl<'a> PathTracer<'a> {
             } else {
                 (bound - depth) / mu
             };
+            if let Some(f) = &col.floor {
+                let leg = if c > 0.0 && tau < c * dist { tau / c } else { dist };
+                if let Some((t, n)) = f.intersect(pos, dir, leg) {
+                    return Flight::Bottom(pos + dir * t, n);
+                }
+            }
             if c > 0.0 && tau < c * dist {
                 return Flight::Collision(pos + dir * (tau / c), i);
             }
@@ -222,7 +233,8 @@ impl<'a> PathTracer<'a> {
                 let at_bottom = col.bottom.as_ref().is_some_and(|b| bound >= b.0);
                 if at_bottom {
                     pos.z = -bound;
-                    return Flight::Bottom(pos);
+                    let n = col.floor.as_ref().map_or(DVec3::Z, |f| f.normal_at(pos.x, pos.y));
+                    return Flight::Bottom(pos, n);
                 }
                 if i + 1 >= col.slabs.len() {
                     return Flight::Lost;

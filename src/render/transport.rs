@@ -34,10 +34,55 @@ pub const LU_CONE_DEG: f64 = 10.0;
 const MAX_EVENTS: u32 = 100_000;
 
 /// Depth planes at which crossings are tallied.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Planes {
-    /// Depths, m (≥ 0), increasing.
+    /// Depths, m (≥ 0), non-decreasing (a depth repeats when several
+    /// radiometers with their own footprints ask for it).
     pub depths: Vec<f64>,
+    /// Per plane, the square it tallies over; empty (or None) = the whole
+    /// propagation area, exact in a horizontally homogeneous scene.
+    pub windows: Vec<Option<Window>>,
+}
+
+impl Planes {
+    /// Planes over the whole area.
+    pub fn global(depths: Vec<f64>) -> Planes {
+        Planes {
+            depths,
+            windows: Vec::new(),
+        }
+    }
+    fn window(&self, p: usize) -> Option<&Window> {
+        self.windows.get(p).and_then(Option::as_ref)
+    }
+}
+
+/// A horizontal square a plane tallies over: a radiometer's footprint.
+#[derive(Clone, Copy, Debug)]
+pub struct Window {
+    /// Centre relative to the propagation area's centre, m.
+    pub center: [f64; 2],
+    /// Half the side, m.
+    pub half: f64,
+    /// Area of the propagation square over the window's: each photon stands
+    /// for area/N of the incident flux, so a crossing inside the window
+    /// counts this much towards the window's mean irradiance.
+    pub gain: f64,
+    /// Half the propagation area's side (positions are periodic).
+    pub period_half: f64,
+}
+
+impl Window {
+    /// The weight a crossing at area-relative (x, y) adds: `gain` inside, 0 outside.
+    fn weight(&self, x: f64, y: f64) -> f64 {
+        let dx = wrap(x - self.center[0], self.period_half);
+        let dy = wrap(y - self.center[1], self.period_half);
+        if dx.abs() <= self.half && dy.abs() <= self.half {
+            self.gain
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Per-plane, per-band sums of the per-photon tallies and their squares.
@@ -129,6 +174,9 @@ pub struct PassOne {
     pub budget: Budget,
     /// Photons stored at scattering events (for the photon map), if asked.
     pub stored: Vec<StoredPhoton>,
+    /// Photons stored where they reach a shaped floor (direction = the
+    /// floor's normal), if asked.
+    pub surface: Vec<StoredPhoton>,
 }
 
 /// What pass 1 must do.
@@ -137,6 +185,8 @@ pub struct PassOneSettings {
     pub seed: u64,
     pub planes: Planes,
     pub store_photons: bool,
+    /// Store arrivals on a shaped floor (for its irradiance in pass 2).
+    pub store_surface: bool,
     /// Side of the square propagation area, m (periodic in x and y).
     pub area_side: f64,
     /// Centre of the propagation area; also the local origin of stored photons.
@@ -180,8 +230,10 @@ pub type SlabOpt = (f64, f64, Vec<f64>, Vec<f64>, PhaseMixture);
 /// The water column prepared for transport.
 pub struct Column {
     pub slabs: Vec<SlabOpt>,
-    /// Bottom depth and Lambertian reflectance per band.
+    /// Bottom depth (the deepest point) and Lambertian reflectance per band.
     pub bottom: Option<(f64, Vec<f64>)>,
+    /// The floor's shape when it is not flat.
+    pub floor: Option<crate::render::geometry::bathymetry::Floor>,
     /// Refractive index of the water per band.
     pub n: Vec<f64>,
     /// The air/water interface.
@@ -207,9 +259,15 @@ impl Column {
             .as_ref()
             .map(|b| (b.depth_m, b.reflectance.clone()));
         let surface = crate::render::surface::SurfaceModel::new(&scene.surface)?;
+        let floor = scene
+            .bottom
+            .as_ref()
+            .and_then(|b| b.bathymetry.as_ref())
+            .map(crate::render::geometry::bathymetry::Floor::new);
         Ok(Column {
             slabs,
             bottom,
+            floor,
             n: scene.surface.n_water.clone(),
             surface,
         })
@@ -236,7 +294,7 @@ type ChunkResult = (
     [Vec<f64>; 2],
     [Vec<f64>; 2],
     Budget,
-    Vec<StoredPhoton>,
+    [Vec<StoredPhoton>; 2],
 );
 
 /// Runs pass 1.
@@ -291,7 +349,7 @@ pub fn trace_cancellable(
                 shot_per_band: vec![0; nb],
                 ..Budget::default()
             };
-            let mut stored = Vec::new();
+            let mut stored = [Vec::new(), Vec::new()];
             if cancelled() {
                 return (t, above, above_sq, budget, stored);
             }
@@ -334,7 +392,8 @@ pub fn trace_cancellable(
         ..Budget::default()
     };
     let mut stored = Vec::new();
-    for (t, a, asq, b, s) in results {
+    let mut surface = Vec::new();
+    for (t, a, asq, b, [s, f]) in results {
         tally.add(&t);
         for k in 0..2 {
             for j in 0..nb {
@@ -344,6 +403,7 @@ pub fn trace_cancellable(
         }
         budget.add(&b);
         stored.extend(s);
+        surface.extend(f);
     }
     Some(PassOne {
         tally,
@@ -351,6 +411,7 @@ pub fn trace_cancellable(
         above_sq,
         budget,
         stored,
+        surface,
     })
 }
 
@@ -384,6 +445,9 @@ impl PhotonTally {
     /// A crossing of plane `p` with direction cosine `mu` (positive
     /// downward) by a photon of weight `w`.
     fn cross(&mut self, p: usize, mu: f64, w: f64) {
+        if w == 0.0 {
+            return;
+        }
         self.touched = true;
         let a = mu.abs().max(1e-6);
         if mu > 0.0 {
@@ -399,21 +463,26 @@ impl PhotonTally {
     /// source of strength `s` (per sr) at `depth`, attenuated up to each
     /// plane: `tau_planes[p]` and `tau_here` are optical depths from the
     /// surface in the photon's band.
+    #[allow(clippy::too_many_arguments)]
     fn add_upward_source(
         &mut self,
-        planes: &[f64],
+        planes: &Planes,
         tau_planes: &[f64],
         depth: f64,
         tau_here: f64,
         s: f64,
+        at: DVec3,
     ) {
-        let above = planes.partition_point(|&d| d <= depth);
+        let above = planes.depths.partition_point(|&d| d <= depth);
         if above == 0 || s == 0.0 {
             return;
         }
         self.touched = true;
         for p in 0..above {
-            self.x[4][p] += s * (tau_planes[p] - tau_here).exp();
+            // The nadir view from a plane's footprint sees the source only
+            // when it lies under the footprint.
+            let g = planes.window(p).map_or(1.0, |w| w.weight(at.x, at.y));
+            self.x[4][p] += g * s * (tau_planes[p] - tau_here).exp();
         }
     }
     fn flush(&self, t: &mut Tally, band: usize) {
@@ -432,20 +501,33 @@ impl PhotonTally {
 }
 
 /// Tallies crossings of the planes strictly between depths `z0` and `z1`
-/// (half-open, so a plane is counted once however the photon reaches it).
-fn cross_planes(planes: &[f64], z0: f64, z1: f64, mu: f64, w: f64, pt: &mut PhotonTally) {
-    if z1 > z0 {
-        let lo = planes.partition_point(|&d| d <= z0);
-        let hi = planes.partition_point(|&d| d <= z1);
-        for p in lo..hi {
-            pt.cross(p, mu, w);
-        }
+/// (half-open, so a plane is counted once however the photon reaches it)
+/// by a photon at `from` (depth `z0`) moving along `dir`.
+#[allow(clippy::too_many_arguments)]
+fn cross_planes(
+    planes: &Planes,
+    z0: f64,
+    z1: f64,
+    mu: f64,
+    w: f64,
+    from: DVec3,
+    dir: DVec3,
+    pt: &mut PhotonTally,
+) {
+    let d = &planes.depths;
+    let range = if z1 > z0 {
+        d.partition_point(|&x| x <= z0)..d.partition_point(|&x| x <= z1)
     } else if z1 < z0 {
-        let lo = planes.partition_point(|&d| d < z1);
-        let hi = planes.partition_point(|&d| d < z0);
-        for p in lo..hi {
-            pt.cross(p, mu, w);
-        }
+        d.partition_point(|&x| x < z1)..d.partition_point(|&x| x < z0)
+    } else {
+        return;
+    };
+    for p in range {
+        let g = planes.window(p).map_or(1.0, |win| {
+            let s = (d[p] - z0) / mu;
+            win.weight(from.x + dir.x * s, from.y + dir.y * s)
+        });
+        pt.cross(p, mu, w * g);
     }
 }
 
@@ -458,10 +540,10 @@ fn trace_one(
     rng: &mut Rng,
     pt: &mut PhotonTally,
     budget: &mut Budget,
-    stored: &mut Vec<StoredPhoton>,
+    stored: &mut [Vec<StoredPhoton>; 2],
 ) -> Option<usize> {
     let (mut dir, band, _) = sources.sample(rng)?;
-    let planes = &set.planes.depths;
+    let planes = &set.planes;
     let tau_planes = &plane_tau[band];
     let n = col.n[band];
     let half = set.area_side / 2.0;
@@ -504,8 +586,10 @@ fn trace_one(
     dir = down;
     let mut depth = 0.0f64;
     // Entering water at depth 0 counts as a downward crossing of a plane at 0.
-    if planes.first() == Some(&0.0) {
-        pt.cross(0, -dir.z, weight);
+    if planes.depths.first() == Some(&0.0) {
+        for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
+            pt.cross(p, -dir.z, weight * planes.window(p).map_or(1.0, |w| w.weight(pos.x, pos.y)));
+        }
     }
     let mut events = 0u32;
     let mut order = 0u16;
@@ -520,6 +604,8 @@ fn trace_one(
         let mut tau = -(1.0 - rng.next_f64()).ln();
         let mut i = col.slab_index(depth, mu > 0.0);
         let mut hit_boundary = None; // Some(true) bottom, Some(false) surface
+        let mut floor_normal = DVec3::Z;
+        let start = pos;
         let new_depth;
         loop {
             let (top, bot, c, _, _) = &col.slabs[i];
@@ -541,6 +627,18 @@ fn trace_one(
             } else {
                 f64::INFINITY
             };
+            // A shaped floor may cut this leg short.
+            if let Some(f) = &col.floor {
+                let leg = if tau < tau_to_bound { tau / c } else { dist_to_bound };
+                if let Some((t, n)) = f.intersect(pos + origin, dir, leg) {
+                    new_depth = depth + t * mu;
+                    cross_planes(planes, depth, new_depth, mu, weight, pos, dir, pt);
+                    pos += dir * t;
+                    floor_normal = n;
+                    hit_boundary = Some(true);
+                    break;
+                }
+            }
             if tau < tau_to_bound {
                 let s = tau / c;
                 new_depth = depth + s * mu;
@@ -552,9 +650,10 @@ fn trace_one(
                 budget.lost_below += 1;
                 return Some(band);
             }
+            let leg_start = pos;
             pos += dir * dist_to_bound;
             let next = if going_down { i + 1 } else { i.wrapping_sub(1) };
-            cross_planes(planes, depth, bound, mu, weight, pt);
+            cross_planes(planes, depth, bound, mu, weight, leg_start, dir, pt);
             depth = bound;
             if going_down
                 && (next >= col.slabs.len() || col.bottom.as_ref().is_some_and(|b| bound >= b.0))
@@ -571,7 +670,11 @@ fn trace_one(
             i = next;
         }
         if hit_boundary.is_none() {
-            cross_planes(planes, depth, new_depth, mu, weight, pt);
+            // The last leg started at the last slab boundary crossed (or the
+            // flight's start): recover it from the position.
+            let from = pos - dir * ((new_depth - depth) / mu);
+            let from = if mu.abs() < 1e-12 { start } else { from };
+            cross_planes(planes, depth, new_depth, mu, weight, from, dir, pt);
         }
         depth = new_depth;
         pos.x = wrap(pos.x, half);
@@ -586,16 +689,30 @@ fn trace_one(
                     return Some(band);
                 };
                 {
-                    // Lambertian radiance ρE/π, E's estimate being this arrival.
+                    // Lambertian radiance ρE/π, E's estimate being this arrival
+                    // (on a sloping floor the radiance is the same in every
+                    // direction, so the nadir view sees it unchanged).
                     let s = weight * refl[band] / std::f64::consts::PI;
                     let t = truncated_optical_depth(col, trunc, depth, band);
-                    pt.add_upward_source(planes, tau_planes, depth, t, s);
+                    pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
+                }
+                if set.store_surface && col.floor.is_some() {
+                    stored[1].push(StoredPhoton::new(
+                        pos + origin,
+                        origin,
+                        floor_normal,
+                        flux * weight,
+                        band as u16,
+                    ));
                 }
                 if rng.next_f64() >= refl[band] {
                     budget.absorbed_bottom += 1;
                     return Some(band);
                 }
-                dir = sample_cosine_hemisphere(DVec3::Z, rng.next_2d());
+                dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
+                // Off the floor, so the next flight starts in the water.
+                pos += floor_normal * 1e-7;
+                depth = -pos.z;
             }
             Some(false) => {
                 // Water → air; total internal reflection beyond the critical angle.
@@ -613,8 +730,11 @@ fn trace_one(
                         return Some(band);
                     };
                     dir = d;
-                    if planes.first() == Some(&0.0) {
-                        pt.cross(0, -dir.z, weight);
+                    if planes.depths.first() == Some(&0.0) {
+                        for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
+                            let g = planes.window(p).map_or(1.0, |w| w.weight(pos.x, pos.y));
+                            pt.cross(p, -dir.z, weight * g);
+                        }
                     }
                 } else {
                     let Some(out) = c.transmitted else {
@@ -637,7 +757,7 @@ fn trace_one(
                 }
                 order = order.saturating_add(1);
                 budget.scattered += 1;
-                if planes.first().is_some_and(|p| *p < depth) {
+                if planes.depths.first().is_some_and(|p| *p < depth) {
                     // Collision estimator of the nadir radiance: this event
                     // scatters power into the upward direction with density
                     // β̃(cos ψ = dir·ẑ) per sr.
@@ -650,10 +770,10 @@ fn trace_one(
                     }
                     let s = weight * beta;
                     let t = truncated_optical_depth(col, trunc, depth, band);
-                    pt.add_upward_source(planes, tau_planes, depth, t, s);
+                    pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
                 }
                 if set.store_photons {
-                    stored.push(
+                    stored[0].push(
                         StoredPhoton::new(pos + origin, origin, dir, flux * weight, band as u16)
                             .with_order(order),
                     );

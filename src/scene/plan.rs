@@ -158,7 +158,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         ),
         Some(b) => {
             let tau = (0..nb)
-                .map(|band| optical_depth(scene, b.depth_m, band))
+                .map(|band| optical_depth(scene, b.shallowest_m(), band))
                 .fold(f64::INFINITY, f64::min);
             if tau > BOTTOM_OPTICAL_DEPTH_LIMIT {
                 pass(
@@ -166,7 +166,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
                     false,
                     format!(
                         "the bottom at {} m is out of reach: optical depth {tau:.1} > {BOTTOM_OPTICAL_DEPTH_LIMIT} in every band",
-                        b.depth_m
+                        b.shallowest_m()
                     ),
                 )
             } else if b.reflectance.iter().all(|r| *r == 0.0) {
@@ -177,13 +177,32 @@ pub fn plan(scene: &ir::Scene) -> Plan {
                     true,
                     format!(
                         "the bottom at {} m is within reach (least optical depth {tau:.2})",
-                        b.depth_m
+                        b.shallowest_m()
                     ),
                 )
             }
         }
     };
+    let bottom_lit = bottom.enabled;
     passes.push(bottom);
+    let shaped = scene
+        .bottom
+        .as_ref()
+        .is_some_and(|b| b.bathymetry.is_some());
+    let surface_map = cameras && !reference && bottom_lit && shaped;
+    passes.push(pass(
+        "surface_photon_map",
+        surface_map,
+        if surface_map {
+            "a camera sees a shaped sea floor: its irradiance varies across the floor, estimated from the density of photons arriving there"
+        } else if !shaped {
+            "flat floor: its irradiance is the exact plane tally at its depth"
+        } else if !cameras || reference {
+            "no photon-map camera looks at the floor"
+        } else {
+            "the floor is out of reach"
+        },
+    ));
 
     passes.push(pass(
         "objects",
@@ -274,10 +293,23 @@ pub fn optical_depth(scene: &ir::Scene, depth: f64, band: usize) -> f64 {
     tau
 }
 
-/// The water column is horizontally homogeneous in this build (flat or
-/// statistically uniform surface, constant-depth bottom, no objects), so the
-/// light field is the same at every (x, y): a small periodic area centred on
-/// the sensors gives the same answers as an infinite one.
+/// Side of the square a radiometer averages over when the scene is not
+/// horizontally homogeneous and the sensor names no `footprint`, m: wide
+/// enough for a useful error at a few million photons over a harbour-sized
+/// area, narrow against the length over which a sloping floor changes depth.
+pub const DEFAULT_FOOTPRINT_M: f64 = 10.0;
+
+/// Where pass-1 photons enter the water.
+///
+/// A horizontally homogeneous scene (flat or statistically uniform surface,
+/// flat floor, no objects) has the same light field at every (x, y): a
+/// small periodic square centred on the sensors gives the same answers as an
+/// infinite one. A bathymetry grid or objects make the light field depend on
+/// (x, y), so the area must cover everything the sensors see: the grid, the
+/// objects' surroundings, the cameras' footprints on the water and the
+/// radiometers' footprints. It stays periodic (a photon leaving one side
+/// re-enters on the other), which keeps the light at the edges from
+/// draining away.
 fn propagation_area(scene: &ir::Scene) -> PropagationArea {
     let pts: Vec<[f64; 2]> = scene
         .sensors
@@ -287,27 +319,110 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
             ir::Sensor::Camera { look_at_m, .. } => [look_at_m[0], look_at_m[1]],
         })
         .collect();
-    let center = if pts.is_empty() {
-        [0.0, 0.0]
-    } else {
-        let n = pts.len() as f64;
-        [
-            pts.iter().map(|p| p[0]).sum::<f64>() / n,
-            pts.iter().map(|p| p[1]).sum::<f64>() / n,
-        ]
-    };
-    let homogeneous = scene.objects.is_empty();
-    PropagationArea {
-        center_m: center,
-        side_m: 10.0,
-        periodic: homogeneous,
-        reason: if homogeneous {
-            "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact"
-                .into()
+    let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
+    let homogeneous = scene.objects.is_empty() && grid.is_none();
+    if homogeneous {
+        let center = if pts.is_empty() {
+            [0.0, 0.0]
         } else {
-            "objects break horizontal homogeneity: the area must cover what the sensors see (not yet refined)".into()
-        },
+            let n = pts.len() as f64;
+            [
+                pts.iter().map(|p| p[0]).sum::<f64>() / n,
+                pts.iter().map(|p| p[1]).sum::<f64>() / n,
+            ]
+        };
+        return PropagationArea {
+            center_m: center,
+            side_m: 10.0,
+            periodic: true,
+            reason: "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact".into(),
+        };
     }
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    let mut grow = |p: [f64; 2], r: f64| {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k] - r);
+            hi[k] = hi[k].max(p[k] + r);
+        }
+    };
+    let mut covers = Vec::new();
+    if let Some(g) = grid {
+        let (a, b) = g.extent_m();
+        grow(a, 0.0);
+        grow(b, 0.0);
+        covers.push("the bathymetry grid");
+    }
+    for _o in &scene.objects {
+        grow([0.0, 0.0], 30.0);
+    }
+    if !scene.objects.is_empty() {
+        covers.push("30 m around each object");
+    }
+    for s in &scene.sensors {
+        match s {
+            ir::Sensor::Radiometer { at_m, footprint_m, .. } => {
+                grow(*at_m, footprint_m.unwrap_or(DEFAULT_FOOTPRINT_M));
+            }
+            ir::Sensor::Camera { .. } => {
+                for p in camera_footprint(s) {
+                    grow(p, 0.0);
+                }
+            }
+        }
+    }
+    if !scene.sensors.is_empty() {
+        covers.push("the sensors' footprints");
+    }
+    let side = (hi[0] - lo[0]).max(hi[1] - lo[1]).clamp(1.0, 5_000.0);
+    PropagationArea {
+        center_m: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])],
+        side_m: side,
+        periodic: true,
+        reason: format!(
+            "{} make(s) the light field vary across the water: a {side:.0} m square covering {}",
+            if grid.is_some() { "the bathymetry" } else { "objects" },
+            covers.join(", ")
+        ),
+    }
+}
+
+/// Where a camera's view meets the mean water surface: the four image
+/// corners' rays (clipped to 2 km where they reach the horizon), or 20 m
+/// around an underwater camera and the point it looks at.
+fn camera_footprint(cam: &ir::Sensor) -> Vec<[f64; 2]> {
+    let ir::Sensor::Camera {
+        position_m: p,
+        look_at_m: l,
+        up,
+        fov_deg,
+        resolution,
+        ..
+    } = cam
+    else {
+        return Vec::new();
+    };
+    let v = |a: [f64; 3]| glam::DVec3::from_array(a);
+    let (pos, at) = (v(*p), v(*l));
+    if pos.z <= 0.0 {
+        return [[pos.x, pos.y], [at.x, at.y]]
+            .iter()
+            .flat_map(|c| [[c[0] - 20.0, c[1] - 20.0], [c[0] + 20.0, c[1] + 20.0]])
+            .collect();
+    }
+    let fwd = (at - pos).normalize_or_zero();
+    let right = fwd.cross(v(*up)).normalize_or_zero();
+    let upv = right.cross(fwd);
+    let th = (fov_deg.to_radians() / 2.0).tan();
+    let tv = th * resolution[1] as f64 / resolution[0].max(1) as f64;
+    let mut out = Vec::new();
+    for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+        let d = (fwd + right * (sx * th) + upv * (sy * tv)).normalize_or_zero();
+        let t = if d.z < -1e-6 { (pos.z / -d.z).min(2_000.0) } else { 2_000.0 };
+        let q = pos + d * t;
+        out.push([q.x, q.y]);
+    }
+    out
 }
 
 #[cfg(test)]
