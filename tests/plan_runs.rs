@@ -299,6 +299,7 @@ fn one_band_does_no_expanded_search() {
         k_core: 50,
         max_radius: 1.0,
         expansion: 1.5,
+        band_kernel: 0,
     };
     let one = PhotonMap::build(&photons(1), DVec3::ZERO).unwrap();
     let mut out = [0.0];

@@ -364,6 +364,12 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         .collect();
     let plan = crate::scene::plan::plan(scene);
     let origin = glam::DVec3::from_array(h.origin);
+    let max_radius_m = crate::render::search_radius_for(
+        &stored,
+        origin,
+        plan.propagation_area.side_m,
+        crate::render::march::MarchSettings::default().k,
+    );
     let map = if h.has_map {
         Some(
             crate::render::photon_map::PhotonMap::build(&stored, origin)
@@ -395,6 +401,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         bottom_ed,
         map,
         surface_map: None,
+        max_radius_m,
         stored: Vec::new(),
         map_shots: h.map_shots,
         seed: h.seed,

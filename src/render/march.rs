@@ -25,10 +25,20 @@ use glam::DVec3;
 pub struct MarchSettings {
     /// Photons in the core search.
     pub k: usize,
+    /// Photons in the core search along camera rays. A radiometer's Lu is
+    /// the mean of many marches down one profile, which averages the
+    /// estimate's noise; a pixel has a few rays, and where the photon map is
+    /// sparse (a harbour-sized area) each ray meets only one or two
+    /// independent neighbourhoods within an attenuation length, so the core
+    /// needs more photons (a radius nearer the pixel's footprint).
+    pub k_camera: usize,
     /// Largest search radius, m.
     pub max_radius: f64,
     /// Expanded / core radius of the spectral step.
     pub expansion: f64,
+    /// Half-width in bands of the spectral-shape kernel (see
+    /// [`SpectralQuery::band_kernel`]).
+    pub band_kernel: usize,
     /// Largest optical depth of one segment.
     pub tau_step: f64,
     /// Largest segment length, m.
@@ -94,8 +104,10 @@ impl Default for MarchSettings {
     fn default() -> Self {
         MarchSettings {
             k: 100,
+            k_camera: 400,
             max_radius: 1.0,
             expansion: 1.5,
+            band_kernel: 1,
             tau_step: 0.25,
             max_step: 1.0,
             min_transmittance: 1e-3,
@@ -106,6 +118,10 @@ impl Default for MarchSettings {
         }
     }
 }
+
+/// The floor's irradiance is one estimate per ray (nothing along the ray
+/// averages its noise), so it takes this many times the volume's k.
+const FLOOR_K_FACTOR: usize = 4;
 
 /// What pass 2 needs from pass 1 and the scene.
 pub struct Marcher<'a> {
@@ -125,7 +141,7 @@ pub struct Marcher<'a> {
     pub truncation: Vec<Truncation>,
     /// Photons that arrived on a shaped floor (see
     /// [`crate::render::LightField::surface_map`]): its local irradiance.
-    pub floor_map: Option<&'a PhotonMap>,
+    pub floor_map: Option<&'a crate::render::floor_light::FloorLight>,
 }
 
 /// What cameras need from an in-water radiance estimator: the photon-map
@@ -201,26 +217,6 @@ impl<'a> Marcher<'a> {
         }
     }
 
-    /// Downwelling irradiance on a shaped floor at `p` (normal `n`) per
-    /// band, W m⁻² nm⁻¹: the density of the photons that arrived there,
-    /// Σ Φ / (π r²), from those on faces turned the same way (so a search
-    /// near a ridge does not count the far slope). Two-step spectral
-    /// collection, as for the volume.
-    fn floor_irradiance(&self, map: &PhotonMap, p: DVec3, n: DVec3, out: &mut [f64]) {
-        let s = &self.settings;
-        let query = SpectralQuery {
-            k_core: s.k,
-            max_radius: s.max_radius,
-            expansion: s.expansion,
-        };
-        let weight = |ph: &StoredPhoton| if ph.direction().dot(n) > 0.7 { 1.0 } else { 0.0 };
-        let area = |r: f64| std::f64::consts::PI * r * r;
-        map.estimate_spectral(self.wrap(p), &query, weight, area, out);
-        for (e, w) in out.iter_mut().zip(self.widths_nm) {
-            *e /= w;
-        }
-    }
-
     fn wrap(&self, p: DVec3) -> DVec3 {
         let h = self.area_side / 2.0;
         let w = |x: f64, c: f64| (x - c + h).rem_euclid(self.area_side) - h + c;
@@ -266,10 +262,12 @@ impl<'a> Marcher<'a> {
             k_core: s.k,
             max_radius: s.max_radius,
             expansion: s.expansion,
+            band_kernel: s.band_kernel,
         };
         let mut pos = origin;
         let mu = -dir.z; // positive when the ray goes down
         let mut at_surface = None;
+        let mut min_step = 0.0f64;
         for _ in 0..100_000 {
             let depth = -pos.z;
             let i = self.column.slab_index(depth, mu > 0.0);
@@ -304,6 +302,11 @@ impl<'a> Marcher<'a> {
             if c_max > 0.0 {
                 step = step.min(s.tau_step / c_max);
             }
+            // No segment shorter than half the last search radius: two
+            // queries closer than that share most of their photons, so the
+            // extra query costs time and resolves nothing (in a sparse map
+            // the radius is metres while τ-sized steps are centimetres).
+            step = step.max(min_step);
             let mut hits = to_bound <= step;
             let mut step = step.min(to_bound);
             // A shaped floor may end the segment early.
@@ -322,7 +325,14 @@ impl<'a> Marcher<'a> {
                 step = 0.0;
             }
             // Jittered sample point within the segment.
-            let t = step * rng.next_f64();
+            // The sample point, drawn with density ∝ e^{−c̄t} over the
+            // segment (c̄ the bands' mean extinction) and each band weighted
+            // by e^{−c_b t}/pdf(t): unbiased for any source along the
+            // segment, and where the segment is longer than an attenuation
+            // length (a sparse map's long segments) the point falls where the
+            // light that reaches the eye comes from, not uniformly.
+            let c_mean = c.iter().sum::<f64>() / nb.max(1) as f64;
+            let (t, pdf) = sample_attenuated(step, c_mean, rng.next_f64());
             let q = self.wrap(pos + dir * t);
             let d = self.distances(q);
             let bc = s.boundary_correction;
@@ -351,13 +361,14 @@ impl<'a> Marcher<'a> {
                     _ => v,
                 }
             };
-            self.map.estimate_spectral(q, &query, weight, vol, &mut est);
+            let found = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
+            min_step = 0.5 * found.core.radius;
             for b in 0..nb {
-                // ∫ e^{−c t} dt over the segment, exact for a constant source.
-                let seg = if c[b] > 0.0 {
-                    (1.0 - (-c[b] * step).exp()) / c[b]
+                // ∫ S(t) e^{−c t} dt over the segment ≈ S(t*) e^{−c t*}/pdf(t*).
+                let seg = if pdf > 0.0 {
+                    (-c[b] * t).exp() / pdf
                 } else {
-                    step
+                    0.0
                 };
                 let j = est[b] / self.widths_nm[b];
                 radiance[b] += trans[b] * j * seg;
@@ -368,7 +379,8 @@ impl<'a> Marcher<'a> {
                 // Lambertian floor: L = ρ E / π with E from the arrivals there.
                 if let (Some(m), Some((_, refl))) = (self.floor_map, &self.column.bottom) {
                     let mut e = vec![0.0; nb];
-                    self.floor_irradiance(m, pos, n, &mut e);
+                    let k = s.k * FLOOR_K_FACTOR;
+                    m.irradiance(self.wrap(pos), n, k, s.max_radius, self.widths_nm, &mut e);
                     for b in 0..nb {
                         radiance[b] += trans[b] * refl[b] * e[b] / std::f64::consts::PI;
                     }
@@ -413,6 +425,19 @@ impl<'a> Marcher<'a> {
     }
 }
 
+/// A point on [0, len] with density ∝ e^{−c t} (uniform when c·len is
+/// tiny), and that density there.
+fn sample_attenuated(len: f64, c: f64, u: f64) -> (f64, f64) {
+    let x = c * len;
+    if !(x > 1e-6) || !x.is_finite() {
+        return (u * len, if len > 0.0 { 1.0 / len } else { 0.0 });
+    }
+    // Inverse CDF of the truncated exponential.
+    let norm = -(-x).exp_m1(); // 1 − e^{−c len}
+    let t = (-(-u * norm).ln_1p() / c).clamp(0.0, len);
+    (t, c * (-c * t).exp() / norm)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -431,6 +456,23 @@ mod tests {
     /// The capped phase function plus the truncated fraction is the whole
     /// phase function: ∫ min(β̃, cap) dΩ + f = 1, by fine quadrature; and an
     /// isotropic phase function has nothing to truncate.
+    /// The attenuated sampler's density integrates to 1 and its weights
+    /// reproduce ∫₀ᴸ e^{−c t} dt for another band's c.
+    #[test]
+    fn attenuated_segment_sampling_is_unbiased() {
+        for (len, c_s, c_b) in [(2.0, 1.5, 0.4), (0.1, 1e-9, 2.0), (3.0, 4.0, 4.0)] {
+            let n = 200_000;
+            let mut sum = 0.0;
+            for i in 0..n {
+                let (t, pdf) = sample_attenuated(len, c_s, (i as f64 + 0.5) / n as f64);
+                assert!((0.0..=len).contains(&t) && pdf > 0.0);
+                sum += (-c_b * t).exp() / pdf;
+            }
+            let want = (1.0 - (-c_b * len).exp()) / c_b;
+            assert!((sum / n as f64 - want).abs() < 1e-3 * want, "{len} {c_s} {c_b}");
+        }
+    }
+
     #[test]
     fn truncation_conserves_the_scattered_power() {
         for (p, theta) in [

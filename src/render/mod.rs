@@ -3,6 +3,7 @@
 //! cameras), run as the effects plan says.
 pub mod boundary;
 pub mod camera;
+pub mod floor_light;
 pub mod geometry;
 pub mod march;
 pub mod phase_table;
@@ -165,7 +166,7 @@ pub struct LightField {
     pub map: Option<photon_map::PhotonMap>,
     /// Photons arriving on a shaped floor (their direction is its normal),
     /// whose density is the floor's irradiance in pass 2.
-    pub surface_map: Option<photon_map::PhotonMap>,
+    pub surface_map: Option<floor_light::FloorLight>,
     /// The photons the map was built from, in storing order, when
     /// [`RenderOptions::keep_photons`] asked for them (else empty).
     pub stored: Vec<photon::StoredPhoton>,
@@ -181,6 +182,33 @@ pub struct LightField {
     pub times: std::collections::BTreeMap<&'static str, f64>,
     /// What a target-error run chose (None when the photon count was given).
     pub target: Option<target::TargetReport>,
+    /// Largest search radius the march should allow, m, from the map's mean
+    /// density (see [`search_radius_for`]).
+    pub max_radius_m: f64,
+}
+
+/// A search-radius ceiling that the k-nearest search will rarely hit: 1.5×
+/// the radius that holds `k` photons at the map's mean density, and never
+/// below the default 1 m. The density is the photon count over the area
+/// times twice the photons' mean depth (for a density falling off like an
+/// exponential with depth, the layer that holds most of them). A scene
+/// spread over a harbour-sized area has far fewer photons per m³ than a
+/// 10 m periodic square, and a fixed 1 m ceiling would leave most searches
+/// with a handful of photons (spread over the bands: confetti colours).
+pub fn search_radius_for(photons: &[photon::StoredPhoton], origin: glam::DVec3, area_side: f64, k: usize) -> f64 {
+    let default = march::MarchSettings::default().max_radius;
+    if photons.is_empty() {
+        return default;
+    }
+    let mean_depth = photons
+        .iter()
+        .map(|p| -p.world_position(origin).z)
+        .sum::<f64>()
+        / photons.len() as f64;
+    let volume = area_side * area_side * (2.0 * mean_depth).max(0.1);
+    let density = photons.len() as f64 / volume;
+    let r_k = (3.0 * k as f64 / (4.0 * std::f64::consts::PI * density)).cbrt();
+    (1.5 * r_k).max(default)
 }
 
 impl LightField {
@@ -199,6 +227,10 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     let lf = trace_light(scene, opts)?;
     sense(scene, &lf, opts, &|_| true)
 }
+
+/// How many times the preset's stored photons a scene that is not
+/// horizontally homogeneous gets.
+pub const INHOMOGENEOUS_MAP_FACTOR: u64 = 4;
 
 /// Whether the light field varies across the water (a shaped floor or
 /// objects), so radiometers must tally over their own footprints.
@@ -264,7 +296,14 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Optio
 pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField, String> {
     let quality = opts.quality.unwrap_or(scene.render.quality);
     let (preset_shots, preset_stored, _) = preset(quality);
-    let preset_stored = opts.stored_photons.unwrap_or(preset_stored);
+    // A scene that varies across the water spreads the map over the whole
+    // area (hundreds of times the 10 m square of a homogeneous one): four
+    // times the photons is what the default harbour affords in its minute.
+    let preset_stored = opts.stored_photons.unwrap_or(if inhomogeneous(scene) {
+        INHOMOGENEOUS_MAP_FACTOR * preset_stored
+    } else {
+        preset_stored
+    });
     let fixed_photons = opts.photons.or(scene.render.photons);
     let seed = opts.seed.unwrap_or(scene.render.seed);
     let plan = crate::scene::plan::plan(scene);
@@ -393,6 +432,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let mut map_shots = 0;
     let mut map = None;
     let mut surface_map = None;
+    let mut max_radius_m = march::MarchSettings::default().max_radius;
     let mut kept = Vec::new();
     if needs_map || needs_surface {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
@@ -416,6 +456,12 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         }
         let origin = glam::DVec3::new(area.center_m[0], area.center_m[1], 0.0);
         if needs_map {
+            max_radius_m = search_radius_for(
+                &pass.stored,
+                origin,
+                area.side_m,
+                march::MarchSettings::default().k,
+            );
             map = Some(
                 timer
                     .time("map_build", || {
@@ -427,7 +473,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         if needs_surface {
             surface_map = Some(
                 timer
-                    .time("map_build", || photon_map::PhotonMap::build(&pass.surface, origin))
+                    .time("map_build", || {
+                        floor_light::FloorLight::build(&pass.surface, origin, nb)
+                    })
                     .map_err(|e| e.to_string())?,
             );
         }
@@ -454,6 +502,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         warnings,
         times: timer.times,
         target: target_report,
+        max_radius_m,
     })
 }
 
@@ -492,7 +541,10 @@ pub fn sense(
 ) -> Result<RenderOutput, String> {
     let quality = opts.quality.unwrap_or(scene.render.quality);
     let spp = preset(quality).2;
-    let march_settings = opts.march.unwrap_or_default();
+    // The map's density sets a floor under the search-radius guard (see
+    // `search_radius_for`).
+    let mut march_settings = opts.march.unwrap_or_default();
+    march_settings.max_radius = march_settings.max_radius.max(lf.max_radius_m);
     let seed = lf.seed;
     let plan = &lf.plan;
     let mut warnings = lf.warnings.clone();
@@ -531,6 +583,18 @@ pub fn sense(
         march_settings,
     );
     marcher.floor_map = lf.surface_map.as_ref();
+    let mut cam_marcher = march::Marcher::new(
+        column,
+        map,
+        &scene.bands.width_nm,
+        lf.bottom_ed.clone(),
+        area,
+        march::MarchSettings {
+            k: march_settings.k_camera,
+            ..march_settings
+        },
+    );
+    cam_marcher.floor_map = lf.surface_map.as_ref();
 
     let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
     let mut radiometers = Vec::new();
@@ -582,7 +646,7 @@ pub fn sense(
         for s in scene.sensors.iter().filter(|s| wanted(s)) {
             let (estimator, spp): (&dyn march::InWaterRadiance, u32) = match &tracer {
                 Some(t) => (t, ref_spp),
-                None => (&marcher, spp),
+                None => (&cam_marcher, spp),
             };
             let img = timer.time("camera_march", || {
                 camera::render_camera_tile(

@@ -96,6 +96,14 @@ pub struct SpectralQuery {
     pub max_radius: f64,
     /// Expanded radius / core radius, clamped to ≥ 1.
     pub expansion: f64,
+    /// Half-width, in bands, of the triangular kernel the spectral shape is
+    /// smoothed with (0 = none): density estimation in wavelength as well as
+    /// in space. Each photon's flux is spread over its band and K
+    /// neighbours on each side with weights ∝ K + 1 − |j| (renormalised at
+    /// the ends of the band grid, so no flux is lost); with K = 1 the noise
+    /// of a band's shape falls to 0.61 of the unsmoothed one, at the cost of
+    /// blurring spectral features narrower than about 2 bands.
+    pub band_kernel: usize,
 }
 
 /// Statistics of a two-step spectral estimate; the per-band values go to the
@@ -458,6 +466,7 @@ impl PhotonMap {
             n_exp += 1;
         });
         stats.n_expanded = n_exp;
+        smooth_bands(out, query.band_kernel);
         let total: f64 = out.iter().sum();
         if total > 0.0 && total.is_finite() {
             let scale = core.value / total;
@@ -466,6 +475,29 @@ impl PhotonMap {
             out.iter_mut().for_each(|v| *v = 0.0);
         }
         stats
+    }
+}
+
+/// Spreads each band's value over its neighbours with the triangular
+/// kernel of half-width `k` (see [`SpectralQuery::band_kernel`]); the sum
+/// is unchanged.
+fn smooth_bands(v: &mut [f64], k: usize) {
+    let nb = v.len();
+    if k == 0 || nb < 2 {
+        return;
+    }
+    let k = k.min(nb - 1) as isize;
+    let src = v.to_vec();
+    v.iter_mut().for_each(|x| *x = 0.0);
+    for (b, &x) in src.iter().enumerate() {
+        if x == 0.0 {
+            continue;
+        }
+        let range = (-k..=k).filter(|j| (0..nb as isize).contains(&(b as isize + j)));
+        let norm: f64 = range.clone().map(|j| (k + 1 - j.abs()) as f64).sum();
+        for j in range {
+            v[(b as isize + j) as usize] += x * (k + 1 - j.abs()) as f64 / norm;
+        }
     }
 }
 
@@ -611,6 +643,7 @@ pub fn bench_queries(n_photons: usize, k: usize, n_queries: usize) -> QueryBench
         k_core: k,
         max_radius: max_r,
         expansion: 1.5,
+        band_kernel: 0,
     };
     let mut out = vec![0.0; 30];
     let t2 = std::time::Instant::now();
@@ -764,6 +797,7 @@ mod tests {
             k_core: 20,
             max_radius: 5.0,
             expansion: 2.0,
+            band_kernel: 0,
         };
         // Queries on a grid 2.4 m apart (≈ 2 r_exp, mean r_exp ≈ 1.15 m): nearly independent.
         let mut sums = [0.0; 3];
@@ -834,6 +868,7 @@ mod tests {
                 k_core: 5,
                 max_radius: 1.0,
                 expansion: 2.0,
+                band_kernel: 0,
             },
             |_| 1.0,
             ball_volume,
@@ -853,6 +888,7 @@ mod tests {
                 k_core: 5,
                 max_radius: 1.0,
                 expansion: 2.0,
+                band_kernel: 0,
             },
             |_| 1.0,
             ball_volume,
