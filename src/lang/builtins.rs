@@ -918,8 +918,14 @@ pub static BUILTINS: &[Builtin] = &[
     ),
     builtin!(
         "mesh",
-        [Param("path", true), Param("material", false)],
-        "a glTF/GLB mesh object",
+        [
+            Param("path", true),
+            Param("material", false),
+            Param("position", false),
+            Param("scale", false),
+            Param("rotate", false)
+        ],
+        "a glTF/GLB mesh object (position, uniform scale, turn about the vertical)",
         f_mesh
     ),
     builtin!(

@@ -20,6 +20,17 @@ use std::sync::Arc;
 pub trait FileResolver {
     /// Returns the text of `path` (already joined to the importing file's directory).
     fn read(&self, path: &Path) -> Result<String, String>;
+    /// Returns the bytes of a binary input (a mesh object's glTF/GLB file
+    /// and its buffers). Refused unless the host opts in, so a host written
+    /// for text imports only does not expose other files by accident.
+    fn read_bytes(&self, _path: &Path) -> Result<Vec<u8>, String> {
+        Err("this host does not serve binary files (mesh objects)".into())
+    }
+    /// Names of the files in `dir`, for "did you mean" on a missing file;
+    /// empty when the host does not list directories.
+    fn list_dir(&self, _dir: &Path) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// Reads files from the file system.
@@ -29,6 +40,22 @@ impl FileResolver for FsResolver {
     fn read(&self, path: &Path) -> Result<String, String> {
         std::fs::read_to_string(path).map_err(|e| e.to_string())
     }
+    fn read_bytes(&self, path: &Path) -> Result<Vec<u8>, String> {
+        std::fs::read(path).map_err(|e| e.to_string())
+    }
+    fn list_dir(&self, dir: &Path) -> Vec<String> {
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        std::fs::read_dir(dir)
+            .map(|it| {
+                it.filter_map(|e| e.ok()?.file_name().into_string().ok())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
 }
 
 /// A resolver that refuses every file: for hosts that allow no file access.
@@ -37,6 +64,9 @@ pub struct NoFiles;
 impl FileResolver for NoFiles {
     fn read(&self, _path: &Path) -> Result<String, String> {
         Err("this host does not allow file imports".into())
+    }
+    fn read_bytes(&self, _path: &Path) -> Result<Vec<u8>, String> {
+        Err("this host does not allow file access".into())
     }
 }
 
@@ -118,6 +148,16 @@ impl<'r> Evaluator<'r> {
             depth: 0,
             files_read: Vec::new(),
         }
+    }
+
+    /// The bytes of a binary input, through the host's resolver.
+    pub fn read_bytes(&self, path: &Path) -> Result<Vec<u8>, String> {
+        self.resolver.read_bytes(path)
+    }
+
+    /// File names in `dir`, through the host's resolver (for suggestions).
+    pub fn list_dir(&self, dir: &Path) -> Vec<String> {
+        self.resolver.list_dir(dir)
     }
 
     /// Records a failure as a diagnostic (if it is new).

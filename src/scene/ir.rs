@@ -260,13 +260,55 @@ pub enum Material {
 }
 
 /// A mesh object.
+///
+/// The IR names the file rather than holding its triangles, to stay small;
+/// the renderer loads it with `render::geometry::Mesh::load(mesh,
+/// placement)`. The compiler has already loaded it once (so every mistake in
+/// the file is a diagnostic) and recorded its hash.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Object {
     pub name: String,
     /// Resolved path of the glTF/GLB file.
     pub mesh: String,
+    /// SHA-256 (hex) of the glTF/GLB file's bytes followed by those of each
+    /// external buffer it reads, in order: the scene hash (and with it sweep
+    /// resume and provenance) changes when the mesh file does.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub mesh_sha256: String,
+    /// Where the mesh goes, after the glTF (y-up) → Shoal (z-up) axis change.
+    #[serde(default)]
+    pub placement: Placement,
     pub material: Material,
     pub src: SrcRef,
+}
+
+/// Placement of a mesh object: scale about the model origin, then turn about
+/// the vertical, then move the origin to `position_m`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// Where the model origin goes, m (x east, y north, z up).
+    #[serde(default)]
+    pub position_m: [f64; 3],
+    /// Uniform scale factor (> 0).
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Turn about the vertical, degrees, counterclockwise seen from above.
+    #[serde(default)]
+    pub rotate_z_deg: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Placement {
+            position_m: [0.0; 3],
+            scale: 1.0,
+            rotate_z_deg: 0.0,
+        }
+    }
 }
 
 /// A radiometric quantity a radiometer can report.

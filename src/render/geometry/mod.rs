@@ -6,6 +6,12 @@
 //! which way does that surface face? Coordinates are the scene's: x east,
 //! y north, z up, z = 0 the mean water surface.
 
+pub mod bvh;
+pub mod glb_writer;
+pub mod mesh;
+
+pub use mesh::{Mesh, MeshError, Placement};
+
 use glam::DVec3;
 
 /// Which solid a ray hit.
