@@ -135,3 +135,34 @@ fn deep_nesting_is_an_error_not_a_stack_overflow() {
     let c = shoal::compile_source("deep", &s, None, &shoal::NoFiles, &[]);
     let _ = c.has_errors();
 }
+
+#[test]
+fn a_mesh_object_is_loaded_at_compile_time_and_placed() {
+    let src = "import std.water\nbands 550 nm\nsun { zenith = 0 deg irradiance = 1 W/m^2/nm }\nmedium m { base = water.sea }\nobject pier = mesh(\"pier.glb\", material = lambertian(0.3), position = (10 m, -5 m, 0.5 m), scale = 2, rotate = 30 deg)\nobject plain = mesh(\"pier.glb\")";
+    let dir = Some(std::path::PathBuf::from("lang_examples"));
+    let c = shoal::compile_source("mem", src, dir.clone(), &shoal::FsResolver, &[]);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let scene = c.scene.unwrap();
+    let (o, plain) = (&scene.objects[0], &scene.objects[1]);
+    assert_eq!(o.mesh, "lang_examples/pier.glb");
+    assert_eq!(o.placement.position_m, [10.0, -5.0, 0.5]);
+    assert_eq!(o.placement.scale, 2.0);
+    assert!((o.placement.rotate_z_deg - 30.0).abs() < 1e-12);
+    assert_eq!(plain.placement, shoal::scene::ir::Placement::default());
+    let bytes = std::fs::read("lang_examples/pier.glb").unwrap();
+    assert_eq!(o.mesh_sha256, shoal::output::report::sha256_hex(&bytes));
+    // The renderer's load from the IR: the placement moves the pier.
+    let m =
+        shoal::render::geometry::Mesh::load(Path::new(&o.mesh), &(&o.placement).into()).unwrap();
+    let (lo, hi) = m.bounds();
+    assert!((hi.z - (0.5 + 2.0 * 1.5)).abs() < 1e-9 && (lo.z - (0.5 - 14.0)).abs() < 1e-9);
+    assert!(((lo + hi) / 2.0 - glam::DVec3::new(10.0, -5.0, (lo.z + hi.z) / 2.0)).length() < 1e-9);
+    // IR written before placements existed still reads, with the defaults.
+    let old = r#"{"name":"p","mesh":"pier.glb","material":{"kind":"lambertian","reflectance":[0.2]},"src":{"file":"x","start":0,"end":1}}"#;
+    let o: shoal::scene::ir::Object = serde_json::from_str(old).unwrap();
+    assert_eq!(o.placement, shoal::scene::ir::Placement::default());
+    assert!(o.mesh_sha256.is_empty());
+    // A host that serves no binary files gets a diagnostic, not a crash.
+    let c = shoal::compile_source("mem", src, dir, &shoal::NoFiles, &[]);
+    assert!(c.diagnostics.iter().any(|d| d.code == "shoal::mesh::read"));
+}

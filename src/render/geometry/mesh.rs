@@ -273,11 +273,15 @@ impl Mesh {
         })
     }
 
-    /// Smallest ray parameter counted as a hit from `origin`: rejects the
-    /// surface a ray just left, scaled with the coordinates so it stays
-    /// above their rounding far from the scene origin.
+    /// Smallest ray parameter counted as a hit from `origin` (for a unit
+    /// `dir`: 1 nm plus 10⁻¹² of the origin's largest coordinate). It
+    /// rejects the surface a ray just left: a hit point carries a rounding
+    /// error of a few 10⁻¹⁶ of its coordinates, so this margin holds down to
+    /// grazing angles of ~10⁻³ rad, also in UTM-sized coordinates (5 µm at
+    /// 5 000 km). Rays leaving a surface at shallower angles should start
+    /// slightly off it along the faced normal.
     pub fn t_min(origin: DVec3) -> f64 {
-        1e-9 * (1.0 + origin.abs().max_element())
+        1e-9 + 1e-12 * origin.abs().max_element()
     }
 
     /// The nearest hit with `t` in `(Mesh::t_min(origin), t_max)`: its `t`
@@ -287,7 +291,7 @@ impl Mesh {
     /// [`super::facing`] for the side the ray came from). `dir` must be
     /// finite and non-zero.
     pub fn intersect(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<(f64, DVec3)> {
-        if dir == DVec3::ZERO || !dir.is_finite() {
+        if dir == DVec3::ZERO || !dir.is_finite() || !origin.is_finite() {
             return None;
         }
         let ray = Ray::new(origin, dir);
@@ -300,7 +304,7 @@ impl Mesh {
     /// Whether anything lies within `(Mesh::t_min(origin), t_max)` along the
     /// ray (a shadow or visibility test: stops at the first hit found).
     pub fn any_hit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> bool {
-        if dir == DVec3::ZERO || !dir.is_finite() {
+        if dir == DVec3::ZERO || !dir.is_finite() || !origin.is_finite() {
             return false;
         }
         let ray = Ray::new(origin, dir);
@@ -952,6 +956,23 @@ mod tests {
         let d = DVec3::splat(-1.0).normalize();
         let (t, _) = m.intersect(DVec3::splat(3.0), d, f64::INFINITY).unwrap();
         assert!((t - 2.0 * 3f64.sqrt()).abs() < 1e-9);
+        // Rays leaving a hit point do not hit the surface they start on:
+        // outward (the cube is convex) nothing, inward the opposite side.
+        let mut rng = Rng::new(1, 1);
+        for _ in 0..1000 {
+            let o = DVec3::new(rng.next_f64() * 1.8 - 0.9, rng.next_f64() * 1.8 - 0.9, 4.0);
+            let (t, _) = m.intersect(o, DVec3::NEG_Z, f64::INFINITY).unwrap();
+            let p = o + DVec3::NEG_Z * t;
+            let mut d = random_dir(&mut rng);
+            d.z = d.z.abs().max(1e-3);
+            let d = d.normalize();
+            assert!(
+                m.intersect(p, d, f64::INFINITY).is_none(),
+                "self-hit from {p} along {d}"
+            );
+            let (t2, n2) = m.intersect(p, -d, f64::INFINITY).unwrap();
+            assert!(t2 > 1e-3 && n2.dot(-d) > 0.0);
+        }
         // Misses.
         assert!(
             m.intersect(DVec3::new(5.0, 1.5, 0.0), DVec3::NEG_X, 1e9)
@@ -1026,6 +1047,66 @@ mod tests {
             DVec3::NEG_Z,
         ] {
             assert!(m.intersect(DVec3::ZERO, d, f64::INFINITY).is_some());
+        }
+    }
+
+    /// A closed, subdivided octahedron pushed onto a sphere (and offset far
+    /// from the origin): many shared edges and vertices in general position,
+    /// spread over many BVH leaves.
+    fn geodesic_sphere(centre: DVec3, r: f64, levels: usize) -> Vec<[DVec3; 3]> {
+        let mut tris: Vec<[DVec3; 3]> = Vec::new();
+        for sx in [-1.0, 1.0] {
+            for sy in [-1.0, 1.0] {
+                for sz in [-1.0, 1.0] {
+                    let (a, b, c) = (DVec3::X * sx, DVec3::Y * sy, DVec3::Z * sz);
+                    // Counterclockwise seen from outside.
+                    tris.push(if sx * sy * sz > 0.0 {
+                        [a, b, c]
+                    } else {
+                        [a, c, b]
+                    });
+                }
+            }
+        }
+        for _ in 0..levels {
+            let mut next = Vec::with_capacity(tris.len() * 4);
+            for [a, b, c] in tris {
+                let (ab, bc, ca) = (
+                    ((a + b) * 0.5).normalize(),
+                    ((b + c) * 0.5).normalize(),
+                    ((c + a) * 0.5).normalize(),
+                );
+                next.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+            }
+            tris = next;
+        }
+        tris.into_iter()
+            .map(|t| t.map(|v| centre + v * r))
+            .collect()
+    }
+
+    #[test]
+    fn no_leaks_through_a_closed_sphere_far_from_the_origin() {
+        let centre = DVec3::new(3.0e5, -4.7e6, -12.5);
+        let tris = geodesic_sphere(centre, 2.5, 4);
+        let m = Mesh::from_triangles(tris.clone()).unwrap();
+        assert_eq!(m.triangle_count(), 8 * 256);
+        let mut rng = Rng::new(9, 4);
+        for k in 0..10_000 {
+            let o =
+                centre + (DVec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) - 0.5) * 2.0;
+            // Aim at a vertex, an edge point or anywhere.
+            let t = tris[rng.next_below(tris.len() as u64) as usize];
+            let aim = match k % 3 {
+                0 => t[rng.next_below(3) as usize],
+                1 => t[0].lerp(t[1], rng.next_f64()),
+                _ => o + random_dir(&mut rng),
+            };
+            let d = (aim - o).normalize();
+            let (t, n) = m
+                .intersect(o, d, f64::INFINITY)
+                .unwrap_or_else(|| panic!("ray {k} from {o} along {d} leaked"));
+            assert!(t > 0.0 && t < 6.0 && n.dot(d) > 0.0);
         }
     }
 
