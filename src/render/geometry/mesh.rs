@@ -1421,4 +1421,29 @@ mod tests {
         assert_eq!(percent_decode("a%20b%2"), "a b%2");
         assert_eq!(percent_decode("%zz"), "%zz");
     }
+
+    #[test]
+    #[ignore = "timing, not a check: cargo test --release --lib bvh_timing -- --ignored --nocapture"]
+    fn bvh_timing() {
+        let tris = geodesic_sphere(DVec3::ZERO, 10.0, 7); // 131 072 triangles
+        let t0 = std::time::Instant::now();
+        let m = Mesh::from_triangles(tris).unwrap();
+        let build = t0.elapsed().as_secs_f64();
+        let mut rng = Rng::new(2, 2);
+        let rays: Vec<(DVec3, DVec3)> = (0..1_000_000)
+            .map(|_| (random_dir(&mut rng) * 30.0, random_dir(&mut rng)))
+            .collect();
+        let t0 = std::time::Instant::now();
+        let hits = rays
+            .iter()
+            .filter(|(o, d)| m.intersect(*o, *d, f64::INFINITY).is_some())
+            .count();
+        let trace = t0.elapsed().as_secs_f64();
+        println!(
+            "{} triangles, {} nodes: build {build:.3} s; {:.2} M rays/s ({hits} hits)",
+            m.triangle_count(),
+            m.bvh.node_count(),
+            rays.len() as f64 / trace / 1e6
+        );
+    }
 }
