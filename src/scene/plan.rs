@@ -353,8 +353,8 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
         grow(b, 0.0);
         covers.push("the bathymetry grid");
     }
-    for _o in &scene.objects {
-        grow([0.0, 0.0], 30.0);
+    for o in &scene.objects {
+        grow([o.placement.position_m[0], o.placement.position_m[1]], 30.0);
     }
     if !scene.objects.is_empty() {
         covers.push("30 m around each object");

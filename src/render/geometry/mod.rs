@@ -7,6 +7,11 @@
 //! y north, z up, z = 0 the mean water surface.
 
 pub mod bathymetry;
+pub mod bvh;
+pub mod glb_writer;
+pub mod mesh;
+
+pub use mesh::{Mesh, MeshError, Placement};
 
 use glam::DVec3;
 
