@@ -334,6 +334,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         .collect::<Option<_>>()
         .ok_or_else(damaged)?;
     let budget = Budget {
+        absorbed_objects: 0,
         shot: c[0],
         escaped_up: c[1],
         absorbed_water: c[2],

@@ -700,13 +700,19 @@ fn f_mesh(_: &mut Evaluator, b: Bound) -> R<Value> {
 }
 
 fn f_bathymetry(_: &mut Evaluator, b: Bound) -> R<Value> {
-    for (k, what) in [("path", "a file path"), ("values", "\"depth\" or \"elevation\"")] {
+    for (k, what) in [
+        ("path", "a file path"),
+        ("values", "\"depth\" or \"elevation\""),
+    ] {
         if let Some((v, s)) = b.args.get(k)
             && !matches!(v, Value::Text(_))
         {
             return Err(Diagnostic::error(
                 "shoal::type::mismatch",
-                format!("`bathymetry` needs {what} for `{k}`, found {}", v.type_name()),
+                format!(
+                    "`bathymetry` needs {what} for `{k}`, found {}",
+                    v.type_name()
+                ),
                 *s,
                 "not text",
             )

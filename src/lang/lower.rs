@@ -1169,11 +1169,16 @@ impl<'a, 'r> Lower<'a, 'r> {
                 self.err(
                     Diagnostic::error(
                         "shoal::range::value",
-                        format!("`values` is \"depth\" or \"elevation\", found {}", display_value(v)),
+                        format!(
+                            "`values` is \"depth\" or \"elevation\", found {}",
+                            display_value(v)
+                        ),
                         span,
                         "unknown convention",
                     )
-                    .with_help("\"depth\": positive down; \"elevation\": positive up, as DEMs store it"),
+                    .with_help(
+                        "\"depth\": positive down; \"elevation\": positive up, as DEMs store it",
+                    ),
                 );
                 return None;
             }
@@ -1608,7 +1613,12 @@ impl<'a, 'r> Lower<'a, 'r> {
             None => Some(ir::Quantity::ALL.to_vec()),
         };
         let footprint = match f.rec.fields.contains_key("footprint") {
-            true => match self.quantity(&mut f, "footprint", Dim::LENGTH, "(side of the square the radiometer averages over)") {
+            true => match self.quantity(
+                &mut f,
+                "footprint",
+                Dim::LENGTH,
+                "(side of the square the radiometer averages over)",
+            ) {
                 Some((w, _)) if w > 0.0 && w.is_finite() => Some(w),
                 Some((w, span)) => {
                     self.err(Diagnostic::error(

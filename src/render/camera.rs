@@ -233,12 +233,28 @@ fn trace_view(
 ) {
     let nb = out.len();
     if eye.z > 0.0 {
+        let t = if dir.z < 0.0 {
+            -eye.z / dir.z
+        } else {
+            f64::INFINITY
+        };
+        // An object above the water in front of the surface (a pier).
+        let solids = &m.column().solids;
+        if solids.top_z > 0.0
+            && let Some(h) = solids.object_hit(eye, dir, t.min(1e6))
+        {
+            let mut l = vec![0.0; nb];
+            m.solid_radiance(eye + dir * h.t, &h, &mut l);
+            for b in 0..nb {
+                out[b] += weight * l[b];
+            }
+            return;
+        }
         if dir.z >= 0.0 {
             sky.add(dir, weight, out);
             return;
         }
         // Hit the mean surface: reflect and refract about the local facet.
-        let t = -eye.z / dir.z;
         let hit = eye + dir * t;
         let n_mean = m.column().n.iter().sum::<f64>() / nb as f64;
         let c = m
@@ -249,7 +265,20 @@ fn trace_view(
             return;
         }
         if let Some(refl) = c.reflected {
-            sky.add(refl, weight * c.weight * c.reflectance, out);
+            // The sky, or an object mirrored in the water.
+            let seen = (solids.top_z > 0.0)
+                .then(|| solids.object_hit(hit + refl * 1e-6, refl, 1e6))
+                .flatten();
+            match seen {
+                Some(h) => {
+                    let mut l = vec![0.0; nb];
+                    m.solid_radiance(hit + refl * (1e-6 + h.t), &h, &mut l);
+                    for b in 0..nb {
+                        out[b] += weight * c.weight * c.reflectance * l[b];
+                    }
+                }
+                None => sky.add(refl, weight * c.weight * c.reflectance, out),
+            }
         }
         if let Some(tdir) = c.transmitted {
             // One march for all bands with the mean index (the spread of n

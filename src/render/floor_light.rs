@@ -33,14 +33,24 @@ pub struct FloorLight {
 impl FloorLight {
     /// Builds from the floor arrivals (direction = the floor's normal),
     /// stored relative to `origin`, over `nb` bands.
-    pub fn build(photons: &[StoredPhoton], origin: DVec3, nb: usize) -> Result<Self, PhotonMapError> {
+    pub fn build(
+        photons: &[StoredPhoton],
+        origin: DVec3,
+        nb: usize,
+    ) -> Result<Self, PhotonMapError> {
         let map = PhotonMap::build(photons, origin)?;
         let depth = |p: &StoredPhoton| -p.world_position(origin).z;
         let (lo, hi) = photons
             .iter()
             .map(depth)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), d| (a.min(d), b.max(d)));
-        let bins = if lo.is_finite() { (((hi - lo) / BIN_M) as usize + 1).min(100_000) } else { 1 };
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), d| {
+                (a.min(d), b.max(d))
+            });
+        let bins = if lo.is_finite() {
+            (((hi - lo) / BIN_M) as usize + 1).min(100_000)
+        } else {
+            1
+        };
         let min_depth = if lo.is_finite() { lo } else { 0.0 };
         let mut flux = vec![vec![0.0; nb]; bins];
         let mut count = vec![0usize; bins];
@@ -80,7 +90,11 @@ impl FloorLight {
                 s
             })
             .collect();
-        Ok(FloorLight { map, min_depth, shape })
+        Ok(FloorLight {
+            map,
+            min_depth,
+            shape,
+        })
     }
 
     /// Photons stored.
@@ -96,8 +110,22 @@ impl FloorLight {
     /// Irradiance at floor point `p` (area-wrapped, world coordinates) with
     /// upward normal `n`, per band in W m⁻² nm⁻¹ (`widths_nm` per band):
     /// the k nearest photons on faces turned the same way set the total.
-    pub fn irradiance(&self, p: DVec3, n: DVec3, k: usize, max_radius: f64, widths_nm: &[f64], out: &mut [f64]) {
-        let same_side = |ph: &StoredPhoton| if ph.direction().dot(n) > 0.7 { 1.0 } else { 0.0 };
+    pub fn irradiance(
+        &self,
+        p: DVec3,
+        n: DVec3,
+        k: usize,
+        max_radius: f64,
+        widths_nm: &[f64],
+        out: &mut [f64],
+    ) {
+        let same_side = |ph: &StoredPhoton| {
+            if ph.direction().dot(n) > 0.7 {
+                1.0
+            } else {
+                0.0
+            }
+        };
         let area = |r: f64| std::f64::consts::PI * r * r;
         let total = self.map.estimate(p, k, max_radius, same_side, area).value;
         let i = (((-p.z - self.min_depth) / BIN_M).max(0.0) as usize).min(self.shape.len() - 1);

@@ -152,6 +152,11 @@ pub trait InWaterRadiance: Sync {
     /// Radiance arriving at `origin` (in water) from `dir`; where the result
     /// has `at_surface`, the caller adds what lies beyond the surface.
     fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult;
+    /// Radiance leaving an object above the water at `p` towards the
+    /// viewer (the hit's normal faces the viewer), per band; None where the
+    /// estimator cannot tell.
+    fn solid_radiance(&self, p: DVec3, hit: &crate::render::geometry::Hit, out: &mut [f64])
+    -> bool;
 }
 
 impl InWaterRadiance for Marcher<'_> {
@@ -160,6 +165,15 @@ impl InWaterRadiance for Marcher<'_> {
     }
     fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult {
         Marcher::march(self, origin, dir, rng)
+    }
+    fn solid_radiance(
+        &self,
+        p: DVec3,
+        hit: &crate::render::geometry::Hit,
+        out: &mut [f64],
+    ) -> bool {
+        Marcher::solid_radiance(self, p, hit, out);
+        true
     }
 }
 
@@ -217,6 +231,27 @@ impl<'a> Marcher<'a> {
         }
     }
 
+    /// Radiance leaving a solid (floor or object) at `p`: Lambertian,
+    /// ρ E / π, with E from the photons that arrived on faces turned the
+    /// same way there.
+    pub fn solid_radiance(&self, p: DVec3, h: &crate::render::geometry::Hit, out: &mut [f64]) {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let Some(m) = self.floor_map else { return };
+        let bottom = self.column.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
+        let s = &self.settings;
+        m.irradiance(
+            self.wrap(p),
+            h.normal,
+            s.k * FLOOR_K_FACTOR,
+            s.max_radius,
+            self.widths_nm,
+            out,
+        );
+        for (b, v) in out.iter_mut().enumerate() {
+            *v *= self.column.solids.reflectance(h.solid, bottom, b) / std::f64::consts::PI;
+        }
+    }
+
     fn wrap(&self, p: DVec3) -> DVec3 {
         let h = self.area_side / 2.0;
         let w = |x: f64, c: f64| (x - c + h).rem_euclid(self.area_side) - h + c;
@@ -233,7 +268,7 @@ impl<'a> Marcher<'a> {
         let dx = p.x - self.area_center[0];
         let dy = p.y - self.area_center[1];
         let depth = -p.z;
-        let down = match (&self.column.floor, &self.column.bottom) {
+        let down = match (&self.column.solids.floor, &self.column.bottom) {
             (Some(f), _) => f.depth_at(p.x, p.y) - depth,
             (None, Some(b)) => b.0 - depth,
             _ => f64::INFINITY,
@@ -309,14 +344,12 @@ impl<'a> Marcher<'a> {
             step = step.max(min_step);
             let mut hits = to_bound <= step;
             let mut step = step.min(to_bound);
-            // A shaped floor may end the segment early.
+            // A shaped floor or an object may end the segment early.
             let mut floor_hit = None;
-            if let Some(f) = &self.column.floor
-                && let Some((t, n)) = f.intersect(pos, dir, step)
-            {
-                step = t;
+            if let Some(h) = self.column.solids.hit(pos, dir, step) {
+                step = h.t;
                 hits = true;
-                floor_hit = Some(n);
+                floor_hit = Some(h);
             }
             if !step.is_finite() || step <= 0.0 {
                 if floor_hit.is_none() {
@@ -375,15 +408,11 @@ impl<'a> Marcher<'a> {
                 trans[b] *= (-c[b] * step).exp();
             }
             pos += dir * step;
-            if let Some(n) = floor_hit {
-                // Lambertian floor: L = ρ E / π with E from the arrivals there.
-                if let (Some(m), Some((_, refl))) = (self.floor_map, &self.column.bottom) {
-                    let mut e = vec![0.0; nb];
-                    let k = s.k * FLOOR_K_FACTOR;
-                    m.irradiance(self.wrap(pos), n, k, s.max_radius, self.widths_nm, &mut e);
-                    for b in 0..nb {
-                        radiance[b] += trans[b] * refl[b] * e[b] / std::f64::consts::PI;
-                    }
+            if let Some(h) = floor_hit {
+                let mut l = vec![0.0; nb];
+                self.solid_radiance(pos, &h, &mut l);
+                for b in 0..nb {
+                    radiance[b] += trans[b] * l[b];
                 }
                 break;
             }
@@ -469,7 +498,10 @@ mod tests {
                 sum += (-c_b * t).exp() / pdf;
             }
             let want = (1.0 - (-c_b * len).exp()) / c_b;
-            assert!((sum / n as f64 - want).abs() < 1e-3 * want, "{len} {c_s} {c_b}");
+            assert!(
+                (sum / n as f64 - want).abs() < 1e-3 * want,
+                "{len} {c_s} {c_b}"
+            );
         }
     }
 

@@ -195,7 +195,12 @@ pub struct LightField {
 /// spread over a harbour-sized area has far fewer photons per m³ than a
 /// 10 m periodic square, and a fixed 1 m ceiling would leave most searches
 /// with a handful of photons (spread over the bands: confetti colours).
-pub fn search_radius_for(photons: &[photon::StoredPhoton], origin: glam::DVec3, area_side: f64, k: usize) -> f64 {
+pub fn search_radius_for(
+    photons: &[photon::StoredPhoton],
+    origin: glam::DVec3,
+    area_side: f64,
+    k: usize,
+) -> f64 {
     let default = march::MarchSettings::default().max_radius;
     if photons.is_empty() {
         return default;
@@ -217,7 +222,13 @@ impl LightField {
     pub fn plane_of(&self, sensor: usize, d: f64) -> usize {
         let first = self.depths.partition_point(|x| *x < d);
         (first..self.depths.len())
-            .find(|&p| self.owners.get(p).copied().flatten().is_none_or(|o| o == sensor))
+            .find(|&p| {
+                self.owners
+                    .get(p)
+                    .copied()
+                    .flatten()
+                    .is_none_or(|o| o == sensor)
+            })
             .unwrap_or(first)
     }
 }
@@ -235,7 +246,11 @@ pub const INHOMOGENEOUS_MAP_FACTOR: u64 = 4;
 /// Whether the light field varies across the water (a shaped floor or
 /// objects), so radiometers must tally over their own footprints.
 fn inhomogeneous(scene: &ir::Scene) -> bool {
-    !scene.objects.is_empty() || scene.bottom.as_ref().is_some_and(|b| b.bathymetry.is_some())
+    !scene.objects.is_empty()
+        || scene
+            .bottom
+            .as_ref()
+            .is_some_and(|b| b.bathymetry.is_some())
 }
 
 /// The tally planes a scene needs and each plane's owner (see
@@ -315,10 +330,15 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     if scene.surface.heightfield.is_some() {
         warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
     }
-    if !scene.objects.is_empty() {
-        warnings.push("objects are not rendered yet in this build".to_string());
+    if !scene.objects.is_empty() && scene.render.integrator == ir::Integrator::Path {
+        warnings.push("the reference path tracer renders objects in the water but not above it (they look black to its cameras)".to_string());
     }
-    if inhomogeneous(scene) && scene.sensors.iter().any(|s| matches!(s, ir::Sensor::Radiometer { .. })) {
+    if inhomogeneous(scene)
+        && scene
+            .sensors
+            .iter()
+            .any(|s| matches!(s, ir::Sensor::Radiometer { .. }))
+    {
         warnings.push("radiometers average over their footprint squares; above-surface Eu and Lu average the whole propagation area".to_string());
     }
     let column = transport::Column::new(scene)?;
@@ -695,15 +715,16 @@ pub fn sense(
 /// What ran, from the plan and the timings.
 fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
     let t = |k: &str| timer.times.get(k).copied().unwrap_or(0.0);
-    let not_yet = ["objects"];
     let mut out: Vec<PassRecord> = plan
         .passes
         .iter()
         .map(|p| {
-            let ran = p.enabled && !not_yet.contains(&p.name);
+            let ran = p.enabled;
             let time_s = match p.name {
                 _ if !ran => 0.0,
-                "sun_photons" | "sky_photons" | "bottom" => t("pass1") + t("photon_pass"),
+                "sun_photons" | "sky_photons" | "bottom" | "objects" => {
+                    t("pass1") + t("photon_pass")
+                }
                 "radiometers" => t("radiometer_march"),
                 "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),
                 "camera_march" => t("camera_march"),

@@ -57,8 +57,8 @@ pub struct PathTracer<'a> {
 enum Flight {
     /// A collision in slab `slab` at the given position.
     Collision(DVec3, usize),
-    /// On the floor, with its upward normal.
-    Bottom(DVec3, DVec3),
+    /// On the floor or an object, with its normal facing the water.
+    Bottom(DVec3, DVec3, crate::render::geometry::SolidId),
     /// Reached the surface from below at this position.
     Surface(DVec3),
     /// Left through an unbounded column, or flew horizontally forever.
@@ -117,10 +117,10 @@ impl<'a> PathTracer<'a> {
                     dir = scatter_direction(dir, cos, 2.0 * PI * rng.next_f64()).normalize();
                     specular = false;
                 }
-                Flight::Bottom(p, normal) => {
+                Flight::Bottom(p, normal, solid) => {
                     pos = p + normal * 1e-7;
-                    let Some((_, refl)) = &col.bottom else { break };
-                    let rho = refl[band];
+                    let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
+                    let rho = col.solids.reflectance(solid, bottom, band);
                     if let Some((travel, e, _)) = self.sun_at(pos, band) {
                         // The beam's irradiance on the (possibly sloping) floor.
                         l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
@@ -183,11 +183,18 @@ impl<'a> PathTracer<'a> {
         if mu_a <= 0.0 || mu_w <= 0.0 {
             return None;
         }
-        // A shaped floor can shade the point from the refracted beam.
-        if let Some(f) = &self.column.floor
-            && f.intersect(pos, -t, -pos.z / mu_w).is_some()
-        {
-            return None;
+        // The floor or an object can shade the point from the refracted
+        // beam, in the water or (a pier's deck) above it.
+        let solids = &self.column.solids;
+        if !solids.is_empty() {
+            let to_surface = -pos.z / mu_w;
+            if solids.hit(pos, -t, to_surface).is_some() {
+                return None;
+            }
+            let at = pos - t * to_surface;
+            if solids.top_z > 0.0 && solids.object_hit(at, -sun.travel, 1e5).is_some() {
+                return None;
+            }
         }
         let tau = crate::render::transport::optical_depth(self.column, -pos.z, band) / mu_w;
         let e = sun.e_normal[band] * (1.0 - c.reflectance) * mu_a / mu_w * (-tau).exp();
@@ -214,10 +221,14 @@ impl<'a> PathTracer<'a> {
             } else {
                 (bound - depth) / mu
             };
-            if let Some(f) = &col.floor {
-                let leg = if c > 0.0 && tau < c * dist { tau / c } else { dist };
-                if let Some((t, n)) = f.intersect(pos, dir, leg) {
-                    return Flight::Bottom(pos + dir * t, n);
+            if !col.solids.is_empty() {
+                let leg = if c > 0.0 && tau < c * dist {
+                    tau / c
+                } else {
+                    dist
+                };
+                if let Some(h) = col.solids.hit(pos, dir, leg) {
+                    return Flight::Bottom(pos + dir * h.t, h.normal, h.solid);
                 }
             }
             if c > 0.0 && tau < c * dist {
@@ -233,8 +244,12 @@ impl<'a> PathTracer<'a> {
                 let at_bottom = col.bottom.as_ref().is_some_and(|b| bound >= b.0);
                 if at_bottom {
                     pos.z = -bound;
-                    let n = col.floor.as_ref().map_or(DVec3::Z, |f| f.normal_at(pos.x, pos.y));
-                    return Flight::Bottom(pos, n);
+                    let n = col
+                        .solids
+                        .floor
+                        .as_ref()
+                        .map_or(DVec3::Z, |f| f.normal_at(pos.x, pos.y));
+                    return Flight::Bottom(pos, n, crate::render::geometry::SolidId::Bottom);
                 }
                 if i + 1 >= col.slabs.len() {
                     return Flight::Lost;
@@ -254,6 +269,12 @@ impl<'a> PathTracer<'a> {
 impl InWaterRadiance for PathTracer<'_> {
     fn column(&self) -> &Column {
         self.column
+    }
+
+    /// Objects above the water are not path traced yet.
+    fn solid_radiance(&self, _: DVec3, _: &crate::render::geometry::Hit, out: &mut [f64]) -> bool {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        false
     }
 
     /// One path per band; everything the path meets (the surface included)

@@ -17,6 +17,7 @@
 //! chunk order, so results are bit-identical at any thread count.
 
 use crate::optics::phase::{PhaseMixture, scatter_direction};
+use crate::render::geometry::SolidId;
 use crate::render::march::Truncation;
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
@@ -130,6 +131,8 @@ pub struct Budget {
     pub escaped_up: u64,
     pub absorbed_water: u64,
     pub absorbed_bottom: u64,
+    /// Absorbed by an object.
+    pub absorbed_objects: u64,
     /// Went below the deepest slab of an unbounded column (> 1e5 m).
     pub lost_below: u64,
     /// Stopped after MAX_EVENTS interactions.
@@ -151,6 +154,7 @@ impl Budget {
         self.escaped_up += o.escaped_up;
         self.absorbed_water += o.absorbed_water;
         self.absorbed_bottom += o.absorbed_bottom;
+        self.absorbed_objects += o.absorbed_objects;
         self.lost_below += o.lost_below;
         self.lost_events += o.lost_events;
         self.masked += o.masked;
@@ -232,8 +236,8 @@ pub struct Column {
     pub slabs: Vec<SlabOpt>,
     /// Bottom depth (the deepest point) and Lambertian reflectance per band.
     pub bottom: Option<(f64, Vec<f64>)>,
-    /// The floor's shape when it is not flat.
-    pub floor: Option<crate::render::geometry::bathymetry::Floor>,
+    /// The shaped floor and the objects.
+    pub solids: crate::render::geometry::Solids,
     /// Refractive index of the water per band.
     pub n: Vec<f64>,
     /// The air/water interface.
@@ -259,15 +263,11 @@ impl Column {
             .as_ref()
             .map(|b| (b.depth_m, b.reflectance.clone()));
         let surface = crate::render::surface::SurfaceModel::new(&scene.surface)?;
-        let floor = scene
-            .bottom
-            .as_ref()
-            .and_then(|b| b.bathymetry.as_ref())
-            .map(crate::render::geometry::bathymetry::Floor::new);
+        let solids = crate::render::geometry::Solids::new(scene)?;
         Ok(Column {
             slabs,
             bottom,
-            floor,
+            solids,
             n: scene.surface.n_water.clone(),
             surface,
         })
@@ -557,6 +557,16 @@ fn trace_one(
     );
     let flux = (sources.total_flux / set.photons as f64) * set.area_side * set.area_side;
     let lu_cos = LU_CONE_DEG.to_radians().cos();
+    // Objects above the water first (a pier's deck shades the water).
+    if col.solids.top_z > 0.0 {
+        match air_leg(col, set, origin, pos, dir, band, flux, rng, budget, stored) {
+            Some((p, d)) => {
+                pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), 0.0);
+                dir = d;
+            }
+            None => return Some(band),
+        }
+    }
     // Air → water.
     budget.interactions += 1;
     let c = col
@@ -588,7 +598,11 @@ fn trace_one(
     // Entering water at depth 0 counts as a downward crossing of a plane at 0.
     if planes.depths.first() == Some(&0.0) {
         for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
-            pt.cross(p, -dir.z, weight * planes.window(p).map_or(1.0, |w| w.weight(pos.x, pos.y)));
+            pt.cross(
+                p,
+                -dir.z,
+                weight * planes.window(p).map_or(1.0, |w| w.weight(pos.x, pos.y)),
+            );
         }
     }
     let mut events = 0u32;
@@ -605,6 +619,7 @@ fn trace_one(
         let mut i = col.slab_index(depth, mu > 0.0);
         let mut hit_boundary = None; // Some(true) bottom, Some(false) surface
         let mut floor_normal = DVec3::Z;
+        let mut solid = SolidId::Bottom;
         let start = pos;
         let new_depth;
         loop {
@@ -627,14 +642,19 @@ fn trace_one(
             } else {
                 f64::INFINITY
             };
-            // A shaped floor may cut this leg short.
-            if let Some(f) = &col.floor {
-                let leg = if tau < tau_to_bound { tau / c } else { dist_to_bound };
-                if let Some((t, n)) = f.intersect(pos + origin, dir, leg) {
-                    new_depth = depth + t * mu;
+            // A shaped floor or an object may cut this leg short.
+            if !col.solids.is_empty() {
+                let leg = if tau < tau_to_bound {
+                    tau / c
+                } else {
+                    dist_to_bound
+                };
+                if let Some(h) = col.solids.hit(pos + origin, dir, leg) {
+                    new_depth = depth + h.t * mu;
                     cross_planes(planes, depth, new_depth, mu, weight, pos, dir, pt);
-                    pos += dir * t;
-                    floor_normal = n;
+                    pos += dir * h.t;
+                    floor_normal = h.normal;
+                    solid = h.solid;
                     hit_boundary = Some(true);
                     break;
                 }
@@ -683,20 +703,24 @@ fn trace_one(
         budget.interactions += 1;
         match hit_boundary {
             Some(true) => {
-                // Lambertian bottom (or the end of the column).
-                let Some((_, refl)) = &col.bottom else {
-                    budget.lost_below += 1;
-                    return Some(band);
+                // Lambertian bottom or object (or the end of the column).
+                let rho = match (&col.bottom, solid) {
+                    (_, SolidId::Object(_)) => col.solids.reflectance(solid, &[], band),
+                    (Some((_, refl)), SolidId::Bottom) => refl[band],
+                    (None, SolidId::Bottom) => {
+                        budget.lost_below += 1;
+                        return Some(band);
+                    }
                 };
                 {
                     // Lambertian radiance ρE/π, E's estimate being this arrival
                     // (on a sloping floor the radiance is the same in every
                     // direction, so the nadir view sees it unchanged).
-                    let s = weight * refl[band] / std::f64::consts::PI;
+                    let s = weight * rho / std::f64::consts::PI;
                     let t = truncated_optical_depth(col, trunc, depth, band);
                     pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
                 }
-                if set.store_surface && col.floor.is_some() {
+                if set.store_surface && (col.solids.floor.is_some() || solid != SolidId::Bottom) {
                     stored[1].push(StoredPhoton::new(
                         pos + origin,
                         origin,
@@ -705,8 +729,12 @@ fn trace_one(
                         band as u16,
                     ));
                 }
-                if rng.next_f64() >= refl[band] {
-                    budget.absorbed_bottom += 1;
+                if rng.next_f64() >= rho {
+                    if solid == SolidId::Bottom {
+                        budget.absorbed_bottom += 1;
+                    } else {
+                        budget.absorbed_objects += 1;
+                    }
                     return Some(band);
                 }
                 dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
@@ -784,6 +812,60 @@ fn trace_one(
             }
         }
     }
+}
+
+/// Bounces on objects above the water, for a photon from the sky along
+/// `dir` that would reach the mean surface at area-relative `at`: where it
+/// meets the water (world position on z = 0, direction), or None when an
+/// object absorbed it or it went back to the sky. Arrivals on objects are
+/// stored for their irradiance in pass 2.
+#[allow(clippy::too_many_arguments)]
+fn air_leg(
+    col: &Column,
+    set: &PassOneSettings,
+    origin: DVec3,
+    at: DVec3,
+    mut dir: DVec3,
+    band: usize,
+    flux: f64,
+    rng: &mut Rng,
+    budget: &mut Budget,
+    stored: &mut [Vec<StoredPhoton>; 2],
+) -> Option<(DVec3, DVec3)> {
+    let solids = &col.solids;
+    // Start just above the highest object, on the line to the surface point.
+    let down = (-dir.z).max(1e-12);
+    let lift = (solids.top_z + 1e-3) / down;
+    let mut from = at + origin - dir * lift;
+    let mut reach = lift;
+    for _ in 0..16 {
+        let Some(h) = solids.object_hit(from, dir, reach) else {
+            if dir.z >= 0.0 {
+                budget.escaped_up += 1;
+                return None;
+            }
+            return Some((from + dir * (from.z / -dir.z) - origin, dir));
+        };
+        budget.interactions += 1;
+        let p = from + dir * h.t;
+        if set.store_surface {
+            stored[1].push(StoredPhoton::new(p, origin, h.normal, flux, band as u16));
+        }
+        if rng.next_f64() >= solids.reflectance(h.solid, &[], band) {
+            budget.absorbed_objects += 1;
+            return None;
+        }
+        dir = sample_cosine_hemisphere(h.normal, rng.next_2d());
+        from = p + h.normal * 1e-6;
+        // To the water (or far enough to leave every object when going up).
+        reach = if dir.z < 0.0 {
+            from.z.max(0.0) / -dir.z
+        } else {
+            1e5
+        };
+    }
+    budget.lost_events += 1;
+    None
 }
 
 fn wrap(x: f64, half: f64) -> f64 {

@@ -66,14 +66,18 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
             line: 0,
             message: format!("the header has no `{k}`"),
             help: Some(
-                "an ESRI ASCII grid starts with ncols, nrows, xllcorner, yllcorner, cellsize".into(),
+                "an ESRI ASCII grid starts with ncols, nrows, xllcorner, yllcorner, cellsize"
+                    .into(),
             ),
         })
     };
     let whole = |k: &str| -> Result<usize, AscError> {
         let v = need(k)?;
         if v.fract() != 0.0 || v < 1.0 {
-            return Err(err(header[k].1, format!("`{k}` must be a whole number ≥ 1, found {v}")));
+            return Err(err(
+                header[k].1,
+                format!("`{k}` must be a whole number ≥ 1, found {v}"),
+            ));
         }
         Ok(v as usize)
     };
@@ -91,7 +95,10 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
         _ => return Err(need("cellsize").unwrap_err()),
     };
     if !(dx > 0.0 && dy > 0.0 && dx.is_finite() && dy.is_finite()) {
-        return Err(err(0, format!("cell size must be positive, found {dx} × {dy}")));
+        return Err(err(
+            0,
+            format!("cell size must be positive, found {dx} × {dy}"),
+        ));
     }
     let corner = |c: &str| -> Result<f64, AscError> {
         let d = if c == "x" { dx } else { dy };
@@ -138,7 +145,10 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
                 });
             }
             if depth > 1.2e4 {
-                return Err(err(i + 1, format!("depth {depth} m is deeper than any ocean (12000 m)")));
+                return Err(err(
+                    i + 1,
+                    format!("depth {depth} m is deeper than any ocean (12000 m)"),
+                ));
             }
             row.push(depth);
             if row.len() == nx {
@@ -149,7 +159,10 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
     if rows.len() < ny || !row.is_empty() {
         return Err(err(
             last_line,
-            format!("the grid has {} full rows of {nx} values, the header says {ny}", rows.len()),
+            format!(
+                "the grid has {} full rows of {nx} values, the header says {ny}",
+                rows.len()
+            ),
         ));
     }
     // File rows run north to south; the IR stores them south to north.
@@ -186,7 +199,9 @@ mod tests {
 
     #[test]
     fn elevations_flip_sign_and_mistakes_name_the_line() {
-        let e = GRID.replace("1 2 3", "-1 -2 -3").replace("4 5 6", "-4 -5 -6");
+        let e = GRID
+            .replace("1 2 3", "-1 -2 -3")
+            .replace("4 5 6", "-4 -5 -6");
         assert_eq!(parse("g", &e, Values::Elevation).unwrap().depths_m[0], 4.0);
         let land = parse("g", &e, Values::Depth).unwrap_err();
         assert_eq!(land.line, 7);
@@ -197,6 +212,11 @@ mod tests {
         assert!(short.message.contains("1 full rows"), "{}", short.message);
         let nan = parse("g", &GRID.replace(" 2 ", " x "), Values::Depth).unwrap_err();
         assert!(nan.message.contains("`x`"));
-        assert!(parse("g", "nrows 2\n1 2", Values::Depth).unwrap_err().message.contains("ncols"));
+        assert!(
+            parse("g", "nrows 2\n1 2", Values::Depth)
+                .unwrap_err()
+                .message
+                .contains("ncols")
+        );
     }
 }

@@ -260,9 +260,9 @@ pub struct Bottom {
 impl Bottom {
     /// The shallowest point of the floor, m.
     pub fn shallowest_m(&self) -> f64 {
-        self.bathymetry
-            .as_ref()
-            .map_or(self.depth_m, |b| b.depths_m.iter().cloned().fold(f64::INFINITY, f64::min))
+        self.bathymetry.as_ref().map_or(self.depth_m, |b| {
+            b.depths_m.iter().cloned().fold(f64::INFINITY, f64::min)
+        })
     }
 }
 
@@ -302,10 +302,14 @@ impl Bathymetry {
         let [nx, ny] = self.size;
         let fx = ((x - self.origin_m[0]) / self.cell_m[0]).clamp(0.0, (nx - 1) as f64);
         let fy = ((y - self.origin_m[1]) / self.cell_m[1]).clamp(0.0, (ny - 1) as f64);
-        let (i, j) = ((fx as usize).min(nx.saturating_sub(2)), (fy as usize).min(ny.saturating_sub(2)));
+        let (i, j) = (
+            (fx as usize).min(nx.saturating_sub(2)),
+            (fy as usize).min(ny.saturating_sub(2)),
+        );
         let (u, v) = (fx - i as f64, fy - j as f64);
         let at = |i: usize, j: usize| self.depths_m[j.min(ny - 1) * nx + i.min(nx - 1)];
-        (1.0 - v) * ((1.0 - u) * at(i, j) + u * at(i + 1, j)) + v * ((1.0 - u) * at(i, j + 1) + u * at(i + 1, j + 1))
+        (1.0 - v) * ((1.0 - u) * at(i, j) + u * at(i + 1, j))
+            + v * ((1.0 - u) * at(i, j + 1) + u * at(i + 1, j + 1))
     }
 }
 

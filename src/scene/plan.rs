@@ -189,16 +189,17 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .bottom
         .as_ref()
         .is_some_and(|b| b.bathymetry.is_some());
-    let surface_map = cameras && !reference && bottom_lit && shaped;
+    let objects = !scene.objects.is_empty();
+    let surface_map = cameras && !reference && ((bottom_lit && shaped) || objects);
     passes.push(pass(
         "surface_photon_map",
         surface_map,
         if surface_map {
-            "a camera sees a shaped sea floor: its irradiance varies across the floor, estimated from the density of photons arriving there"
-        } else if !shaped {
-            "flat floor: its irradiance is the exact plane tally at its depth"
+            "a camera sees a shaped sea floor or objects: their irradiance varies across them, estimated from the density of photons arriving there"
+        } else if !shaped && !objects {
+            "flat floor and no objects: the floor's irradiance is the exact plane tally at its depth"
         } else if !cameras || reference {
-            "no photon-map camera looks at the floor"
+            "no photon-map camera looks at the floor or objects"
         } else {
             "the floor is out of reach"
         },
@@ -210,7 +211,10 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         if scene.objects.is_empty() {
             "no objects: no BVH".to_string()
         } else {
-            format!("{} object(s)", scene.objects.len())
+            format!(
+                "{} object(s): meshes in a BVH, hit by photons in air and water and by camera rays",
+                scene.objects.len()
+            )
         },
     ));
     passes.push(pass(
@@ -361,7 +365,9 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
     }
     for s in &scene.sensors {
         match s {
-            ir::Sensor::Radiometer { at_m, footprint_m, .. } => {
+            ir::Sensor::Radiometer {
+                at_m, footprint_m, ..
+            } => {
                 grow(*at_m, footprint_m.unwrap_or(DEFAULT_FOOTPRINT_M));
             }
             ir::Sensor::Camera { .. } => {
@@ -381,7 +387,11 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
         periodic: true,
         reason: format!(
             "{} make(s) the light field vary across the water: a {side:.0} m square covering {}",
-            if grid.is_some() { "the bathymetry" } else { "objects" },
+            if grid.is_some() {
+                "the bathymetry"
+            } else {
+                "objects"
+            },
             covers.join(", ")
         ),
     }
@@ -418,7 +428,11 @@ fn camera_footprint(cam: &ir::Sensor) -> Vec<[f64; 2]> {
     let mut out = Vec::new();
     for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
         let d = (fwd + right * (sx * th) + upv * (sy * tv)).normalize_or_zero();
-        let t = if d.z < -1e-6 { (pos.z / -d.z).min(2_000.0) } else { 2_000.0 };
+        let t = if d.z < -1e-6 {
+            (pos.z / -d.z).min(2_000.0)
+        } else {
+            2_000.0
+        };
         let q = pos + d * t;
         out.push([q.x, q.y]);
     }

@@ -114,7 +114,12 @@ impl Floor {
         };
         if self.below(origin + dir * t0) >= 0.0 {
             // Starts (or enters the floor's depth range) in the sand.
-            return (t0 > 0.0).then(|| (t0, self.normal_at(origin.x + dir.x * t0, origin.y + dir.y * t0)));
+            return (t0 > 0.0).then(|| {
+                (
+                    t0,
+                    self.normal_at(origin.x + dir.x * t0, origin.y + dir.y * t0),
+                )
+            });
         }
         let mut a = t0;
         while a < t1 {
@@ -167,7 +172,9 @@ mod tests {
     #[test]
     fn vertical_and_oblique_rays_hit_the_sloping_plane_exactly() {
         let f = ramp();
-        let (t, n) = f.intersect(DVec3::new(4.0, 1.0, -1.0), -DVec3::Z, 100.0).unwrap();
+        let (t, n) = f
+            .intersect(DVec3::new(4.0, 1.0, -1.0), -DVec3::Z, 100.0)
+            .unwrap();
         assert!((t - 3.0).abs() < 1e-8, "{t}");
         let want = DVec3::new(0.5, 0.0, 1.0).normalize();
         assert!((n - want).length() < 1e-12, "{n}");
@@ -177,11 +184,22 @@ mod tests {
         let (t, _) = f.intersect(DVec3::new(0.0, 1.0, 0.0), d, 100.0).unwrap();
         assert!((t - 4.0 * 2f64.sqrt()).abs() < 1e-8, "{t}");
         // Too short, upward, and horizontal above the shallowest point: no hit.
-        assert!(f.intersect(DVec3::new(4.0, 1.0, -1.0), -DVec3::Z, 2.9).is_none());
-        assert!(f.intersect(DVec3::new(4.0, 1.0, -1.0), DVec3::Z, 100.0).is_none());
-        assert!(f.intersect(DVec3::new(4.0, 1.0, -1.0), DVec3::X, 100.0).is_none());
+        assert!(
+            f.intersect(DVec3::new(4.0, 1.0, -1.0), -DVec3::Z, 2.9)
+                .is_none()
+        );
+        assert!(
+            f.intersect(DVec3::new(4.0, 1.0, -1.0), DVec3::Z, 100.0)
+                .is_none()
+        );
+        assert!(
+            f.intersect(DVec3::new(4.0, 1.0, -1.0), DVec3::X, 100.0)
+                .is_none()
+        );
         // Horizontal at 5 m depth from x = 10 (7 m deep) up the slope to x = 6.
-        let (t, _) = f.intersect(DVec3::new(10.0, 1.0, -5.0), -DVec3::X, 100.0).unwrap();
+        let (t, _) = f
+            .intersect(DVec3::new(10.0, 1.0, -5.0), -DVec3::X, 100.0)
+            .unwrap();
         assert!((t - 4.0).abs() < 1e-8, "{t}");
     }
 
@@ -205,8 +223,12 @@ mod tests {
         let mut hits = 0;
         for _ in 0..300 {
             let o = DVec3::new(rng.next_f64() * 11.0, rng.next_f64() * 11.0, -0.2);
-            let d = DVec3::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5, -rng.next_f64() * 0.6)
-                .normalize();
+            let d = DVec3::new(
+                rng.next_f64() - 0.5,
+                rng.next_f64() - 0.5,
+                -rng.next_f64() * 0.6,
+            )
+            .normalize();
             if let Some((t, n)) = f.intersect(o, d, 30.0) {
                 hits += 1;
                 let p = o + d * t;
@@ -214,7 +236,10 @@ mod tests {
                 assert!(n.z > 0.0 && (n.length() - 1.0).abs() < 1e-12);
                 let mut s = 0.0;
                 while s < t - 0.01 {
-                    assert!(f.below(o + d * s) < 1e-9, "missed an earlier crossing at {s} < {t}");
+                    assert!(
+                        f.below(o + d * s) < 1e-9,
+                        "missed an earlier crossing at {s} < {t}"
+                    );
                     s += 0.001;
                 }
             }
