@@ -261,6 +261,7 @@ fn trace_view(
             .column()
             .surface
             .cross(hit.x, hit.y, dir, n_mean, rng.next_2d());
+        let rough = !m.column().surface.is_flat();
         if c.weight <= 0.0 {
             return;
         }
@@ -277,7 +278,20 @@ fn trace_view(
                         out[b] += weight * c.weight * c.reflectance * l[b];
                     }
                 }
+                None if rough => sky.add_diffuse(refl, weight * c.weight * c.reflectance, out),
                 None => sky.add(refl, weight * c.weight * c.reflectance, out),
+            }
+        }
+        // On a rough surface the sun's glint comes by next-event estimation
+        // (a sampled facet would find the 0.5° disk only by rare chance).
+        if rough && let Some((to_sun, cos_a, l)) = &sky.sun {
+            let g = m.column().surface.glint(hit.x, hit.y, dir, *to_sun, n_mean);
+            let shaded = solids.top_z > 0.0 && solids.object_hit(hit, *to_sun, 1e6).is_some();
+            if g > 0.0 && !shaded {
+                let omega = std::f64::consts::TAU * (1.0 - cos_a);
+                for b in 0..nb {
+                    out[b] += weight * g * l[b] * omega;
+                }
             }
         }
         if let Some(tdir) = c.transmitted {

@@ -66,6 +66,38 @@ impl SurfaceModel {
         self.field.is_none() && self.subgrid_sigma2 <= 0.0
     }
 
+    /// Sun glint by next-event estimation: the radiance reflected towards a
+    /// viewer from the mean-plane point (x, y), per unit of the sun's
+    /// irradiance on a plane normal to its beam, averaged over the sub-grid
+    /// facets — Cox & Munk's L = E F(ω) p(zx, zy) / (4 cos θv cos⁴ β) in the
+    /// frame of the resolved facet, times that facet's share of the
+    /// projected area. `view` is the camera ray's direction of travel (down
+    /// onto the water), `to_sun` the unit vector towards the sun. 0 for a
+    /// mirror surface, whose glint is the disk seen in the reflected ray.
+    pub fn glint(&self, x: f64, y: f64, view: DVec3, to_sun: DVec3, n_water: f64) -> f64 {
+        let s2 = self.subgrid_sigma2;
+        if s2 <= 0.0 || view.z >= 0.0 || to_sun.z <= 0.0 {
+            return 0.0;
+        }
+        let normal = self.field.as_ref().map_or(DVec3::Z, |f| f.normal(x, y));
+        let wo = -view;
+        let (cos_o, cos_i) = (wo.dot(normal), to_sun.dot(normal));
+        if cos_o <= 0.0 || cos_i <= 0.0 {
+            return 0.0;
+        }
+        let h = (wo + to_sun).normalize();
+        let cos_h = h.dot(normal);
+        if cos_h <= 0.0 {
+            return 0.0;
+        }
+        // Facet slopes in the resolved facet's frame: tan²β = (1 − cos²)/cos².
+        let tan2 = (1.0 - cos_h * cos_h).max(0.0) / (cos_h * cos_h);
+        let p = (-tan2 / s2).exp() / (std::f64::consts::PI * s2);
+        let f = crate::optics::fresnel::reflectance(h.dot(to_sun).clamp(0.0, 1.0), 1.0, n_water);
+        let w_macro = cos_o / (wo.z * normal.z);
+        w_macro * f * p / (4.0 * cos_o * cos_h.powi(4))
+    }
+
     /// A ray travelling along `dir` meets the surface at (x, y). `n_water` is
     /// the water's index; the ray comes from the air when `dir.z < 0`.
     pub fn cross(&self, x: f64, y: f64, dir: DVec3, n_water: f64, u: [f64; 2]) -> Crossing {
