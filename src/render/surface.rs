@@ -134,3 +134,74 @@ impl SurfaceModel {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The glint radiance integrated over every view direction, weighted by
+    /// cos θv, is the exitance the surface reflects of the beam it
+    /// intercepts (E cos θs per unit area): their ratio is close to
+    /// Fresnel's reflectance at the sun's angle for gentle slopes (the
+    /// facets' spread of angles shifts it slightly; masking is ignored).
+    #[test]
+    fn glint_integrates_to_the_fresnel_reflectance() {
+        let n_w = 1.34;
+        for (sigma2, zen) in [(0.01f64, 30f64), (0.03, 50.0)] {
+            let s = SurfaceModel {
+                field: None,
+                subgrid_sigma2: sigma2,
+                resolved_sigma2: 0.0,
+            };
+            let to_sun = DVec3::new(zen.to_radians().sin(), 0.0, zen.to_radians().cos());
+            let (nt, np) = (800, 400);
+            let mut total = 0.0;
+            for i in 0..nt {
+                let mu = (i as f64 + 0.5) / nt as f64; // cos θv
+                let sin = (1.0 - mu * mu).sqrt();
+                for j in 0..np {
+                    let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+                    let wo = DVec3::new(sin * phi.cos(), sin * phi.sin(), mu);
+                    let g = s.glint(0.0, 0.0, -wo, to_sun, n_w);
+                    assert!(g.is_finite() && g >= 0.0);
+                    total += g * mu * (1.0 / nt as f64) * (std::f64::consts::TAU / np as f64);
+                }
+            }
+            // Independently, over facet slopes: each facet intercepts the
+            // beam in proportion to (ω_sun·n)/n_z and reflects F(ω_sun·n).
+            let (ns, lim) = (600, 6.0 * sigma2.sqrt());
+            let dz = 2.0 * lim / ns as f64;
+            let mut want = 0.0;
+            for a in 0..ns {
+                for b in 0..ns {
+                    let (zx, zy) = (-lim + (a as f64 + 0.5) * dz, -lim + (b as f64 + 0.5) * dz);
+                    let p = (-(zx * zx + zy * zy) / sigma2).exp() / (std::f64::consts::PI * sigma2);
+                    let n = DVec3::new(-zx, -zy, 1.0).normalize();
+                    let c = to_sun.dot(n);
+                    if c > 0.0 {
+                        let f = crate::optics::fresnel::reflectance(c, 1.0, n_w);
+                        want += p * f * c / n.z * dz * dz;
+                    }
+                }
+            }
+            let r = total / zen.to_radians().cos();
+            let want = want / zen.to_radians().cos();
+            let f = crate::optics::fresnel::reflectance(zen.to_radians().cos(), 1.0, n_w);
+            assert!(
+                (r / want - 1.0).abs() < 0.02,
+                "σ² {sigma2}, θ {zen}: glint {r}, facets {want}"
+            );
+            assert!(
+                (r / f - 1.0).abs() < 0.1,
+                "σ² {sigma2}, θ {zen}: glint {r}, Fresnel {f}"
+            );
+        }
+        // A mirror has no next-event glint (the disk is seen in the reflected ray).
+        let flat = SurfaceModel {
+            field: None,
+            subgrid_sigma2: 0.0,
+            resolved_sigma2: 0.0,
+        };
+        assert_eq!(flat.glint(0.0, 0.0, -DVec3::Z, DVec3::Z, n_w), 0.0);
+    }
+}

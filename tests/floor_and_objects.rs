@@ -1,0 +1,231 @@
+//! Scenes that vary across the water: a bathymetry grid and mesh objects.
+//! Each test compares with an independent result (a flat-bottom run, an
+//! analytic pure-absorber solution, or an open-water reference) within
+//! multiples of the estimators' standard errors. Fixed seeds.
+
+use shoal::render::geometry::glb_writer::{GltfBuilder, NodeTransform, TRIANGLES, box_mesh};
+use shoal::render::{RenderOptions, RenderOutput, render};
+use std::path::Path;
+
+fn compile_in(dir: &Path, src: &str) -> shoal::scene::ir::Scene {
+    let p = dir.join("scene.shoal");
+    std::fs::write(&p, src).unwrap();
+    let c = shoal::compile_file(&p, &[]);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    c.scene.unwrap()
+}
+
+fn run(scene: &shoal::scene::ir::Scene, photons: u64) -> RenderOutput {
+    render(
+        scene,
+        &RenderOptions {
+            photons: Some(photons),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap()
+}
+
+/// (value, stderr) of quantity `q` at depth index `d`, band 0, for sensor `name`.
+fn get(out: &RenderOutput, name: &str, q: &str, d: usize) -> (f64, f64) {
+    let r = out.radiometers.iter().find(|r| r.sensor == name).unwrap();
+    (r.quantities[q][d][0], r.stderr[q][d][0])
+}
+
+/// An ESRI ASCII grid of `nx` × `ny` cells of `cell` m, lower-left corner at
+/// (x0, y0), depth from `f(column, row-from-south)`.
+fn grid(
+    nx: usize,
+    ny: usize,
+    cell: f64,
+    x0: f64,
+    y0: f64,
+    f: impl Fn(usize, usize) -> f64,
+) -> String {
+    let mut s =
+        format!("ncols {nx}\nnrows {ny}\nxllcorner {x0}\nyllcorner {y0}\ncellsize {cell}\n");
+    for j in (0..ny).rev() {
+        let row: Vec<String> = (0..nx).map(|i| format!("{}", f(i, j))).collect();
+        s.push_str(&row.join(" "));
+        s.push('\n');
+    }
+    s
+}
+
+const WATER: &str =
+    "import std.water\nbands 550 nm\nsun { zenith = SUNZ irradiance = 1 W/m^2/nm }\n";
+
+/// A bathymetry grid that is flat everywhere gives the flat-bottom light
+/// field: the footprint tallies over a 40 m area match the periodic 10 m
+/// square's plane tallies.
+#[test]
+fn a_flat_grid_matches_a_flat_bottom() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("flat.asc"),
+        grid(4, 4, 10.0, -20.0, -20.0, |_, _| 3.0),
+    )
+    .unwrap();
+    let body = "medium m { base = water.slab(a = 0.2 /m, b = 0.3 /m, phase = hg(0.8)) }\n\
+        sensor p = radiometer { at = (0 m, 0 m) footprint = 10 m depths = [0 m, 1 m, 2.5 m] measure = [Ed, Eu] }\n";
+    let head = WATER.replace("SUNZ", "30 deg");
+    let flat = compile_in(
+        dir.path(),
+        &format!("{head}{body}bottom {{ depth = 3 m reflectance = 0.5 }}\n"),
+    );
+    let shaped = compile_in(
+        dir.path(),
+        &format!("{head}{body}bottom {{ depth = bathymetry(\"flat.asc\") reflectance = 0.5 }}\n"),
+    );
+    let a = run(&flat, 100_000);
+    let b = run(&shaped, 400_000);
+    for (q, d) in [("Ed", 0), ("Ed", 1), ("Ed", 2), ("Eu", 0), ("Eu", 2)] {
+        let (va, ea) = get(&a, "p", q, d);
+        let (vb, eb) = get(&b, "p", q, d);
+        let sigma = (ea * ea + eb * eb).sqrt();
+        assert!(
+            vb > 0.0 && sigma > 0.0 && sigma < 0.1 * va,
+            "{q}[{d}]: σ {sigma} vs {va}"
+        );
+        assert!(
+            (va - vb).abs() < 4.0 * sigma,
+            "{q}[{d}]: flat {va} ± {ea}, grid {vb} ± {eb}"
+        );
+    }
+}
+
+/// Twice 2 E₃(x) = 2 ∫₀¹ μ e^{−x/μ} dμ: the fraction of a Lambertian
+/// bottom's exitance that crosses a plane x optical depths above it.
+fn two_e3(x: f64) -> f64 {
+    let n = 20_000;
+    (0..n)
+        .map(|i| {
+            let mu = (i as f64 + 0.5) / n as f64;
+            2.0 * mu * (-x / mu).exp() / n as f64
+        })
+        .sum()
+}
+
+/// Pure absorber, index-matched surface (n = 1: no reflection), sun at the
+/// zenith over a floor 1 m deep in the west half and 4 m in the east:
+/// above each half, Eu(0) = ρ Ed(0) e^{−aD} 2E₃(aD) with that half's depth.
+#[test]
+fn each_half_of_a_stepped_floor_reflects_like_its_own_depth() {
+    let dir = tempfile::tempdir().unwrap();
+    let asc = grid(
+        8,
+        2,
+        10.0,
+        -40.0,
+        -10.0,
+        |i, _| if i < 4 { 1.0 } else { 4.0 },
+    );
+    std::fs::write(dir.path().join("step.asc"), asc).unwrap();
+    let (a, rho): (f64, f64) = (0.3, 0.8);
+    let src = format!(
+        "{}medium m {{ base = water.slab(a = {a} /m, b = 0 /m, n = 1) }}\n\
+         bottom {{ depth = bathymetry(\"step.asc\") reflectance = {rho} }}\n\
+         sensor west = radiometer {{ at = (-20 m, 0 m) footprint = 10 m depths = [0 m] measure = [Ed, Eu] }}\n\
+         sensor east = radiometer {{ at = (20 m, 0 m) footprint = 10 m depths = [0 m] measure = [Ed, Eu] }}\n",
+        WATER.replace("SUNZ", "0 deg")
+    );
+    let out = run(&compile_in(dir.path(), &src), 1_000_000);
+    for (name, depth) in [("west", 1.0), ("east", 4.0)] {
+        let (ed, _) = get(&out, name, "Ed", 0);
+        let (eu, se) = get(&out, name, "Eu", 0);
+        let want = rho * ed * (-a * depth).exp() * two_e3(a * depth);
+        eprintln!("{name}: Eu {eu} ± {se}, analytic {want}");
+        assert!(se < 0.05 * want, "{name}: stderr {se} vs {want}");
+        assert!(
+            (eu - want).abs() < 4.0 * se + 0.01 * want,
+            "{name}: Eu {eu} ± {se}, analytic {want}"
+        );
+    }
+}
+
+/// A black plate 1 m above the water shades the radiometer under its
+/// middle; one outside its shadow sees open water (Beer–Lambert).
+#[test]
+fn an_object_above_the_water_casts_a_shadow() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = GltfBuilder::new();
+    // glTF is y-up: a 30 m × 30 m plate 0.2 m thick at heights 1.0–1.2 m.
+    let (p, i) = box_mesh([-15.0, 1.0, -15.0], [15.0, 1.2, 15.0]);
+    let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
+    let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
+    b.root(n);
+    std::fs::write(dir.path().join("plate.glb"), b.to_glb()).unwrap();
+    let a: f64 = 0.1;
+    let src = format!(
+        "{}medium m {{ base = water.slab(a = {a} /m, b = 0 /m) }}\n\
+         object plate = mesh(\"plate.glb\", material = lambertian(0))\n\
+         sensor under = radiometer {{ at = (0 m, 0 m) footprint = 10 m depths = [0.5 m] measure = [Ed] }}\n\
+         sensor open = radiometer {{ at = (33 m, 0 m) footprint = 10 m depths = [0.5 m] measure = [Ed] }}\n",
+        WATER.replace("SUNZ", "0 deg")
+    );
+    let scene = compile_in(dir.path(), &src);
+    let out = run(&scene, 300_000);
+    let (shade, _) = get(&out, "under", "Ed", 0);
+    let (open, se) = get(&out, "open", "Ed", 0);
+    let n_w = scene.surface.n_water[0];
+    let want = (1.0 - shoal::optics::fresnel::reflectance(1.0, 1.0, n_w)) * (-a * 0.5f64).exp();
+    assert!(
+        (open - want).abs() < 4.0 * se + 1e-3,
+        "open water Ed {open} ± {se}, want {want}"
+    );
+    assert!(
+        shade < 1e-3 * open,
+        "under the plate Ed {shade} (open {open})"
+    );
+    assert!(out.budget.absorbed_objects > 0);
+}
+
+/// A camera looking down at a shaped floor sees ρE/π with E from the floor
+/// photons' density; over a grid that is flat it must see what it sees over
+/// a flat bottom, whose E is the exact plane tally.
+#[test]
+fn a_camera_sees_a_flat_grid_like_a_flat_bottom() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("flat.asc"),
+        grid(4, 4, 10.0, -20.0, -20.0, |_, _| 2.0),
+    )
+    .unwrap();
+    let body = "import std.water\nbands [450 nm, 550 nm]\n\
+        sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
+        medium m { base = water.slab(a = 0.3 /m, b = 0 /m) }\n\
+        sensor cam = camera { position = (0 m, 0 m, 100 m) look_at = (0 m, 0 m, 0 m) up = (0, 1, 0) fov = 10 deg resolution = 8 x 8 }\n";
+    let mean = |out: &RenderOutput, band: usize| {
+        let img = &out.cameras[0].1;
+        let n = img.width * img.height;
+        (0..n).map(|p| img.data[p * img.bands + band]).sum::<f64>() / n as f64
+    };
+    let flat = run(
+        &compile_in(
+            dir.path(),
+            &format!("{body}bottom {{ depth = 2 m reflectance = 0.6 }}\n"),
+        ),
+        200_000,
+    );
+    let shaped = run(
+        &compile_in(
+            dir.path(),
+            &format!("{body}bottom {{ depth = bathymetry(\"flat.asc\") reflectance = 0.6 }}\n"),
+        ),
+        200_000,
+    );
+    assert!(
+        shaped
+            .passes
+            .iter()
+            .any(|p| p.name == "surface_photon_map" && p.ran)
+    );
+    for band in 0..2 {
+        let (a, b) = (mean(&flat, band), mean(&shaped, band));
+        eprintln!("band {band}: flat {a}, grid {b}");
+        assert!(
+            a > 0.0 && (a - b).abs() < 0.05 * a,
+            "band {band}: flat {a}, grid {b}"
+        );
+    }
+}
