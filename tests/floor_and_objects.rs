@@ -229,3 +229,33 @@ fn a_camera_sees_a_flat_grid_like_a_flat_bottom() {
         );
     }
 }
+
+/// A radiometer reaching below the floor where it stands gets a warning
+/// naming the floor's depth there (its values below are 0, not garbage).
+#[test]
+fn a_radiometer_below_the_floor_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("g.asc"),
+        grid(2, 2, 5.0, 0.0, 0.0, |i, _| 2.0 + i as f64),
+    )
+    .unwrap();
+    let src = format!(
+        "{}medium m {{ base = water.slab(a = 0.1 /m, b = 0 /m) }}\n\
+         bottom {{ depth = bathymetry(\"g.asc\") reflectance = 0.2 }}\n\
+         sensor p = radiometer {{ at = (2.5 m, 2.5 m) depths = [1 m, 4 m] measure = [Ed] }}\n",
+        WATER.replace("SUNZ", "0 deg")
+    );
+    let scene = compile_in(dir.path(), &src);
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("below the sea floor, which is 2.000 m deep")),
+        "{:?}",
+        scene.warnings
+    );
+    let out = run(&scene, 20_000);
+    let (deep, _) = get(&out, "p", "Ed", 1);
+    assert_eq!(deep, 0.0);
+}

@@ -44,6 +44,8 @@ pub enum Knob {
     Expansion,
     /// Forward-peak truncation angle, degrees (delta-M; 0 = off).
     Truncation,
+    /// Half-width in bands of the spectral-shape kernel.
+    Kernel,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -60,10 +62,11 @@ impl Knob {
             "boundary" => Knob::Boundary,
             "expansion" | "spectral" => Knob::Expansion,
             "truncation" => Knob::Truncation,
+            "kernel" => Knob::Kernel,
             "paths" => Knob::Paths,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation or paths"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel or paths"
                 ));
             }
         })
@@ -78,6 +81,7 @@ impl Knob {
             Knob::Boundary => "boundary",
             Knob::Expansion => "expansion",
             Knob::Truncation => "truncation",
+            Knob::Kernel => "kernel",
             Knob::Paths => "paths",
         }
     }
@@ -391,12 +395,16 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64) -> RenderOpt
             o.photons = Some(v as u64);
             o.stored_photons = Some(v as u64);
         }
-        Knob::Search => m.k = (v as usize).max(1),
+        Knob::Search => {
+            m.k = (v as usize).max(1);
+            m.k_camera = m.k;
+        }
         Knob::Step => m.tau_step = v.max(1e-3),
         Knob::Blur => m.phase_blur_deg = v,
         Knob::Boundary => m.boundary_correction = v != 0.0,
         Knob::Expansion => m.expansion = v.max(1.0),
         Knob::Truncation => m.truncation_deg = v,
+        Knob::Kernel => m.band_kernel = v.max(0.0) as usize,
         Knob::Paths => {
             o.reference_paths = Some((v as u64).max(2));
             o.reference_spp = Some(((v / 1024.0) as u32).max(1));

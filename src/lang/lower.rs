@@ -1642,17 +1642,18 @@ impl<'a, 'r> Lower<'a, 'r> {
                 .bathymetry
                 .as_ref()
                 .map_or(bot.depth_m, |g| g.depth_at(at[0], at[1]));
+            // A warning, not an error: a sweep over the floor's depth with a
+            // fixed profile is legitimate; those depths simply read 0.
             if let Some(d) = depths.iter().find(|d| **d > floor + 1e-9) {
-                self.err(
-                    Diagnostic::error(
+                self.ev.diags.push(
+                    Diagnostic::warning(
                         "shoal::range::depth",
-                        format!("depth {d} m is below the sea floor, which is {floor:.3} m deep at ({} m, {} m)", at[0], at[1]),
+                        format!("depth {d} m is below the sea floor, which is {floor:.3} m deep at ({} m, {} m): values there will be 0", at[0], at[1]),
                         span,
                         "deeper than the floor",
                     )
                     .with_help(format!("keep the radiometer's depths within 0 m .. {floor:.3} m")),
                 );
-                return None;
             }
         }
         Some(ir::Sensor::Radiometer {
