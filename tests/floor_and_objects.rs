@@ -259,3 +259,39 @@ fn a_radiometer_below_the_floor_is_warned_about() {
     let (deep, _) = get(&out, "p", "Ed", 1);
     assert_eq!(deep, 0.0);
 }
+
+/// The top of a sunlit plate above the water, seen from above, has the
+/// Lambertian radiance ρ E cos θs / π: by the photon map (density of the
+/// photons that landed on it) and by the reference path tracer (next-event
+/// estimation of the sun) alike.
+#[test]
+fn a_sunlit_object_has_lambertian_radiance_in_both_integrators() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = GltfBuilder::new();
+    let (p, i) = box_mesh([-15.0, 1.0, -15.0], [15.0, 1.2, 15.0]);
+    let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
+    let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
+    b.root(n);
+    std::fs::write(dir.path().join("plate.glb"), b.to_glb()).unwrap();
+    let (rho, zen): (f64, f64) = (0.5, 30.0);
+    let src = |integrator: &str| {
+        format!(
+            "{}medium m {{ base = water.slab(a = 0.1 /m, b = 0.1 /m) }}\n\
+             object plate = mesh(\"plate.glb\", material = lambertian({rho}))\n\
+             sensor cam = camera {{ position = (0 m, 0 m, 60 m) look_at = (0 m, 0 m, 0 m) up = (0, 1, 0) fov = 10 deg resolution = 4 x 4 }}\n\
+             render {{ integrator = {integrator} }}\n",
+            WATER.replace("SUNZ", &format!("{zen} deg"))
+        )
+    };
+    let want = rho * zen.to_radians().cos() / std::f64::consts::PI;
+    for integrator in ["photon_map", "path"] {
+        let out = run(&compile_in(dir.path(), &src(integrator)), 200_000);
+        let img = &out.cameras[0].1;
+        let mean = img.data.iter().sum::<f64>() / img.data.len() as f64;
+        eprintln!("{integrator}: {mean} vs {want}");
+        assert!(
+            (mean / want - 1.0).abs() < 0.05,
+            "{integrator}: {mean} vs {want}"
+        );
+    }
+}

@@ -244,7 +244,7 @@ fn trace_view(
             && let Some(h) = solids.object_hit(eye, dir, t.min(1e6))
         {
             let mut l = vec![0.0; nb];
-            m.solid_radiance(eye + dir * h.t, &h, &mut l);
+            m.solid_radiance(eye + dir * h.t, &h, rng, &mut l);
             for b in 0..nb {
                 out[b] += weight * l[b];
             }
@@ -273,7 +273,7 @@ fn trace_view(
             match seen {
                 Some(h) => {
                     let mut l = vec![0.0; nb];
-                    m.solid_radiance(hit + refl * (1e-6 + h.t), &h, &mut l);
+                    m.solid_radiance(hit + refl * (1e-6 + h.t), &h, rng, &mut l);
                     for b in 0..nb {
                         out[b] += weight * c.weight * c.reflectance * l[b];
                     }

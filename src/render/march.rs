@@ -153,10 +153,15 @@ pub trait InWaterRadiance: Sync {
     /// has `at_surface`, the caller adds what lies beyond the surface.
     fn march(&self, origin: DVec3, dir: DVec3, rng: &mut Rng) -> RayResult;
     /// Radiance leaving an object above the water at `p` towards the
-    /// viewer (the hit's normal faces the viewer), per band; None where the
-    /// estimator cannot tell.
-    fn solid_radiance(&self, p: DVec3, hit: &crate::render::geometry::Hit, out: &mut [f64])
-    -> bool;
+    /// viewer (the hit's normal faces the viewer), per band, into `out`;
+    /// false where the estimator cannot tell.
+    fn solid_radiance(
+        &self,
+        p: DVec3,
+        hit: &crate::render::geometry::Hit,
+        rng: &mut Rng,
+        out: &mut [f64],
+    ) -> bool;
 }
 
 impl InWaterRadiance for Marcher<'_> {
@@ -170,6 +175,7 @@ impl InWaterRadiance for Marcher<'_> {
         &self,
         p: DVec3,
         hit: &crate::render::geometry::Hit,
+        _: &mut Rng,
         out: &mut [f64],
     ) -> bool {
         Marcher::solid_radiance(self, p, hit, out);

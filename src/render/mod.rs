@@ -330,9 +330,6 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     if scene.surface.heightfield.is_some() {
         warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
     }
-    if !scene.objects.is_empty() && scene.render.integrator == ir::Integrator::Path {
-        warnings.push("the reference path tracer renders objects in the water but not above it (they look black to its cameras)".to_string());
-    }
     if inhomogeneous(scene)
         && scene
             .sensors

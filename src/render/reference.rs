@@ -271,10 +271,66 @@ impl InWaterRadiance for PathTracer<'_> {
         self.column
     }
 
-    /// Objects above the water are not path traced yet.
-    fn solid_radiance(&self, _: DVec3, _: &crate::render::geometry::Hit, out: &mut [f64]) -> bool {
-        out.iter_mut().for_each(|v| *v = 0.0);
-        false
+    /// An object above the water: Lambertian, ρ/π times the sun's beam on
+    /// it (next-event, shadowed by objects) plus one cosine-sampled
+    /// incoming direction per band: the sky without the sun's disk, or the
+    /// water (reflected sky, or a path traced into it through the surface).
+    /// Light arriving from another object is left out (an underestimate
+    /// where objects face each other closely).
+    fn solid_radiance(
+        &self,
+        p: DVec3,
+        hit: &crate::render::geometry::Hit,
+        rng: &mut Rng,
+        out: &mut [f64],
+    ) -> bool {
+        let col = self.column;
+        let solids = &col.solids;
+        let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
+        let from = p + hit.normal * 1e-6;
+        let sun_cos = self.sky.sun.as_ref().map_or(0.0, |(to, cos_a, _)| {
+            let c = to.dot(hit.normal);
+            let lit = c > 0.0 && solids.object_hit(from, *to, 1e6).is_none();
+            if lit {
+                c * std::f64::consts::TAU * (1.0 - cos_a)
+            } else {
+                0.0
+            }
+        });
+        for (b, o) in out.iter_mut().enumerate() {
+            let rho = solids.reflectance(hit.solid, bottom, b);
+            let sun = self
+                .sky
+                .sun
+                .as_ref()
+                .map_or(0.0, |(_, _, l)| l[b] * sun_cos);
+            let d = sample_cosine_hemisphere(hit.normal, rng.next_2d());
+            let to_water = if d.z < 0.0 {
+                from.z.max(0.0) / -d.z
+            } else {
+                1e6
+            };
+            let incoming = if solids.object_hit(from, d, to_water).is_some() {
+                0.0
+            } else if d.z >= 0.0 {
+                self.sky_radiance(d, b, false)
+            } else {
+                let q = from + d * to_water;
+                let n = col.n[b];
+                let c = col.surface.cross(q.x, q.y, d, n, rng.next_2d());
+                let mut l = 0.0;
+                if let Some(r) = c.reflected {
+                    l += c.reflectance * self.sky_radiance(r, b, false);
+                }
+                if let Some(t) = c.transmitted {
+                    let under = DVec3::new(q.x, q.y, -1e-9);
+                    l += (1.0 - c.reflectance) * self.path(under, t, b, rng) / (n * n);
+                }
+                c.weight * l
+            };
+            *o = rho * (sun / std::f64::consts::PI + incoming);
+        }
+        true
     }
 
     /// One path per band; everything the path meets (the surface included)
