@@ -236,7 +236,7 @@ enum BenchCmd {
     Accuracy {
         file: PathBuf,
         /// KNOB=V1,V2,… with KNOB one of photons, search, step, blur,
-        /// boundary, expansion, truncation, kernel, paths (repeatable; one curve per knob)
+        /// boundary, expansion, truncation, kernel, perband, paths (repeatable; one curve per knob)
         #[arg(long = "sweep", value_name = "KNOB=VALUES")]
         sweeps: Vec<String>,
         /// `path` (the brute-force path tracer at high sample count) or a

@@ -46,6 +46,11 @@ pub enum Knob {
     Truncation,
     /// Half-width in bands of the spectral-shape kernel.
     Kernel,
+    /// The one-step alternative to the two-step spectral collection: a core
+    /// of K photons *per band* (K × bands in all), the band estimates from
+    /// that same ball (no expanded search, no kernel), as a per-band search
+    /// keeping each band's variance would need.
+    PerBand,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -63,10 +68,11 @@ impl Knob {
             "expansion" | "spectral" => Knob::Expansion,
             "truncation" => Knob::Truncation,
             "kernel" => Knob::Kernel,
+            "perband" => Knob::PerBand,
             "paths" => Knob::Paths,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel or paths"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband or paths"
                 ));
             }
         })
@@ -82,6 +88,7 @@ impl Knob {
             Knob::Expansion => "expansion",
             Knob::Truncation => "truncation",
             Knob::Kernel => "kernel",
+            Knob::PerBand => "perband",
             Knob::Paths => "paths",
         }
     }
@@ -386,7 +393,7 @@ fn read_envi(base: &Path) -> Result<(usize, usize, usize, Vec<f32>), String> {
 }
 
 /// The render options for one knob setting.
-fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64) -> RenderOptions {
+fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize) -> RenderOptions {
     let mut o = base.clone();
     o.seed = Some(seed);
     let mut m: MarchSettings = o.march.unwrap_or_default();
@@ -405,6 +412,12 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64) -> RenderOpt
         Knob::Expansion => m.expansion = v.max(1.0),
         Knob::Truncation => m.truncation_deg = v,
         Knob::Kernel => m.band_kernel = v.max(0.0) as usize,
+        Knob::PerBand => {
+            m.k = (v as usize).max(1) * bands.max(1);
+            m.k_camera = m.k;
+            m.expansion = 1.0;
+            m.band_kernel = 0;
+        }
         Knob::Paths => {
             o.reference_paths = Some((v as u64).max(2));
             o.reference_spp = Some(((v / 1024.0) as u32).max(1));
@@ -479,7 +492,13 @@ pub fn run(
             let mut observed_rad = Vec::new();
             let mut time = 0.0;
             for r in 0..opts.repeats.max(1) {
-                let o = options_for(&opts.base, sw.knob, v, opts.seed.wrapping_add(r as u64));
+                let o = options_for(
+                    &opts.base,
+                    sw.knob,
+                    v,
+                    opts.seed.wrapping_add(r as u64),
+                    scene.bands.len(),
+                );
                 let t = Instant::now();
                 let out = render(&s, &o)?;
                 time += t.elapsed().as_secs_f64();

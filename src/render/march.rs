@@ -29,8 +29,10 @@ pub struct MarchSettings {
     /// the mean of many marches down one profile, which averages the
     /// estimate's noise; a pixel has a few rays, and where the photon map is
     /// sparse (a harbour-sized area) each ray meets only one or two
-    /// independent neighbourhoods within an attenuation length, so the core
-    /// needs more photons (a radius nearer the pixel's footprint).
+    /// independent neighbourhoods within an attenuation length, so there the
+    /// renderer uses [`crate::render::INHOMOGENEOUS_MAP_FACTOR`] times this
+    /// (a radius nearer the pixel's footprint) unless the caller set the
+    /// march settings.
     pub k_camera: usize,
     /// Largest search radius, m.
     pub max_radius: f64,
@@ -104,7 +106,7 @@ impl Default for MarchSettings {
     fn default() -> Self {
         MarchSettings {
             k: 100,
-            k_camera: 400,
+            k_camera: 100,
             max_radius: 1.0,
             expansion: 1.5,
             band_kernel: 1,

@@ -239,8 +239,8 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     sense(scene, &lf, opts, &|_| true)
 }
 
-/// How many times the preset's stored photons a scene that is not
-/// horizontally homogeneous gets.
+/// How many times the preset's stored photons (and the camera's core k) a
+/// scene that is not horizontally homogeneous gets.
 pub const INHOMOGENEOUS_MAP_FACTOR: u64 = 4;
 
 /// Whether the light field varies across the water (a shaped floor or
@@ -607,7 +607,11 @@ pub fn sense(
         lf.bottom_ed.clone(),
         area,
         march::MarchSettings {
-            k: march_settings.k_camera,
+            k: if opts.march.is_none() && inhomogeneous(scene) {
+                INHOMOGENEOUS_MAP_FACTOR as usize * march_settings.k_camera
+            } else {
+                march_settings.k_camera
+            },
             ..march_settings
         },
     );

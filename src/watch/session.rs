@@ -47,7 +47,7 @@ pub fn stages(requested: ir::Quality, photons: Option<u64>) -> Vec<Stage> {
         stored_photons: Some(PREVIEW_PHOTONS.min(requested_stored)),
         march: Some(march::MarchSettings {
             k: 30,
-            k_camera: 60,
+            k_camera: 30,
             tau_step: 1.0,
             ..Default::default()
         }),
