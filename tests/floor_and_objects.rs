@@ -52,6 +52,17 @@ fn grid(
     s
 }
 
+/// Writes `plate.glb` into `dir`: a 30 m × 30 m plate 0.2 m thick, 1.0–1.2 m
+/// above the water (glTF is y-up).
+fn write_plate(dir: &Path) {
+    let mut b = GltfBuilder::new();
+    let (p, i) = box_mesh([-15.0, 1.0, -15.0], [15.0, 1.2, 15.0]);
+    let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
+    let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
+    b.root(n);
+    std::fs::write(dir.join("plate.glb"), b.to_glb()).unwrap();
+}
+
 const WATER: &str =
     "import std.water\nbands 550 nm\nsun { zenith = SUNZ irradiance = 1 W/m^2/nm }\n";
 
@@ -148,13 +159,7 @@ fn each_half_of_a_stepped_floor_reflects_like_its_own_depth() {
 #[test]
 fn an_object_above_the_water_casts_a_shadow() {
     let dir = tempfile::tempdir().unwrap();
-    let mut b = GltfBuilder::new();
-    // glTF is y-up: a 30 m × 30 m plate 0.2 m thick at heights 1.0–1.2 m.
-    let (p, i) = box_mesh([-15.0, 1.0, -15.0], [15.0, 1.2, 15.0]);
-    let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
-    let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
-    b.root(n);
-    std::fs::write(dir.path().join("plate.glb"), b.to_glb()).unwrap();
+    write_plate(dir.path());
     let a: f64 = 0.1;
     let src = format!(
         "{}medium m {{ base = water.slab(a = {a} /m, b = 0 /m) }}\n\
@@ -267,12 +272,7 @@ fn a_radiometer_below_the_floor_is_warned_about() {
 #[test]
 fn a_sunlit_object_has_lambertian_radiance_in_both_integrators() {
     let dir = tempfile::tempdir().unwrap();
-    let mut b = GltfBuilder::new();
-    let (p, i) = box_mesh([-15.0, 1.0, -15.0], [15.0, 1.2, 15.0]);
-    let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
-    let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
-    b.root(n);
-    std::fs::write(dir.path().join("plate.glb"), b.to_glb()).unwrap();
+    write_plate(dir.path());
     let (rho, zen): (f64, f64) = (0.5, 30.0);
     let src = |integrator: &str| {
         format!(

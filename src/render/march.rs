@@ -141,8 +141,8 @@ pub struct Marcher<'a> {
     pub smoothed: Vec<SmoothedMixture>,
     /// Forward-peak truncation per slab (when `truncation_deg > 0`).
     pub truncation: Vec<Truncation>,
-    /// Photons that arrived on a shaped floor (see
-    /// [`crate::render::LightField::surface_map`]): its local irradiance.
+    /// Photons that arrived on a shaped floor or on objects (see
+    /// [`crate::render::LightField::surface_map`]): their local irradiance.
     pub floor_map: Option<&'a crate::render::floor_light::FloorLight>,
 }
 

@@ -591,31 +591,28 @@ pub fn sense(
             &empty
         }
     };
-    let mut marcher = march::Marcher::new(
-        column,
-        map,
-        &scene.bands.width_nm,
-        lf.bottom_ed.clone(),
-        area,
-        march_settings,
-    );
-    marcher.floor_map = lf.surface_map.as_ref();
-    let mut cam_marcher = march::Marcher::new(
-        column,
-        map,
-        &scene.bands.width_nm,
-        lf.bottom_ed.clone(),
-        area,
-        march::MarchSettings {
-            k: if opts.march.is_none() && inhomogeneous(scene) {
-                INHOMOGENEOUS_MAP_FACTOR as usize * march_settings.k_camera
-            } else {
-                march_settings.k_camera
-            },
-            ..march_settings
+    let make = |settings: march::MarchSettings| {
+        let mut m = march::Marcher::new(
+            column,
+            map,
+            &scene.bands.width_nm,
+            lf.bottom_ed.clone(),
+            area,
+            settings,
+        );
+        m.floor_map = lf.surface_map.as_ref();
+        m
+    };
+    let marcher = make(march_settings);
+    // Cameras search with their own core k (4× where the map is thin).
+    let cam_marcher = make(march::MarchSettings {
+        k: if opts.march.is_none() && inhomogeneous(scene) {
+            INHOMOGENEOUS_MAP_FACTOR as usize * march_settings.k_camera
+        } else {
+            march_settings.k_camera
         },
-    );
-    cam_marcher.floor_map = lf.surface_map.as_ref();
+        ..march_settings
+    });
 
     let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
     let mut radiometers = Vec::new();

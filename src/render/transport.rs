@@ -1,5 +1,6 @@
 //! Pass 1: forward Monte Carlo transport of photons from the sources through
-//! the air/water surface and the layered water column to the bottom.
+//! the air/water surface and the layered water column to the bottom, with
+//! the objects (in air and water) and a shaped floor as `geometry::Solids`.
 //!
 //! Photons are analog: each carries the same power (total flux through the
 //! propagation area / photons shot, as in the source paper), is absorbed with
@@ -178,8 +179,9 @@ pub struct PassOne {
     pub budget: Budget,
     /// Photons stored at scattering events (for the photon map), if asked.
     pub stored: Vec<StoredPhoton>,
-    /// Photons stored where they reach a shaped floor (direction = the
-    /// floor's normal), if asked.
+    /// Photons stored where they reach a shaped floor or an object
+    /// (direction = the surface's normal, facing where they came from), if
+    /// asked.
     pub surface: Vec<StoredPhoton>,
 }
 
@@ -189,7 +191,8 @@ pub struct PassOneSettings {
     pub seed: u64,
     pub planes: Planes,
     pub store_photons: bool,
-    /// Store arrivals on a shaped floor (for its irradiance in pass 2).
+    /// Store arrivals on a shaped floor and on objects (for their
+    /// irradiance in pass 2).
     pub store_surface: bool,
     /// Side of the square propagation area, m (periodic in x and y).
     pub area_side: f64,
