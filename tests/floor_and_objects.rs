@@ -140,7 +140,14 @@ fn each_half_of_a_stepped_floor_reflects_like_its_own_depth() {
          sensor east = radiometer {{ at = (20 m, 0 m) footprint = 10 m depths = [0 m] measure = [Ed, Eu] }}\n",
         WATER.replace("SUNZ", "0 deg")
     );
-    let out = run(&compile_in(dir.path(), &src), 1_000_000);
+    let scene = compile_in(dir.path(), &src);
+    // The radiometers' pass 1 shoots over their own square (footprints plus
+    // 3 absorption lengths), not the whole 80 m area: this checks it too.
+    let rad = shoal::scene::plan::plan(&scene)
+        .radiometer_area
+        .expect("a radiometer square");
+    assert!(rad.side_m < 80.0, "{}", rad.side_m);
+    let out = run(&scene, 1_000_000);
     for (name, depth) in [("west", 1.0), ("east", 4.0)] {
         let (ed, _) = get(&out, name, "Ed", 0);
         let (eu, se) = get(&out, name, "Eu", 0);

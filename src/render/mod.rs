@@ -274,7 +274,10 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Optio
         let n = depths.len();
         return (transport::Planes::global(depths), vec![None; n]);
     }
-    let area = &plan.propagation_area;
+    let area = plan
+        .radiometer_area
+        .as_ref()
+        .unwrap_or(&plan.propagation_area);
     let mut planes: Vec<(f64, transport::Window, usize)> = Vec::new();
     for (k, s) in scene.sensors.iter().enumerate() {
         if let ir::Sensor::Radiometer {
@@ -344,14 +347,16 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let needs_map = plan.enabled("volume_photon_map");
     let needs_surface = plan.enabled("surface_photon_map");
     let area = &plan.propagation_area;
+    // The radiometers' pass 1 may shoot over a smaller square of its own.
+    let tally_area = plan.radiometer_area.as_ref().unwrap_or(area);
     let mut set = transport::PassOneSettings {
         photons: 0, // set below: fixed, preset or target-driven
         seed,
         planes,
         store_photons: false,
         store_surface: false,
-        area_side: area.side_m,
-        area_center: area.center_m,
+        area_side: tally_area.side_m,
+        area_center: tally_area.center_m,
     };
     let cancel = opts.cancel.as_deref();
     let measured = measured_quantities(scene);
@@ -463,6 +468,8 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.store_photons = needs_map;
         set.store_surface = needs_surface;
         set.planes = transport::Planes::default();
+        set.area_side = area.side_m;
+        set.area_center = area.center_m;
         let pass = timer
             .time("photon_pass", || {
                 transport::trace_cancellable(scene, &sources, &column, &set, cancel)

@@ -34,6 +34,10 @@ pub struct Plan {
     /// Band indices simulated (all bands sensors report).
     pub bands_simulated: Vec<usize>,
     pub propagation_area: PropagationArea,
+    /// Where the radiometers' pass 1 shoots its photons, when that differs
+    /// from the propagation area (see [`radiometer_area`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radiometer_area: Option<PropagationArea>,
     /// Effects the scene does not ask for, always off in this build.
     pub effects_off: Vec<PlannedPass>,
 }
@@ -280,6 +284,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         passes,
         bands_simulated: (0..nb).collect(),
         propagation_area: propagation_area(scene),
+        radiometer_area: radiometer_area(scene),
         effects_off,
     }
 }
@@ -395,6 +400,64 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
             covers.join(", ")
         ),
     }
+}
+
+/// Absorption lengths of margin around the radiometers' footprints in
+/// their own pass-1 square.
+pub const RADIOMETER_MARGIN_ABSORPTION_LENGTHS: f64 = 3.0;
+
+/// The square the radiometers' pass 1 shoots over in a scene that varies
+/// across the water: their footprints plus a margin of 3 absorption lengths
+/// (of the least absorbing band and slab, 10 m at least), when that is
+/// smaller than the propagation area. Light reaching a footprint comes from
+/// photons that entered the water within a few absorption lengths (a photon
+/// travels 1/a on average before it is absorbed, and scattering only turns
+/// it), so a footprint 1/500 of a harbour-sized area needs its photons
+/// there, not everywhere: at equal photons the variance falls by the ratio
+/// of the areas. The square is periodic like the area; a photon wrapping
+/// across it sees the floor on the far side, e^{−3} or less of the light at
+/// the footprint. Objects shade the water by their real position (rays from
+/// the sky are traced in world coordinates).
+fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
+    let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
+    if scene.objects.is_empty() && grid.is_none() {
+        return None;
+    }
+    let a_min = scene
+        .medium
+        .slabs
+        .iter()
+        .flat_map(|s| s.a.iter().copied())
+        .fold(f64::INFINITY, f64::min);
+    let margin = (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6)).max(10.0);
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for s in &scene.sensors {
+        if let ir::Sensor::Radiometer {
+            at_m, footprint_m, ..
+        } = s
+        {
+            let r = 0.5 * footprint_m.unwrap_or(DEFAULT_FOOTPRINT_M) + margin;
+            for k in 0..2 {
+                lo[k] = lo[k].min(at_m[k] - r);
+                hi[k] = hi[k].max(at_m[k] + r);
+            }
+        }
+    }
+    let side = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let full = propagation_area(scene);
+    if !side.is_finite() || side >= full.side_m {
+        return None;
+    }
+    Some(PropagationArea {
+        center_m: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])],
+        side_m: side,
+        periodic: true,
+        reason: format!(
+            "radiometer tallies: a {side:.0} m square around their footprints with a {margin:.0} m margin (3 absorption lengths at a = {a_min:.3} /m), instead of the {:.0} m area",
+            full.side_m
+        ),
+    })
 }
 
 /// Where a camera's view meets the mean water surface: the four image

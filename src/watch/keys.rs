@@ -94,6 +94,8 @@ fn plan_key(plan: &Plan) -> Value {
         "area_side_m": a.side_m,
         "periodic": a.periodic,
         "center_m": if a.periodic { Value::Null } else { serde_json::json!(a.center_m) },
+        // Where the radiometers' own pass 1 shoots (it moves with them).
+        "radiometer_area": serde_json::to_value(&plan.radiometer_area).unwrap_or(Value::Null),
     })
 }
 
