@@ -302,3 +302,33 @@ fn a_sunlit_object_has_lambertian_radiance_in_both_integrators() {
         );
     }
 }
+
+/// `shoal photons` refuses a scene with a bathymetry grid as a user error
+/// (exit 1, a plain message) before tracing anything.
+#[test]
+fn photon_map_files_refuse_a_shaped_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("g.asc"),
+        grid(2, 2, 5.0, 0.0, 0.0, |_, _| 2.0),
+    )
+    .unwrap();
+    let src = format!(
+        "{}medium m {{ base = water.slab(a = 0.1 /m, b = 0.1 /m) }}\n\
+         bottom {{ depth = bathymetry(\"g.asc\") reflectance = 0.2 }}\n\
+         sensor p = radiometer {{ at = (2.5 m, 2.5 m) depths = [1 m] measure = [Ed] }}\n",
+        WATER.replace("SUNZ", "0 deg")
+    );
+    let scene = dir.path().join("scene.shoal");
+    std::fs::write(&scene, src).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("photons")
+        .arg(&scene)
+        .arg("-o")
+        .arg(dir.path().join("map.bin"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bathymetry grid or objects"));
+    assert!(!dir.path().join("map.bin").exists());
+}

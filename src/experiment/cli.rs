@@ -192,6 +192,14 @@ pub fn photons(
     opts: &crate::render::RenderOptions,
     out: &Path,
 ) -> u8 {
+    if crate::render::inhomogeneous(scene) {
+        // Refused before tracing: the file format has no room yet for
+        // floor/object photons or footprint tallies.
+        eprintln!(
+            "error: photon-map files do not hold scenes with a bathymetry grid or objects yet (their floor photons and footprint tallies); render the scene directly"
+        );
+        return 1;
+    }
     let t0 = std::time::Instant::now();
     let opts = crate::render::RenderOptions {
         keep_photons: true,

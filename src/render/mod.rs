@@ -245,7 +245,7 @@ pub const INHOMOGENEOUS_MAP_FACTOR: u64 = 4;
 
 /// Whether the light field varies across the water (a shaped floor or
 /// objects), so radiometers must tally over their own footprints.
-fn inhomogeneous(scene: &ir::Scene) -> bool {
+pub fn inhomogeneous(scene: &ir::Scene) -> bool {
     !scene.objects.is_empty()
         || scene
             .bottom
