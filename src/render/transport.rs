@@ -462,6 +462,16 @@ impl PhotonTally {
         }
     }
 
+    /// Crossings of every plane at depth 0 by a photon entering the water
+    /// (or turned back into it) at area-relative `at`, each weighted by its
+    /// plane's window.
+    fn cross_surface(&mut self, planes: &Planes, mu: f64, w: f64, at: DVec3) {
+        for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
+            let g = planes.window(p).map_or(1.0, |win| win.weight(at.x, at.y));
+            self.cross(p, mu, w * g);
+        }
+    }
+
     /// Adds to the nadir-radiance estimate of every plane above `depth` a
     /// source of strength `s` (per sr) at `depth`, attenuated up to each
     /// plane: `tau_planes[p]` and `tau_here` are optical depths from the
@@ -599,15 +609,7 @@ fn trace_one(
     dir = down;
     let mut depth = 0.0f64;
     // Entering water at depth 0 counts as a downward crossing of a plane at 0.
-    if planes.depths.first() == Some(&0.0) {
-        for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
-            pt.cross(
-                p,
-                -dir.z,
-                weight * planes.window(p).map_or(1.0, |w| w.weight(pos.x, pos.y)),
-            );
-        }
-    }
+    pt.cross_surface(planes, -dir.z, weight, pos);
     let mut events = 0u32;
     let mut order = 0u16;
     loop {
@@ -761,12 +763,7 @@ fn trace_one(
                         return Some(band);
                     };
                     dir = d;
-                    if planes.depths.first() == Some(&0.0) {
-                        for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
-                            let g = planes.window(p).map_or(1.0, |w| w.weight(pos.x, pos.y));
-                            pt.cross(p, -dir.z, weight * g);
-                        }
-                    }
+                    pt.cross_surface(planes, -dir.z, weight, pos);
                 } else {
                     let Some(out) = c.transmitted else {
                         budget.masked += 1;
