@@ -763,6 +763,7 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
         store_surface: false,
         area_side: plan.propagation_area.side_m,
         area_center: plan.propagation_area.center_m,
+        views: Vec::new(),
     };
     let mut rates = Vec::new();
     for threads in [1, rayon::current_num_threads()] {

@@ -55,6 +55,7 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
         store_surface: false,
         area_side: 10.0,
         area_center: [0.0, 0.0],
+        views: Vec::new(),
     };
     let b = transport::trace(scene, &sources, &column, &set).budget;
     let n = b.shot as f64;

@@ -51,6 +51,9 @@ pub enum Knob {
     /// that same ball (no expanded search, no kernel), as a per-band search
     /// keeping each band's variance would need.
     PerBand,
+    /// The sun's single scattering by next-event estimation in the march
+    /// (1 on, 0 off: every order from the photon map).
+    Sun,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -69,10 +72,11 @@ impl Knob {
             "truncation" => Knob::Truncation,
             "kernel" => Knob::Kernel,
             "perband" => Knob::PerBand,
+            "sun" => Knob::Sun,
             "paths" => Knob::Paths,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband or paths"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband, sun or paths"
                 ));
             }
         })
@@ -89,6 +93,7 @@ impl Knob {
             Knob::Truncation => "truncation",
             Knob::Kernel => "kernel",
             Knob::PerBand => "perband",
+            Knob::Sun => "sun",
             Knob::Paths => "paths",
         }
     }
@@ -412,6 +417,7 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
         Knob::Expansion => m.expansion = v.max(1.0),
         Knob::Truncation => m.truncation_deg = v,
         Knob::Kernel => m.band_kernel = v.max(0.0) as usize,
+        Knob::Sun => m.sun_next_event = v != 0.0,
         Knob::PerBand => {
             m.k = (v as usize).max(1) * bands.max(1);
             m.k_camera = m.k;

@@ -83,6 +83,7 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
                     at_m: plan.propagation_area.center_m,
                     depths_m: (0..=20).map(|i| i as f64 * 0.5).collect(),
                     footprint_m: None,
+                    view_deg: None,
                     measure: vec![ir::Quantity::Ed, ir::Quantity::Eu],
                     src: Default::default(),
                 });

@@ -11,7 +11,8 @@
 //! header      JSON     shoal version, scene hash, seed, photons, quality,
 //!                      band and plane counts, photon count, warnings …
 //! tallies     f64 ×    sum[q][plane][band], then sum_sq, q over the 5 quantities;
-//!                      above_sum[2][band], above_sq[2][band]
+//!                      above_sum[above_rows][band], above_sq[above_rows][band]
+//!                      (Eu(0⁺), then the water-leaving radiance per view)
 //! budget      u64 ×    shot, escaped_up, absorbed_water, absorbed_bottom,
 //!                      lost_below, lost_events, masked, interactions,
 //!                      scattered, shot_per_band[band]
@@ -36,7 +37,7 @@ use std::path::Path;
 /// The file's first bytes.
 pub const MAGIC: &[u8; 8] = b"SHOALPHM";
 /// The layout version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The JSON header.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -54,6 +55,8 @@ pub struct Header {
     pub n_photons: usize,
     pub origin: [f64; 3],
     pub warnings: Vec<String>,
+    /// Rows of above-surface tallies (1 + radiometer views).
+    pub above_rows: usize,
 }
 
 /// Why a photon-map file cannot be used.
@@ -135,6 +138,7 @@ pub fn encode(scene: &ir::Scene, lf: &LightField) -> Result<Vec<u8>, String> {
         n_photons: lf.stored.len(),
         origin: [area.center_m[0], area.center_m[1], 0.0],
         warnings: lf.warnings.clone(),
+        above_rows: lf.p1.above_sum.len(),
     };
     let hjson = serde_json::to_vec(&header).map_err(|e| e.to_string())?;
     let mut out = Vec::with_capacity(64 + hjson.len() + lf.stored.len() * 24);
@@ -321,8 +325,12 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     };
     let sum = table().ok_or_else(damaged)?;
     let sum_sq = table().ok_or_else(damaged)?;
+    // Bounded by the scene's own views (a crafted header cannot make it allocate).
+    if h.above_rows != 1 + crate::render::radiometer_views(scene).len() {
+        return Err(damaged());
+    }
     let mut above = Vec::new();
-    for _ in 0..4 {
+    for _ in 0..2 * h.above_rows {
         above.push(r.f64s(nb).ok_or_else(damaged)?);
     }
     let mut c = [0u64; 9];
@@ -380,12 +388,11 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         None
     };
     let column = crate::render::transport::Column::new(scene).map_err(MapFileError::Other)?;
-    let mut above = above.into_iter();
-    let mut next = || above.next().expect("four rows");
+    let above_sq = above.split_off(h.above_rows);
     let p1 = PassOne {
         tally: Tally { sum, sum_sq },
-        above_sum: [next(), next()],
-        above_sq: [next(), next()],
+        above_sum: above,
+        above_sq,
         budget,
         stored: Vec::new(),
         surface: Vec::new(),

@@ -1595,7 +1595,7 @@ impl<'a, 'r> Lower<'a, 'r> {
             });
         }
         let mut f = Fields::new(rec, "a radiometer");
-        let schema = ["at", "depths", "measure", "footprint"];
+        let schema = ["at", "depths", "measure", "footprint", "view"];
         let at = if f.rec.fields.contains_key("at") {
             self.vector(&mut f, "at", 2, Dim::LENGTH)
         } else {
@@ -1633,6 +1633,30 @@ impl<'a, 'r> Lower<'a, 'r> {
             },
             false => None,
         };
+        let view = if f.rec.fields.contains_key("view") {
+            let span = f.rec.fields.get("view").map(|d| d.value_span);
+            match (self.vector(&mut f, "view", 2, Dim::ANGLE), span) {
+                (Some(v), Some(span)) => {
+                    let (zen, az) = (v[0] * DEG, v[1] * DEG);
+                    if !(zen.is_finite() && az.is_finite() && (0.0..89.0).contains(&zen)) {
+                        self.err(
+                            Diagnostic::error(
+                                "shoal::range::value",
+                                format!("a view zenith must be in [0°, 89°), found {zen}°"),
+                                span,
+                                "out of range",
+                            )
+                            .with_help("`view = (zenith, azimuth)` of the sensor seen from the water, e.g. `view = (40 deg, 135 deg)`"),
+                        );
+                        return None;
+                    }
+                    Some([zen, az.rem_euclid(360.0)])
+                }
+                _ => return None,
+            }
+        } else {
+            None
+        };
         let depth_span = f.rec.fields.get("depths").map(|d| d.value_span);
         self.finish(f, &schema);
         let at = at?;
@@ -1662,6 +1686,7 @@ impl<'a, 'r> Lower<'a, 'r> {
             depths_m: depths,
             measure: measure?,
             footprint_m: footprint,
+            view_deg: view,
             src,
         })
     }

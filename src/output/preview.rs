@@ -7,14 +7,20 @@
 //! 8 bits, encoded with `png` and written atomically.
 //!
 //! **Exposure.** [`Exposure::Auto`] scales so that the given percentile of
-//! pixel luminance (Y after white balance) maps to `white` (default: the
+//! each pixel's brightest linear channel maps to `white` (default: the
 //! 99th percentile to 1.0, so about 1 % of pixels clip — robust to a few
-//! glints, unlike scaling by the maximum). If that percentile is zero the
+//! glints, unlike scaling by the maximum). The brightest channel, not the
+//! luminance: a saturated blue sky through Snell's window has a modest Y but
+//! a blue channel far above it, and a luminance rule let a tenth of a
+//! diver's image clip. If that percentile is zero the
 //! maximum is used; an all-black image keeps scale 1. [`Exposure::Manual`]
 //! multiplies XYZ by a fixed factor (for consistent exposure across frames).
 //!
 //! Out-of-gamut colours (negative linear components, e.g. monochromatic
 //! light) are clipped to 0 per channel; non-finite radiances count as 0.
+//!
+//! **One band** has no colour: its preview is grey (the band's radiance on
+//! every channel), not the matching functions' hue of that wavelength.
 
 use super::atomic::write_atomic_bytes;
 use super::cie::{WhiteBalance, band_weights, mat_vec, srgb_encode, xyz_to_rgb_balanced};
@@ -115,9 +121,9 @@ pub fn linear_rgb(image: &SpectralImage, wb: &WhiteBalance) -> Result<Vec<[f64; 
     Ok(xyz.into_iter().map(|p| mat_vec(&m, p)).collect())
 }
 
-/// Luminance of linear sRGB (the Y row of the sRGB → XYZ matrix, IEC 61966-2-1).
-fn luminance(c: [f64; 3]) -> f64 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+/// The brightest linear channel: what clips first.
+fn brightest(c: [f64; 3]) -> f64 {
+    c[0].max(c[1]).max(c[2])
 }
 
 /// The exposure multiplier for `rgb` under `exposure`.
@@ -143,7 +149,7 @@ pub fn exposure_scale(rgb: &[[f64; 3]], exposure: Exposure) -> f64 {
             };
             let mut ys: Vec<f64> = rgb
                 .iter()
-                .map(|&c| luminance(c).max(0.0))
+                .map(|&c| brightest(c).max(0.0))
                 .filter(|y| y.is_finite())
                 .collect();
             if ys.is_empty() {
@@ -162,7 +168,22 @@ pub fn exposure_scale(rgb: &[[f64; 3]], exposure: Exposure) -> f64 {
 
 /// Converts a spectral image to 8-bit sRGB.
 pub fn to_srgb8(image: &SpectralImage, opts: &PreviewOptions) -> Result<Srgb8, PreviewError> {
-    let lin = linear_rgb(image, &opts.white_balance)?;
+    let lin = if image.bands() == 1 {
+        image
+            .band(0)
+            .iter()
+            .map(|&v| {
+                let v = if v.is_finite() {
+                    (v as f64).max(0.0)
+                } else {
+                    0.0
+                };
+                [v; 3]
+            })
+            .collect()
+    } else {
+        linear_rgb(image, &opts.white_balance)?
+    };
     let scale = exposure_scale(&lin, opts.exposure);
     let mut rgb = Vec::with_capacity(lin.len() * 3);
     for c in &lin {
@@ -222,6 +243,47 @@ mod tests {
         let widths = vec![5.0; centers.len()];
         let n = centers.len();
         SpectralImage::new(2, 2, centers, widths, vec![value; 4 * n]).unwrap()
+    }
+
+    /// One band previews grey: equal channels, brighter pixels lighter.
+    #[test]
+    fn a_single_band_is_grey() {
+        let data = vec![0.1f32, 0.2, 0.4, 0.8];
+        let im = SpectralImage::new(2, 2, vec![550.0], vec![10.0], data).unwrap();
+        let s = to_srgb8(&im, &PreviewOptions::default()).unwrap();
+        for p in s.rgb.chunks(3) {
+            assert!(p[0] == p[1] && p[1] == p[2], "not grey: {p:?}");
+        }
+        assert!(s.rgb[0] < s.rgb[3] && s.rgb[3] < s.rgb[6]);
+    }
+
+    /// Auto exposure clips about 1 % of pixels in any channel: a saturated
+    /// blue covering a fifth of the image (modest luminance, bright blue
+    /// channel) must not clip wholesale, as a luminance rule would.
+    #[test]
+    fn auto_exposure_clips_few_pixels_of_a_saturated_colour() {
+        let centers: Vec<f64> = (0..31).map(|i| 400.0 + 10.0 * i as f64).collect();
+        let (w, h) = (20, 20);
+        let mut data = vec![0f32; w * h * centers.len()];
+        for (b, c) in centers.iter().enumerate() {
+            for p in 0..w * h {
+                // A fifth of the pixels deep blue, the rest a dim grey.
+                let v = if p % 5 == 0 {
+                    if *c < 480.0 { 1.0 } else { 0.0 }
+                } else {
+                    0.05
+                };
+                data[b * w * h + p] = v;
+            }
+        }
+        let im = SpectralImage::new(w, h, centers.clone(), vec![10.0; 31], data).unwrap();
+        let s = to_srgb8(&im, &PreviewOptions::default()).unwrap();
+        let clipped = s.rgb.chunks(3).filter(|p| p.contains(&255)).count();
+        assert!(
+            clipped <= (w * h) / 50,
+            "{clipped} of {} pixels clip",
+            w * h
+        );
     }
 
     #[test]

@@ -62,6 +62,11 @@ pub struct MarchSettings {
     /// the radiance is constant across θt; bounds the weight a single photon
     /// can carry, which is what makes forward-peaked estimates noisy.
     pub truncation_deg: f64,
+    /// Add the sun's single scattering by next-event estimation where the
+    /// surface is flat (and leave the photons that came straight from the
+    /// sun out of the map's estimate, so nothing is counted twice); false =
+    /// every order from the photon map, as the first build did.
+    pub sun_next_event: bool,
 }
 
 /// Forward-peak truncation of one slab, per band: (cap on β̃, truncated
@@ -117,6 +122,7 @@ impl Default for MarchSettings {
             max_order: None,
             phase_blur_deg: 0.0,
             truncation_deg: 20.0,
+            sun_next_event: true,
         }
     }
 }
@@ -144,6 +150,9 @@ pub struct Marcher<'a> {
     /// Photons that arrived on a shaped floor or on objects (see
     /// [`crate::render::LightField::surface_map`]): their local irradiance.
     pub floor_map: Option<&'a crate::render::floor_light::FloorLight>,
+    /// The sun's refracted beam for next-event estimation of its single
+    /// scattering (flat surface, sun up); see [`MarchSettings::sun_next_event`].
+    pub sun: Option<&'a crate::render::lights::sun::SunBeam>,
 }
 
 /// What cameras need from an in-water radiance estimator: the photon-map
@@ -236,6 +245,7 @@ impl<'a> Marcher<'a> {
             smoothed,
             truncation,
             floor_map: None,
+            sun: None,
         }
     }
 
@@ -385,12 +395,10 @@ impl<'a> Marcher<'a> {
                 }
             };
             let max_order = s.max_order.unwrap_or(u16::MAX);
-            let weight = |p: &StoredPhoton| {
-                if p.order > max_order {
-                    return 0.0;
-                }
-                let b = p.band as usize;
-                let cos = p.direction().dot(w_out);
+            let sun = self.sun.filter(|_| s.sun_next_event);
+            // The phase function the estimate weights by: smoothed or
+            // capped inside the truncation cone, as the settings say.
+            let phase = |b: usize, cos: f64| {
                 let v = match self.smoothed.get(i) {
                     Some(t) => t.eval(b, cos),
                     None => mix.eval(b, cos),
@@ -402,7 +410,32 @@ impl<'a> Marcher<'a> {
                     _ => v,
                 }
             };
+            let weight = |p: &StoredPhoton| {
+                if p.scatter_order() > max_order || (sun.is_some() && p.is_direct_sun()) {
+                    return 0.0;
+                }
+                phase(p.band as usize, p.direction().dot(w_out))
+            };
             let found = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
+            // The sun's single scattering, exactly: b·β̃(ψ)·E_beam(point),
+            // with the scene's own phase function averaged over the disk
+            // near the beam (no truncation: the beam is a near-delta, which
+            // delta-M's smooth-radiance assumption does not fit).
+            if let Some(sun) = sun {
+                let at = pos + dir * t;
+                for (b, e) in est.iter_mut().enumerate() {
+                    if let Some((travel, irr, sigma)) = sun.at(self.column, at, b) {
+                        let scatter = c_full[b] * albedo[b];
+                        let beta = crate::render::lights::sun::SunBeam::phase(
+                            mix,
+                            b,
+                            travel.dot(w_out),
+                            sigma,
+                        );
+                        *e += scatter * beta * irr * self.widths_nm[b];
+                    }
+                }
+            }
             min_step = 0.5 * found.core.radius;
             for b in 0..nb {
                 // ∫ S(t) e^{−c t} dt over the segment ≈ S(t*) e^{−c t*}/pdf(t*).

@@ -5,6 +5,7 @@ pub mod boundary;
 pub mod camera;
 pub mod floor_light;
 pub mod geometry;
+pub mod lights;
 pub mod march;
 pub mod phase_table;
 pub mod photon;
@@ -13,10 +14,12 @@ pub mod radiometer;
 pub mod reference;
 pub mod rng;
 pub mod sampling;
+pub mod sky_reflection;
 pub mod sources;
 pub mod surface;
 pub mod target;
 pub mod transport;
+pub mod water_leaving;
 
 use crate::scene::ir;
 use crate::scene::plan::Plan;
@@ -357,6 +360,10 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         store_surface: false,
         area_side: tally_area.side_m,
         area_center: tally_area.center_m,
+        views: radiometer_views(scene)
+            .iter()
+            .map(|v| water_leaving::view_vector(v[0], v[1]))
+            .collect(),
     };
     let cancel = opts.cancel.as_deref();
     let measured = measured_quantities(scene);
@@ -468,6 +475,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.store_photons = needs_map;
         set.store_surface = needs_surface;
         set.planes = transport::Planes::default();
+        set.views = Vec::new();
         set.area_side = area.side_m;
         set.area_center = area.center_m;
         let pass = timer
@@ -528,6 +536,22 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         target: target_report,
         max_radius_m,
     })
+}
+
+/// The distinct views of the scene's radiometers, (zenith, azimuth) in
+/// degrees, in order of first appearance (nadir for a radiometer without
+/// one): pass 1 estimates the water-leaving radiance toward each.
+pub fn radiometer_views(scene: &ir::Scene) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    for s in &scene.sensors {
+        if let ir::Sensor::Radiometer { view_deg, .. } = s {
+            let v = view_deg.unwrap_or([0.0, 0.0]);
+            if !out.contains(&v) {
+                out.push(v);
+            }
+        }
+    }
+    out
 }
 
 /// Every depth any radiometer asks for (with repeats).
@@ -598,6 +622,7 @@ pub fn sense(
             &empty
         }
     };
+    let sun_beam = lights::sun::SunBeam::new(scene, column);
     let make = |settings: march::MarchSettings| {
         let mut m = march::Marcher::new(
             column,
@@ -608,6 +633,7 @@ pub fn sense(
             settings,
         );
         m.floor_map = lf.surface_map.as_ref();
+        m.sun = sun_beam.as_ref();
         m
     };
     let marcher = make(march_settings);
@@ -640,7 +666,9 @@ pub fn sense(
         } = s
         {
             let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(k, *d)).collect();
-            if let Some(mut r) = radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources) {
+            if let Some(mut r) =
+                radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources, &lf.column)
+            {
                 if let (Some(t), true) = (&tracer, measure.contains(&ir::Quantity::Lu)) {
                     timer.time("reference_paths", || {
                         radiometer::path_lu(&mut r, t, *at_m, ref_paths, seed)

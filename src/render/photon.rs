@@ -106,6 +106,11 @@ fn pack(u: u16, v: u16) -> u32 {
     ((u as u32) << 16) | v as u32
 }
 
+/// The bit of [`StoredPhoton::order`] marking a photon straight from the sun.
+pub const DIRECT_SUN: u16 = 0x8000;
+/// The bits of [`StoredPhoton::order`] holding the scattering order.
+pub const ORDER_MASK: u16 = 0x7FFF;
+
 /// A photon record as pass 1 produces it and density estimation consumes it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
@@ -118,8 +123,12 @@ pub struct StoredPhoton {
     pub flux: f32,
     /// Index into the scene's band grid.
     pub band: u16,
-    /// Number of scattering events before this record (1 = single
-    /// scattering); saturates at `u16::MAX`. 0 when not tracked.
+    /// Number of scattering events up to this record (1 = single
+    /// scattering) in the low 15 bits, saturating; 0 when not tracked. The
+    /// top bit ([`DIRECT_SUN`]) marks a photon that came straight from the
+    /// sun's disk (no scattering, bottom or object on the way): its
+    /// contribution is the sun's single scattering, which a march can add
+    /// exactly by next-event estimation instead.
     pub order: u16,
 }
 
@@ -137,10 +146,27 @@ impl StoredPhoton {
         }
     }
 
-    /// The same record with its scattering order set.
+    /// The same record with its scattering order set (saturating at
+    /// 15 bits; the direct-sun mark is kept).
     pub fn with_order(mut self, order: u16) -> Self {
-        self.order = order;
+        self.order = (self.order & DIRECT_SUN) | order.min(ORDER_MASK);
         self
+    }
+
+    /// The same record marked as arrived straight from the sun.
+    pub fn with_direct_sun(mut self) -> Self {
+        self.order |= DIRECT_SUN;
+        self
+    }
+
+    /// Scattering events up to this record (1 = single scattering).
+    pub fn scatter_order(&self) -> u16 {
+        self.order & ORDER_MASK
+    }
+
+    /// True for a photon that arrived straight from the sun's disk.
+    pub fn is_direct_sun(&self) -> bool {
+        self.order & DIRECT_SUN != 0
     }
 
     /// Position relative to the local origin, as `f64`.

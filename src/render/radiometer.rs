@@ -9,7 +9,7 @@
 //! standard deviation s of the per-photon totals.
 
 use crate::render::sources::Sources;
-use crate::render::transport::{LU_CONE_DEG, PassOne, TALLIED};
+use crate::render::transport::{Column, PassOne, TALLIED};
 use crate::scene::ir;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -23,9 +23,14 @@ pub struct RadiometerResult {
     /// quantity → [depth][band]
     pub quantities: BTreeMap<String, Vec<Vec<f64>>>,
     pub stderr: BTreeMap<String, Vec<Vec<f64>>>,
-    /// Ed, Eu, Lu just above the surface: quantity → [band]
+    /// Just above the surface, quantity → [band]: Ed, Eu, and toward the
+    /// radiometer's view Lw (water-leaving), Lsr (surface-reflected), Lt =
+    /// Lw + Lsr and Lu (= Lt, the name older outputs used).
     pub above_surface: BTreeMap<String, Vec<f64>>,
     pub above_surface_stderr: BTreeMap<String, Vec<f64>>,
+    /// (zenith, azimuth) in degrees of the sensor the above-surface
+    /// radiances are viewed from, azimuth clockwise from north.
+    pub view_deg: [f64; 2],
     pub units: BTreeMap<String, String>,
     /// How each quantity was estimated.
     pub methods: BTreeMap<String, String>,
@@ -50,11 +55,14 @@ pub fn assemble(
     plane_of: &[usize],
     p1: &PassOne,
     sources: &Sources,
+    column: &Column,
 ) -> Option<RadiometerResult> {
     let ir::Sensor::Radiometer {
         name,
         depths_m,
         measure,
+        at_m,
+        view_deg,
         ..
     } = sensor
     else {
@@ -62,7 +70,6 @@ pub fn assemble(
     };
     let nb = scene.bands.len();
     let n = p1.budget.shot as f64;
-    let cone = std::f64::consts::TAU * (1.0 - LU_CONE_DEG.to_radians().cos());
     let scale: Vec<f64> = scene
         .bands
         .width_nm
@@ -93,22 +100,57 @@ pub fn assemble(
     let mut above_err = BTreeMap::new();
     above.insert("Ed".to_string(), sources.ed_above.clone());
     above_err.insert("Ed".to_string(), vec![0.0; nb]);
-    for (k, name, solid) in [(0usize, "Eu", 1.0), (1, "Lu", cone)] {
-        let mut v = Vec::new();
-        let mut e = Vec::new();
-        for b in 0..nb {
-            let (m, s) = mean_err(p1.above_sum[k][b], p1.above_sq[k][b], n);
-            v.push(scale[b] * m / solid);
-            e.push(scale[b] * s / solid);
-        }
+    let view = view_deg.unwrap_or([0.0, 0.0]);
+    let row = crate::render::radiometer_views(scene)
+        .iter()
+        .position(|v| *v == view)
+        .map_or(usize::MAX, |i| i + 1);
+    for (k, name) in [(0usize, "Eu"), (row, "Lw")] {
+        let (v, e): (Vec<f64>, Vec<f64>) = (0..nb)
+            .map(|b| match (p1.above_sum.get(k), p1.above_sq.get(k)) {
+                (Some(s), Some(q)) => {
+                    let (m, s) = mean_err(s[b], q[b], n);
+                    (scale[b] * m, scale[b] * s)
+                }
+                _ => (0.0, 0.0),
+            })
+            .unzip();
         above.insert(name.to_string(), v);
         above_err.insert(name.to_string(), e);
     }
+    let v = crate::render::water_leaving::view_vector(view[0], view[1]);
+    let (lsr, lsr_err) = crate::render::sky_reflection::surface_reflected(
+        scene,
+        column,
+        v,
+        *at_m,
+        scene.render.seed,
+    );
+    let lt: Vec<f64> = above["Lw"].iter().zip(&lsr).map(|(a, b)| a + b).collect();
+    let lt_err: Vec<f64> = above_err["Lw"]
+        .iter()
+        .zip(&lsr_err)
+        .map(|(a, b)| a.hypot(*b))
+        .collect();
+    above.insert("Lsr".into(), lsr);
+    above_err.insert("Lsr".into(), lsr_err);
+    above.insert("Lt".into(), lt.clone());
+    above_err.insert("Lt".into(), lt_err.clone());
+    above.insert("Lu".into(), lt);
+    above_err.insert("Lu".into(), lt_err);
+
     let mut units = BTreeMap::new();
     for q in ["Ed", "Eu", "Eod", "Eou"] {
         units.insert(q.to_string(), "W m^-2 nm^-1".to_string());
     }
-    units.insert("Lu".to_string(), "W m^-2 sr^-1 nm^-1".to_string());
+    for q in ["Lu", "Lw", "Lsr", "Lt"] {
+        units.insert(q.to_string(), "W m^-2 sr^-1 nm^-1".to_string());
+    }
+    units.insert(
+        "view_deg".to_string(),
+        "(zenith, azimuth) of the sensor seen from the water, azimuth clockwise from north"
+            .to_string(),
+    );
     units.insert(
         "depths_m".to_string(),
         "m, positive downward, 0 = just below the mean surface".to_string(),
@@ -127,8 +169,16 @@ pub fn assemble(
         "collision estimator: every scattering event (and bottom arrival) below the depth adds its source strength toward the zenith, β̃(ψ)·Φ (or ρΦ/π), attenuated to the depth — the horizontally averaged nadir radiance of plane-parallel water; β̃ is capped inside 20° of forward with the extinction reduced to match (delta-M), as in the march".to_string(),
     );
     methods.insert(
-        "above_surface.Lu".to_string(),
-        format!("photons leaving the surface within {LU_CONE_DEG}° of the zenith, per unit solid angle (cone-averaged)"),
+        "above_surface.Lw".to_string(),
+        "next-event estimation: every scattering event and bottom arrival adds its strength toward the in-water direction that refracts into the view (β̃ or ρ cos/π), attenuated to the surface, × Fresnel transmittance / n² (rough surfaces: a sampled facet per event); β̃ capped inside 20° of forward with the extinction reduced to match (delta-M)".to_string(),
+    );
+    methods.insert(
+        "above_surface.Lsr".to_string(),
+        "sky and sun reflected by the surface toward the view: exact Fresnel mirror when flat; on a rough surface the sky averaged over sampled facets and the sun's glint by next-event estimation through the Cox–Munk facet density".to_string(),
+    );
+    methods.insert(
+        "above_surface.Lt".to_string(),
+        "Lw + Lsr (above_surface.Lu is the same value)".to_string(),
     );
     methods.insert(
         "above_surface.Ed".to_string(),
@@ -142,6 +192,7 @@ pub fn assemble(
         stderr,
         above_surface: above,
         above_surface_stderr: above_err,
+        view_deg: view,
         units,
         methods,
     })
@@ -278,6 +329,15 @@ pub fn path_lu(
         eu.push(v);
         eu_err.push(e);
     }
+    let (lw, lw_err) = path_lw(tracer, r.view_deg, at, samples, seed);
+    r.above_surface.insert("Lw_path".into(), lw);
+    r.above_surface_stderr.insert("Lw_path".into(), lw_err);
+    r.units
+        .insert("Lw_path".into(), "W m^-2 sr^-1 nm^-1".into());
+    r.methods.insert(
+        "above_surface.Lw_path".into(),
+        format!("reference backward path tracer from the sensor's view: a facet sampled where the view meets the surface, the transmitted ray traced into the water ({samples} paths per band), × Fresnel transmittance / n²"),
+    );
     r.quantities.insert("Eu_path".into(), eu);
     r.stderr.insert("Eu_path".into(), eu_err);
     r.units.insert("Eu_path".into(), "W m^-2 nm^-1".into());
@@ -293,4 +353,58 @@ pub fn path_lu(
         "Lu_path".into(),
         format!("reference backward path tracer along the nadir: {samples} independent paths per band and depth (sun by next-event estimation through a flat surface), stderr from their spread"),
     );
+}
+
+/// The water-leaving radiance toward `view_deg` from the reference tracer:
+/// per path a ray from the sensor meets the surface at `at` (a facet
+/// sampled on a rough surface), and the in-water radiance along the
+/// transmitted ray, times the facet weight, the Fresnel transmittance and
+/// 1/n², is one sample. Independent of the pass-1 next-event estimate.
+pub fn path_lw(
+    tracer: &crate::render::reference::PathTracer,
+    view_deg: [f64; 2],
+    at: [f64; 2],
+    samples: u64,
+    seed: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    use glam::DVec3;
+    use rayon::prelude::*;
+    let col = tracer.column;
+    let nb = col.n.len();
+    let down = -crate::render::water_leaving::view_vector(view_deg[0], view_deg[1]);
+    const CH: u64 = 256;
+    let parts: Vec<(Vec<f64>, Vec<f64>)> = (0..samples.div_ceil(CH))
+        .into_par_iter()
+        .map(|c| {
+            let (mut s, mut s2) = (vec![0.0; nb], vec![0.0; nb]);
+            for k in c * CH..((c + 1) * CH).min(samples) {
+                let mut rng = crate::render::rng::Rng::new(seed ^ 0x1A7E_0000_0000, k);
+                for b in 0..nb {
+                    let n = col.n[b];
+                    let x = col.surface.cross(at[0], at[1], down, n, rng.next_2d());
+                    let v = match x.transmitted {
+                        Some(t) if x.weight > 0.0 => {
+                            let under = DVec3::new(at[0], at[1], -1e-9);
+                            x.weight * (1.0 - x.reflectance) / (n * n)
+                                * tracer.path(under, t, b, &mut rng)
+                        }
+                        _ => 0.0,
+                    };
+                    s[b] += v;
+                    s2[b] += v * v;
+                }
+            }
+            (s, s2)
+        })
+        .collect();
+    let (mut s, mut s2) = (vec![0.0; nb], vec![0.0; nb]);
+    for (a, a2) in parts {
+        for b in 0..nb {
+            s[b] += a[b];
+            s2[b] += a2[b];
+        }
+    }
+    (0..nb)
+        .map(|b| mean_err(s[b], s2[b], samples as f64))
+        .unzip()
 }

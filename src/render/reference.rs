@@ -22,10 +22,10 @@
 
 use crate::optics::phase::scatter_direction;
 use crate::render::camera::Sky;
+use crate::render::lights::sun::SunBeam;
 use crate::render::march::{InWaterRadiance, RayResult};
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
-use crate::render::sources::travel_direction;
 use crate::render::transport::Column;
 use crate::scene::ir;
 use glam::DVec3;
@@ -35,15 +35,6 @@ use std::f64::consts::PI;
 /// contribution is below any tolerance the tests use: each scattering
 /// survives with probability ω < 1 unless ω = 1 exactly).
 pub const MAX_EVENTS: u32 = 100_000;
-
-/// The sun as next-event estimation sees it.
-struct SunBeam {
-    /// Direction of travel of the disk's centre, in air.
-    travel: DVec3,
-    half_angle: f64,
-    /// Irradiance on a plane normal to the beam, per band, W m⁻² nm⁻¹.
-    e_normal: Vec<f64>,
-}
 
 /// The reference path tracer of one scene.
 pub struct PathTracer<'a> {
@@ -68,15 +59,7 @@ enum Flight {
 impl<'a> PathTracer<'a> {
     /// Prepares the tracer for a scene whose column has been built.
     pub fn new(scene: &'a ir::Scene, column: &'a Column) -> PathTracer<'a> {
-        let sun = scene
-            .sun
-            .as_ref()
-            .filter(|s| s.zenith_deg < 90.0 && column.surface.is_flat())
-            .map(|s| SunBeam {
-                travel: travel_direction(s.zenith_deg, s.azimuth_deg),
-                half_angle: s.half_angle_deg.to_radians(),
-                e_normal: s.irradiance.clone(),
-            });
+        let sun = SunBeam::new(scene, column);
         PathTracer {
             column,
             sky: Sky::new(scene),
@@ -108,7 +91,7 @@ impl<'a> PathTracer<'a> {
                     let (_, _, _, albedo, mix) = &col.slabs[i];
                     let albedo = albedo[band];
                     if let Some((travel, e, sigma)) = self.sun_at(pos, band) {
-                        l += w * albedo * e * sun_phase(mix, band, travel.dot(-dir), sigma);
+                        l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
                     }
                     if rng.next_f64() >= albedo {
                         break;
@@ -166,42 +149,10 @@ impl<'a> PathTracer<'a> {
         v[band]
     }
 
-    /// The sun's refracted beam at `pos`: the direction of travel in water
-    /// of the disk's centre, the beam's irradiance on a plane normal to it
-    /// there (Fresnel transmission, compression by refraction, attenuation
-    /// along the refracted path) and the disk's angular radius in water.
-    /// None without next-event estimation.
+    /// The sun's refracted beam at `pos` (see [`SunBeam::at`]); None
+    /// without next-event estimation.
     fn sun_at(&self, pos: DVec3, band: usize) -> Option<(DVec3, f64, f64)> {
-        let sun = self.sun.as_ref()?;
-        let n = self.column.n[band];
-        let c = self
-            .column
-            .surface
-            .cross(pos.x, pos.y, sun.travel, n, [0.5, 0.5]);
-        let t = c.transmitted?;
-        let (mu_a, mu_w) = (-sun.travel.z, -t.z);
-        if mu_a <= 0.0 || mu_w <= 0.0 {
-            return None;
-        }
-        // The floor or an object can shade the point from the refracted
-        // beam, in the water or (a pier's deck) above it.
-        let solids = &self.column.solids;
-        if !solids.is_empty() {
-            let to_surface = -pos.z / mu_w;
-            if solids.hit(pos, -t, to_surface).is_some() {
-                return None;
-            }
-            let at = pos - t * to_surface;
-            if solids.top_z > 0.0 && solids.object_hit(at, -sun.travel, 1e5).is_some() {
-                return None;
-            }
-        }
-        let tau = crate::render::transport::optical_depth(self.column, -pos.z, band) / mu_w;
-        let e = sun.e_normal[band] * (1.0 - c.reflectance) * mu_a / mu_w * (-tau).exp();
-        // Refraction maps solid angle as dΩw = dΩa·μa/(n² μw): the cone of
-        // equal solid angle (its ellipticity at oblique incidence is ignored).
-        let sigma = sun.half_angle * (mu_a / (n * n * mu_w)).sqrt();
-        Some((t, e, sigma))
+        self.sun.as_ref()?.at(self.column, pos, band)
     }
 
     /// Samples a free flight from `pos` along `dir` through the slabs.
@@ -343,21 +294,6 @@ impl InWaterRadiance for PathTracer<'_> {
             transmittance: vec![0.0; nb],
             at_surface: None,
         }
-    }
-}
-
-/// The phase function a collision sees the sun's disk (angular radius
-/// `sigma` in water) with: near the disk the cap average over the disk —
-/// its exact expectation, where a point value would give a forward-peaked
-/// phase function (Petzold's spans six decades) an unbounded variance — and
-/// farther out the point value, which differs from the cap average by
-/// O((σ/ψ)²) < 1 %.
-fn sun_phase(mix: &crate::optics::phase::PhaseMixture, band: usize, cos: f64, sigma: f64) -> f64 {
-    let psi = cos.clamp(-1.0, 1.0).acos();
-    if psi < 10.0 * sigma {
-        crate::render::phase_table::cap_average(mix, band, psi, sigma)
-    } else {
-        mix.eval(band, cos)
     }
 }
 

@@ -11,7 +11,9 @@
 //!
 //! Along the way the tracer tallies, per photon, its crossings of the
 //! radiometer depth planes (the exact plane-crossing estimators of Ed, Eu,
-//! Eod, Eou and a narrow-cone estimate of Lu), and the energy budget.
+//! Eod, Eou and a collision estimate of the nadir Lu), the water-leaving
+//! radiance toward each radiometer's view by next-event estimation (see
+//! `water_leaving`), and the energy budget.
 //!
 //! Determinism: photon `i` draws from the counter-based stream (seed, i), and
 //! photons are processed in fixed chunks whose partial sums are combined in
@@ -24,14 +26,13 @@ use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
 use crate::render::sources::Sources;
+use crate::render::water_leaving::WaterLeaving;
 use crate::scene::ir;
 use glam::DVec3;
 use rayon::prelude::*;
 
 /// Photons per chunk of work (the unit of deterministic reduction).
 pub const CHUNK: u64 = 4096;
-/// Half-angle of the cone in which photon crossings estimate nadir radiance Lu.
-pub const LU_CONE_DEG: f64 = 10.0;
 /// A photon that has interacted this many times is stopped and counted as lost.
 const MAX_EVENTS: u32 = 100_000;
 
@@ -173,9 +174,11 @@ impl Budget {
 /// Result of pass 1.
 pub struct PassOne {
     pub tally: Tally,
-    /// Above-surface upward tallies: [Eu, Lu][band] sums and squares.
-    pub above_sum: [Vec<f64>; 2],
-    pub above_sq: [Vec<f64>; 2],
+    /// Above-surface tallies, [row][band] sums and squares: row 0 the
+    /// upwelling irradiance Eu(0⁺), row 1 + v the water-leaving radiance
+    /// toward view v of [`PassOneSettings::views`].
+    pub above_sum: Vec<Vec<f64>>,
+    pub above_sq: Vec<Vec<f64>>,
     pub budget: Budget,
     /// Photons stored at scattering events (for the photon map), if asked.
     pub stored: Vec<StoredPhoton>,
@@ -198,6 +201,9 @@ pub struct PassOneSettings {
     pub area_side: f64,
     /// Centre of the propagation area; also the local origin of stored photons.
     pub area_center: [f64; 2],
+    /// Directions toward the sensors (unit, z > 0) to estimate the
+    /// water-leaving radiance for.
+    pub views: Vec<DVec3>,
 }
 
 /// Optical depth from the surface down to `depth` in `band`.
@@ -294,8 +300,8 @@ impl Column {
 /// One chunk's partial sums: tallies, above-surface sums and squares, budget, stored photons.
 type ChunkResult = (
     Tally,
-    [Vec<f64>; 2],
-    [Vec<f64>; 2],
+    Vec<Vec<f64>>,
+    Vec<Vec<f64>>,
     Budget,
     [Vec<StoredPhoton>; 2],
 );
@@ -340,14 +346,20 @@ pub fn trace_cancellable(
                 .collect()
         })
         .collect();
-    let lu = (&plane_tau[..], &trunc[..]);
+    let lw = WaterLeaving::new(column, &set.views);
+    let rows = 1 + lw.len();
+    let lu = Estimators {
+        plane_tau: &plane_tau,
+        trunc: &trunc,
+        lw: &lw,
+    };
     let chunks = set.photons.div_ceil(CHUNK);
     let results: Vec<ChunkResult> = (0..chunks)
         .into_par_iter()
         .map(|c| {
             let mut t = Tally::new(np, nb);
-            let mut above = [vec![0.0; nb], vec![0.0; nb]];
-            let mut above_sq = [vec![0.0; nb], vec![0.0; nb]];
+            let mut above = vec![vec![0.0; nb]; rows];
+            let mut above_sq = vec![vec![0.0; nb]; rows];
             let mut budget = Budget {
                 shot_per_band: vec![0; nb],
                 ..Budget::default()
@@ -356,17 +368,20 @@ pub fn trace_cancellable(
             if cancelled() {
                 return (t, above, above_sq, budget, stored);
             }
-            let mut local = PhotonTally::new(np);
+            let mut local = PhotonTally::new(np, rows);
             let end = ((c + 1) * CHUNK).min(set.photons);
             for i in c * CHUNK..end {
                 local.clear();
                 let mut rng = Rng::new(set.seed, i);
+                // Facets for the water-leaving estimate on a rough surface
+                // come from a stream of their own (the photon's is unchanged).
+                let mut nee_rng = Rng::new(set.seed ^ 0x4C57_5EED_0000_0001, i);
                 let band = trace_one(
                     sources,
                     column,
                     set,
-                    lu,
-                    &mut rng,
+                    &lu,
+                    (&mut rng, &mut nee_rng),
                     &mut local,
                     &mut budget,
                     &mut stored,
@@ -375,9 +390,9 @@ pub fn trace_cancellable(
                 if let Some(b) = band {
                     budget.shot_per_band[b] += 1;
                     local.flush(&mut t, b);
-                    for k in 0..2 {
-                        above[k][b] += local.above[k];
-                        above_sq[k][b] += local.above[k] * local.above[k];
+                    for (k, v) in local.above.iter().enumerate() {
+                        above[k][b] += v;
+                        above_sq[k][b] += v * v;
                     }
                 }
             }
@@ -388,8 +403,8 @@ pub fn trace_cancellable(
         return None;
     }
     let mut tally = Tally::new(np, nb);
-    let mut above_sum = [vec![0.0; nb], vec![0.0; nb]];
-    let mut above_sq = [vec![0.0; nb], vec![0.0; nb]];
+    let mut above_sum = vec![vec![0.0; nb]; rows];
+    let mut above_sq = vec![vec![0.0; nb]; rows];
     let mut budget = Budget {
         shot_per_band: vec![0; nb],
         ..Budget::default()
@@ -398,7 +413,7 @@ pub fn trace_cancellable(
     let mut surface = Vec::new();
     for (t, a, asq, b, [s, f]) in results {
         tally.add(&t);
-        for k in 0..2 {
+        for k in 0..rows {
             for j in 0..nb {
                 above_sum[k][j] += a[k][j];
                 above_sq[k][j] += asq[k][j];
@@ -423,16 +438,16 @@ pub fn trace_cancellable(
 struct PhotonTally {
     /// [quantity][plane]
     x: Vec<Vec<f64>>,
-    /// Above-surface Eu and Lu contributions.
-    above: [f64; 2],
+    /// Above-surface contributions: Eu, then Lw per view.
+    above: Vec<f64>,
     touched: bool,
 }
 
 impl PhotonTally {
-    fn new(planes: usize) -> Self {
+    fn new(planes: usize, above_rows: usize) -> Self {
         PhotonTally {
             x: vec![vec![0.0; planes]; TALLIED.len()],
-            above: [0.0; 2],
+            above: vec![0.0; above_rows],
             touched: false,
         }
     }
@@ -442,7 +457,7 @@ impl PhotonTally {
                 q.iter_mut().for_each(|v| *v = 0.0);
             }
         }
-        self.above = [0.0; 2];
+        self.above.iter_mut().for_each(|v| *v = 0.0);
         self.touched = false;
     }
     /// A crossing of plane `p` with direction cosine `mu` (positive
@@ -498,6 +513,35 @@ impl PhotonTally {
             self.x[4][p] += g * s * (tau_planes[p] - tau_here).exp();
         }
     }
+    /// Adds the water-leaving radiance an event sends toward every view
+    /// (see `water_leaving`): `world` its position, `tau` its truncated
+    /// optical depth below the surface, `emit(u)` its strength per sr.
+    #[allow(clippy::too_many_arguments)]
+    fn add_water_leaving(
+        &mut self,
+        lw: &WaterLeaving,
+        col: &Column,
+        world: DVec3,
+        band: usize,
+        tau: f64,
+        emit: impl Fn(DVec3) -> f64,
+        rng: &mut Rng,
+    ) {
+        if lw.is_empty() {
+            return;
+        }
+        lw.add(
+            col,
+            world.x,
+            world.y,
+            band,
+            tau,
+            emit,
+            rng,
+            &mut self.above[1..],
+        );
+    }
+
     fn flush(&self, t: &mut Tally, band: usize) {
         if !self.touched {
             return;
@@ -511,6 +555,15 @@ impl PhotonTally {
             }
         }
     }
+}
+
+/// What the collision estimators of one pass need, prepared once: the
+/// truncated optical depth of each plane per band, the truncation per slab,
+/// and the water-leaving views.
+struct Estimators<'a> {
+    plane_tau: &'a [Vec<f64>],
+    trunc: &'a [Truncation],
+    lw: &'a WaterLeaving,
 }
 
 /// Tallies crossings of the planes strictly between depths `z0` and `z1`
@@ -549,13 +602,19 @@ fn trace_one(
     sources: &Sources,
     col: &Column,
     set: &PassOneSettings,
-    (plane_tau, trunc): (&[Vec<f64>], &[Truncation]),
-    rng: &mut Rng,
+    est: &Estimators,
+    (rng, nee_rng): (&mut Rng, &mut Rng),
     pt: &mut PhotonTally,
     budget: &mut Budget,
     stored: &mut [Vec<StoredPhoton>; 2],
 ) -> Option<usize> {
-    let (mut dir, band, _) = sources.sample(rng)?;
+    let (mut dir, band, element) = sources.sample(rng)?;
+    // Straight from the sun's disk until something scatters or reflects it.
+    let mut direct_sun = matches!(
+        sources.elements.get(element),
+        Some(crate::render::sources::Element::Sun { .. })
+    );
+    let (plane_tau, trunc) = (est.plane_tau, est.trunc);
     let planes = &set.planes;
     let tau_planes = &plane_tau[band];
     let n = col.n[band];
@@ -569,12 +628,13 @@ fn trace_one(
         0.0,
     );
     let flux = (sources.total_flux / set.photons as f64) * set.area_side * set.area_side;
-    let lu_cos = LU_CONE_DEG.to_radians().cos();
     // Objects above the water first (a pier's deck shades the water).
     if col.solids.top_z > 0.0 {
         match air_leg(col, set, origin, pos, dir, band, flux, rng, budget, stored) {
             Some((p, d)) => {
                 pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), 0.0);
+                // Reflected by an object: no longer the sun's direct beam.
+                direct_sun &= d == dir;
                 dir = d;
             }
             None => return Some(band),
@@ -591,15 +651,12 @@ fn trace_one(
         return Some(band);
     }
     if rng.next_f64() < c.reflectance {
-        let Some(up) = c.reflected else {
+        if c.reflected.is_none() {
             budget.masked += 1;
             return Some(band);
-        };
+        }
         budget.escaped_up += 1;
         pt.above[0] += weight;
-        if up.z >= lu_cos {
-            pt.above[1] += weight / up.z;
-        }
         return Some(band);
     }
     let Some(down) = c.transmitted else {
@@ -724,6 +781,17 @@ fn trace_one(
                     let s = weight * rho / std::f64::consts::PI;
                     let t = truncated_optical_depth(col, trunc, depth, band);
                     pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
+                    // Toward each view: intensity ρΦ cos/π about the normal.
+                    let normal = floor_normal;
+                    pt.add_water_leaving(
+                        est.lw,
+                        col,
+                        pos + origin,
+                        band,
+                        t,
+                        |u| s * u.dot(normal).max(0.0),
+                        nee_rng,
+                    );
                 }
                 if set.store_surface && (col.solids.floor.is_some() || solid != SolidId::Bottom) {
                     stored[1].push(StoredPhoton::new(
@@ -743,6 +811,7 @@ fn trace_one(
                     return Some(band);
                 }
                 dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
+                direct_sun = false;
                 // Off the floor, so the next flight starts in the water.
                 pos += floor_normal * 1e-7;
                 depth = -pos.z;
@@ -765,15 +834,12 @@ fn trace_one(
                     dir = d;
                     pt.cross_surface(planes, -dir.z, weight, pos);
                 } else {
-                    let Some(out) = c.transmitted else {
+                    if c.transmitted.is_none() {
                         budget.masked += 1;
                         return Some(band);
-                    };
+                    }
                     budget.escaped_up += 1;
                     pt.above[0] += weight;
-                    if out.z >= lu_cos {
-                        pt.above[1] += weight / out.z;
-                    }
                     return Some(band);
                 }
             }
@@ -785,27 +851,44 @@ fn trace_one(
                 }
                 order = order.saturating_add(1);
                 budget.scattered += 1;
-                if planes.depths.first().is_some_and(|p| *p < depth) {
-                    // Collision estimator of the nadir radiance: this event
-                    // scatters power into the upward direction with density
-                    // β̃(cos ψ = dir·ẑ) per sr.
-                    let slab = col.slab_index(depth, mu > 0.0);
-                    let mut beta = mix.eval(band, dir.z);
-                    if let Some(t) = trunc.get(slab)
-                        && dir.z > t.cos_theta
-                    {
-                        beta = beta.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY));
+                let slab = col.slab_index(depth, mu > 0.0);
+                // This event scatters power toward u with density β̃(dir·u)
+                // per sr (capped inside the truncation cone).
+                let beta = |u: DVec3| {
+                    let cos = dir.dot(u);
+                    let b = mix.eval(band, cos);
+                    match trunc.get(slab) {
+                        Some(t) if cos > t.cos_theta => {
+                            b.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY))
+                        }
+                        _ => b,
                     }
-                    let s = weight * beta;
+                };
+                let needs_nadir = planes.depths.first().is_some_and(|p| *p < depth);
+                if needs_nadir || !est.lw.is_empty() {
                     let t = truncated_optical_depth(col, trunc, depth, band);
-                    pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
-                }
-                if set.store_photons {
-                    stored[0].push(
-                        StoredPhoton::new(pos + origin, origin, dir, flux * weight, band as u16)
-                            .with_order(order),
+                    if needs_nadir {
+                        // Collision estimator of the nadir radiance.
+                        let s = weight * beta(DVec3::Z);
+                        pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
+                    }
+                    pt.add_water_leaving(
+                        est.lw,
+                        col,
+                        pos + origin,
+                        band,
+                        t,
+                        |u| weight * beta(u),
+                        nee_rng,
                     );
                 }
+                if set.store_photons {
+                    let p =
+                        StoredPhoton::new(pos + origin, origin, dir, flux * weight, band as u16)
+                            .with_order(order);
+                    stored[0].push(if direct_sun { p.with_direct_sun() } else { p });
+                }
+                direct_sun = false;
                 let cos = mix.sample_cos(band, rng.next_f64(), rng.next_f64());
                 let phi = std::f64::consts::TAU * rng.next_f64();
                 dir = scatter_direction(dir, cos, phi).normalize();

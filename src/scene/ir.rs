@@ -435,6 +435,11 @@ pub enum Sensor {
         /// horizontally homogeneous (None: the plan's default).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         footprint_m: Option<f64>,
+        /// Where the above-surface radiance (Lw, Lsr, Lt) is viewed from:
+        /// (zenith, azimuth) in degrees of the direction from the water to
+        /// the sensor, azimuth clockwise from north; None = the nadir view.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        view_deg: Option<[f64; 2]>,
         src: SrcRef,
     },
 }
