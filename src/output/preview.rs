@@ -269,7 +269,12 @@ mod tests {
             for p in 0..w * h {
                 // A fifth of the pixels deep blue, the rest a dim grey.
                 let v = if p % 5 == 0 {
-                    if *c < 480.0 { 1.0 } else { 0.0 }
+                    // Blue pixels of graded brightness, 0.5 to 1.
+                    if *c < 480.0 {
+                        0.5 + 0.5 * p as f32 / (w * h) as f32
+                    } else {
+                        0.0
+                    }
                 } else {
                     0.05
                 };
