@@ -155,3 +155,75 @@ fn photon_map_matches_reference_on_the_slab() {
         }
     }
 }
+
+/// The march's single scattering of the sun by next-event estimation
+/// against the same analytic sum: with scattering order ≤ 1 and the photons
+/// straight from the sun left out of the map, the estimate is the
+/// next-event term alone and must match to 1 %; counted twice (the flagged
+/// photons kept as well) it would be 2×, and the photon map's own order-1
+/// estimate (next-event off) must agree with it within its noise.
+#[test]
+fn march_single_scattering_by_next_event_is_analytic() {
+    use shoal::render::lights::sun::SunBeam;
+    use shoal::render::march::{MarchSettings, Marcher};
+    use shoal::render::rng::Rng;
+    let (a, b, zen, g) = (0.5, 0.05, 40.0f64, 0.9);
+    let scene = slab(&[
+        ("a", &format!("{a} /m")),
+        ("b", &format!("{b} /m")),
+        ("phase", "hg(0.9)"),
+        ("sun_zenith", &format!("{zen} deg")),
+        ("photons", "20000"),
+    ]);
+    let lf = shoal::render::trace_light(&scene, &RenderOptions::default()).unwrap();
+    let map = lf.map.as_ref().expect("a photon map");
+    let sun = SunBeam::new(&scene, &lf.column).expect("flat surface, sun up");
+    let n = scene.surface.n_water[0];
+    let mu0 = zen.to_radians().cos();
+    let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+    let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
+    let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
+    let c = a + b;
+    let z = 1.0;
+    let expect = b * hg(g, -mu_w) * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w));
+    let mean_march = |next_event: bool| {
+        let settings = MarchSettings {
+            max_order: Some(1),
+            truncation_deg: 0.0,
+            sun_next_event: next_event,
+            ..MarchSettings::default()
+        };
+        let mut m = Marcher::new(
+            &lf.column,
+            map,
+            &scene.bands.width_nm,
+            lf.bottom_ed.clone(),
+            &lf.plan.propagation_area,
+            settings,
+        );
+        m.sun = Some(&sun);
+        let reps = 200;
+        let mut vals = Vec::new();
+        for k in 0..reps {
+            let mut rng = Rng::new(11, k);
+            let x = (rng.next_f64() - 0.5) * 8.0;
+            let y = (rng.next_f64() - 0.5) * 8.0;
+            let r = m.march(DVec3::new(x, y, -z), -DVec3::Z, &mut rng);
+            vals.push(r.radiance[0]);
+        }
+        let mean = vals.iter().sum::<f64>() / reps as f64;
+        let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps as f64 - 1.0);
+        (mean, (var / reps as f64).sqrt())
+    };
+    let (nee, nee_se) = mean_march(true);
+    assert!(
+        (nee - expect).abs() < 0.01 * expect + 3.0 * nee_se,
+        "next-event single scattering {nee} ± {nee_se} vs analytic {expect}"
+    );
+    assert!(nee_se < 0.005 * expect, "next-event noise {nee_se}");
+    let (map_only, map_se) = mean_march(false);
+    assert!(
+        (map_only - expect).abs() < 0.03 * expect + 4.0 * map_se,
+        "photon map's order 1 {map_only} ± {map_se} vs analytic {expect}"
+    );
+}
