@@ -227,3 +227,75 @@ fn march_single_scattering_by_next_event_is_analytic() {
         "photon map's order 1 {map_only} ± {map_se} vs analytic {expect}"
     );
 }
+
+/// The beam radiance estimate (photons gathered along the whole ray, see
+/// src/render/beams) against the same analytic single-scattering sum: the
+/// map's order-1 photons only, next-event off, exact HG(0.9) (no
+/// truncation), looking down from 1 m so the ray crosses the whole slab.
+/// A wrong kernel normalisation, a missing per-nm division or a wrong
+/// transmittance would each miss by far more than the 3 % + 4σ allowed.
+#[test]
+fn beam_estimate_of_single_scattering_is_analytic() {
+    use shoal::render::beams::BeamIndex;
+    use shoal::render::march::{MarchSettings, Marcher};
+    use shoal::render::rng::Rng;
+    let (a, b, zen, g) = (0.5, 0.05, 40.0f64, 0.9);
+    let scene = slab(&[
+        ("a", &format!("{a} /m")),
+        ("b", &format!("{b} /m")),
+        ("phase", "hg(0.9)"),
+        ("sun_zenith", &format!("{zen} deg")),
+        ("photons", "40000"),
+    ]);
+    let opts = RenderOptions {
+        keep_photons: true,
+        ..RenderOptions::default()
+    };
+    let lf = shoal::render::trace_light(&scene, &opts).unwrap();
+    let map = lf.map.as_ref().expect("a photon map");
+    let area = &lf.plan.propagation_area;
+    let beams = BeamIndex::build(&lf.stored, map, area.center_m, area.side_m, 100, 2.0);
+    let n = scene.surface.n_water[0];
+    let mu0 = zen.to_radians().cos();
+    let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+    let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
+    let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
+    let c = a + b;
+    let z = 1.0;
+    let expect = b * hg(g, -mu_w) * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w));
+    let settings = MarchSettings {
+        max_order: Some(1),
+        truncation_deg: 0.0,
+        sun_next_event: false,
+        beam_k: 100,
+        ..MarchSettings::default()
+    };
+    let m = Marcher::new(
+        &lf.column,
+        map,
+        &scene.bands.width_nm,
+        lf.bottom_ed.clone(),
+        area,
+        settings,
+    )
+    .with_beams(&beams);
+    let reps = 400;
+    let mut vals = Vec::new();
+    for k in 0..reps {
+        let mut rng = Rng::new(13, k);
+        let x = (rng.next_f64() - 0.5) * 8.0;
+        let y = (rng.next_f64() - 0.5) * 8.0;
+        vals.push(m.march(DVec3::new(x, y, -z), -DVec3::Z, &mut rng).radiance[0]);
+    }
+    let mean = vals.iter().sum::<f64>() / reps as f64;
+    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps as f64 - 1.0);
+    let se = (var / reps as f64).sqrt();
+    assert!(
+        se < 0.02 * expect,
+        "beam estimate too noisy to test: ± {se}"
+    );
+    assert!(
+        (mean - expect).abs() < 0.03 * expect + 4.0 * se,
+        "beam single scattering {mean} ± {se} vs analytic {expect}"
+    );
+}

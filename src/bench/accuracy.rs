@@ -54,6 +54,9 @@ pub enum Knob {
     /// The sun's single scattering by next-event estimation in the march
     /// (1 on, 0 off: every order from the photon map).
     Sun,
+    /// Photons per disc of the cameras' beam radiance estimate (0 = the
+    /// point estimate at every march segment).
+    Beam,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -73,10 +76,11 @@ impl Knob {
             "kernel" => Knob::Kernel,
             "perband" => Knob::PerBand,
             "sun" => Knob::Sun,
+            "beam" => Knob::Beam,
             "paths" => Knob::Paths,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband, sun or paths"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband, sun, beam or paths"
                 ));
             }
         })
@@ -94,6 +98,7 @@ impl Knob {
             Knob::Kernel => "kernel",
             Knob::PerBand => "perband",
             Knob::Sun => "sun",
+            Knob::Beam => "beam",
             Knob::Paths => "paths",
         }
     }
@@ -418,6 +423,7 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
         Knob::Truncation => m.truncation_deg = v,
         Knob::Kernel => m.band_kernel = v.max(0.0) as usize,
         Knob::Sun => m.sun_next_event = v != 0.0,
+        Knob::Beam => m.beam_k = v.max(0.0) as usize,
         Knob::PerBand => {
             m.k = (v as usize).max(1) * bands.max(1);
             m.k_camera = m.k;

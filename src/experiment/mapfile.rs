@@ -387,6 +387,15 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     } else {
         None
     };
+    let beams = map.as_ref().and_then(|m| {
+        crate::render::beam_index(
+            &plan,
+            &stored,
+            m,
+            crate::render::camera_beam_k(scene, None),
+            crate::render::march::MarchSettings::default().max_radius,
+        )
+    });
     let column = crate::render::transport::Column::new(scene).map_err(MapFileError::Other)?;
     let above_sq = above.split_off(h.above_rows);
     let p1 = PassOne {
@@ -410,6 +419,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         map,
         surface_map: None,
         max_radius_m,
+        beams,
         stored: Vec::new(),
         map_shots: h.map_shots,
         seed: h.seed,

@@ -39,7 +39,8 @@ pub struct MarchSettings {
     /// Expanded / core radius of the spectral step.
     pub expansion: f64,
     /// Half-width in bands of the spectral-shape kernel (see
-    /// [`SpectralQuery::band_kernel`]).
+    /// [`SpectralQuery::band_kernel`]); applied only on band grids no
+    /// coarser than [`KERNEL_MAX_STEP_NM`].
     pub band_kernel: usize,
     /// Largest optical depth of one segment.
     pub tau_step: f64,
@@ -67,6 +68,12 @@ pub struct MarchSettings {
     /// sun out of the map's estimate, so nothing is counted twice); false =
     /// every order from the photon map, as the first build did.
     pub sun_next_event: bool,
+    /// Photons a camera ray's beam radiance estimate sizes each photon's
+    /// disc for (see [`crate::render::beams`]); 0 = the point estimate at
+    /// every segment instead. Where the map is thin (as for `k_camera`) the
+    /// renderer uses [`crate::render::INHOMOGENEOUS_MAP_FACTOR`] times this
+    /// unless the caller set the march settings.
+    pub beam_k: usize,
 }
 
 /// Forward-peak truncation of one slab, per band: (cap on β̃, truncated
@@ -123,6 +130,7 @@ impl Default for MarchSettings {
             phase_blur_deg: 0.0,
             truncation_deg: 20.0,
             sun_next_event: true,
+            beam_k: 300,
         }
     }
 }
@@ -153,6 +161,63 @@ pub struct Marcher<'a> {
     /// The sun's refracted beam for next-event estimation of its single
     /// scattering (flat surface, sun up); see [`MarchSettings::sun_next_event`].
     pub sun: Option<&'a crate::render::lights::sun::SunBeam>,
+    /// The photons indexed for the beam radiance estimate (set by
+    /// [`Marcher::with_beams`]): when set, the march gathers the
+    /// in-scattered light along the whole ray from it instead of a point
+    /// estimate per segment.
+    beams: Option<&'a crate::render::beams::BeamIndex>,
+    /// Per slab, the capped phase function tabulated in cos ψ (when
+    /// truncation is on): the beam estimate weighs every photon a ray
+    /// passes, and a mixture of Fournier–Forand components costs far more
+    /// to evaluate than a table lookup.
+    capped_tables: Vec<CappedTable>,
+}
+
+/// A slab's truncated phase function min(β̃, cap) (see [`Truncation`]) per
+/// band at [`CappedTable::N`] + 1 points uniform in cos ψ, linearly
+/// interpolated. The capped function is continuous and smooth away from the
+/// cone's edge, so the table is accurate to ~1e-4 of the value (HG(0.9)).
+#[derive(Clone, Debug, Default)]
+struct CappedTable {
+    values: Vec<f64>,
+}
+
+impl CappedTable {
+    const N: usize = 2048;
+
+    fn new(mix: &crate::optics::phase::PhaseMixture, t: &Truncation) -> CappedTable {
+        let mut values = Vec::with_capacity(mix.bands() * (Self::N + 1));
+        for b in 0..mix.bands() {
+            let cap = t.cap.get(b).copied().unwrap_or(f64::INFINITY);
+            for i in 0..=Self::N {
+                let cos = -1.0 + 2.0 * i as f64 / Self::N as f64;
+                let v = mix.eval(b, cos);
+                values.push(if cos > t.cos_theta { v.min(cap) } else { v });
+            }
+        }
+        CappedTable { values }
+    }
+
+    fn eval(&self, b: usize, cos: f64) -> f64 {
+        let row = b * (Self::N + 1);
+        let x = ((cos.clamp(-1.0, 1.0) + 1.0) * 0.5 * Self::N as f64).min(Self::N as f64 - 1e-9);
+        let i = x as usize;
+        let f = x - i as f64;
+        match self.values.get(row + i..row + i + 2) {
+            Some(v) => v[0] + (v[1] - v[0]) * f,
+            None => 0.0,
+        }
+    }
+}
+
+/// One stretch of a marched ray (for the beam estimate's transmittance).
+#[derive(Clone, Copy)]
+struct Stretch {
+    /// Distance along the ray where the stretch starts, m.
+    t0: f64,
+    slab: usize,
+    /// Depth of the floor under the stretch (infinite without one), m.
+    floor: f64,
 }
 
 /// What cameras need from an in-water radiance estimator: the photon-map
@@ -214,6 +279,13 @@ impl<'a> Marcher<'a> {
         area: &crate::scene::plan::PropagationArea,
         settings: MarchSettings,
     ) -> Marcher<'a> {
+        let mut settings = settings;
+        if widths_nm
+            .iter()
+            .any(|w| !(*w <= KERNEL_MAX_STEP_NM * (1.0 + 1e-9)))
+        {
+            settings.band_kernel = 0;
+        }
         // Truncation replaces smoothing (its fraction is of the exact phase function).
         let smoothed = if settings.phase_blur_deg > 0.0 && settings.truncation_deg <= 0.0 {
             column
@@ -246,6 +318,184 @@ impl<'a> Marcher<'a> {
             truncation,
             floor_map: None,
             sun: None,
+            beams: None,
+            capped_tables: Vec::new(),
+        }
+    }
+
+    /// The march with the in-scatter from the beam estimate over `beams`
+    /// (tabulating the capped phase functions it weighs photons by).
+    pub fn with_beams(mut self, beams: &'a crate::render::beams::BeamIndex) -> Self {
+        if self.smoothed.is_empty() {
+            self.capped_tables = self
+                .column
+                .slabs
+                .iter()
+                .zip(&self.truncation)
+                .map(|(s, t)| CappedTable::new(&s.4, t))
+                .collect();
+        }
+        self.beams = Some(beams);
+        self
+    }
+
+    /// The weight a photon's flux gets in slab `i`'s in-scatter estimate
+    /// toward `w_out`: the phase function (smoothed or capped inside the
+    /// truncation cone, as the settings say), 0 for photons the estimate
+    /// leaves out (above `max_order`, or straight from the sun when its
+    /// single scattering comes by next-event estimation).
+    fn photon_weight(&self, i: usize, p: &StoredPhoton, w_out: DVec3, sun_nee: bool) -> f64 {
+        let s = &self.settings;
+        if p.scatter_order() > s.max_order.unwrap_or(u16::MAX) || (sun_nee && p.is_direct_sun()) {
+            return 0.0;
+        }
+        let b = p.band as usize;
+        let cos = p.direction().dot(w_out);
+        let v = match self.smoothed.get(i) {
+            Some(t) => t.eval(b, cos),
+            None => self.column.slabs[i].4.eval(b, cos),
+        };
+        match self.truncation.get(i) {
+            Some(t) if cos > t.cos_theta => v.min(t.cap.get(b).copied().unwrap_or(f64::INFINITY)),
+            _ => v,
+        }
+    }
+
+    /// [`photon_weight`](Self::photon_weight) from the tabulated capped
+    /// phase function where there is one.
+    fn photon_weight_fast(&self, i: usize, p: &StoredPhoton, w_out: DVec3, sun_nee: bool) -> f64 {
+        let Some(t) = self.capped_tables.get(i) else {
+            return self.photon_weight(i, p, w_out, sun_nee);
+        };
+        let s = &self.settings;
+        if p.scatter_order() > s.max_order.unwrap_or(u16::MAX) || (sun_nee && p.is_direct_sun()) {
+            return 0.0;
+        }
+        t.eval(p.band as usize, p.direction().dot(w_out))
+    }
+
+    /// The depth of the floor under `p` (infinite without a bottom).
+    fn floor_depth(&self, p: DVec3) -> f64 {
+        match (&self.column.solids.floor, &self.column.bottom) {
+            (Some(f), _) => f.depth_at(p.x, p.y),
+            (None, Some(b)) => b.0,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// The beam radiance estimate of the in-scattered light along the ray
+    /// `origin + t·dir`, t < `t_end`, added to `radiance` (per nm), with the
+    /// two-step spectral collection of the point estimate carried over to
+    /// the beam: every photon whose disc the ray pierces adds Φ β̃ K / M
+    /// (see [`crate::render::beams`]) to the total over all bands of a short
+    /// bin of the ray (≤ [`BEAM_BIN_TAU`] optical depths), and to its own
+    /// band's share in that bin. Each bin's total is then split over the
+    /// bands by the shares of the bins within `expansion` × the photons'
+    /// mean radius of it (smoothed by the band kernel), and attenuated per
+    /// band to the bin's flux-weighted centre. The total has the photons of
+    /// every band, the shape a longer stretch of the ray: colour noise falls
+    /// as it does for the point estimate. The stretches' extinctions `c`
+    /// and optical depths at their starts `tau0` hold `nb` values each.
+    #[allow(clippy::too_many_arguments)]
+    fn beam_in_scatter(
+        &self,
+        beams: &crate::render::beams::BeamIndex,
+        origin: DVec3,
+        dir: DVec3,
+        t_end: f64,
+        path: &[Stretch],
+        c: &[f64],
+        tau0: &[f64],
+        radiance: &mut [f64],
+    ) {
+        use crate::render::beams::kernel::{epanechnikov_2d, water_mass};
+        let nb = radiance.len();
+        let w_out = -dir;
+        let sun_nee = self.sun.is_some() && self.settings.sun_next_event;
+        // Bins: each stretch cut into pieces of ≤ BEAM_BIN_TAU in its most
+        // attenuating band.
+        let mut bin_t0 = Vec::new();
+        let mut bin_stretch = Vec::new();
+        for (k, st) in path.iter().enumerate() {
+            let t1 = path.get(k + 1).map_or(t_end, |n| n.t0);
+            let len = (t1 - st.t0).max(0.0);
+            let c_max = c[k * nb..(k + 1) * nb].iter().cloned().fold(0.0, f64::max);
+            let n = ((len * c_max / BEAM_BIN_TAU).ceil() as usize).clamp(1, 64);
+            for j in 0..n {
+                bin_t0.push(st.t0 + len * j as f64 / n as f64);
+                bin_stretch.push(k);
+            }
+        }
+        let nbin = bin_t0.len();
+        let mut total = vec![0.0; nbin];
+        let mut moment = vec![0.0; nbin];
+        let mut share = vec![0.0; nbin * nb];
+        let (mut r_sum, mut r_n) = (0.0, 0usize);
+        beams.gather(origin, dir, t_end, |bp, t, d2| {
+            let j = bp.photon.band as usize;
+            if j >= nb {
+                return;
+            }
+            let bin = bin_t0.partition_point(|t0| *t0 <= t).saturating_sub(1);
+            let st = &path[bin_stretch[bin]];
+            let w = self.photon_weight_fast(st.slab, &bp.photon, w_out, sun_nee);
+            if !(w > 0.0) {
+                return;
+            }
+            let r = bp.radius as f64;
+            let depth = -(origin.z + t * dir.z);
+            let m = water_mass(depth.max(0.0), st.floor, r, dir.z).max(1e-3);
+            let v = bp.photon.flux as f64 * w * epanechnikov_2d(d2, r * r) / m;
+            if !v.is_finite() {
+                return;
+            }
+            total[bin] += v;
+            moment[bin] += v * t;
+            share[bin * nb + j] += v;
+            r_sum += r;
+            r_n += 1;
+        });
+        if r_n == 0 {
+            return;
+        }
+        // Prefix sums of the shares, for the shape windows.
+        let mut prefix = vec![0.0; (nbin + 1) * nb];
+        for bin in 0..nbin {
+            for b in 0..nb {
+                prefix[(bin + 1) * nb + b] = prefix[bin * nb + b] + share[bin * nb + b];
+            }
+        }
+        let half = self.settings.expansion.max(1.0) * r_sum / r_n as f64;
+        let mut shape = vec![0.0; nb];
+        let (mut lo, mut hi) = (0, 0);
+        for bin in 0..nbin {
+            if total[bin] <= 0.0 {
+                continue;
+            }
+            let tc = moment[bin] / total[bin];
+            // The window: bins that end after tc − half and start before tc + half.
+            let bin_end = |k: usize| bin_t0.get(k + 1).copied().unwrap_or(t_end);
+            while lo < bin && bin_end(lo) < tc - half {
+                lo += 1;
+            }
+            hi = hi.max(bin + 1);
+            while hi < nbin && bin_t0[hi] <= tc + half {
+                hi += 1;
+            }
+            for b in 0..nb {
+                shape[b] = prefix[hi * nb + b] - prefix[lo * nb + b];
+            }
+            crate::render::photon_map::smooth_bands(&mut shape, self.settings.band_kernel);
+            let sum: f64 = shape.iter().sum();
+            if !(sum > 0.0) {
+                continue;
+            }
+            let k = bin_stretch[bin];
+            let t0 = path[k].t0;
+            for b in 0..nb {
+                let tau = tau0[k * nb + b] + c[k * nb + b] * (tc - t0);
+                radiance[b] += total[bin] * shape[b] / sum / self.widths_nm[b] * (-tau).exp();
+            }
         }
     }
 
@@ -321,6 +571,10 @@ impl<'a> Marcher<'a> {
         let mu = -dir.z; // positive when the ray goes down
         let mut at_surface = None;
         let mut min_step = 0.0f64;
+        let beams = self.beams;
+        let (mut path, mut ext, mut tau0) = (Vec::new(), Vec::new(), Vec::new());
+        let mut tau = vec![0.0; nb];
+        let mut travelled = 0.0;
         for _ in 0..100_000 {
             let depth = -pos.z;
             let i = self.column.slab_index(depth, mu > 0.0);
@@ -394,29 +648,23 @@ impl<'a> Marcher<'a> {
                     4.0 / 3.0 * std::f64::consts::PI * r * r * r
                 }
             };
-            let max_order = s.max_order.unwrap_or(u16::MAX);
             let sun = self.sun.filter(|_| s.sun_next_event);
-            // The phase function the estimate weights by: smoothed or
-            // capped inside the truncation cone, as the settings say.
-            let phase = |b: usize, cos: f64| {
-                let v = match self.smoothed.get(i) {
-                    Some(t) => t.eval(b, cos),
-                    None => mix.eval(b, cos),
-                };
-                match trunc {
-                    Some(t) if cos > t.cos_theta => {
-                        v.min(t.cap.get(b).copied().unwrap_or(f64::INFINITY))
-                    }
-                    _ => v,
-                }
-            };
-            let weight = |p: &StoredPhoton| {
-                if p.scatter_order() > max_order || (sun.is_some() && p.is_direct_sun()) {
-                    return 0.0;
-                }
-                phase(p.band as usize, p.direction().dot(w_out))
-            };
-            let found = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
+            let weight = |p: &StoredPhoton| self.photon_weight(i, p, w_out, sun.is_some());
+            if beams.is_some() {
+                // The in-scatter comes from the beam estimate after the
+                // march; record what it needs to attenuate each photon.
+                path.push(Stretch {
+                    t0: travelled,
+                    slab: i,
+                    floor: self.floor_depth(pos + dir * (0.5 * step)),
+                });
+                ext.extend_from_slice(c);
+                tau0.extend_from_slice(&tau);
+                est.iter_mut().for_each(|v| *v = 0.0);
+            } else {
+                let found = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
+                min_step = 0.5 * found.core.radius;
+            }
             // The sun's single scattering, exactly: b·β̃(ψ)·E_beam(point),
             // with the scene's own phase function averaged over the disk
             // near the beam (no truncation: the beam is a near-delta, which
@@ -436,7 +684,6 @@ impl<'a> Marcher<'a> {
                     }
                 }
             }
-            min_step = 0.5 * found.core.radius;
             for b in 0..nb {
                 // ∫ S(t) e^{−c t} dt over the segment ≈ S(t*) e^{−c t*}/pdf(t*).
                 let seg = if pdf > 0.0 {
@@ -447,8 +694,10 @@ impl<'a> Marcher<'a> {
                 let j = est[b] / self.widths_nm[b];
                 radiance[b] += trans[b] * j * seg;
                 trans[b] *= (-c[b] * step).exp();
+                tau[b] += c[b] * step;
             }
             pos += dir * step;
+            travelled += step;
             if let Some(h) = floor_hit {
                 let mut l = vec![0.0; nb];
                 self.solid_radiance(pos, &h, &mut l);
@@ -482,10 +731,25 @@ impl<'a> Marcher<'a> {
                 }
                 // Nudge into the next slab.
                 pos += dir * 1e-9;
+                travelled += 1e-9;
             }
             if trans.iter().all(|t| *t < s.min_transmittance) {
                 break;
             }
+        }
+        if let Some(bi) = beams
+            && !path.is_empty()
+        {
+            self.beam_in_scatter(
+                bi,
+                origin,
+                dir,
+                travelled,
+                &path,
+                &ext,
+                &tau0,
+                &mut radiance,
+            );
         }
         RayResult {
             radiance,
@@ -494,6 +758,19 @@ impl<'a> Marcher<'a> {
         }
     }
 }
+
+/// The coarsest band grid (nm per band) the spectral kernel smooths across
+/// (see [`MarchSettings::band_kernel`]). Across wider steps a spectrum is
+/// not smooth (water's absorption doubles between 600 and 650 nm): on the
+/// bands 450, 500 and 620 nm the kernel moved camera radiance by up to 9 %
+/// against the path tracer (tests/camera_radiance.rs). Coarser grids get
+/// no kernel.
+pub const KERNEL_MAX_STEP_NM: f64 = 10.0;
+
+/// The longest bin of the beam estimate, in optical depth of the most
+/// attenuating band: within it each band's transmittance is taken at the
+/// bin's flux-weighted centre (error ≈ τ²/24 ≈ 4 × 10⁻⁴).
+const BEAM_BIN_TAU: f64 = 0.1;
 
 /// A point on [0, len] with density ∝ e^{−c t} (uniform when c·len is
 /// tiny), and that density there.

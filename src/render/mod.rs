@@ -1,6 +1,7 @@
 //! The renderer: pass 1 (photons from the sources, plane-crossing tallies,
 //! the photon map) and pass 2 (ray march for radiance: radiometer Lu and
 //! cameras), run as the effects plan says.
+pub mod beams;
 pub mod boundary;
 pub mod camera;
 pub mod floor_light;
@@ -188,6 +189,47 @@ pub struct LightField {
     /// Largest search radius the march should allow, m, from the map's mean
     /// density (see [`search_radius_for`]).
     pub max_radius_m: f64,
+    /// The volume photons indexed for the cameras' beam radiance estimate
+    /// (when the scene has cameras and the march's `beam_k` is not 0).
+    pub beams: Option<beams::BeamIndex>,
+}
+
+/// The photons per beam disc for cameras: the march's `beam_k`, times
+/// [`INHOMOGENEOUS_MAP_FACTOR`] where the map is thin (unless the caller set
+/// the march settings); 0 = no beam estimate.
+pub fn camera_beam_k(scene: &ir::Scene, march: Option<&march::MarchSettings>) -> usize {
+    match march {
+        Some(m) => m.beam_k,
+        None if inhomogeneous(scene) => {
+            INHOMOGENEOUS_MAP_FACTOR as usize * march::MarchSettings::default().beam_k
+        }
+        None => march::MarchSettings::default().beam_k,
+    }
+}
+
+/// The beam index over the map's photons, when the plan runs cameras and
+/// `k` > 0: radii sized for `k` photons, capped as the point search is (see
+/// [`search_radius_for`]).
+pub fn beam_index(
+    plan: &Plan,
+    stored: &[photon::StoredPhoton],
+    map: &photon_map::PhotonMap,
+    k: usize,
+    floor_radius: f64,
+) -> Option<beams::BeamIndex> {
+    if k == 0 || !plan.enabled("camera_march") || stored.is_empty() {
+        return None;
+    }
+    let area = &plan.propagation_area;
+    let cap = search_radius_for(stored, map.origin(), area.side_m, k).max(floor_radius);
+    Some(beams::BeamIndex::build(
+        stored,
+        map,
+        area.center_m,
+        area.side_m,
+        k,
+        cap,
+    ))
 }
 
 /// A search-radius ceiling that the k-nearest search will rarely hit: 1.5×
@@ -463,6 +505,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let mut surface_map = None;
     let mut max_radius_m = march::MarchSettings::default().max_radius;
     let mut kept = Vec::new();
+    let mut beam_idx = None;
     if needs_map || needs_surface {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
         map_shots = if needs_map {
@@ -494,13 +537,17 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 area.side_m,
                 march::MarchSettings::default().k,
             );
-            map = Some(
-                timer
-                    .time("map_build", || {
-                        photon_map::PhotonMap::build(&pass.stored, origin)
-                    })
-                    .map_err(|e| e.to_string())?,
-            );
+            let built = timer
+                .time("map_build", || {
+                    photon_map::PhotonMap::build(&pass.stored, origin)
+                })
+                .map_err(|e| e.to_string())?;
+            let floor = opts.march.unwrap_or_default().max_radius;
+            let k = camera_beam_k(scene, opts.march.as_ref());
+            beam_idx = timer.time("beam_build", || {
+                beam_index(&plan, &pass.stored, &built, k, floor)
+            });
+            map = Some(built);
         }
         if needs_surface {
             surface_map = Some(
@@ -535,6 +582,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         times: timer.times,
         target: target_report,
         max_radius_m,
+        beams: beam_idx,
     })
 }
 
@@ -638,7 +686,7 @@ pub fn sense(
     };
     let marcher = make(march_settings);
     // Cameras search with their own core k (4× where the map is thin).
-    let cam_marcher = make(march::MarchSettings {
+    let mut cam_marcher = make(march::MarchSettings {
         k: if opts.march.is_none() && inhomogeneous(scene) {
             INHOMOGENEOUS_MAP_FACTOR as usize * march_settings.k_camera
         } else {
@@ -646,6 +694,9 @@ pub fn sense(
         },
         ..march_settings
     });
+    if let Some(b) = &lf.beams {
+        cam_marcher = cam_marcher.with_beams(b);
+    }
 
     let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
     let mut radiometers = Vec::new();
@@ -724,7 +775,21 @@ pub fn sense(
         .map
         .as_ref()
         .map_or((0, 0), |m| (m.len(), m.memory_bytes()));
-    let passes = records(plan, &timer, lf.map.is_some());
+    let mut passes = records(plan, &timer, lf.map.is_some());
+    if let (Some(b), Some(p)) = (
+        &lf.beams,
+        passes
+            .iter_mut()
+            .find(|p| p.name == "camera_march" && p.ran),
+    ) && tracer.is_none()
+    {
+        p.reason.push_str(&format!(
+            "; multiple scattering by the beam radiance estimate: {} photons indexed with discs for {} each ({:.0} MB)",
+            b.len(),
+            b.k,
+            b.memory_bytes() as f64 / 1e6
+        ));
+    }
     Ok(RenderOutput {
         radiometers,
         cameras,
@@ -760,7 +825,7 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
                 }
                 "radiometers" => t("radiometer_march"),
                 "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),
-                "camera_march" => t("camera_march"),
+                "camera_march" => t("camera_march") + t("beam_build"),
                 "reference_paths" => t("reference_paths") + t("camera_march"),
                 _ => 0.0,
             };

@@ -481,7 +481,7 @@ impl PhotonMap {
 /// Spreads each band's value over its neighbours with the triangular
 /// kernel of half-width `k` (see [`SpectralQuery::band_kernel`]); the sum
 /// is unchanged.
-fn smooth_bands(v: &mut [f64], k: usize) {
+pub(crate) fn smooth_bands(v: &mut [f64], k: usize) {
     let nb = v.len();
     if k == 0 || nb < 2 {
         return;
@@ -552,7 +552,7 @@ pub fn ball_volume(r: f64) -> f64 {
 }
 
 /// Interleaves the top 21 bits of each normalised coordinate.
-fn morton_key(p: [f32; 3], lo: [f32; 3], hi: [f32; 3]) -> u64 {
+pub(crate) fn morton_key(p: [f32; 3], lo: [f32; 3], hi: [f32; 3]) -> u64 {
     let mut key = 0u64;
     for a in 0..3 {
         let ext = (hi[a] - lo[a]) as f64;

@@ -1,0 +1,123 @@
+//! Camera pixels of the photon map against the reference path tracer
+//! (`integrator = path`), which shares no in-scatter code with it: the
+//! beam radiance estimate and the point estimate, on the validation slab
+//! camera (flat surface, HG(0.8), a ρ = 0.3 floor at 4 m, seen from the air
+//! at 40°) in 3 bands of unequal width, so the n² and Fresnel factors at the
+//! surface, the per-nm scaling and the two-step spectral collection are all
+//! on the path. Compared per band on the image mean; the reference's error
+//! comes from two seeds' per-pixel differences. Fixed seeds.
+
+use shoal::render::march::MarchSettings;
+use shoal::render::{RenderOptions, render};
+use shoal::scene::ir::Integrator;
+use std::path::Path;
+
+const BANDS: &str = "[450 nm, 500 nm, 620 nm]";
+
+fn scene() -> shoal::scene::ir::Scene {
+    let sets = [
+        ("band", BANDS),
+        ("resolution", "16"),
+        ("b", "0.3 /m"),
+        ("a", "0.1 /m"),
+    ]
+    .map(|(a, b)| (a.to_string(), b.to_string()));
+    let c = shoal::compile_file(
+        Path::new("lang_examples/validation/slab_camera.shoal"),
+        &sets,
+    );
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    c.scene.unwrap()
+}
+
+/// Per band: the image mean.
+fn means(img: &shoal::render::camera::CameraImage) -> Vec<f64> {
+    let n = (img.width * img.height) as f64;
+    (0..img.bands)
+        .map(|b| img.data.iter().skip(b).step_by(img.bands).sum::<f64>() / n)
+        .collect()
+}
+
+/// The path tracer's image mean per band and its standard error, from two
+/// seeds (the per-pixel differences give each pixel's variance).
+fn reference(spp: u32) -> (Vec<f64>, Vec<f64>) {
+    let mut s = scene();
+    s.render.integrator = Integrator::Path;
+    let imgs: Vec<_> = [1u64, 2]
+        .iter()
+        .map(|seed| {
+            let o = RenderOptions {
+                seed: Some(*seed),
+                reference_spp: Some(spp),
+                ..RenderOptions::default()
+            };
+            render(&s, &o).unwrap().cameras.remove(0).1
+        })
+        .collect();
+    let (a, b) = (&imgs[0], &imgs[1]);
+    let nb = a.bands;
+    let n = (a.width * a.height) as f64;
+    let mean: Vec<f64> = means(a)
+        .iter()
+        .zip(means(b))
+        .map(|(x, y)| 0.5 * (x + y))
+        .collect();
+    // Var(mean of the two) per pixel = (A − B)²/4; the image mean's variance
+    // is the sum over pixels / n².
+    let se = (0..nb)
+        .map(|band| {
+            let s2: f64 = a
+                .data
+                .iter()
+                .zip(&b.data)
+                .skip(band)
+                .step_by(nb)
+                .map(|(x, y)| (x - y).powi(2) / 4.0)
+                .sum();
+            s2.sqrt() / n
+        })
+        .collect();
+    (mean, se)
+}
+
+#[test]
+fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
+    let s = scene();
+    let widths = &s.bands.width_nm;
+    assert!(widths[0] != widths[2], "bands of unequal width: {widths:?}");
+    let (want, se) = reference(512);
+    for (label, beam_k) in [("beam", 300), ("point", 0)] {
+        let o = RenderOptions {
+            photons: Some(300_000),
+            march: Some(MarchSettings {
+                beam_k,
+                ..MarchSettings::default()
+            }),
+            ..RenderOptions::default()
+        };
+        let out = render(&s, &o).unwrap();
+        let got = means(&out.cameras[0].1);
+        eprintln!("{label}: photon map {got:?}, path {want:?} ± {se:?}");
+        for b in 0..3 {
+            assert!(
+                se[b] < 0.01 * want[b],
+                "reference too noisy: {} ± {}",
+                want[b],
+                se[b]
+            );
+            // 3σ of the reference (≈ 0.6 %) plus 2 % for the photon map's
+            // own noise and its kernel and truncation bias (measured ±1 %
+            // for the beam, −2 to +1 % for the point estimate); a wrong
+            // factor of 1.05 fails.
+            let tol = 3.0 * se[b] + 0.02 * want[b];
+            assert!(
+                (got[b] - want[b]).abs() < tol,
+                "{label} band {b} ({} nm): photon map {} vs path {} ± {}",
+                s.bands.center_nm[b],
+                got[b],
+                want[b],
+                se[b]
+            );
+        }
+    }
+}
