@@ -527,4 +527,40 @@ mod tests {
             "median radius {med} vs {want}"
         );
     }
+
+    /// Projected coordinates (an area 10⁶ m from the world origin) gather
+    /// the same photons at the same t as the same scene at the origin, and
+    /// a horizontal ray and a ray along an axis find their photons too.
+    #[test]
+    fn huge_coordinates_and_axis_rays_gather_alike() {
+        let side = 4.0;
+        let far = DVec3::new(1.0e6, -2.0e6, 0.0);
+        let near_photons = cloud(3000, side, 3.0, 11);
+        let far_photons: Vec<StoredPhoton> = near_photons
+            .iter()
+            .map(|p| StoredPhoton::new(p.local_position() + far, far, DVec3::Z, p.flux as f64, 0))
+            .collect();
+        let near_map = PhotonMap::build(&near_photons, DVec3::ZERO).unwrap();
+        let far_map = PhotonMap::build(&far_photons, far).unwrap();
+        let near = BeamIndex::build(&near_photons, &near_map, [0.0, 0.0], side, 20, 0.6);
+        let far_idx = BeamIndex::build(&far_photons, &far_map, [far.x, far.y], side, 20, 0.6);
+        for (o, d) in [
+            (DVec3::new(-1.0, 0.3, -0.5), DVec3::X),
+            (DVec3::new(0.2, -1.0, -1.5), DVec3::new(0.0, 1.0, 0.0)),
+            (DVec3::new(0.1, 0.1, -0.01), DVec3::new(0.6, 0.8, 0.0)),
+            (DVec3::new(0.0, 0.0, -0.2), -DVec3::Z),
+        ] {
+            let mut a = Vec::new();
+            near.gather(o, d, 9.0, |_, t, _| a.push(t));
+            let mut b = Vec::new();
+            far_idx.gather(o + far, d, 9.0, |_, t, _| b.push(t));
+            a.sort_by(f64::total_cmp);
+            b.sort_by(f64::total_cmp);
+            assert!(!a.is_empty(), "ray {o} {d} found nothing");
+            assert_eq!(a.len(), b.len(), "ray {o} {d}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!(x.is_finite() && (x - y).abs() < 1e-3, "{x} vs {y}");
+            }
+        }
+    }
 }
