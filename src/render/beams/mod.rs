@@ -273,27 +273,31 @@ fn hits_box(o: &[f64; 3], d: &[f64; 3], inv: &[f64; 3], n: &Node, t0: f64, t1: f
 
 /// Photons in Morton order of their positions.
 fn morton_sorted(v: &[StoredPhoton]) -> Vec<StoredPhoton> {
-    let (lo, hi) = bounds(v.iter().map(|p| p.position));
-    let mut keyed: Vec<(u64, u32)> = v
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (morton_key(p.position, lo, hi), i as u32))
-        .collect();
-    keyed.par_sort_unstable();
-    keyed.iter().map(|&(_, i)| v[i as usize]).collect()
+    morton_order(v.len(), |i| v[i].position)
+        .into_iter()
+        .map(|i| v[i as usize])
+        .collect()
 }
 
 /// The photons of `a` then `b`, together in Morton order (without
 /// concatenating them first: the index's build is its peak of memory).
 fn morton_sorted_beams(a: Vec<BeamPhoton>, b: Vec<BeamPhoton>) -> Vec<BeamPhoton> {
     let at = |i: usize| if i < a.len() { &a[i] } else { &b[i - a.len()] };
-    let n = a.len() + b.len();
-    let (lo, hi) = bounds((0..n).map(|i| at(i).photon.position));
+    morton_order(a.len() + b.len(), |i| at(i).photon.position)
+        .into_iter()
+        .map(|i| *at(i as usize))
+        .collect()
+}
+
+/// The indices 0..n sorted by the Morton key of `position(i)` over their
+/// bounding box (ties by index, so the order is unique).
+fn morton_order(n: usize, position: impl Fn(usize) -> [f32; 3]) -> Vec<u32> {
+    let (lo, hi) = bounds((0..n).map(&position));
     let mut keyed: Vec<(u64, u32)> = (0..n)
-        .map(|i| (morton_key(at(i).photon.position, lo, hi), i as u32))
+        .map(|i| (morton_key(position(i), lo, hi), i as u32))
         .collect();
     keyed.par_sort_unstable();
-    keyed.iter().map(|&(_, i)| *at(i as usize)).collect()
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 fn bounds(points: impl Iterator<Item = [f32; 3]>) -> ([f32; 3], [f32; 3]) {
