@@ -156,6 +156,51 @@ fn photon_map_matches_reference_on_the_slab() {
     }
 }
 
+/// The slab of the march's single-scattering checks: (a, b, sun zenith, g)
+/// with HG(g).
+const SINGLE: (f64, f64, f64, f64) = (0.5, 0.05, 40.0, 0.9);
+
+/// That slab with `photons` shot.
+fn single_scattering_slab(photons: &str) -> Scene {
+    let (a, b, zen, g) = SINGLE;
+    slab(&[
+        ("a", &format!("{a} /m")),
+        ("b", &format!("{b} /m")),
+        ("phase", &format!("hg({g})")),
+        ("sun_zenith", &format!("{zen} deg")),
+        ("photons", photons),
+    ])
+}
+
+/// The closed form of the single-scattered radiance looking straight down
+/// at depth `z` in that slab: b β(ψ) E⊥(z) / (c (1 + 1/μw)), E⊥ the
+/// refracted beam's normal irradiance.
+fn nadir_single_scattering(scene: &Scene, z: f64) -> f64 {
+    let (a, b, zen, g) = SINGLE;
+    let n = scene.surface.n_water[0];
+    let mu0 = zen.to_radians().cos();
+    let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+    let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
+    let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
+    let c = a + b;
+    b * hg(g, -mu_w) * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w))
+}
+
+/// Mean and standard error of `reps` downward marches from depth `z` at
+/// points spread over the slab's 8 m square, from random stream `seed`.
+fn mean_of_marches(m: &shoal::render::march::Marcher, z: f64, seed: u64, reps: u64) -> (f64, f64) {
+    let mut vals = Vec::new();
+    for k in 0..reps {
+        let mut rng = shoal::render::rng::Rng::new(seed, k);
+        let x = (rng.next_f64() - 0.5) * 8.0;
+        let y = (rng.next_f64() - 0.5) * 8.0;
+        vals.push(m.march(DVec3::new(x, y, -z), -DVec3::Z, &mut rng).radiance[0]);
+    }
+    let mean = vals.iter().sum::<f64>() / reps as f64;
+    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps as f64 - 1.0);
+    (mean, (var / reps as f64).sqrt())
+}
+
 /// The march's single scattering of the sun by next-event estimation
 /// against the same analytic sum: with scattering order ≤ 1 and the photons
 /// straight from the sun left out of the map, the estimate is the
@@ -166,26 +211,12 @@ fn photon_map_matches_reference_on_the_slab() {
 fn march_single_scattering_by_next_event_is_analytic() {
     use shoal::render::lights::sun::SunBeam;
     use shoal::render::march::{MarchSettings, Marcher};
-    use shoal::render::rng::Rng;
-    let (a, b, zen, g) = (0.5, 0.05, 40.0f64, 0.9);
-    let scene = slab(&[
-        ("a", &format!("{a} /m")),
-        ("b", &format!("{b} /m")),
-        ("phase", "hg(0.9)"),
-        ("sun_zenith", &format!("{zen} deg")),
-        ("photons", "20000"),
-    ]);
+    let scene = single_scattering_slab("20000");
     let lf = shoal::render::trace_light(&scene, &RenderOptions::default()).unwrap();
     let map = lf.map.as_ref().expect("a photon map");
     let sun = SunBeam::new(&scene, &lf.column).expect("flat surface, sun up");
-    let n = scene.surface.n_water[0];
-    let mu0 = zen.to_radians().cos();
-    let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
-    let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
-    let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
-    let c = a + b;
     let z = 1.0;
-    let expect = b * hg(g, -mu_w) * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w));
+    let expect = nadir_single_scattering(&scene, z);
     let mean_march = |next_event: bool| {
         let settings = MarchSettings {
             max_order: Some(1),
@@ -202,18 +233,7 @@ fn march_single_scattering_by_next_event_is_analytic() {
             settings,
         );
         m.sun = Some(&sun);
-        let reps = 200;
-        let mut vals = Vec::new();
-        for k in 0..reps {
-            let mut rng = Rng::new(11, k);
-            let x = (rng.next_f64() - 0.5) * 8.0;
-            let y = (rng.next_f64() - 0.5) * 8.0;
-            let r = m.march(DVec3::new(x, y, -z), -DVec3::Z, &mut rng);
-            vals.push(r.radiance[0]);
-        }
-        let mean = vals.iter().sum::<f64>() / reps as f64;
-        let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps as f64 - 1.0);
-        (mean, (var / reps as f64).sqrt())
+        mean_of_marches(&m, z, 11, 200)
     };
     let (nee, nee_se) = mean_march(true);
     assert!(
@@ -238,15 +258,7 @@ fn march_single_scattering_by_next_event_is_analytic() {
 fn beam_estimate_of_single_scattering_is_analytic() {
     use shoal::render::beams::BeamIndex;
     use shoal::render::march::{MarchSettings, Marcher};
-    use shoal::render::rng::Rng;
-    let (a, b, zen, g) = (0.5, 0.05, 40.0f64, 0.9);
-    let scene = slab(&[
-        ("a", &format!("{a} /m")),
-        ("b", &format!("{b} /m")),
-        ("phase", "hg(0.9)"),
-        ("sun_zenith", &format!("{zen} deg")),
-        ("photons", "40000"),
-    ]);
+    let scene = single_scattering_slab("40000");
     let opts = RenderOptions {
         keep_photons: true,
         ..RenderOptions::default()
@@ -255,14 +267,8 @@ fn beam_estimate_of_single_scattering_is_analytic() {
     let map = lf.map.as_ref().expect("a photon map");
     let area = &lf.plan.propagation_area;
     let beams = BeamIndex::build(&lf.stored, map, area.center_m, area.side_m, 100, 2.0);
-    let n = scene.surface.n_water[0];
-    let mu0 = zen.to_radians().cos();
-    let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
-    let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
-    let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
-    let c = a + b;
     let z = 1.0;
-    let expect = b * hg(g, -mu_w) * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w));
+    let expect = nadir_single_scattering(&scene, z);
     let settings = MarchSettings {
         max_order: Some(1),
         truncation_deg: 0.0,
@@ -279,17 +285,7 @@ fn beam_estimate_of_single_scattering_is_analytic() {
         settings,
     )
     .with_beams(&beams);
-    let reps = 400;
-    let mut vals = Vec::new();
-    for k in 0..reps {
-        let mut rng = Rng::new(13, k);
-        let x = (rng.next_f64() - 0.5) * 8.0;
-        let y = (rng.next_f64() - 0.5) * 8.0;
-        vals.push(m.march(DVec3::new(x, y, -z), -DVec3::Z, &mut rng).radiance[0]);
-    }
-    let mean = vals.iter().sum::<f64>() / reps as f64;
-    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (reps as f64 - 1.0);
-    let se = (var / reps as f64).sqrt();
+    let (mean, se) = mean_of_marches(&m, z, 13, 400);
     assert!(
         se < 0.02 * expect,
         "beam estimate too noisy to test: ± {se}"

@@ -345,8 +345,7 @@ impl<'a> Marcher<'a> {
     /// leaves out (above `max_order`, or straight from the sun when its
     /// single scattering comes by next-event estimation).
     fn photon_weight(&self, i: usize, p: &StoredPhoton, w_out: DVec3, sun_nee: bool) -> f64 {
-        let s = &self.settings;
-        if p.scatter_order() > s.max_order.unwrap_or(u16::MAX) || (sun_nee && p.is_direct_sun()) {
+        if self.left_out(p, sun_nee) {
             return 0.0;
         }
         let b = p.band as usize;
@@ -361,14 +360,21 @@ impl<'a> Marcher<'a> {
         }
     }
 
+    /// Photons the in-scatter estimate does not count: above `max_order`,
+    /// or straight from the sun when its single scattering comes by
+    /// next-event estimation (`sun_nee`).
+    fn left_out(&self, p: &StoredPhoton, sun_nee: bool) -> bool {
+        p.scatter_order() > self.settings.max_order.unwrap_or(u16::MAX)
+            || (sun_nee && p.is_direct_sun())
+    }
+
     /// [`photon_weight`](Self::photon_weight) from the tabulated capped
     /// phase function where there is one.
     fn photon_weight_fast(&self, i: usize, p: &StoredPhoton, w_out: DVec3, sun_nee: bool) -> f64 {
         let Some(t) = self.capped_tables.get(i) else {
             return self.photon_weight(i, p, w_out, sun_nee);
         };
-        let s = &self.settings;
-        if p.scatter_order() > s.max_order.unwrap_or(u16::MAX) || (sun_nee && p.is_direct_sun()) {
+        if self.left_out(p, sun_nee) {
             return 0.0;
         }
         t.eval(p.band as usize, p.direction().dot(w_out))
@@ -638,18 +644,7 @@ impl<'a> Marcher<'a> {
             // light that reaches the eye comes from, not uniformly.
             let c_mean = c.iter().sum::<f64>() / nb.max(1) as f64;
             let (t, pdf) = sample_attenuated(step, c_mean, rng.next_f64());
-            let q = self.wrap(pos + dir * t);
-            let d = self.distances(q);
-            let bc = s.boundary_correction;
-            let vol = |r: f64| {
-                if bc {
-                    effective_volume(r, d)
-                } else {
-                    4.0 / 3.0 * std::f64::consts::PI * r * r * r
-                }
-            };
             let sun = self.sun.filter(|_| s.sun_next_event);
-            let weight = |p: &StoredPhoton| self.photon_weight(i, p, w_out, sun.is_some());
             if beams.is_some() {
                 // The in-scatter comes from the beam estimate after the
                 // march; record what it needs to attenuate each photon.
@@ -662,6 +657,17 @@ impl<'a> Marcher<'a> {
                 tau0.extend_from_slice(&tau);
                 est.iter_mut().for_each(|v| *v = 0.0);
             } else {
+                let q = self.wrap(pos + dir * t);
+                let d = self.distances(q);
+                let bc = s.boundary_correction;
+                let vol = |r: f64| {
+                    if bc {
+                        effective_volume(r, d)
+                    } else {
+                        4.0 / 3.0 * std::f64::consts::PI * r * r * r
+                    }
+                };
+                let weight = |p: &StoredPhoton| self.photon_weight(i, p, w_out, sun.is_some());
                 let found = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
                 min_step = 0.5 * found.core.radius;
             }
