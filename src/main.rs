@@ -745,8 +745,8 @@ fn bench_accuracy(
 
 /// Prints pass-1 and photon-map performance figures.
 fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
-    use shoal::render::{sources::Sources, transport};
-    let sources = Sources::new(scene);
+    use shoal::render::{lights::Lights, transport};
+    let lights = Lights::new(scene);
     let column = match transport::Column::new(scene) {
         Ok(c) => c,
         Err(e) => {
@@ -772,7 +772,7 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
             .build()
             .expect("pool");
         let t = std::time::Instant::now();
-        let p1 = pool.install(|| transport::trace(scene, &sources, &column, &set));
+        let p1 = pool.install(|| transport::trace(scene, &lights, &column, &set));
         let s = t.elapsed().as_secs_f64();
         let rate = p1.budget.interactions as f64 / s;
         println!(

@@ -6,7 +6,7 @@
 //! reaching the black bottom (T); the tolerance is 4 binomial standard errors
 //! plus the adding-doubling quadrature uncertainty recorded in the table.
 
-use shoal::render::{sources::Sources, transport};
+use shoal::render::{lights::Lights, transport};
 use shoal::scene::ir::Scene;
 use std::path::Path;
 
@@ -45,7 +45,7 @@ fn cases() -> Vec<Case> {
 
 /// R and T of pass 1 with a black bottom at 1 m (so c = τ per metre).
 fn reflect_transmit(scene: &Scene) -> (f64, f64) {
-    let sources = Sources::new(scene);
+    let lights = Lights::new(scene);
     let column = transport::Column::new(scene).unwrap();
     let set = transport::PassOneSettings {
         photons: PHOTONS,
@@ -57,7 +57,7 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
         area_center: [0.0, 0.0],
         views: Vec::new(),
     };
-    let b = transport::trace(scene, &sources, &column, &set).budget;
+    let b = transport::trace(scene, &lights, &column, &set).budget;
     let n = b.shot as f64;
     (b.escaped_up as f64 / n, b.absorbed_bottom as f64 / n)
 }

@@ -92,14 +92,7 @@ fn no_waves_synthesises_no_height_field() {
 }
 
 fn count_elements(lf: &LightField) -> (usize, usize) {
-    use shoal::render::sources::Element;
-    let sun = lf
-        .sources
-        .elements
-        .iter()
-        .filter(|e| matches!(e, Element::Sun { .. }))
-        .count();
-    (sun, lf.sources.elements.len() - sun)
+    lf.lights.element_counts()
 }
 
 #[test]

@@ -410,7 +410,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     warnings.push(format!("pass 1 and the photon map were loaded from {name}"));
     let lf = LightField {
         column,
-        sources: crate::render::sources::Sources::new(scene),
+        lights: crate::render::lights::Lights::new(scene),
         plan,
         depths: h.depths.clone(),
         owners: vec![None; h.depths.len()],

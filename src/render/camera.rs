@@ -8,97 +8,12 @@
 //! itself by total internal reflection. Pixels are independent, with
 //! per-pixel random streams, so images do not depend on thread count.
 
+use crate::render::lights::Lights;
 use crate::render::march::InWaterRadiance;
 use crate::render::rng::Rng;
-use crate::render::sources::travel_direction;
 use crate::scene::ir;
 use glam::DVec3;
 use rayon::prelude::*;
-
-/// Sky and sun radiance as seen along a direction (toward the sky).
-pub struct Sky<'a> {
-    pub sky: Option<&'a ir::Sky>,
-    /// (direction toward the sun, cos of its angular radius, radiance per band)
-    pub sun: Option<(DVec3, f64, Vec<f64>)>,
-    /// Sun direction for the CIE distribution, clamped to the horizon (as the
-    /// photon pass does), so sky radiance and sky photons agree.
-    pub cie_sun: Option<DVec3>,
-}
-
-impl<'a> Sky<'a> {
-    /// From the scene: the sun's disk radiance is its irradiance over the disk's solid angle.
-    pub fn new(scene: &'a ir::Scene) -> Sky<'a> {
-        let sun = scene.sun.as_ref().filter(|s| s.zenith_deg < 90.0).map(|s| {
-            let toward = -travel_direction(s.zenith_deg, s.azimuth_deg);
-            let cos_a = s.half_angle_deg.to_radians().cos();
-            let omega = std::f64::consts::TAU * (1.0 - cos_a);
-            (
-                toward,
-                cos_a,
-                s.irradiance.iter().map(|e| e / omega).collect(),
-            )
-        });
-        let cie_sun = scene
-            .sun
-            .as_ref()
-            .map(|s| -travel_direction(s.zenith_deg.min(90.0), s.azimuth_deg));
-        Sky {
-            sky: scene.sky.as_ref(),
-            sun,
-            cie_sun,
-        }
-    }
-
-    /// Adds `weight ×` the sky's radiance without the sun's disk, looking
-    /// along `dir` (dir.z > 0), to `out`.
-    pub fn add_diffuse(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
-        if dir.z <= 0.0 {
-            return;
-        }
-        if let Some(sky) = self.sky {
-            let mu = dir.z;
-            let f = match &sky.model {
-                ir::SkyModel::Uniform => 1.0,
-                ir::SkyModel::Cardioidal => (1.0 + 2.0 * mu) / 3.0,
-                ir::SkyModel::CieClear => match &self.cie_sun {
-                    Some(toward) => crate::optics::sky::cie_clear_relative(
-                        mu.clamp(-1.0, 1.0).acos(),
-                        dir.dot(*toward).clamp(-1.0, 1.0).acos(),
-                        toward.z.clamp(-1.0, 1.0).acos(),
-                    ),
-                    None => 1.0,
-                },
-                ir::SkyModel::Tabulated {
-                    zenith_deg,
-                    relative,
-                } => crate::optics::sky::tabulated_relative(
-                    zenith_deg,
-                    relative,
-                    mu.clamp(-1.0, 1.0).acos().to_degrees(),
-                ),
-            };
-            for (o, l) in out.iter_mut().zip(&sky.radiance) {
-                *o += weight * f * l;
-            }
-        }
-    }
-
-    /// Adds `weight ×` the radiance seen looking along `dir` (dir.z > 0) to `out`:
-    /// the sky and the sun's disk.
-    pub fn add(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
-        if dir.z <= 0.0 {
-            return;
-        }
-        self.add_diffuse(dir, weight, out);
-        if let Some((toward, cos_a, l)) = &self.sun
-            && dir.dot(*toward) >= *cos_a
-        {
-            for (o, v) in out.iter_mut().zip(l) {
-                *o += weight * v;
-            }
-        }
-    }
-}
 
 /// A rendered camera image: `data[(y * width + x) * bands + b]`, W m⁻² sr⁻¹ nm⁻¹.
 pub struct CameraImage {
@@ -112,11 +27,11 @@ pub struct CameraImage {
 pub fn render_camera(
     sensor: &ir::Sensor,
     marcher: &dyn InWaterRadiance,
-    sky: &Sky,
+    lights: &Lights,
     seed: u64,
     samples: u32,
 ) -> Option<CameraImage> {
-    render_camera_tile(sensor, marcher, sky, seed, samples, None, None)
+    render_camera_tile(sensor, marcher, lights, seed, samples, None, None)
 }
 
 /// [`render_camera`], checking `cancel` before every row and pixel: once it
@@ -125,12 +40,12 @@ pub fn render_camera(
 pub fn render_camera_cancellable(
     sensor: &ir::Sensor,
     marcher: &dyn InWaterRadiance,
-    sky: &Sky,
+    lights: &Lights,
     seed: u64,
     samples: u32,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Option<CameraImage> {
-    render_camera_tile(sensor, marcher, sky, seed, samples, None, cancel)
+    render_camera_tile(sensor, marcher, lights, seed, samples, None, cancel)
 }
 
 /// Rows `[y0, y1)` of tile `k` of `n` of an image `height` rows high:
@@ -150,7 +65,7 @@ pub fn tile_rows(height: usize, k: usize, n: usize) -> (usize, usize) {
 pub fn render_camera_tile(
     sensor: &ir::Sensor,
     marcher: &dyn InWaterRadiance,
-    sky: &Sky,
+    lights: &Lights,
     seed: u64,
     samples: u32,
     tile: Option<(usize, usize)>,
@@ -199,7 +114,7 @@ pub fn render_camera_tile(
                         eye,
                         dir,
                         marcher,
-                        sky,
+                        lights,
                         &mut rng,
                         1.0 / samples as f64,
                         &mut px,
@@ -225,7 +140,7 @@ fn trace_view(
     eye: DVec3,
     dir: DVec3,
     m: &dyn InWaterRadiance,
-    sky: &Sky,
+    lights: &Lights,
     rng: &mut Rng,
     weight: f64,
     out: &mut [f64],
@@ -251,7 +166,7 @@ fn trace_view(
             return;
         }
         if dir.z >= 0.0 {
-            sky.add(dir, weight, out);
+            lights.add_radiance(dir, weight, out);
             return;
         }
         // Hit the mean surface: reflect and refract about the local facet.
@@ -278,19 +193,22 @@ fn trace_view(
                         out[b] += weight * c.weight * c.reflectance * l[b];
                     }
                 }
-                None if rough => sky.add_diffuse(refl, weight * c.weight * c.reflectance, out),
-                None => sky.add(refl, weight * c.weight * c.reflectance, out),
+                None if rough => {
+                    lights.add_diffuse_radiance(refl, weight * c.weight * c.reflectance, out)
+                }
+                None => lights.add_radiance(refl, weight * c.weight * c.reflectance, out),
             }
         }
         // On a rough surface the sun's glint comes by next-event estimation
         // (a sampled facet would find the 0.5° disk only by rare chance).
-        if rough && let Some((to_sun, cos_a, l)) = &sky.sun {
-            let g = m.column().surface.glint(hit.x, hit.y, dir, *to_sun, n_mean);
-            let shaded = solids.top_z > 0.0 && solids.object_hit(hit, *to_sun, 1e6).is_some();
+        if rough && let Some(sun) = lights.sun() {
+            let to_sun = sun.toward();
+            let g = m.column().surface.glint(hit.x, hit.y, dir, to_sun, n_mean);
+            let shaded = solids.top_z > 0.0 && solids.object_hit(hit, to_sun, 1e6).is_some();
             if g > 0.0 && !shaded {
-                let omega = std::f64::consts::TAU * (1.0 - cos_a);
+                let omega = sun.solid_angle();
                 for b in 0..nb {
-                    out[b] += weight * g * l[b] * omega;
+                    out[b] += weight * g * sun.radiance[b] * omega;
                 }
             }
         }
@@ -299,7 +217,7 @@ fn trace_view(
             // over the visible changes the angle by < 0.3°).
             let under = DVec3::new(hit.x, hit.y, -1e-9);
             let mut water = vec![0.0; nb];
-            trace_view(under, tdir, m, sky, rng, 1.0, &mut water, depth + 1);
+            trace_view(under, tdir, m, lights, rng, 1.0, &mut water, depth + 1);
             for b in 0..nb {
                 let n = m.column().n[b];
                 out[b] += weight * c.weight * (1.0 - c.reflectance) * water[b] / (n * n);
@@ -324,7 +242,7 @@ fn trace_view(
         // Sky through Snell's window (radiance × T × n²).
         if let Some(out_dir) = c.transmitted {
             let mut s = vec![0.0; nb];
-            sky.add(out_dir, 1.0, &mut s);
+            lights.add_radiance(out_dir, 1.0, &mut s);
             for b in 0..nb {
                 let n = m.column().n[b];
                 out[b] +=
@@ -338,7 +256,7 @@ fn trace_view(
                 DVec3::new(p.x, p.y, -1e-9),
                 refl,
                 m,
-                sky,
+                lights,
                 rng,
                 1.0,
                 &mut below,

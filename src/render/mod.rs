@@ -1,4 +1,4 @@
-//! The renderer: pass 1 (photons from the sources, plane-crossing tallies,
+//! The renderer: pass 1 (photons from the lights, plane-crossing tallies,
 //! the photon map) and pass 2 (ray march for radiance: radiometer Lu and
 //! cameras), run as the effects plan says.
 pub mod beams;
@@ -16,7 +16,6 @@ pub mod reference;
 pub mod rng;
 pub mod sampling;
 pub mod sky_reflection;
-pub mod sources;
 pub mod surface;
 pub mod target;
 pub mod transport;
@@ -153,11 +152,11 @@ impl Timer {
 }
 
 /// Pass 1 and the photon map: everything the sensors read from, computed
-/// once per medium/sources/surface/bottom and reusable by any number of
+/// once per medium/lights/surface/bottom and reusable by any number of
 /// sensor passes (watch mode keeps it in memory when only sensors change).
 pub struct LightField {
     pub column: transport::Column,
-    pub sources: sources::Sources,
+    pub lights: lights::Lights,
     pub plan: Plan,
     /// Depths of the tally planes (radiometer depths and the bottom), non-decreasing.
     pub depths: Vec<f64>,
@@ -374,7 +373,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let mut timer = Timer {
         times: Default::default(),
     };
-    let sources = sources::Sources::new(scene);
+    let lights = lights::Lights::new(scene);
     if scene.surface.heightfield.is_some() {
         warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
     }
@@ -415,7 +414,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = n;
             timer
                 .time("pass1", || {
-                    transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                    transport::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?
         }
@@ -423,7 +422,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = preset_shots;
             timer
                 .time("pass1", || {
-                    transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                    transport::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?
         }
@@ -439,19 +438,12 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                     .collect()
             };
             let worst = |p: &transport::PassOne| {
-                target::worst_relative_error(
-                    p,
-                    &asked,
-                    &measured,
-                    sources.total_flux,
-                    &scene.bands.width_nm,
-                    &sources.ed_above,
-                )
+                target::worst_relative_error(p, &asked, &measured, &lights)
             };
             set.photons = target::PILOT_PHOTONS;
             let pilot = timer
                 .time("pass1", || {
-                    transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                    transport::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?;
             let pilot_error = worst(&pilot);
@@ -462,7 +454,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 set.photons = n;
                 timer
                     .time("pass1", || {
-                        transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                        transport::trace_cancellable(scene, &lights, &column, &set, cancel)
                     })
                     .ok_or(CANCELLED)?
             };
@@ -490,10 +482,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         Some(b) if depths.contains(&b.depth_m) => {
             let p = depths.partition_point(|x| *x < b.depth_m);
             (0..nb)
-                .map(|k| {
-                    sources.total_flux / scene.bands.width_nm[k] * p1.tally.sum[0][p][k]
-                        / p1.budget.shot as f64
-                })
+                .map(|k| lights.per_nm(k) * p1.tally.sum[0][p][k] / p1.budget.shot as f64)
                 .collect()
         }
         _ => vec![0.0; nb],
@@ -523,7 +512,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.area_center = area.center_m;
         let pass = timer
             .time("photon_pass", || {
-                transport::trace_cancellable(scene, &sources, &column, &set, cancel)
+                transport::trace_cancellable(scene, &lights, &column, &set, cancel)
             })
             .ok_or(CANCELLED)?;
         if opts.cancelled() {
@@ -564,7 +553,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     }
     Ok(LightField {
         column,
-        sources,
+        lights,
         plan,
         depths,
         owners,
@@ -670,7 +659,10 @@ pub fn sense(
             &empty
         }
     };
-    let sun_beam = lights::sun::SunBeam::new(scene, column);
+    let sun_beam = lf
+        .lights
+        .sun()
+        .and_then(|s| lights::sun::SunBeam::new(s, column));
     let make = |settings: march::MarchSettings| {
         let mut m = march::Marcher::new(
             column,
@@ -718,7 +710,7 @@ pub fn sense(
         {
             let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(k, *d)).collect();
             if let Some(mut r) =
-                radiometer::assemble(scene, s, &idx, &lf.p1, &lf.sources, &lf.column)
+                radiometer::assemble(scene, s, &idx, &lf.p1, &lf.lights, &lf.column)
             {
                 if let (Some(t), true) = (&tracer, measure.contains(&ir::Quantity::Lu)) {
                     timer.time("reference_paths", || {
@@ -746,7 +738,6 @@ pub fn sense(
     }
     let mut cameras = Vec::new();
     if plan.enabled("camera_march") {
-        let sky = camera::Sky::new(scene);
         for s in scene.sensors.iter().filter(|s| wanted(s)) {
             let (estimator, spp): (&dyn march::InWaterRadiance, u32) = match &tracer {
                 Some(t) => (t, ref_spp),
@@ -756,7 +747,7 @@ pub fn sense(
                 camera::render_camera_tile(
                     s,
                     estimator,
-                    &sky,
+                    &lf.lights,
                     seed,
                     spp,
                     opts.tile,

@@ -8,7 +8,7 @@
 //! irradiance). The standard error is (F/Δλ_b)·s(x)/√N from the sample
 //! standard deviation s of the per-photon totals.
 
-use crate::render::sources::Sources;
+use crate::render::lights::Lights;
 use crate::render::transport::{Column, PassOne, TALLIED};
 use crate::scene::ir;
 use serde::Serialize;
@@ -54,7 +54,7 @@ pub fn assemble(
     sensor: &ir::Sensor,
     plane_of: &[usize],
     p1: &PassOne,
-    sources: &Sources,
+    lights: &Lights,
     column: &Column,
 ) -> Option<RadiometerResult> {
     let ir::Sensor::Radiometer {
@@ -70,12 +70,7 @@ pub fn assemble(
     };
     let nb = scene.bands.len();
     let n = p1.budget.shot as f64;
-    let scale: Vec<f64> = scene
-        .bands
-        .width_nm
-        .iter()
-        .map(|w| sources.total_flux / w)
-        .collect();
+    let scale: Vec<f64> = (0..nb).map(|b| lights.per_nm(b)).collect();
     let mut quantities = BTreeMap::new();
     let mut stderr = BTreeMap::new();
     for q in measure {
@@ -98,7 +93,7 @@ pub fn assemble(
     }
     let mut above = BTreeMap::new();
     let mut above_err = BTreeMap::new();
-    above.insert("Ed".to_string(), sources.ed_above.clone());
+    above.insert("Ed".to_string(), lights.ed_above().to_vec());
     above_err.insert("Ed".to_string(), vec![0.0; nb]);
     let view = view_deg.unwrap_or([0.0, 0.0]);
     let row = crate::render::radiometer_views(scene)

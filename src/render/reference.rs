@@ -21,7 +21,7 @@
 //! unbiased, but slow (the render warns).
 
 use crate::optics::phase::scatter_direction;
-use crate::render::camera::Sky;
+use crate::render::lights::Lights;
 use crate::render::lights::sun::SunBeam;
 use crate::render::march::{InWaterRadiance, RayResult};
 use crate::render::rng::Rng;
@@ -39,7 +39,7 @@ pub const MAX_EVENTS: u32 = 100_000;
 /// The reference path tracer of one scene.
 pub struct PathTracer<'a> {
     pub column: &'a Column,
-    sky: Sky<'a>,
+    lights: Lights,
     /// Next-event estimation of the sun (flat surface, sun up).
     sun: Option<SunBeam>,
 }
@@ -59,10 +59,11 @@ enum Flight {
 impl<'a> PathTracer<'a> {
     /// Prepares the tracer for a scene whose column has been built.
     pub fn new(scene: &'a ir::Scene, column: &'a Column) -> PathTracer<'a> {
-        let sun = SunBeam::new(scene, column);
+        let lights = Lights::new(scene);
+        let sun = lights.sun().and_then(|s| SunBeam::new(s, column));
         PathTracer {
             column,
-            sky: Sky::new(scene),
+            lights,
             sun,
         }
     }
@@ -142,9 +143,9 @@ impl<'a> PathTracer<'a> {
         let nb = self.column.n.len();
         let mut v = vec![0.0; nb];
         if with_sun {
-            self.sky.add(dir, 1.0, &mut v);
+            self.lights.add_radiance(dir, 1.0, &mut v);
         } else {
-            self.sky.add_diffuse(dir, 1.0, &mut v);
+            self.lights.add_diffuse_radiance(dir, 1.0, &mut v);
         }
         v[band]
     }
@@ -239,22 +240,19 @@ impl InWaterRadiance for PathTracer<'_> {
         let solids = &col.solids;
         let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
         let from = p + hit.normal * 1e-6;
-        let sun_cos = self.sky.sun.as_ref().map_or(0.0, |(to, cos_a, _)| {
+        let sun_cos = self.lights.sun().map_or(0.0, |sun| {
+            let to = sun.toward();
             let c = to.dot(hit.normal);
-            let lit = c > 0.0 && solids.object_hit(from, *to, 1e6).is_none();
+            let lit = c > 0.0 && solids.object_hit(from, to, 1e6).is_none();
             if lit {
-                c * std::f64::consts::TAU * (1.0 - cos_a)
+                c * std::f64::consts::TAU * (1.0 - sun.cos_half)
             } else {
                 0.0
             }
         });
         for (b, o) in out.iter_mut().enumerate() {
             let rho = solids.reflectance(hit.solid, bottom, b);
-            let sun = self
-                .sky
-                .sun
-                .as_ref()
-                .map_or(0.0, |(_, _, l)| l[b] * sun_cos);
+            let sun = self.lights.sun().map_or(0.0, |s| s.radiance[b] * sun_cos);
             let d = sample_cosine_hemisphere(hit.normal, rng.next_2d());
             let to_water = if d.z < 0.0 {
                 from.z.max(0.0) / -d.z

@@ -9,7 +9,7 @@
 //! and the sun's glint comes by next-event estimation through the Cox–Munk
 //! facet density, as in the camera.
 
-use crate::render::camera::Sky;
+use crate::render::lights::Lights;
 use crate::render::rng::Rng;
 use crate::render::transport::Column;
 use crate::scene::ir;
@@ -31,7 +31,7 @@ pub fn surface_reflected(
     at: [f64; 2],
     seed: u64,
 ) -> (Vec<f64>, Vec<f64>) {
-    let sky = Sky::new(scene);
+    let lights = Lights::new(scene);
     let nb = column.n.len();
     let mut one = vec![0.0; nb];
     if column.surface.is_flat() {
@@ -42,7 +42,7 @@ pub fn surface_reflected(
                 .cross(at[0], at[1], -view, column.n[b], [0.5, 0.5]);
             if let Some(r) = c.reflected {
                 one.iter_mut().for_each(|v| *v = 0.0);
-                sky.add(r, c.weight * c.reflectance, &mut one);
+                lights.add_radiance(r, c.weight * c.reflectance, &mut one);
                 *o = one[b];
             }
         }
@@ -57,13 +57,13 @@ pub fn surface_reflected(
         one.iter_mut().for_each(|v| *v = 0.0);
         let c = column.surface.cross(x, y, -view, n_mean, rng.next_2d());
         if let (Some(r), true) = (c.reflected, c.weight > 0.0) {
-            sky.add_diffuse(r, c.weight * c.reflectance, &mut one);
+            lights.add_diffuse_radiance(r, c.weight * c.reflectance, &mut one);
         }
-        if let Some((to_sun, cos_a, l)) = &sky.sun {
-            let g = column.surface.glint(x, y, -view, *to_sun, n_mean);
-            let omega = std::f64::consts::TAU * (1.0 - cos_a);
+        if let Some(sun) = lights.sun() {
+            let g = column.surface.glint(x, y, -view, sun.toward(), n_mean);
+            let omega = sun.solid_angle();
             for b in 0..nb {
-                one[b] += g * l[b] * omega;
+                one[b] += g * sun.radiance[b] * omega;
             }
         }
         for b in 0..nb {

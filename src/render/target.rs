@@ -47,10 +47,9 @@ pub fn worst_relative_error(
     p1: &PassOne,
     planes: &[usize],
     measured: &[ir::Quantity],
-    total_flux: f64,
-    widths_nm: &[f64],
-    ed_above: &[f64],
+    lights: &crate::render::lights::Lights,
 ) -> f64 {
+    let ed_above = lights.ed_above();
     let n = p1.budget.shot.max(1) as f64;
     let mut worst: f64 = 0.0;
     let t = &p1.tally;
@@ -63,7 +62,7 @@ pub fn worst_relative_error(
                 if ed_above[b] <= 0.0 {
                     continue;
                 }
-                let ed = total_flux / widths_nm[b] * t.sum[0][p][b] / n;
+                let ed = lights.per_nm(b) * t.sum[0][p][b] / n;
                 if ed < FAINT * ed_above[b] {
                     continue;
                 }
@@ -71,7 +70,7 @@ pub fn worst_relative_error(
                 if mean <= 0.0 {
                     continue;
                 }
-                let value = total_flux / widths_nm[b] * mean;
+                let value = lights.per_nm(b) * mean;
                 let as_irradiance = if *quantity == ir::Quantity::Lu {
                     std::f64::consts::PI * value
                 } else {

@@ -1,4 +1,4 @@
-//! Pass 1: forward Monte Carlo transport of photons from the sources through
+//! Pass 1: forward Monte Carlo transport of photons from the lights through
 //! the air/water surface and the layered water column to the bottom, with
 //! the objects (in air and water) and a shaped floor as `geometry::Solids`.
 //!
@@ -21,11 +21,11 @@
 
 use crate::optics::phase::{PhaseMixture, scatter_direction};
 use crate::render::geometry::SolidId;
+use crate::render::lights::Lights;
 use crate::render::march::Truncation;
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
-use crate::render::sources::Sources;
 use crate::render::water_leaving::WaterLeaving;
 use crate::scene::ir;
 use glam::DVec3;
@@ -309,11 +309,11 @@ type ChunkResult = (
 /// Runs pass 1.
 pub fn trace(
     scene: &ir::Scene,
-    sources: &Sources,
+    lights: &Lights,
     column: &Column,
     set: &PassOneSettings,
 ) -> PassOne {
-    trace_cancellable(scene, sources, column, set, None)
+    trace_cancellable(scene, lights, column, set, None)
         .expect("pass 1 without a cancel flag always finishes")
 }
 
@@ -322,7 +322,7 @@ pub fn trace(
 /// bit-identical to [`trace`].
 pub fn trace_cancellable(
     scene: &ir::Scene,
-    sources: &Sources,
+    lights: &Lights,
     column: &Column,
     set: &PassOneSettings,
     cancel: Option<&std::sync::atomic::AtomicBool>,
@@ -377,7 +377,7 @@ pub fn trace_cancellable(
                 // come from a stream of their own (the photon's is unchanged).
                 let mut nee_rng = Rng::new(set.seed ^ 0x4C57_5EED_0000_0001, i);
                 let band = trace_one(
-                    sources,
+                    lights,
                     column,
                     set,
                     &lu,
@@ -599,7 +599,7 @@ fn cross_planes(
 
 #[allow(clippy::too_many_arguments)]
 fn trace_one(
-    sources: &Sources,
+    lights: &Lights,
     col: &Column,
     set: &PassOneSettings,
     est: &Estimators,
@@ -608,12 +608,10 @@ fn trace_one(
     budget: &mut Budget,
     stored: &mut [Vec<StoredPhoton>; 2],
 ) -> Option<usize> {
-    let (mut dir, band, element) = sources.sample(rng)?;
+    let emitted = lights.emit(rng)?;
+    let (mut dir, band) = (emitted.dir, emitted.band);
     // Straight from the sun's disk until something scatters or reflects it.
-    let mut direct_sun = matches!(
-        sources.elements.get(element),
-        Some(crate::render::sources::Element::Sun { .. })
-    );
+    let mut direct_sun = emitted.from_sun;
     let (plane_tau, trunc) = (est.plane_tau, est.trunc);
     let planes = &set.planes;
     let tau_planes = &plane_tau[band];
@@ -627,7 +625,7 @@ fn trace_one(
         (rng.next_f64() - 0.5) * set.area_side,
         0.0,
     );
-    let flux = (sources.total_flux / set.photons as f64) * set.area_side * set.area_side;
+    let flux = lights.photon_power(set.photons, set.area_side);
     // Objects above the water first (a pier's deck shades the water).
     if col.solids.top_z > 0.0 {
         match air_leg(col, set, origin, pos, dir, band, flux, rng, budget, stored) {

@@ -1,6 +1,7 @@
-//! The sun's direct beam below a flat surface, for next-event estimation.
+//! The sun: a disk on the sky (emission, radiance, power) and its direct
+//! beam below a flat surface, for next-event estimation.
 //!
-//! Why one place: the reference tracer and the camera march both add the
+//! Why the beam is here: the reference tracer and the camera march both add the
 //! unscattered sun at a point in the water (every collision, every segment
 //! of a march); they must agree on the Fresnel transmission, the
 //! compression of the beam by refraction, its attenuation along the
@@ -10,10 +11,75 @@
 //! On a flat surface the refracted direction of each band does not depend on
 //! where the beam enters, so it is prepared once per band.
 
-use crate::render::sources::travel_direction;
+use super::travel_direction;
+use crate::render::sampling::disk::sample_cone;
 use crate::render::transport::Column;
 use crate::scene::ir;
 use glam::DVec3;
+
+/// The sun's disk, above the horizon.
+#[derive(Clone, Debug)]
+pub struct Sun {
+    /// Direction of travel of the disk's centre.
+    pub travel: DVec3,
+    /// Angular radius of the disk, radians.
+    pub half_angle: f64,
+    /// cos of the angular radius.
+    pub cos_half: f64,
+    /// Radiance of the disk per band (its irradiance over its solid angle),
+    /// W m⁻² sr⁻¹ nm⁻¹.
+    pub radiance: Vec<f64>,
+    /// Irradiance on a plane normal to the beam per band, W m⁻² nm⁻¹.
+    irradiance: Vec<f64>,
+    /// cos of the zenith angle.
+    mu: f64,
+}
+
+impl Sun {
+    /// The scene's sun, when it is above the horizon.
+    pub fn new(scene: &ir::Scene) -> Option<Sun> {
+        let s = scene.sun.as_ref().filter(|s| s.zenith_deg < 90.0)?;
+        let cos_half = s.half_angle_deg.to_radians().cos();
+        let omega = std::f64::consts::TAU * (1.0 - cos_half);
+        Some(Sun {
+            travel: travel_direction(s.zenith_deg, s.azimuth_deg),
+            half_angle: s.half_angle_deg.to_radians(),
+            cos_half,
+            radiance: s.irradiance.iter().map(|e| e / omega).collect(),
+            irradiance: s.irradiance.clone(),
+            mu: s.zenith_deg.to_radians().cos(),
+        })
+    }
+
+    /// Direction toward the disk's centre.
+    pub fn toward(&self) -> DVec3 {
+        -self.travel
+    }
+
+    /// Solid angle of the disk, sr.
+    pub fn solid_angle(&self) -> f64 {
+        std::f64::consts::TAU * (1.0 - self.cos_half)
+    }
+
+    /// Irradiance through a horizontal plane per band, W m⁻² nm⁻¹.
+    pub fn horizontal_irradiance(&self) -> Vec<f64> {
+        self.irradiance.iter().map(|e| e * self.mu).collect()
+    }
+
+    /// A direction of travel uniformly within the disk.
+    pub fn sample_emission(&self, u: [f64; 2]) -> DVec3 {
+        sample_cone(self.travel, self.half_angle, u)
+    }
+
+    /// Adds `weight ×` the disk's radiance when `dir` looks into it.
+    pub fn add_radiance(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
+        if dir.dot(self.toward()) >= self.cos_half {
+            for (o, v) in out.iter_mut().zip(&self.radiance) {
+                *o += weight * v;
+            }
+        }
+    }
+}
 
 /// The sun as next-event estimation sees it (flat surface, sun up).
 pub struct SunBeam {
@@ -40,16 +106,15 @@ struct Refracted {
 }
 
 impl SunBeam {
-    /// The scene's sun, where next-event estimation applies: a sun above the
-    /// horizon and a flat surface (through waves there is no single
-    /// refracted beam). None otherwise.
-    pub fn new(scene: &ir::Scene, column: &Column) -> Option<SunBeam> {
-        let s = scene
-            .sun
-            .as_ref()
-            .filter(|s| s.zenith_deg < 90.0 && column.surface.is_flat())?;
-        let travel = travel_direction(s.zenith_deg, s.azimuth_deg);
-        let half_angle = s.half_angle_deg.to_radians();
+    /// The sun's refracted beam, where next-event estimation applies: a
+    /// flat surface (through waves there is no single refracted beam).
+    /// None otherwise.
+    pub fn new(sun: &Sun, column: &Column) -> Option<SunBeam> {
+        if !column.surface.is_flat() {
+            return None;
+        }
+        let travel = sun.travel;
+        let half_angle = sun.half_angle;
         let bands = (0..column.n.len())
             .map(|b| {
                 let n = column.n[b];
@@ -64,7 +129,7 @@ impl SunBeam {
                 // incidence is ignored).
                 Some(Refracted {
                     travel: t,
-                    e0: s.irradiance[b] * (1.0 - c.reflectance) * mu_a / mu_w,
+                    e0: sun.irradiance[b] * (1.0 - c.reflectance) * mu_a / mu_w,
                     mu_w,
                     sigma: half_angle * (mu_a / (n * n * mu_w)).sqrt(),
                 })
