@@ -392,7 +392,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
             &plan,
             &stored,
             m,
-            crate::render::camera_beam_k(scene, None),
+            crate::render::settings::Settings::resolve(scene, &Default::default()).beam_k,
             crate::render::march::MarchSettings::default().max_radius,
         )
     });

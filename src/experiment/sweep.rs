@@ -273,9 +273,16 @@ pub fn plan(opts: &SweepOptions) -> Result<SweepPlan, SweepError> {
 /// table read), the effective seed, quality and photon count.
 pub fn input_hash(run: &PlannedRun, opts: &SweepOptions) -> (String, String, u64) {
     let scene_hash = crate::output::report::scene_hash(&run.scene);
-    let seed = opts.seed.unwrap_or(run.scene.render.seed);
-    let quality = opts.quality.unwrap_or(run.scene.render.quality);
-    let photons = opts.photons.or(run.scene.render.photons);
+    let settings = crate::render::settings::Settings::resolve(
+        &run.scene,
+        &crate::render::RenderOptions {
+            seed: opts.seed,
+            quality: opts.quality,
+            photons: opts.photons,
+            ..Default::default()
+        },
+    );
+    let (seed, quality, photons) = (settings.seed, settings.quality, settings.photons);
     let key = serde_json::json!({
         "shoal_version": env!("CARGO_PKG_VERSION"),
         "stdlib_hash": crate::experiment::provenance::stdlib_hash(),

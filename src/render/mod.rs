@@ -15,6 +15,7 @@ pub mod radiometer;
 pub mod reference;
 pub mod rng;
 pub mod sampling;
+pub mod settings;
 pub mod sky_reflection;
 pub mod surface;
 pub mod target;
@@ -43,7 +44,7 @@ pub struct RenderOptions {
     /// Photons to store in the map (default: the quality preset's).
     pub stored_photons: Option<u64>,
     /// Reference integrator: independent paths per radiometer depth and band
-    /// for `Lu_path`, and paths per pixel (default: [`reference_preset`]).
+    /// for `Lu_path`, and paths per pixel (default: the quality preset, [`settings::preset`]).
     pub reference_paths: Option<u64>,
     pub reference_spp: Option<u32>,
     /// Relative standard error every radiometer value must reach (pass-1
@@ -70,26 +71,6 @@ impl RenderOptions {
         self.cancel
             .as_ref()
             .is_some_and(|c| c.load(Ordering::Relaxed))
-    }
-}
-
-/// Quality presets for scenes with radiometers: the target relative standard
-/// error of every radiometer value and the most pass-1 photons spent on it
-/// (see [`target`]).
-pub fn preset_target(q: ir::Quality) -> (f64, u64) {
-    match q {
-        ir::Quality::Draft => (0.05, 2_000_000),
-        ir::Quality::Standard => (0.01, 50_000_000),
-        ir::Quality::Final => (0.003, 500_000_000),
-    }
-}
-
-/// Reference path tracer presets: paths per radiometer depth, paths per pixel.
-pub fn reference_preset(q: ir::Quality) -> (u64, u32) {
-    match q {
-        ir::Quality::Draft => (4_096, 16),
-        ir::Quality::Standard => (65_536, 64),
-        ir::Quality::Final => (1_048_576, 256),
     }
 }
 
@@ -126,16 +107,6 @@ pub struct RenderOutput {
     pub samples_per_pixel: u32,
     /// The camera tile rendered (k, n), if only one was.
     pub tile: Option<(usize, usize)>,
-}
-
-/// Quality presets: photons shot for the tallies, photons stored in the map,
-/// samples per pixel.
-pub fn preset(q: ir::Quality) -> (u64, u64, u32) {
-    match q {
-        ir::Quality::Draft => (200_000, 200_000, 1),
-        ir::Quality::Standard => (2_000_000, 1_000_000, 2),
-        ir::Quality::Final => (20_000_000, 4_000_000, 8),
-    }
 }
 
 struct Timer {
@@ -191,19 +162,6 @@ pub struct LightField {
     /// The volume photons indexed for the cameras' beam radiance estimate
     /// (when the scene has cameras and the march's `beam_k` is not 0).
     pub beams: Option<beams::BeamIndex>,
-}
-
-/// The photons per beam disc for cameras: the march's `beam_k`, times
-/// [`INHOMOGENEOUS_MAP_FACTOR`] where the map is thin (unless the caller set
-/// the march settings); 0 = no beam estimate.
-pub fn camera_beam_k(scene: &ir::Scene, march: Option<&march::MarchSettings>) -> usize {
-    match march {
-        Some(m) => m.beam_k,
-        None if inhomogeneous(scene) => {
-            INHOMOGENEOUS_MAP_FACTOR as usize * march::MarchSettings::default().beam_k
-        }
-        None => march::MarchSettings::default().beam_k,
-    }
 }
 
 /// The beam index over the map's photons, when the plan runs cameras and
@@ -283,9 +241,7 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
     sense(scene, &lf, opts, &|_| true)
 }
 
-/// How many times the preset's stored photons (and the camera's core k) a
-/// scene that is not horizontally homogeneous gets.
-pub const INHOMOGENEOUS_MAP_FACTOR: u64 = 4;
+pub use settings::INHOMOGENEOUS_MAP_FACTOR;
 
 /// Whether the light field varies across the water (a shaped floor or
 /// objects), so radiometers must tally over their own footprints.
@@ -356,18 +312,10 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Optio
 /// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
 /// and the photon map.
 pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField, String> {
-    let quality = opts.quality.unwrap_or(scene.render.quality);
-    let (preset_shots, preset_stored, _) = preset(quality);
-    // A scene that varies across the water spreads the map over the whole
-    // area (hundreds of times the 10 m square of a homogeneous one): four
-    // times the photons is what the default harbour affords in its minute.
-    let preset_stored = opts.stored_photons.unwrap_or(if inhomogeneous(scene) {
-        INHOMOGENEOUS_MAP_FACTOR * preset_stored
-    } else {
-        preset_stored
-    });
-    let fixed_photons = opts.photons.or(scene.render.photons);
-    let seed = opts.seed.unwrap_or(scene.render.seed);
+    let settings = settings::Settings::resolve(scene, opts);
+    let (quality, seed) = (settings.quality, settings.seed);
+    let (preset_shots, preset_stored) = (settings.preset_photons, settings.stored_photons);
+    let fixed_photons = settings.photons;
     let plan = crate::scene::plan::plan(scene);
     let mut warnings = Vec::new();
     let mut timer = Timer {
@@ -427,8 +375,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 .ok_or(CANCELLED)?
         }
         None => {
-            let (preset_err, cap) = preset_target(quality);
-            let goal = opts.target_error.unwrap_or(preset_err);
+            let (goal, cap) = (settings.target_error, settings.photon_cap);
             // The planes radiometers asked for (not the bottom's own plane).
             let asked: Vec<usize> = if inhomogeneous(scene) {
                 (0..depths.len()).collect()
@@ -531,8 +478,8 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                     photon_map::PhotonMap::build(&pass.stored, origin)
                 })
                 .map_err(|e| e.to_string())?;
-            let floor = opts.march.unwrap_or_default().max_radius;
-            let k = camera_beam_k(scene, opts.march.as_ref());
+            let floor = settings.march.max_radius;
+            let k = settings.beam_k;
             beam_idx = timer.time("beam_build", || {
                 beam_index(&plan, &pass.stored, &built, k, floor)
             });
@@ -624,11 +571,12 @@ pub fn sense(
     opts: &RenderOptions,
     wanted: &dyn Fn(&ir::Sensor) -> bool,
 ) -> Result<RenderOutput, String> {
-    let quality = opts.quality.unwrap_or(scene.render.quality);
-    let spp = preset(quality).2;
+    let settings = settings::Settings::resolve(scene, opts);
+    let quality = settings.quality;
+    let spp = settings.samples_per_pixel;
     // The map's density sets a floor under the search-radius guard (see
     // `search_radius_for`).
-    let mut march_settings = opts.march.unwrap_or_default();
+    let mut march_settings = settings.march;
     march_settings.max_radius = march_settings.max_radius.max(lf.max_radius_m);
     let seed = lf.seed;
     let plan = &lf.plan;
@@ -641,9 +589,7 @@ pub fn sense(
     {
         warnings.push("reference path tracer with a rough surface: the sun is found only by paths that happen to hit its disk, so convergence is slow".to_string());
     }
-    let (ref_paths, ref_spp) = reference_preset(quality);
-    let ref_paths = opts.reference_paths.unwrap_or(ref_paths);
-    let ref_spp = opts.reference_spp.unwrap_or(ref_spp);
+    let (ref_paths, ref_spp) = (settings.reference_paths, settings.reference_spp);
     let mut timer = Timer {
         times: lf.times.clone(),
     };
@@ -679,18 +625,14 @@ pub fn sense(
     let marcher = make(march_settings);
     // Cameras search with their own core k (4× where the map is thin).
     let mut cam_marcher = make(march::MarchSettings {
-        k: if opts.march.is_none() && inhomogeneous(scene) {
-            INHOMOGENEOUS_MAP_FACTOR as usize * march_settings.k_camera
-        } else {
-            march_settings.k_camera
-        },
+        k: settings.camera_k,
         ..march_settings
     });
     if let Some(b) = &lf.beams {
         cam_marcher = cam_marcher.with_beams(b);
     }
 
-    let lu_marches = opts.lu_marches.unwrap_or(radiometer::LU_MARCHES);
+    let lu_marches = settings.lu_marches;
     let mut radiometers = Vec::new();
     for (k, s) in scene
         .sensors

@@ -37,7 +37,7 @@ pub const PREVIEW_DOWNSCALE: u32 = 4;
 /// count the final render would shoot (`--photons`, the scene's, or None for
 /// the preset's); the preview shoots at most [`PREVIEW_PHOTONS`].
 pub fn stages(requested: ir::Quality, photons: Option<u64>) -> Vec<Stage> {
-    let requested_stored = render::preset(requested).1;
+    let requested_stored = render::settings::preset(requested).stored_photons;
     let preview_shots = photons.unwrap_or(PREVIEW_PHOTONS).clamp(1, PREVIEW_PHOTONS);
     let mut v = vec![Stage {
         name: "preview",
@@ -171,8 +171,8 @@ impl Session {
         self.generation += 1;
         // Forget sensors that are gone.
         self.done.retain(|n, _| k.sensors.contains_key(n));
-        let requested = self.opts.quality.unwrap_or(scene.render.quality);
-        let stages = stages(requested, self.opts.photons.or(scene.render.photons));
+        let requested = requested_settings(scene, &self.opts);
+        let stages = stages(requested.quality, requested.photons);
         let last = stages.len() - 1;
         for (si, st) in stages.iter().enumerate() {
             let cached_stage = self
@@ -330,7 +330,20 @@ impl Session {
 }
 
 fn stages_len(scene: &ir::Scene, o: &WatchOptions) -> usize {
-    stages(o.quality.unwrap_or(scene.render.quality), None).len()
+    stages(requested_settings(scene, o).quality, None).len()
+}
+
+/// The settings the session's last stage renders with.
+fn requested_settings(scene: &ir::Scene, o: &WatchOptions) -> render::settings::Settings {
+    render::settings::Settings::resolve(
+        scene,
+        &RenderOptions {
+            quality: o.quality,
+            photons: o.photons,
+            seed: o.seed,
+            ..Default::default()
+        },
+    )
 }
 
 /// Passes of pass 1 (the light field).
