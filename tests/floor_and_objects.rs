@@ -230,7 +230,7 @@ fn a_camera_sees_a_flat_grid_like_a_flat_bottom() {
         shaped
             .passes
             .iter()
-            .any(|p| p.name == "surface_photon_map" && p.ran)
+            .any(|p| p.name == shoal::scene::plan::Pass::SurfacePhotonMap.name() && p.ran)
     );
     for band in 0..2 {
         let (a, b) = (mean(&flat, band), mean(&shaped, band));

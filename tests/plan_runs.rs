@@ -4,7 +4,7 @@
 
 use shoal::render::{LightField, PassRecord, RenderOptions, RenderOutput, sense, trace_light};
 use shoal::scene::ir::Scene;
-use shoal::scene::plan::plan;
+use shoal::scene::plan::{Pass, plan};
 
 const SUN: &str = "sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n";
 const CAM: &str = "sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 4 x 4 }\n";
@@ -38,15 +38,15 @@ fn run(scene: &Scene) -> (LightField, RenderOutput) {
     (lf, out)
 }
 
-fn rec<'a>(out: &'a RenderOutput, name: &str) -> &'a PassRecord {
+fn rec(out: &RenderOutput, name: Pass) -> &PassRecord {
     out.passes
         .iter()
-        .find(|p| p.name == name)
+        .find(|p| p.name == name.name())
         .unwrap_or_else(|| panic!("no pass {name}"))
 }
 
 /// Planned off, recorded as not run, no time charged.
-fn assert_skipped(scene: &Scene, out: &RenderOutput, name: &str) {
+fn assert_skipped(scene: &Scene, out: &RenderOutput, name: Pass) {
     assert!(!plan(scene).enabled(name), "{name} planned on");
     let r = rec(out, name);
     assert!(!r.enabled && !r.ran && !r.reused, "{r:?}");
@@ -59,8 +59,8 @@ fn no_scattering_builds_no_photon_map() {
         "{SUN}medium m {{ base = water.slab(a = 0.1 /m, b = 0 /m) }}\n{CAM}"
     ));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "volume_photon_map");
-    assert_skipped(&scene, &out, "boundary_map");
+    assert_skipped(&scene, &out, Pass::VolumePhotonMap);
+    assert_skipped(&scene, &out, Pass::BoundaryMap);
     assert!(lf.map.is_none());
     assert_eq!(
         (out.photons_stored, out.map_shots, out.map_bytes),
@@ -72,7 +72,7 @@ fn no_scattering_builds_no_photon_map() {
 
     let scene = compile(&format!("{SUN}{SCATTER}{CAM}"));
     let (lf, out) = run(&scene);
-    assert!(rec(&out, "volume_photon_map").ran);
+    assert!(rec(&out, Pass::VolumePhotonMap).ran);
     assert!(lf.map.is_some() && out.photons_stored > 0 && out.map_shots > 0);
 }
 
@@ -80,14 +80,14 @@ fn no_scattering_builds_no_photon_map() {
 fn no_waves_synthesises_no_height_field() {
     let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "wave_surface");
+    assert_skipped(&scene, &out, Pass::WaveSurface);
     assert_eq!(lf.column.surface.resolved_sigma2, 0.0);
 
     let scene = compile(&format!(
         "{SUN}surface {{ waves = jonswap(wind = 5 m/s, fetch = 10 km) extent = 20 m x 20 m grid = 32 x 32 }}\n{SCATTER}{RAD}"
     ));
     let (lf, out) = run(&scene);
-    assert!(rec(&out, "wave_surface").ran);
+    assert!(rec(&out, Pass::WaveSurface).ran);
     assert!(lf.column.surface.resolved_sigma2 > 0.0);
 }
 
@@ -99,14 +99,14 @@ fn count_elements(lf: &LightField) -> (usize, usize) {
 fn no_sky_shoots_no_sky_photons() {
     let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "sky_photons");
+    assert_skipped(&scene, &out, Pass::SkyPhotons);
     assert_eq!(count_elements(&lf), (1, 0));
 
     let scene = compile(&format!(
         "{SUN}sky {{ radiance = 0.01 W/m^2/sr/nm quads = 4 x 8 }}\n{SCATTER}{RAD}"
     ));
     let (lf, out) = run(&scene);
-    assert!(rec(&out, "sky_photons").ran);
+    assert!(rec(&out, Pass::SkyPhotons).ran);
     assert_eq!(count_elements(&lf), (1, 32));
 }
 
@@ -116,7 +116,7 @@ fn a_sun_below_the_horizon_shoots_no_sun_photons_and_warns() {
         "sun {{ zenith = 95 deg irradiance = 1 W/m^2/nm }}\nsky {{ radiance = 0.01 W/m^2/sr/nm quads = 4 x 8 }}\n{SCATTER}{RAD}"
     ));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "sun_photons");
+    assert_skipped(&scene, &out, Pass::SunPhotons);
     assert_eq!(count_elements(&lf).0, 0);
     assert!(
         scene
@@ -127,7 +127,7 @@ fn a_sun_below_the_horizon_shoots_no_sun_photons_and_warns() {
         scene.warnings
     );
     // Every photon came from the sky.
-    assert!(out.budget.shot > 0 && rec(&out, "sky_photons").ran);
+    assert!(out.budget.shot > 0 && rec(&out, Pass::SkyPhotons).ran);
 }
 
 #[test]
@@ -135,7 +135,7 @@ fn a_bottom_out_of_reach_is_not_tallied_or_lit() {
     let deep = "medium m { base = water.slab(a = 1 /m, b = 1 /m) }\nbottom { depth = 100 m reflectance = 0.3 }\n";
     let scene = compile(&format!("{SUN}{deep}{CAM}"));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "bottom");
+    assert_skipped(&scene, &out, Pass::Bottom);
     assert!(!lf.depths.contains(&100.0), "{:?}", lf.depths);
     assert!(lf.bottom_ed.iter().all(|e| *e == 0.0));
     assert_eq!(out.budget.absorbed_bottom, 0);
@@ -143,7 +143,7 @@ fn a_bottom_out_of_reach_is_not_tallied_or_lit() {
     let near = "medium m { base = water.slab(a = 0.1 /m, b = 0.3 /m) }\nbottom { depth = 3 m reflectance = 0.3 }\n";
     let scene = compile(&format!("{SUN}{near}{CAM}"));
     let (lf, out) = run(&scene);
-    assert!(rec(&out, "bottom").ran);
+    assert!(rec(&out, Pass::Bottom).ran);
     assert!(lf.depths.contains(&3.0));
     assert!(lf.bottom_ed.iter().all(|e| *e > 0.0));
     assert!(out.budget.absorbed_bottom > 0);
@@ -153,28 +153,28 @@ fn a_bottom_out_of_reach_is_not_tallied_or_lit() {
 fn no_objects_builds_no_bvh() {
     let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
     let (_, out) = run(&scene);
-    assert_skipped(&scene, &out, "objects");
-    assert!(rec(&out, "objects").reason.contains("no BVH"));
+    assert_skipped(&scene, &out, Pass::Objects);
+    assert!(rec(&out, Pass::Objects).reason.contains("no BVH"));
 }
 
 #[test]
 fn only_radiometers_run_no_camera_pass() {
     let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "camera_march");
+    assert_skipped(&scene, &out, Pass::CameraMarch);
     assert!(out.cameras.is_empty());
     // Irradiances come from the plane-crossing tallies: no map either.
-    assert_skipped(&scene, &out, "volume_photon_map");
+    assert_skipped(&scene, &out, Pass::VolumePhotonMap);
     assert!(lf.map.is_none() && out.photons_stored == 0);
     assert_eq!(out.radiometers.len(), 1);
-    assert!(rec(&out, "radiometers").ran);
+    assert!(rec(&out, Pass::Radiometers).ran);
 }
 
 #[test]
 fn only_cameras_run_no_plane_crossing_tallies() {
     let scene = compile(&format!("{SUN}{SCATTER}{CAM}"));
     let (lf, out) = run(&scene);
-    assert_skipped(&scene, &out, "radiometers");
+    assert_skipped(&scene, &out, Pass::Radiometers);
     assert!(lf.depths.is_empty(), "{:?}", lf.depths);
     assert!(lf.p1.tally.sum.iter().all(|q| q.is_empty()));
     assert!(out.radiometers.is_empty());
@@ -205,15 +205,19 @@ fn the_bands_simulated_are_the_bands_the_sensors_report() {
 fn one_band_runs_no_spectral_collection() {
     let scene = compile(&format!("{SUN}{SCATTER}{CAM}"));
     let (_, out) = run(&scene);
-    assert_skipped(&scene, &out, "spectral_collection");
-    assert!(rec(&out, "spectral_collection").reason.contains("one band"));
+    assert_skipped(&scene, &out, Pass::SpectralCollection);
+    assert!(
+        rec(&out, Pass::SpectralCollection)
+            .reason
+            .contains("one band")
+    );
 
     let scene = compile_bands(
         "bands 450 nm .. 550 nm step 50 nm",
         &format!("{SUN}{SCATTER}{CAM}"),
     );
     let (_, out) = run(&scene);
-    assert!(rec(&out, "spectral_collection").ran);
+    assert!(rec(&out, Pass::SpectralCollection).ran);
 }
 
 #[test]
@@ -232,7 +236,11 @@ fn the_propagation_area_is_centred_on_the_sensors() {
 fn effects_not_asked_for_are_listed_off() {
     let scene = compile(&format!("{SUN}{SCATTER}{RAD}"));
     let (_, out) = run(&scene);
-    for name in ["inelastic_scattering", "polarisation", "emission"] {
+    for name in [
+        Pass::InelasticScattering,
+        Pass::Polarisation,
+        Pass::Emission,
+    ] {
         let r = rec(&out, name);
         assert!(
             !r.enabled && !r.ran && r.reason.starts_with("not asked for"),

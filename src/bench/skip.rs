@@ -12,6 +12,7 @@
 
 use crate::render::{RenderOptions, trace_light};
 use crate::scene::ir;
+use crate::scene::plan::Pass;
 use std::time::Instant;
 
 /// One row: a skipped pass and what running it anyway cost.
@@ -52,9 +53,9 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
     let plan = crate::scene::plan::plan(scene);
     let (planned_s, planned_bytes) = time_light(scene, &o)?;
     let mut rows = Vec::new();
-    let row = |pass: &str, forced: Option<(f64, usize)>, note: String| SkipRow {
+    let row = |pass: Pass, forced: Option<(f64, usize)>, note: String| SkipRow {
         scene: name.to_string(),
-        pass: pass.to_string(),
+        pass: pass.name().to_string(),
         planned_s,
         forced_s: forced.map(|f| f.0),
         planned_bytes,
@@ -63,7 +64,7 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
     };
     for p in plan.passes.iter().filter(|p| !p.enabled) {
         match p.name {
-            "volume_photon_map" if !p.reason.starts_with("no scattering") => {
+            Pass::VolumePhotonMap if !p.reason.starts_with("no scattering") => {
                 let mut s = scene.clone();
                 for sen in &mut s.sensors {
                     if let ir::Sensor::Radiometer { measure, .. } = sen {
@@ -76,7 +77,7 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
                     "forced by asking the radiometers for Lu".into(),
                 ));
             }
-            "radiometers" => {
+            Pass::Radiometers => {
                 let mut s = scene.clone();
                 s.sensors.push(ir::Sensor::Radiometer {
                     name: "forced".into(),
@@ -93,7 +94,7 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
                     "forced with a 21-depth Ed/Eu radiometer (plane-crossing tallies)".into(),
                 ));
             }
-            "wave_surface" => {
+            Pass::WaveSurface => {
                 let mut s = scene.clone();
                 s.surface.heightfield = Some(ir::HeightField {
                     spectrum: ir::WaveSpectrum::Jonswap {

@@ -23,7 +23,7 @@ pub mod transport;
 pub mod water_leaving;
 
 use crate::scene::ir;
-use crate::scene::plan::Plan;
+use crate::scene::plan::{Pass, Plan};
 use radiometer::RadiometerResult;
 use serde::Serialize;
 use std::sync::Arc;
@@ -174,7 +174,7 @@ pub fn beam_index(
     k: usize,
     floor_radius: f64,
 ) -> Option<beams::BeamIndex> {
-    if k == 0 || !plan.enabled("camera_march") || stored.is_empty() {
+    if k == 0 || !plan.enabled(Pass::CameraMarch) || stored.is_empty() {
         return None;
     }
     let area = &plan.propagation_area;
@@ -264,8 +264,8 @@ pub fn inhomogeneous(scene: &ir::Scene) -> bool {
 fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Option<usize>>) {
     if !inhomogeneous(scene) {
         let mut depths: Vec<f64> = radiometer_depths(scene).collect();
-        let needs_map = plan.enabled("volume_photon_map");
-        let lit = plan.enabled("bottom") && (needs_map || plan.enabled("camera_march"));
+        let needs_map = plan.enabled(Pass::VolumePhotonMap);
+        let lit = plan.enabled(Pass::Bottom) && (needs_map || plan.enabled(Pass::CameraMarch));
         if let (Some(b), true) = (&scene.bottom, lit) {
             depths.push(b.depth_m);
         }
@@ -336,8 +336,8 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let column = transport::Column::new(scene)?;
     let (planes, owners) = tally_planes(scene, &plan);
     let depths = planes.depths.clone();
-    let needs_map = plan.enabled("volume_photon_map");
-    let needs_surface = plan.enabled("surface_photon_map");
+    let needs_map = plan.enabled(Pass::VolumePhotonMap);
+    let needs_surface = plan.enabled(Pass::SurfacePhotonMap);
     let area = &plan.propagation_area;
     // The radiometers' pass 1 may shoot over a smaller square of its own.
     let tally_area = plan.radiometer_area.as_ref().unwrap_or(area);
@@ -679,7 +679,7 @@ pub fn sense(
         }
     }
     let mut cameras = Vec::new();
-    if plan.enabled("camera_march") {
+    if plan.enabled(Pass::CameraMarch) {
         for s in scene.sensors.iter().filter(|s| wanted(s)) {
             let (estimator, spp): (&dyn march::InWaterRadiance, u32) = match &tracer {
                 Some(t) => (t, ref_spp),
@@ -713,7 +713,7 @@ pub fn sense(
         &lf.beams,
         passes
             .iter_mut()
-            .find(|p| p.name == "camera_march" && p.ran),
+            .find(|p| p.name == Pass::CameraMarch.name() && p.ran),
     ) && tracer.is_none()
     {
         p.reason.push_str(&format!(
@@ -753,13 +753,13 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
             let ran = p.enabled;
             let time_s = match p.name {
                 _ if !ran => 0.0,
-                "sun_photons" | "sky_photons" | "bottom" | "objects" => {
+                Pass::SunPhotons | Pass::SkyPhotons | Pass::Bottom | Pass::Objects => {
                     t("pass1") + t("photon_pass")
                 }
-                "radiometers" => t("radiometer_march"),
-                "volume_photon_map" if map_built => t("photon_pass") + t("map_build"),
-                "camera_march" => t("camera_march") + t("beam_build"),
-                "reference_paths" => t("reference_paths") + t("camera_march"),
+                Pass::Radiometers => t("radiometer_march"),
+                Pass::VolumePhotonMap if map_built => t("photon_pass") + t("map_build"),
+                Pass::CameraMarch => t("camera_march") + t("beam_build"),
+                Pass::ReferencePaths => t("reference_paths") + t("camera_march"),
                 _ => 0.0,
             };
             let reason = if p.enabled && !ran {

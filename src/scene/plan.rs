@@ -6,10 +6,61 @@
 use crate::scene::ir;
 use serde::Serialize;
 
+/// The renderer's passes, by name. The names are what `--emit plan` and
+/// `report.json` print.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pass {
+    SunPhotons,
+    SkyPhotons,
+    WaveSurface,
+    VolumePhotonMap,
+    BoundaryMap,
+    Bottom,
+    SurfacePhotonMap,
+    Objects,
+    CameraMarch,
+    ReferencePaths,
+    Radiometers,
+    SpectralCollection,
+    InelasticScattering,
+    Polarisation,
+    Emission,
+}
+
+impl Pass {
+    /// The pass's name in reports.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Pass::SunPhotons => "sun_photons",
+            Pass::SkyPhotons => "sky_photons",
+            Pass::WaveSurface => "wave_surface",
+            Pass::VolumePhotonMap => "volume_photon_map",
+            Pass::BoundaryMap => "boundary_map",
+            Pass::Bottom => "bottom",
+            Pass::SurfacePhotonMap => "surface_photon_map",
+            Pass::Objects => "objects",
+            Pass::CameraMarch => "camera_march",
+            Pass::ReferencePaths => "reference_paths",
+            Pass::Radiometers => "radiometers",
+            Pass::SpectralCollection => "spectral_collection",
+            Pass::InelasticScattering => "inelastic_scattering",
+            Pass::Polarisation => "polarisation",
+            Pass::Emission => "emission",
+        }
+    }
+}
+
+impl std::fmt::Display for Pass {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One pass of the renderer.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlannedPass {
-    pub name: &'static str,
+    pub name: Pass,
     pub enabled: bool,
     pub reason: String,
 }
@@ -44,7 +95,7 @@ pub struct Plan {
 
 impl Plan {
     /// Whether a pass is enabled.
-    pub fn enabled(&self, name: &str) -> bool {
+    pub fn enabled(&self, name: Pass) -> bool {
         self.passes.iter().any(|p| p.name == name && p.enabled)
     }
 }
@@ -54,7 +105,7 @@ impl Plan {
 /// at least exp(−2·τ) ≤ e⁻⁴⁰ ≈ 4e−18 relative to the incident light.
 pub const BOTTOM_OPTICAL_DEPTH_LIMIT: f64 = 20.0;
 
-fn pass(name: &'static str, enabled: bool, reason: impl Into<String>) -> PlannedPass {
+fn pass(name: Pass, enabled: bool, reason: impl Into<String>) -> PlannedPass {
     PlannedPass {
         name,
         enabled,
@@ -73,7 +124,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .as_ref()
         .is_some_and(|s| s.zenith_deg < 90.0 && s.irradiance.iter().any(|e| *e > 0.0));
     passes.push(pass(
-        "sun_photons",
+        Pass::SunPhotons,
         sun_on,
         match &scene.sun {
             None => "the scene has no sun".to_string(),
@@ -91,7 +142,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .as_ref()
         .is_some_and(|s| s.radiance.iter().any(|r| *r > 0.0));
     passes.push(pass(
-        "sky_photons",
+        Pass::SkyPhotons,
         sky_on,
         match &scene.sky {
             None => "the scene has no sky",
@@ -103,7 +154,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     // Surface.
     let waves = scene.surface.heightfield.is_some();
     passes.push(pass(
-        "wave_surface",
+        Pass::WaveSurface,
         waves,
         if waves {
             "the surface has a wave spectrum: FFT height field"
@@ -131,7 +182,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     let reference = scene.render.integrator == ir::Integrator::Path;
     let needs_map = scattering && (cameras || lu_asked) && !reference;
     passes.push(pass(
-        "volume_photon_map",
+        Pass::VolumePhotonMap,
         needs_map,
         if reference {
             "integrator = path: the reference path tracer renders radiance, no photon map".to_string()
@@ -144,7 +195,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         },
     ));
     passes.push(pass(
-        "boundary_map",
+        Pass::BoundaryMap,
         needs_map,
         if needs_map {
             "density estimates near the surface and bottom need the boundary correction"
@@ -156,7 +207,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     // Bottom within reach?
     let bottom = match &scene.bottom {
         None => pass(
-            "bottom",
+            Pass::Bottom,
             false,
             "the scene has no bottom (unbounded water column)",
         ),
@@ -166,7 +217,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
                 .fold(f64::INFINITY, f64::min);
             if tau > BOTTOM_OPTICAL_DEPTH_LIMIT {
                 pass(
-                    "bottom",
+                    Pass::Bottom,
                     false,
                     format!(
                         "the bottom at {} m is out of reach: optical depth {tau:.1} > {BOTTOM_OPTICAL_DEPTH_LIMIT} in every band",
@@ -174,10 +225,14 @@ pub fn plan(scene: &ir::Scene) -> Plan {
                     ),
                 )
             } else if b.reflectance.iter().all(|r| *r == 0.0) {
-                pass("bottom", true, "black bottom: absorbs, reflects nothing")
+                pass(
+                    Pass::Bottom,
+                    true,
+                    "black bottom: absorbs, reflects nothing",
+                )
             } else {
                 pass(
-                    "bottom",
+                    Pass::Bottom,
                     true,
                     format!(
                         "the bottom at {} m is within reach (least optical depth {tau:.2})",
@@ -196,7 +251,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     let objects = !scene.objects.is_empty();
     let surface_map = cameras && !reference && ((bottom_lit && shaped) || objects);
     passes.push(pass(
-        "surface_photon_map",
+        Pass::SurfacePhotonMap,
         surface_map,
         if surface_map {
             "a camera sees a shaped sea floor or objects: their irradiance varies across them, estimated from the density of photons arriving there"
@@ -210,7 +265,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     ));
 
     passes.push(pass(
-        "objects",
+        Pass::Objects,
         !scene.objects.is_empty(),
         if scene.objects.is_empty() {
             "no objects: no BVH".to_string()
@@ -222,7 +277,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         },
     ));
     passes.push(pass(
-        "camera_march",
+        Pass::CameraMarch,
         cameras,
         if cameras {
             "the scene has cameras"
@@ -231,7 +286,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         },
     ));
     passes.push(pass(
-        "reference_paths",
+        Pass::ReferencePaths,
         reference && (cameras || lu_asked),
         if !reference {
             "integrator = photon_map: radiance from the photon map"
@@ -242,7 +297,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         },
     ));
     passes.push(pass(
-        "radiometers",
+        Pass::Radiometers,
         !radiometers.is_empty(),
         if radiometers.is_empty() {
             "no radiometer: no plane-crossing tallies"
@@ -251,7 +306,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         },
     ));
     passes.push(pass(
-        "spectral_collection",
+        Pass::SpectralCollection,
         needs_map && nb > 1,
         if nb == 1 {
             "one band: the core search alone gives the estimate"
@@ -264,17 +319,17 @@ pub fn plan(scene: &ir::Scene) -> Plan {
 
     let effects_off = vec![
         pass(
-            "inelastic_scattering",
+            Pass::InelasticScattering,
             false,
             "not asked for: no Raman or fluorescence in the scene",
         ),
         pass(
-            "polarisation",
+            Pass::Polarisation,
             false,
             "not asked for: scalar radiative transfer",
         ),
         pass(
-            "emission",
+            Pass::Emission,
             false,
             "not asked for: no bioluminescence in the scene",
         ),
@@ -520,19 +575,21 @@ mod tests {
             "{BASE}sun {{ zenith = 10 deg irradiance = 1 W/m^2/nm }}\nmedium m {{ base = water.slab(a = 0.1 /m, b = 0 /m) }}\nsensor p = radiometer {{ depths = [1 m] }}"
         ));
         let p = plan(&s);
-        assert!(!p.enabled("volume_photon_map"));
+        assert!(!p.enabled(Pass::VolumePhotonMap));
         assert!(
             p.passes
                 .iter()
-                .find(|x| x.name == "volume_photon_map")
+                .find(|x| x.name == Pass::VolumePhotonMap)
                 .unwrap()
                 .reason
                 .contains("no scattering")
         );
         assert!(
-            !p.enabled("sky_photons") && p.enabled("sun_photons") && !p.enabled("camera_march")
+            !p.enabled(Pass::SkyPhotons)
+                && p.enabled(Pass::SunPhotons)
+                && !p.enabled(Pass::CameraMarch)
         );
-        assert!(!p.enabled("spectral_collection"));
+        assert!(!p.enabled(Pass::SpectralCollection));
     }
 
     #[test]
@@ -541,10 +598,10 @@ mod tests {
             "{BASE}sun {{ zenith = 95 deg irradiance = 1 W/m^2/nm }}\nsky {{ radiance = 0.01 W/m^2/sr/nm }}\nmedium m {{ base = water.slab(a = 1 /m, b = 1 /m) }}\nbottom {{ depth = 100 m reflectance = 0.3 }}\nsensor p = radiometer {{ depths = [1 m] measure = [Ed] }}"
         ));
         let p = plan(&s);
-        assert!(!p.enabled("sun_photons") && p.enabled("sky_photons"));
-        assert!(!p.enabled("bottom"), "{:?}", p.passes);
+        assert!(!p.enabled(Pass::SunPhotons) && p.enabled(Pass::SkyPhotons));
+        assert!(!p.enabled(Pass::Bottom), "{:?}", p.passes);
         // Irradiance only: no map needed even though the water scatters.
-        assert!(!p.enabled("volume_photon_map"));
+        assert!(!p.enabled(Pass::VolumePhotonMap));
     }
 
     #[test]
@@ -554,10 +611,14 @@ mod tests {
         );
         let p = plan(&s);
         assert!(
-            p.enabled("volume_photon_map")
-                && p.enabled("spectral_collection")
-                && p.enabled("camera_march")
+            p.enabled(Pass::VolumePhotonMap)
+                && p.enabled(Pass::SpectralCollection)
+                && p.enabled(Pass::CameraMarch)
         );
-        assert!(!p.enabled("radiometers") && !p.enabled("objects") && !p.enabled("wave_surface"));
+        assert!(
+            !p.enabled(Pass::Radiometers)
+                && !p.enabled(Pass::Objects)
+                && !p.enabled(Pass::WaveSurface)
+        );
     }
 }

@@ -86,7 +86,11 @@ fn tally_depths(scene: &ir::Scene) -> Vec<f64> {
 /// propagation area (its centre only where the scene is not periodic: in a
 /// horizontally homogeneous scene the light field is the same everywhere).
 fn plan_key(plan: &Plan) -> Value {
-    let flags: Vec<(&str, bool)> = plan.passes.iter().map(|p| (p.name, p.enabled)).collect();
+    let flags: Vec<(&str, bool)> = plan
+        .passes
+        .iter()
+        .map(|p| (p.name.name(), p.enabled))
+        .collect();
     let a = &plan.propagation_area;
     serde_json::json!({
         "passes": flags,

@@ -5,6 +5,7 @@ use super::keys::{Change, SceneKeys, classify, keys};
 use crate::output::atomic::write_atomic_bytes;
 use crate::render::{self, LightField, PassRecord, RenderOptions, RenderOutput, march};
 use crate::scene::ir;
+use crate::scene::plan::Pass;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -347,13 +348,13 @@ fn requested_settings(scene: &ir::Scene, o: &WatchOptions) -> render::settings::
 }
 
 /// Passes of pass 1 (the light field).
-pub const LIGHT_PASSES: [&str; 6] = [
-    "sun_photons",
-    "sky_photons",
-    "wave_surface",
-    "bottom",
-    "volume_photon_map",
-    "boundary_map",
+pub const LIGHT_PASSES: [Pass; 6] = [
+    Pass::SunPhotons,
+    Pass::SkyPhotons,
+    Pass::WaveSurface,
+    Pass::Bottom,
+    Pass::VolumePhotonMap,
+    Pass::BoundaryMap,
 ];
 
 /// Marks in the pass records what came from memory: the light passes when
@@ -372,12 +373,18 @@ fn mark_passes(
             .any(|s| wanted.contains(s.name()) && matches!(s, ir::Sensor::Camera { .. }) == camera)
     };
     for p in passes.iter_mut().filter(|p| p.enabled && p.ran) {
-        let reused = match p.name.as_str() {
-            n if LIGHT_PASSES.contains(&n) => light_reused,
-            "camera_march" => !any(true),
-            "radiometers" => !any(false),
-            "spectral_collection" => !any(true) && !any(false),
-            _ => false,
+        let name = p.name.as_str();
+        let is = |pass: Pass| name == pass.name();
+        let reused = if LIGHT_PASSES.iter().any(|l| is(*l)) {
+            light_reused
+        } else if is(Pass::CameraMarch) {
+            !any(true)
+        } else if is(Pass::Radiometers) {
+            !any(false)
+        } else if is(Pass::SpectralCollection) {
+            !any(true) && !any(false)
+        } else {
+            false
         };
         if reused {
             p.ran = false;
