@@ -745,9 +745,9 @@ fn bench_accuracy(
 
 /// Prints pass-1 and photon-map performance figures.
 fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
-    use shoal::render::{lights::Lights, transport};
+    use shoal::render::{integrators::photon_pass, lights::Lights, medium, tally};
     let lights = Lights::new(scene);
-    let column = match transport::Column::new(scene) {
+    let column = match medium::Column::new(scene) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e}");
@@ -755,10 +755,10 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
         }
     };
     let plan = shoal::scene::plan::plan(scene);
-    let set = transport::PassOneSettings {
+    let set = photon_pass::PassOneSettings {
         photons,
         seed: 1,
-        planes: transport::Planes::global(vec![1.0, 5.0]),
+        planes: tally::Planes::global(vec![1.0, 5.0]),
         store_photons: false,
         store_surface: false,
         area_side: plan.propagation_area.side_m,
@@ -772,7 +772,7 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
             .build()
             .expect("pool");
         let t = std::time::Instant::now();
-        let p1 = pool.install(|| transport::trace(scene, &lights, &column, &set));
+        let p1 = pool.install(|| photon_pass::trace(scene, &lights, &column, &set));
         let s = t.elapsed().as_secs_f64();
         let rate = p1.budget.interactions as f64 / s;
         println!(

@@ -6,7 +6,7 @@
 //! reaching the black bottom (T); the tolerance is 4 binomial standard errors
 //! plus the adding-doubling quadrature uncertainty recorded in the table.
 
-use shoal::render::{lights::Lights, transport};
+use shoal::render::{integrators::photon_pass, lights::Lights, medium, tally};
 use shoal::scene::ir::Scene;
 use std::path::Path;
 
@@ -46,18 +46,18 @@ fn cases() -> Vec<Case> {
 /// R and T of pass 1 with a black bottom at 1 m (so c = τ per metre).
 fn reflect_transmit(scene: &Scene) -> (f64, f64) {
     let lights = Lights::new(scene);
-    let column = transport::Column::new(scene).unwrap();
-    let set = transport::PassOneSettings {
+    let column = medium::Column::new(scene).unwrap();
+    let set = photon_pass::PassOneSettings {
         photons: PHOTONS,
         seed: 7,
-        planes: transport::Planes::default(),
+        planes: tally::Planes::default(),
         store_photons: false,
         store_surface: false,
         area_side: 10.0,
         area_center: [0.0, 0.0],
         views: Vec::new(),
     };
-    let b = transport::trace(scene, &lights, &column, &set).budget;
+    let b = photon_pass::trace(scene, &lights, &column, &set).budget;
     let n = b.shot as f64;
     (b.escaped_up as f64 / n, b.absorbed_bottom as f64 / n)
 }

@@ -7,7 +7,7 @@
 //! on the path. Compared per band on the image mean; the reference's error
 //! comes from two seeds' per-pixel differences. Fixed seeds.
 
-use shoal::render::march::MarchSettings;
+use shoal::render::integrators::march::MarchSettings;
 use shoal::render::{RenderOptions, render};
 use shoal::scene::ir::Integrator;
 use std::path::Path;
@@ -31,7 +31,7 @@ fn scene() -> shoal::scene::ir::Scene {
 }
 
 /// Per band: the image mean.
-fn means(img: &shoal::render::camera::CameraImage) -> Vec<f64> {
+fn means(img: &shoal::render::sensors::camera::CameraImage) -> Vec<f64> {
     let n = (img.width * img.height) as f64;
     (0..img.bands)
         .map(|b| img.data.iter().skip(b).step_by(img.bands).sum::<f64>() / n)

@@ -5,8 +5,8 @@
 
 use glam::DVec3;
 use shoal::optics::fresnel;
-use shoal::render::reference::{PathTracer, radiance_with_error, upwelling_irradiance};
-use shoal::render::{RenderOptions, render, transport};
+use shoal::render::integrators::path::{PathTracer, radiance_with_error, upwelling_irradiance};
+use shoal::render::{RenderOptions, medium, render};
 use shoal::scene::ir::{Integrator, Scene};
 use std::path::Path;
 
@@ -37,7 +37,7 @@ fn single_scattering_limit_is_analytic() {
             ("phase", phase),
             ("sun_zenith", &format!("{zen} deg")),
         ]);
-        let column = transport::Column::new(&scene).unwrap();
+        let column = medium::Column::new(&scene).unwrap();
         let tracer = PathTracer::new(&scene, &column);
         assert!(tracer.sun_by_next_event());
         let n = scene.surface.n_water[0];
@@ -188,7 +188,12 @@ fn nadir_single_scattering(scene: &Scene, z: f64) -> f64 {
 
 /// Mean and standard error of `reps` downward marches from depth `z` at
 /// points spread over the slab's 8 m square, from random stream `seed`.
-fn mean_of_marches(m: &shoal::render::march::Marcher, z: f64, seed: u64, reps: u64) -> (f64, f64) {
+fn mean_of_marches(
+    m: &shoal::render::integrators::march::Marcher,
+    z: f64,
+    seed: u64,
+    reps: u64,
+) -> (f64, f64) {
     let mut vals = Vec::new();
     for k in 0..reps {
         let mut rng = shoal::render::rng::Rng::new(seed, k);
@@ -209,8 +214,8 @@ fn mean_of_marches(m: &shoal::render::march::Marcher, z: f64, seed: u64, reps: u
 /// estimate (next-event off) must agree with it within its noise.
 #[test]
 fn march_single_scattering_by_next_event_is_analytic() {
+    use shoal::render::integrators::march::{MarchSettings, Marcher};
     use shoal::render::lights::sun::SunBeam;
-    use shoal::render::march::{MarchSettings, Marcher};
     let scene = single_scattering_slab("20000");
     let lf = shoal::render::trace_light(&scene, &RenderOptions::default()).unwrap();
     let map = lf.map.as_ref().expect("a photon map");
@@ -249,15 +254,15 @@ fn march_single_scattering_by_next_event_is_analytic() {
 }
 
 /// The beam radiance estimate (photons gathered along the whole ray, see
-/// src/render/beams) against the same analytic single-scattering sum: the
+/// src/render/integrators/beams) against the same analytic single-scattering sum: the
 /// map's order-1 photons only, next-event off, exact HG(0.9) (no
 /// truncation), looking down from 1 m so the ray crosses the whole slab.
 /// A wrong kernel normalisation, a missing per-nm division or a wrong
 /// transmittance would each miss by far more than the 3 % + 4σ allowed.
 #[test]
 fn beam_estimate_of_single_scattering_is_analytic() {
-    use shoal::render::beams::BeamIndex;
-    use shoal::render::march::{MarchSettings, Marcher};
+    use shoal::render::integrators::beams::BeamIndex;
+    use shoal::render::integrators::march::{MarchSettings, Marcher};
     let scene = single_scattering_slab("40000");
     let opts = RenderOptions {
         keep_photons: true,

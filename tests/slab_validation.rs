@@ -139,7 +139,7 @@ fn results_do_not_depend_on_thread_count() {
 /// the integral of the attenuated beam's in-scatter along the nadir view.
 #[test]
 fn single_scattering_lu_matches_the_analytic_sum() {
-    use shoal::render::march::MarchSettings;
+    use shoal::render::integrators::march::MarchSettings;
     for (phase, beta) in [
         ("isotropic", 1.0 / (4.0 * std::f64::consts::PI)),
         ("rayleigh", f64::NAN),

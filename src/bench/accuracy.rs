@@ -12,8 +12,8 @@
 //! nothing: from its paths' spread for radiometers, and for images from two
 //! renders with different seeds), or a stored render directory.
 
-use crate::render::march::MarchSettings;
-use crate::render::radiometer::RadiometerResult;
+use crate::render::integrators::march::MarchSettings;
+use crate::render::sensors::radiometer::RadiometerResult;
 use crate::render::{RenderOptions, RenderOutput, render};
 use crate::scene::ir;
 use std::collections::BTreeMap;

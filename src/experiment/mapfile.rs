@@ -26,8 +26,9 @@
 //! newer format), the checksum (a truncated or damaged file) and that the
 //! scene, seed, photon count and quality are those the map was made with.
 
+use crate::render::integrators::photon_pass::PassOne;
 use crate::render::photon::{OctDir, StoredPhoton};
-use crate::render::transport::{Budget, PassOne, TALLIED, Tally};
+use crate::render::tally::{Budget, TALLIED, Tally};
 use crate::render::{LightField, RenderOptions};
 use crate::scene::ir;
 use serde::{Deserialize, Serialize};
@@ -377,7 +378,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         &stored,
         origin,
         plan.propagation_area.side_m,
-        crate::render::march::MarchSettings::default().k,
+        crate::render::integrators::march::MarchSettings::default().k,
     );
     let map = if h.has_map {
         Some(
@@ -393,10 +394,10 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
             &stored,
             m,
             crate::render::settings::Settings::resolve(scene, &Default::default()).beam_k,
-            crate::render::march::MarchSettings::default().max_radius,
+            crate::render::integrators::march::MarchSettings::default().max_radius,
         )
     });
-    let column = crate::render::transport::Column::new(scene).map_err(MapFileError::Other)?;
+    let column = crate::render::medium::Column::new(scene).map_err(MapFileError::Other)?;
     let above_sq = above.split_off(h.above_rows);
     let p1 = PassOne {
         tally: Tally { sum, sum_sq },

@@ -5,7 +5,7 @@
 //! `input_hashes`).
 
 use crate::render::RenderOutput;
-use crate::render::march::MarchSettings;
+use crate::render::integrators::march::MarchSettings;
 use crate::scene::ir;
 use serde::Serialize;
 

@@ -1,5 +1,5 @@
 //! Camera tiles: one large camera render split into `N` deterministic row
-//! bands (`shoal render --tiles K/N`, see [`crate::render::camera::tile_rows`]),
+//! bands (`shoal render --tiles K/N`, see [`crate::render::sensors::camera::tile_rows`]),
 //! each rendered against the same photon map and written as
 //! `NAME.tile-K-of-N.exr` plus `tile.json`; `shoal merge` stitches them into
 //! `NAME.exr`, `NAME.hdr`/`.img` and `NAME.png` bit-identical to a single
@@ -8,7 +8,7 @@
 use crate::output::exr;
 use crate::output::image::SpectralImage;
 use crate::render::RenderOutput;
-use crate::render::camera::tile_rows;
+use crate::render::sensors::camera::tile_rows;
 use crate::scene::ir;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

@@ -25,7 +25,7 @@ pub struct Report<'a> {
     pub photons_shot: u64,
     pub photons_stored: usize,
     pub passes: &'a [PassRecord],
-    pub energy_budget: &'a crate::render::transport::Budget,
+    pub energy_budget: &'a crate::render::tally::Budget,
     pub warnings: Vec<String>,
     /// Target error, pilot and achieved worst error, when the photon count
     /// was chosen for a target (quality preset or `--target-error`).

@@ -4,7 +4,7 @@
 
 use crate::output::atomic::write_atomic_bytes;
 use crate::render::RenderOutput;
-use crate::render::camera::CameraImage;
+use crate::render::sensors::camera::CameraImage;
 use crate::scene::ir;
 use std::path::Path;
 

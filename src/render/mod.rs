@@ -1,26 +1,26 @@
 //! The renderer: pass 1 (photons from the lights, plane-crossing tallies,
 //! the photon map) and pass 2 (ray march for radiance: radiometer Lu and
 //! cameras), run as the effects plan says.
-pub mod beams;
 pub mod boundary;
-pub mod camera;
 pub mod floor_light;
 pub mod geometry;
+pub mod integrators;
 pub mod lights;
-pub mod march;
+pub mod medium;
 pub mod phase_table;
 pub mod photon;
 pub mod photon_map;
-pub mod radiometer;
-pub mod reference;
 pub mod rng;
 pub mod sampling;
+pub mod sensors;
 pub mod settings;
-pub mod sky_reflection;
 pub mod surface;
+pub mod tally;
 pub mod target;
-pub mod transport;
 pub mod water_leaving;
+
+use integrators::{beams, march, path, photon_pass};
+use sensors::{camera, radiometer};
 
 use crate::scene::ir;
 use crate::scene::plan::{Pass, Plan};
@@ -90,7 +90,7 @@ pub struct RenderOutput {
     pub radiometers: Vec<RadiometerResult>,
     pub cameras: Vec<(String, camera::CameraImage)>,
     pub passes: Vec<PassRecord>,
-    pub budget: transport::Budget,
+    pub budget: tally::Budget,
     pub photons_stored: usize,
     /// Photons shot for the photon map (its flux normalisation).
     pub map_shots: u64,
@@ -126,7 +126,7 @@ impl Timer {
 /// once per medium/lights/surface/bottom and reusable by any number of
 /// sensor passes (watch mode keeps it in memory when only sensors change).
 pub struct LightField {
-    pub column: transport::Column,
+    pub column: medium::Column,
     pub lights: lights::Lights,
     pub plan: Plan,
     /// Depths of the tally planes (radiometer depths and the bottom), non-decreasing.
@@ -134,7 +134,7 @@ pub struct LightField {
     /// Per plane, the sensor (index in the scene's list) whose footprint it
     /// tallies over; None = the whole area, shared by every radiometer.
     pub owners: Vec<Option<usize>>,
-    pub p1: transport::PassOne,
+    pub p1: photon_pass::PassOne,
     /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
     pub bottom_ed: Vec<f64>,
     pub map: Option<photon_map::PhotonMap>,
@@ -261,7 +261,7 @@ pub fn inhomogeneous(scene: &ir::Scene) -> bool {
 /// pass 2) unless the plan skips the bottom as out of reach (transport still
 /// stops any photon that gets there). Otherwise each radiometer's depths
 /// over its footprint square.
-fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Option<usize>>) {
+fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (tally::Planes, Vec<Option<usize>>) {
     if !inhomogeneous(scene) {
         let mut depths: Vec<f64> = radiometer_depths(scene).collect();
         let needs_map = plan.enabled(Pass::VolumePhotonMap);
@@ -272,13 +272,13 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Optio
         depths.sort_by(f64::total_cmp);
         depths.dedup();
         let n = depths.len();
-        return (transport::Planes::global(depths), vec![None; n]);
+        return (tally::Planes::global(depths), vec![None; n]);
     }
     let area = plan
         .radiometer_area
         .as_ref()
         .unwrap_or(&plan.propagation_area);
-    let mut planes: Vec<(f64, transport::Window, usize)> = Vec::new();
+    let mut planes: Vec<(f64, tally::Window, usize)> = Vec::new();
     for (k, s) in scene.sensors.iter().enumerate() {
         if let ir::Sensor::Radiometer {
             at_m,
@@ -290,7 +290,7 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Optio
             let w = footprint_m
                 .unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M)
                 .min(area.side_m);
-            let win = transport::Window {
+            let win = tally::Window {
                 center: [at_m[0] - area.center_m[0], at_m[1] - area.center_m[1]],
                 half: 0.5 * w,
                 gain: (area.side_m * area.side_m) / (w * w),
@@ -301,7 +301,7 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (transport::Planes, Vec<Optio
     }
     planes.sort_by(|a, b| a.0.total_cmp(&b.0));
     (
-        transport::Planes {
+        tally::Planes {
             depths: planes.iter().map(|p| p.0).collect(),
             windows: planes.iter().map(|p| Some(p.1)).collect(),
         },
@@ -333,7 +333,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     {
         warnings.push("radiometers average over their footprint squares; above-surface Eu and Lu average the whole propagation area".to_string());
     }
-    let column = transport::Column::new(scene)?;
+    let column = medium::Column::new(scene)?;
     let (planes, owners) = tally_planes(scene, &plan);
     let depths = planes.depths.clone();
     let needs_map = plan.enabled(Pass::VolumePhotonMap);
@@ -341,7 +341,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let area = &plan.propagation_area;
     // The radiometers' pass 1 may shoot over a smaller square of its own.
     let tally_area = plan.radiometer_area.as_ref().unwrap_or(area);
-    let mut set = transport::PassOneSettings {
+    let mut set = photon_pass::PassOneSettings {
         photons: 0, // set below: fixed, preset or target-driven
         seed,
         planes,
@@ -362,7 +362,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = n;
             timer
                 .time("pass1", || {
-                    transport::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?
         }
@@ -370,7 +370,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = preset_shots;
             timer
                 .time("pass1", || {
-                    transport::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?
         }
@@ -384,13 +384,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                     .map(|d| depths.partition_point(|x| *x < d))
                     .collect()
             };
-            let worst = |p: &transport::PassOne| {
+            let worst = |p: &photon_pass::PassOne| {
                 target::worst_relative_error(p, &asked, &measured, &lights)
             };
             set.photons = target::PILOT_PHOTONS;
             let pilot = timer
                 .time("pass1", || {
-                    transport::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?;
             let pilot_error = worst(&pilot);
@@ -401,7 +401,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 set.photons = n;
                 timer
                     .time("pass1", || {
-                        transport::trace_cancellable(scene, &lights, &column, &set, cancel)
+                        photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
                     })
                     .ok_or(CANCELLED)?
             };
@@ -453,13 +453,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.seed = seed ^ 0x9E37_79B9_7F4A_7C15;
         set.store_photons = needs_map;
         set.store_surface = needs_surface;
-        set.planes = transport::Planes::default();
+        set.planes = tally::Planes::default();
         set.views = Vec::new();
         set.area_side = area.side_m;
         set.area_center = area.center_m;
         let pass = timer
             .time("photon_pass", || {
-                transport::trace_cancellable(scene, &lights, &column, &set, cancel)
+                photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
             })
             .ok_or(CANCELLED)?;
         if opts.cancelled() {
@@ -552,7 +552,7 @@ fn radiometer_depths(scene: &ir::Scene) -> impl Iterator<Item = f64> + '_ {
 
 /// The plane-crossing quantities the scene's radiometers measure.
 fn measured_quantities(scene: &ir::Scene) -> Vec<ir::Quantity> {
-    transport::TALLIED
+    tally::TALLIED
         .into_iter()
         .filter(|t| {
             scene
@@ -582,7 +582,7 @@ pub fn sense(
     let plan = &lf.plan;
     let mut warnings = lf.warnings.clone();
     let reference = scene.render.integrator == ir::Integrator::Path;
-    let tracer = reference.then(|| reference::PathTracer::new(scene, &lf.column));
+    let tracer = reference.then(|| path::PathTracer::new(scene, &lf.column));
     if let Some(t) = &tracer
         && !t.sun_by_next_event()
         && scene.sun.as_ref().is_some_and(|s| s.zenith_deg < 90.0)

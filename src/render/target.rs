@@ -6,7 +6,8 @@
 //! that meets the target for the worst value is N₀·(e₀/target)², clamped.
 //! Quality presets are such targets (docs/accuracy.md measures them).
 
-use crate::render::transport::{PassOne, TALLIED};
+use crate::render::integrators::photon_pass::PassOne;
+use crate::render::tally::TALLIED;
 use crate::scene::ir;
 use serde::Serialize;
 
@@ -79,8 +80,11 @@ pub fn worst_relative_error(
                 if as_irradiance < FAINT_VALUE * ed_above[b] {
                     continue;
                 }
-                let (_, se) =
-                    crate::render::radiometer::mean_err(t.sum[q][p][b], t.sum_sq[q][p][b], n);
+                let (_, se) = crate::render::sensors::radiometer::mean_err(
+                    t.sum[q][p][b],
+                    t.sum_sq[q][p][b],
+                    n,
+                );
                 worst = worst.max(se / mean);
             }
         }

@@ -21,8 +21,8 @@
 //! inside the forward-truncation cone and τ uses the truncated extinction
 //! (delta-M), which bounds the weight a single event can carry.
 
+use crate::render::medium::Column;
 use crate::render::rng::Rng;
-use crate::render::transport::Column;
 use glam::DVec3;
 
 /// The in-water direction of one view on a flat surface, per band.

@@ -3,7 +3,8 @@
 
 use super::keys::{Change, SceneKeys, classify, keys};
 use crate::output::atomic::write_atomic_bytes;
-use crate::render::{self, LightField, PassRecord, RenderOptions, RenderOutput, march};
+use crate::render::integrators::march;
+use crate::render::{self, LightField, PassRecord, RenderOptions, RenderOutput};
 use crate::scene::ir;
 use crate::scene::plan::Pass;
 use std::collections::{BTreeMap, BTreeSet};
@@ -395,7 +396,11 @@ fn mark_passes(
 }
 
 /// Enlarges an image to `w` × `h` by pixel replication.
-fn enlarge(img: &render::camera::CameraImage, w: usize, h: usize) -> render::camera::CameraImage {
+fn enlarge(
+    img: &render::sensors::camera::CameraImage,
+    w: usize,
+    h: usize,
+) -> render::sensors::camera::CameraImage {
     let nb = img.bands;
     let mut data = vec![0.0; w * h * nb];
     for y in 0..h {
@@ -406,7 +411,7 @@ fn enlarge(img: &render::camera::CameraImage, w: usize, h: usize) -> render::cam
             data[(y * w + x) * nb..(y * w + x + 1) * nb].copy_from_slice(&img.data[src..src + nb]);
         }
     }
-    render::camera::CameraImage {
+    render::sensors::camera::CameraImage {
         width: w,
         height: h,
         bands: nb,

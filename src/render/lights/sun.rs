@@ -12,8 +12,8 @@
 //! where the beam enters, so it is prepared once per band.
 
 use super::travel_direction;
+use crate::render::medium::Column;
 use crate::render::sampling::disk::sample_cone;
-use crate::render::transport::Column;
 use crate::scene::ir;
 use glam::DVec3;
 
@@ -162,7 +162,7 @@ impl SunBeam {
                 return None;
             }
         }
-        let tau = crate::render::transport::optical_depth(column, -pos.z, band) / r.mu_w;
+        let tau = crate::render::medium::optical_depth(column, -pos.z, band) / r.mu_w;
         Some((t, r.e0 * (-tau).exp(), r.sigma))
     }
 

@@ -10,8 +10,8 @@
 //! facet density, as in the camera.
 
 use crate::render::lights::Lights;
+use crate::render::medium::Column;
 use crate::render::rng::Rng;
-use crate::render::transport::Column;
 use crate::scene::ir;
 use glam::DVec3;
 
@@ -72,6 +72,6 @@ pub fn surface_reflected(
         }
     }
     (0..nb)
-        .map(|b| crate::render::radiometer::mean_err(sum[b], sq[b], SAMPLES as f64))
+        .map(|b| crate::render::sensors::radiometer::mean_err(sum[b], sq[b], SAMPLES as f64))
         .unzip()
 }

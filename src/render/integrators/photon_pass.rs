@@ -19,13 +19,15 @@
 //! photons are processed in fixed chunks whose partial sums are combined in
 //! chunk order, so results are bit-identical at any thread count.
 
-use crate::optics::phase::{PhaseMixture, scatter_direction};
+use crate::optics::phase::scatter_direction;
 use crate::render::geometry::SolidId;
+use crate::render::integrators::march::Truncation;
 use crate::render::lights::Lights;
-use crate::render::march::Truncation;
+use crate::render::medium::{Column, Slab};
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
+use crate::render::tally::{Budget, Planes, TALLIED, Tally, wrap};
 use crate::render::water_leaving::WaterLeaving;
 use crate::scene::ir;
 use glam::DVec3;
@@ -35,141 +37,6 @@ use rayon::prelude::*;
 pub const CHUNK: u64 = 4096;
 /// A photon that has interacted this many times is stopped and counted as lost.
 const MAX_EVENTS: u32 = 100_000;
-
-/// Depth planes at which crossings are tallied.
-#[derive(Clone, Debug, Default)]
-pub struct Planes {
-    /// Depths, m (≥ 0), non-decreasing (a depth repeats when several
-    /// radiometers with their own footprints ask for it).
-    pub depths: Vec<f64>,
-    /// Per plane, the square it tallies over; empty (or None) = the whole
-    /// propagation area, exact in a horizontally homogeneous scene.
-    pub windows: Vec<Option<Window>>,
-}
-
-impl Planes {
-    /// Planes over the whole area.
-    pub fn global(depths: Vec<f64>) -> Planes {
-        Planes {
-            depths,
-            windows: Vec::new(),
-        }
-    }
-    fn window(&self, p: usize) -> Option<&Window> {
-        self.windows.get(p).and_then(Option::as_ref)
-    }
-}
-
-/// A horizontal square a plane tallies over: a radiometer's footprint.
-#[derive(Clone, Copy, Debug)]
-pub struct Window {
-    /// Centre relative to the propagation area's centre, m.
-    pub center: [f64; 2],
-    /// Half the side, m.
-    pub half: f64,
-    /// Area of the propagation square over the window's: each photon stands
-    /// for area/N of the incident flux, so a crossing inside the window
-    /// counts this much towards the window's mean irradiance.
-    pub gain: f64,
-    /// Half the propagation area's side (positions are periodic).
-    pub period_half: f64,
-}
-
-impl Window {
-    /// The weight a crossing at area-relative (x, y) adds: `gain` inside, 0 outside.
-    fn weight(&self, x: f64, y: f64) -> f64 {
-        let dx = wrap(x - self.center[0], self.period_half);
-        let dy = wrap(y - self.center[1], self.period_half);
-        if dx.abs() <= self.half && dy.abs() <= self.half {
-            self.gain
-        } else {
-            0.0
-        }
-    }
-}
-
-/// Per-plane, per-band sums of the per-photon tallies and their squares.
-#[derive(Clone, Debug, Default)]
-pub struct Tally {
-    /// [quantity][plane][band]: Σ x_i and Σ x_i² over photons.
-    pub sum: Vec<Vec<Vec<f64>>>,
-    pub sum_sq: Vec<Vec<Vec<f64>>>,
-}
-
-/// Quantities tallied at each plane, in this order.
-pub const TALLIED: [ir::Quantity; 5] = [
-    ir::Quantity::Ed,
-    ir::Quantity::Eu,
-    ir::Quantity::Eod,
-    ir::Quantity::Eou,
-    ir::Quantity::Lu,
-];
-
-impl Tally {
-    fn new(planes: usize, bands: usize) -> Tally {
-        let z = vec![vec![vec![0.0; bands]; planes]; TALLIED.len()];
-        Tally {
-            sum: z.clone(),
-            sum_sq: z,
-        }
-    }
-    fn add(&mut self, o: &Tally) {
-        for q in 0..self.sum.len() {
-            for p in 0..self.sum[q].len() {
-                for b in 0..self.sum[q][p].len() {
-                    self.sum[q][p][b] += o.sum[q][p][b];
-                    self.sum_sq[q][p][b] += o.sum_sq[q][p][b];
-                }
-            }
-        }
-    }
-}
-
-/// Where the photons' energy went, as fractions of photons shot.
-#[derive(Clone, Debug, Default, serde::Serialize)]
-pub struct Budget {
-    pub shot: u64,
-    /// Left through the surface upward (reflected + emerging).
-    pub escaped_up: u64,
-    pub absorbed_water: u64,
-    pub absorbed_bottom: u64,
-    /// Absorbed by an object.
-    pub absorbed_objects: u64,
-    /// Went below the deepest slab of an unbounded column (> 1e5 m).
-    pub lost_below: u64,
-    /// Stopped after MAX_EVENTS interactions.
-    pub lost_events: u64,
-    /// Met a wave facet hidden from it, or left a facet toward the wrong side
-    /// (multiple facet bounces are not modelled); zero on a flat surface.
-    pub masked: u64,
-    /// Total interactions (surface, scattering, absorption, bottom).
-    pub interactions: u64,
-    /// Scattering events (= photons a map would store).
-    pub scattered: u64,
-    /// Per band: photons shot in the band.
-    pub shot_per_band: Vec<u64>,
-}
-
-impl Budget {
-    fn add(&mut self, o: &Budget) {
-        self.shot += o.shot;
-        self.escaped_up += o.escaped_up;
-        self.absorbed_water += o.absorbed_water;
-        self.absorbed_bottom += o.absorbed_bottom;
-        self.absorbed_objects += o.absorbed_objects;
-        self.lost_below += o.lost_below;
-        self.lost_events += o.lost_events;
-        self.masked += o.masked;
-        self.interactions += o.interactions;
-        self.scattered += o.scattered;
-        if self.shot_per_band.len() < o.shot_per_band.len() {
-            self.shot_per_band.resize(o.shot_per_band.len(), 0);
-        }
-        for (a, b) in self.shot_per_band.iter_mut().zip(&o.shot_per_band) {
-            *a += b;
-        }
-    }
-}
 
 /// Result of pass 1.
 pub struct PassOne {
@@ -206,15 +73,6 @@ pub struct PassOneSettings {
     pub views: Vec<DVec3>,
 }
 
-/// Optical depth from the surface down to `depth` in `band`.
-pub fn optical_depth(col: &Column, depth: f64, band: usize) -> f64 {
-    col.slabs
-        .iter()
-        .take_while(|s| s.0 < depth)
-        .map(|(top, bot, c, _, _)| c[band] * (bot.min(depth) - top))
-        .sum()
-}
-
 /// Forward-peak truncation angle of the nadir-radiance collision estimator,
 /// degrees: as in the march (delta-M), a photon's weight toward the zenith
 /// is capped at β̃(θt) inside the forward cone and the attenuation up to the
@@ -228,73 +86,12 @@ fn truncated_optical_depth(col: &Column, trunc: &[Truncation], depth: f64, band:
     col.slabs
         .iter()
         .zip(trunc)
-        .take_while(|(s, _)| s.0 < depth)
-        .map(|((top, bot, c, w, _), t)| {
+        .take_while(|(s, _)| s.top < depth)
+        .map(|(s, t)| {
             let f = t.fraction.get(band).copied().unwrap_or(0.0);
-            c[band] * (1.0 - f * w[band]) * (bot.min(depth) - top)
+            s.c[band] * (1.0 - f * s.albedo[band]) * (s.bottom.min(depth) - s.top)
         })
         .sum()
-}
-
-/// One homogeneous slab prepared for transport: (top, bottom or +inf,
-/// c per band, single-scattering albedo per band, phase mixture).
-pub type SlabOpt = (f64, f64, Vec<f64>, Vec<f64>, PhaseMixture);
-
-/// The water column prepared for transport.
-pub struct Column {
-    pub slabs: Vec<SlabOpt>,
-    /// Bottom depth (the deepest point) and Lambertian reflectance per band.
-    pub bottom: Option<(f64, Vec<f64>)>,
-    /// The shaped floor and the objects.
-    pub solids: crate::render::geometry::Solids,
-    /// Refractive index of the water per band.
-    pub n: Vec<f64>,
-    /// The air/water interface.
-    pub surface: crate::render::surface::SurfaceModel,
-}
-
-impl Column {
-    /// Builds the column from the scene. Errors name the slab that is invalid.
-    pub fn new(scene: &ir::Scene) -> Result<Column, String> {
-        let nb = scene.bands.len();
-        let mut slabs = Vec::new();
-        for s in &scene.medium.slabs {
-            let mix = PhaseMixture::from_scatterers(&s.scatterers)
-                .map_err(|e| format!("slab at {} m: {e}", s.top_m))?;
-            let c: Vec<f64> = (0..nb).map(|b| s.c(b)).collect();
-            let w: Vec<f64> = (0..nb)
-                .map(|b| if c[b] > 0.0 { s.b(b) / c[b] } else { 0.0 })
-                .collect();
-            slabs.push((s.top_m, s.bottom_m.unwrap_or(f64::INFINITY), c, w, mix));
-        }
-        let bottom = scene
-            .bottom
-            .as_ref()
-            .map(|b| (b.depth_m, b.reflectance.clone()));
-        let surface = crate::render::surface::SurfaceModel::new(&scene.surface)?;
-        let solids = crate::render::geometry::Solids::new(scene)?;
-        Ok(Column {
-            slabs,
-            bottom,
-            solids,
-            n: scene.surface.n_water.clone(),
-            surface,
-        })
-    }
-
-    /// The slab containing `depth`; at a boundary, the one a photon moving
-    /// down (or up) enters.
-    pub fn slab_index(&self, depth: f64, going_down: bool) -> usize {
-        // The slab containing depth; at a boundary, the one the photon enters.
-        let mut i = self
-            .slabs
-            .partition_point(|s| s.0 <= depth)
-            .saturating_sub(1);
-        if !going_down && i > 0 && depth <= self.slabs[i].0 {
-            i -= 1;
-        }
-        i.min(self.slabs.len().saturating_sub(1))
-    }
 }
 
 /// One chunk's partial sums: tallies, above-surface sums and squares, budget, stored photons.
@@ -335,7 +132,7 @@ pub fn trace_cancellable(
     let trunc: Vec<Truncation> = column
         .slabs
         .iter()
-        .map(|s| Truncation::new(&s.4, LU_TRUNCATION_DEG.to_radians()))
+        .map(|s| Truncation::new(&s.phase, LU_TRUNCATION_DEG.to_radians()))
         .collect();
     let plane_tau: Vec<Vec<f64>> = (0..nb)
         .map(|b| {
@@ -683,7 +480,12 @@ fn trace_one(
         let start = pos;
         let new_depth;
         loop {
-            let (top, bot, c, _, _) = &col.slabs[i];
+            let Slab {
+                top,
+                bottom: bot,
+                c,
+                ..
+            } = &col.slabs[i];
             let c = c[band];
             let (bound, going_down) = if mu > 0.0 {
                 (*bot, true)
@@ -842,7 +644,11 @@ fn trace_one(
                 }
             }
             None => {
-                let (_, _, _, w, mix) = &col.slabs[col.slab_index(depth, mu > 0.0)];
+                let Slab {
+                    albedo: w,
+                    phase: mix,
+                    ..
+                } = &col.slabs[col.slab_index(depth, mu > 0.0)];
                 if rng.next_f64() >= w[band] {
                     budget.absorbed_water += 1;
                     return Some(band);
@@ -947,12 +753,4 @@ fn air_leg(
     }
     budget.lost_events += 1;
     None
-}
-
-fn wrap(x: f64, half: f64) -> f64 {
-    if x.abs() <= half {
-        x
-    } else {
-        (x + half).rem_euclid(2.0 * half) - half
-    }
 }

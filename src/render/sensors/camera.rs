@@ -8,8 +8,8 @@
 //! itself by total internal reflection. Pixels are independent, with
 //! per-pixel random streams, so images do not depend on thread count.
 
+use crate::render::integrators::march::InWaterRadiance;
 use crate::render::lights::Lights;
-use crate::render::march::InWaterRadiance;
 use crate::render::rng::Rng;
 use crate::scene::ir;
 use glam::DVec3;

@@ -13,11 +13,11 @@
 //! the two-step spectral collection.
 
 use crate::render::boundary::effective_volume;
+use crate::render::medium::Column;
 use crate::render::phase_table::SmoothedMixture;
 use crate::render::photon::StoredPhoton;
 use crate::render::photon_map::{PhotonMap, SpectralQuery};
 use crate::render::rng::Rng;
-use crate::render::transport::Column;
 use glam::DVec3;
 
 /// Knobs of the march (each trades time for error; see docs/accuracy.md).
@@ -69,7 +69,7 @@ pub struct MarchSettings {
     /// every order from the photon map, as the first build did.
     pub sun_next_event: bool,
     /// Photons a camera ray's beam radiance estimate sizes each photon's
-    /// disc for (see [`crate::render::beams`]); 0 = the point estimate at
+    /// disc for (see [`crate::render::integrators::beams`]); 0 = the point estimate at
     /// every segment instead. Where the map is thin (as for `k_camera`) the
     /// renderer uses [`crate::render::INHOMOGENEOUS_MAP_FACTOR`] times this
     /// unless the caller set the march settings.
@@ -165,7 +165,7 @@ pub struct Marcher<'a> {
     /// [`Marcher::with_beams`]): when set, the march gathers the
     /// in-scattered light along the whole ray from it instead of a point
     /// estimate per segment.
-    beams: Option<&'a crate::render::beams::BeamIndex>,
+    beams: Option<&'a crate::render::integrators::beams::BeamIndex>,
     /// Per slab, the capped phase function tabulated in cos ψ (when
     /// truncation is on): the beam estimate weighs every photon a ray
     /// passes, and a mixture of Fournier–Forand components costs far more
@@ -291,7 +291,7 @@ impl<'a> Marcher<'a> {
             column
                 .slabs
                 .iter()
-                .map(|s| SmoothedMixture::new(&s.4, settings.phase_blur_deg.to_radians()))
+                .map(|s| SmoothedMixture::new(&s.phase, settings.phase_blur_deg.to_radians()))
                 .collect()
         } else {
             Vec::new()
@@ -301,7 +301,7 @@ impl<'a> Marcher<'a> {
             column
                 .slabs
                 .iter()
-                .map(|s| Truncation::new(&s.4, theta))
+                .map(|s| Truncation::new(&s.phase, theta))
                 .collect()
         } else {
             Vec::new()
@@ -325,14 +325,14 @@ impl<'a> Marcher<'a> {
 
     /// The march with the in-scatter from the beam estimate over `beams`
     /// (tabulating the capped phase functions it weighs photons by).
-    pub fn with_beams(mut self, beams: &'a crate::render::beams::BeamIndex) -> Self {
+    pub fn with_beams(mut self, beams: &'a crate::render::integrators::beams::BeamIndex) -> Self {
         if self.smoothed.is_empty() {
             self.capped_tables = self
                 .column
                 .slabs
                 .iter()
                 .zip(&self.truncation)
-                .map(|(s, t)| CappedTable::new(&s.4, t))
+                .map(|(s, t)| CappedTable::new(&s.phase, t))
                 .collect();
         }
         self.beams = Some(beams);
@@ -352,7 +352,7 @@ impl<'a> Marcher<'a> {
         let cos = p.direction().dot(w_out);
         let v = match self.smoothed.get(i) {
             Some(t) => t.eval(b, cos),
-            None => self.column.slabs[i].4.eval(b, cos),
+            None => self.column.slabs[i].phase.eval(b, cos),
         };
         match self.truncation.get(i) {
             Some(t) if cos > t.cos_theta => v.min(t.cap.get(b).copied().unwrap_or(f64::INFINITY)),
@@ -393,7 +393,7 @@ impl<'a> Marcher<'a> {
     /// `origin + t·dir`, t < `t_end`, added to `radiance` (per nm), with the
     /// two-step spectral collection of the point estimate carried over to
     /// the beam: every photon whose disc the ray pierces adds Φ β̃ K / M
-    /// (see [`crate::render::beams`]) to the total over all bands of a short
+    /// (see [`crate::render::integrators::beams`]) to the total over all bands of a short
     /// bin of the ray (≤ [`BEAM_BIN_TAU`] optical depths), and to its own
     /// band's share in that bin. Each bin's total is then split over the
     /// bands by the shares of the bins within `expansion` × the photons'
@@ -405,7 +405,7 @@ impl<'a> Marcher<'a> {
     #[allow(clippy::too_many_arguments)]
     fn beam_in_scatter(
         &self,
-        beams: &crate::render::beams::BeamIndex,
+        beams: &crate::render::integrators::beams::BeamIndex,
         origin: DVec3,
         dir: DVec3,
         t_end: f64,
@@ -414,7 +414,7 @@ impl<'a> Marcher<'a> {
         tau0: &[f64],
         radiance: &mut [f64],
     ) {
-        use crate::render::beams::kernel::{epanechnikov_2d, water_mass};
+        use crate::render::integrators::beams::kernel::{epanechnikov_2d, water_mass};
         let nb = radiance.len();
         let w_out = -dir;
         let sun_nee = self.sun.is_some() && self.settings.sun_next_event;
@@ -584,7 +584,13 @@ impl<'a> Marcher<'a> {
         for _ in 0..100_000 {
             let depth = -pos.z;
             let i = self.column.slab_index(depth, mu > 0.0);
-            let (top, bot, c_full, albedo, mix) = &self.column.slabs[i];
+            let crate::render::medium::Slab {
+                top,
+                bottom: bot,
+                c: c_full,
+                albedo,
+                phase: mix,
+            } = &self.column.slabs[i];
             let trunc = self.truncation.get(i);
             // Extinction along the view, less the truncated forward scattering.
             let c_eff: Vec<f64>;

@@ -8,8 +8,10 @@
 //! irradiance). The standard error is (F/Δλ_b)·s(x)/√N from the sample
 //! standard deviation s of the per-photon totals.
 
+use crate::render::integrators::photon_pass::PassOne;
 use crate::render::lights::Lights;
-use crate::render::transport::{Column, PassOne, TALLIED};
+use crate::render::medium::Column;
+use crate::render::tally::TALLIED;
 use crate::scene::ir;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -114,7 +116,7 @@ pub fn assemble(
         above_err.insert(name.to_string(), e);
     }
     let v = crate::render::water_leaving::view_vector(view[0], view[1]);
-    let (lsr, lsr_err) = crate::render::sky_reflection::surface_reflected(
+    let (lsr, lsr_err) = crate::render::sensors::sky_reflection::surface_reflected(
         scene,
         column,
         v,
@@ -228,7 +230,7 @@ pub const LU_MARCHES: usize = 256;
 /// `cancel` is checked before each depth (a cancelled result is incomplete).
 pub fn march_lu(
     r: &mut RadiometerResult,
-    m: &crate::render::march::Marcher,
+    m: &crate::render::integrators::march::Marcher,
     at: [f64; 2],
     scene: &ir::Scene,
     seed: u64,
@@ -294,7 +296,7 @@ pub fn march_lu(
 /// separated: the value is the in-water radiance at the shallowest depth.)
 pub fn path_lu(
     r: &mut RadiometerResult,
-    tracer: &crate::render::reference::PathTracer,
+    tracer: &crate::render::integrators::path::PathTracer,
     at: [f64; 2],
     samples: u64,
     seed: u64,
@@ -304,7 +306,7 @@ pub fn path_lu(
     let mut errs = Vec::new();
     for (i, d) in r.depths_m.iter().enumerate() {
         let pos = DVec3::new(at[0], at[1], -d.max(1e-9));
-        let (v, e) = crate::render::reference::radiance_with_error(
+        let (v, e) = crate::render::integrators::path::radiance_with_error(
             tracer,
             pos,
             -DVec3::Z,
@@ -319,8 +321,12 @@ pub fn path_lu(
     let mut eu_err = Vec::new();
     for d in &r.depths_m {
         let pos = DVec3::new(at[0], at[1], -d.max(1e-9));
-        let (v, e) =
-            crate::render::reference::upwelling_irradiance(tracer, pos, samples, seed ^ 0xE0);
+        let (v, e) = crate::render::integrators::path::upwelling_irradiance(
+            tracer,
+            pos,
+            samples,
+            seed ^ 0xE0,
+        );
         eu.push(v);
         eu_err.push(e);
     }
@@ -356,7 +362,7 @@ pub fn path_lu(
 /// transmitted ray, times the facet weight, the Fresnel transmittance and
 /// 1/n², is one sample. Independent of the pass-1 next-event estimate.
 pub fn path_lw(
-    tracer: &crate::render::reference::PathTracer,
+    tracer: &crate::render::integrators::path::PathTracer,
     view_deg: [f64; 2],
     at: [f64; 2],
     samples: u64,

@@ -21,12 +21,12 @@
 //! unbiased, but slow (the render warns).
 
 use crate::optics::phase::scatter_direction;
+use crate::render::integrators::march::{InWaterRadiance, RayResult};
 use crate::render::lights::Lights;
 use crate::render::lights::sun::SunBeam;
-use crate::render::march::{InWaterRadiance, RayResult};
+use crate::render::medium::{Column, Slab};
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
-use crate::render::transport::Column;
 use crate::scene::ir;
 use glam::DVec3;
 use std::f64::consts::PI;
@@ -89,7 +89,9 @@ impl<'a> PathTracer<'a> {
                 Flight::Lost => break,
                 Flight::Collision(p, i) => {
                     pos = p;
-                    let (_, _, _, albedo, mix) = &col.slabs[i];
+                    let Slab {
+                        albedo, phase: mix, ..
+                    } = &col.slabs[i];
                     let albedo = albedo[band];
                     if let Some((travel, e, sigma)) = self.sun_at(pos, band) {
                         l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
@@ -164,7 +166,12 @@ impl<'a> PathTracer<'a> {
         let mut tau = -(1.0 - rng.next_f64()).ln();
         let mut i = col.slab_index(depth, mu > 0.0);
         loop {
-            let (top, bot, c, _, _) = &col.slabs[i];
+            let Slab {
+                top,
+                bottom: bot,
+                c,
+                ..
+            } = &col.slabs[i];
             let c = c[band];
             let going_down = mu > 0.0;
             let bound = if going_down { *bot } else { *top };
@@ -372,6 +379,6 @@ fn mean_of_paths(
         }
     }
     (0..nb)
-        .map(|b| crate::render::radiometer::mean_err(s[b], s2[b], samples as f64))
+        .map(|b| crate::render::sensors::radiometer::mean_err(s[b], s2[b], samples as f64))
         .unzip()
 }
