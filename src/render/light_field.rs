@@ -1,0 +1,435 @@
+//! The light field: pass 1 and the photon maps, everything the sensors read
+//! from. Computed once per lights/medium/surface/bottom and reusable by any
+//! number of sensor passes (watch mode keeps it in memory when only sensors
+//! change; `experiment::mapfile` saves and loads it).
+
+use super::integrators::{beams, march, photon_pass};
+use super::{
+    CANCELLED, RenderOptions, Timer, floor_light, inhomogeneous, lights, medium, photon,
+    photon_map, settings, tally, target, water_leaving,
+};
+use crate::scene::ir;
+use crate::scene::plan::{Pass, Plan};
+
+/// Pass 1 and the photon map: everything the sensors read from, computed
+/// once per medium/lights/surface/bottom and reusable by any number of
+/// sensor passes (watch mode keeps it in memory when only sensors change).
+pub struct LightField {
+    pub column: medium::Column,
+    pub lights: lights::Lights,
+    pub plan: Plan,
+    /// Depths of the tally planes (radiometer depths and the bottom), non-decreasing.
+    pub depths: Vec<f64>,
+    /// Per plane, the sensor (index in the scene's list) whose footprint it
+    /// tallies over; None = the whole area, shared by every radiometer.
+    pub owners: Vec<Option<usize>>,
+    pub p1: photon_pass::PassOne,
+    /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
+    pub bottom_ed: Vec<f64>,
+    pub map: Option<photon_map::PhotonMap>,
+    /// Photons arriving on a shaped floor (their direction is its normal),
+    /// whose density is the floor's irradiance in pass 2.
+    pub surface_map: Option<floor_light::FloorLight>,
+    /// The photons the map was built from, in storing order, when
+    /// [`RenderOptions::keep_photons`] asked for them (else empty).
+    pub stored: Vec<photon::StoredPhoton>,
+    /// Photons shot for the photon map (its flux normalisation).
+    pub map_shots: u64,
+    pub seed: u64,
+    pub photons: u64,
+    pub quality: ir::Quality,
+    /// Photons the map was sized to store.
+    pub stored_target: u64,
+    pub warnings: Vec<String>,
+    /// Seconds per stage ("pass1", "photon_pass", "map_build").
+    pub times: std::collections::BTreeMap<&'static str, f64>,
+    /// What a target-error run chose (None when the photon count was given).
+    pub target: Option<target::TargetReport>,
+    /// Largest search radius the march should allow, m, from the map's mean
+    /// density (see [`search_radius_for`]).
+    pub max_radius_m: f64,
+    /// The volume photons indexed for the cameras' beam radiance estimate
+    /// (when the scene has cameras and the march's `beam_k` is not 0).
+    pub beams: Option<beams::BeamIndex>,
+}
+
+/// The beam index over the map's photons, when the plan runs cameras and
+/// `k` > 0: radii sized for `k` photons, capped as the point search is (see
+/// [`search_radius_for`]).
+pub fn beam_index(
+    plan: &Plan,
+    stored: &[photon::StoredPhoton],
+    map: &photon_map::PhotonMap,
+    k: usize,
+    floor_radius: f64,
+) -> Option<beams::BeamIndex> {
+    if k == 0 || !plan.enabled(Pass::CameraMarch) || stored.is_empty() {
+        return None;
+    }
+    let area = &plan.propagation_area;
+    let cap = search_radius_for(stored, map.origin(), area.side_m, k).max(floor_radius);
+    Some(beams::BeamIndex::build(
+        stored,
+        map,
+        area.center_m,
+        area.side_m,
+        k,
+        cap,
+    ))
+}
+
+/// A search-radius ceiling that the k-nearest search will rarely hit: 1.5×
+/// the radius that holds `k` photons at the map's mean density, and never
+/// below the default 1 m. The density is the photon count over the area
+/// times twice the photons' mean depth (for a density falling off like an
+/// exponential with depth, the layer that holds most of them). A scene
+/// spread over a harbour-sized area has far fewer photons per m³ than a
+/// 10 m periodic square, and a fixed 1 m ceiling would leave most searches
+/// with a handful of photons (spread over the bands: confetti colours).
+pub fn search_radius_for(
+    photons: &[photon::StoredPhoton],
+    origin: glam::DVec3,
+    area_side: f64,
+    k: usize,
+) -> f64 {
+    let default = march::MarchSettings::default().max_radius;
+    if photons.is_empty() {
+        return default;
+    }
+    let mean_depth = photons
+        .iter()
+        .map(|p| -p.world_position(origin).z)
+        .sum::<f64>()
+        / photons.len() as f64;
+    let volume = area_side * area_side * (2.0 * mean_depth).max(0.1);
+    let density = photons.len() as f64 / volume;
+    let r_k = (3.0 * k as f64 / (4.0 * std::f64::consts::PI * density)).cbrt();
+    (1.5 * r_k).max(default)
+}
+
+impl LightField {
+    /// Index of the tally plane at depth `d` for sensor `sensor` (the depth
+    /// must be one the sensor asked for).
+    pub fn plane_of(&self, sensor: usize, d: f64) -> usize {
+        let first = self.depths.partition_point(|x| *x < d);
+        (first..self.depths.len())
+            .find(|&p| {
+                self.owners
+                    .get(p)
+                    .copied()
+                    .flatten()
+                    .is_none_or(|o| o == sensor)
+            })
+            .unwrap_or(first)
+    }
+}
+
+/// The tally planes a scene needs and each plane's owner (see
+/// [`LightField::owners`]).
+///
+/// Horizontally homogeneous: every radiometer depth once, over the whole
+/// area, and a flat bottom's depth (its irradiance lights the bottom in
+/// pass 2) unless the plan skips the bottom as out of reach (transport still
+/// stops any photon that gets there). Otherwise each radiometer's depths
+/// over its footprint square.
+fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (tally::Planes, Vec<Option<usize>>) {
+    if !inhomogeneous(scene) {
+        let mut depths: Vec<f64> = radiometer_depths(scene).collect();
+        let needs_map = plan.enabled(Pass::VolumePhotonMap);
+        let lit = plan.enabled(Pass::Bottom) && (needs_map || plan.enabled(Pass::CameraMarch));
+        if let (Some(b), true) = (&scene.bottom, lit) {
+            depths.push(b.depth_m);
+        }
+        depths.sort_by(f64::total_cmp);
+        depths.dedup();
+        let n = depths.len();
+        return (tally::Planes::global(depths), vec![None; n]);
+    }
+    let area = plan
+        .radiometer_area
+        .as_ref()
+        .unwrap_or(&plan.propagation_area);
+    let mut planes: Vec<(f64, tally::Window, usize)> = Vec::new();
+    for (k, s) in scene.sensors.iter().enumerate() {
+        if let ir::Sensor::Radiometer {
+            at_m,
+            depths_m,
+            footprint_m,
+            ..
+        } = s
+        {
+            let w = footprint_m
+                .unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M)
+                .min(area.side_m);
+            let win = tally::Window {
+                center: [at_m[0] - area.center_m[0], at_m[1] - area.center_m[1]],
+                half: 0.5 * w,
+                gain: (area.side_m * area.side_m) / (w * w),
+                period_half: 0.5 * area.side_m,
+            };
+            planes.extend(depths_m.iter().map(|d| (*d, win, k)));
+        }
+    }
+    planes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (
+        tally::Planes {
+            depths: planes.iter().map(|p| p.0).collect(),
+            windows: planes.iter().map(|p| Some(p.1)).collect(),
+        },
+        planes.iter().map(|p| Some(p.2)).collect(),
+    )
+}
+
+/// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
+/// and the photon map.
+pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField, String> {
+    let settings = settings::Settings::resolve(scene, opts);
+    let (quality, seed) = (settings.quality, settings.seed);
+    let (preset_shots, preset_stored) = (settings.preset_photons, settings.stored_photons);
+    let fixed_photons = settings.photons;
+    let plan = crate::scene::plan::plan(scene);
+    let mut warnings = Vec::new();
+    let mut timer = Timer {
+        times: Default::default(),
+    };
+    let lights = lights::Lights::new(scene);
+    if scene.surface.heightfield.is_some() {
+        warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
+    }
+    if inhomogeneous(scene)
+        && scene
+            .sensors
+            .iter()
+            .any(|s| matches!(s, ir::Sensor::Radiometer { .. }))
+    {
+        warnings.push("radiometers average over their footprint squares; above-surface Eu and Lu average the whole propagation area".to_string());
+    }
+    let column = medium::Column::new(scene)?;
+    let (planes, owners) = tally_planes(scene, &plan);
+    let depths = planes.depths.clone();
+    let needs_map = plan.enabled(Pass::VolumePhotonMap);
+    let needs_surface = plan.enabled(Pass::SurfacePhotonMap);
+    let area = &plan.propagation_area;
+    // The radiometers' pass 1 may shoot over a smaller square of its own.
+    let tally_area = plan.radiometer_area.as_ref().unwrap_or(area);
+    let mut set = photon_pass::PassOneSettings {
+        photons: 0, // set below: fixed, preset or target-driven
+        seed,
+        planes,
+        store_photons: false,
+        store_surface: false,
+        area_side: tally_area.side_m,
+        area_center: tally_area.center_m,
+        views: radiometer_views(scene)
+            .iter()
+            .map(|v| water_leaving::view_vector(v[0], v[1]))
+            .collect(),
+    };
+    let cancel = opts.cancel.as_deref();
+    let measured = measured_quantities(scene);
+    let mut target_report = None;
+    let p1 = match fixed_photons {
+        Some(n) => {
+            set.photons = n;
+            timer
+                .time("pass1", || {
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                })
+                .ok_or(CANCELLED)?
+        }
+        None if measured.is_empty() => {
+            set.photons = preset_shots;
+            timer
+                .time("pass1", || {
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                })
+                .ok_or(CANCELLED)?
+        }
+        None => {
+            let (goal, cap) = (settings.target_error, settings.photon_cap);
+            // The planes radiometers asked for (not the bottom's own plane).
+            let asked: Vec<usize> = if inhomogeneous(scene) {
+                (0..depths.len()).collect()
+            } else {
+                radiometer_depths(scene)
+                    .map(|d| depths.partition_point(|x| *x < d))
+                    .collect()
+            };
+            let worst = |p: &photon_pass::PassOne| {
+                target::worst_relative_error(p, &asked, &measured, &lights)
+            };
+            set.photons = target::PILOT_PHOTONS;
+            let pilot = timer
+                .time("pass1", || {
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                })
+                .ok_or(CANCELLED)?;
+            let pilot_error = worst(&pilot);
+            let (n, capped) = target::photons_for(target::PILOT_PHOTONS, pilot_error, goal, cap);
+            let p1 = if n == target::PILOT_PHOTONS {
+                pilot
+            } else {
+                set.photons = n;
+                timer
+                    .time("pass1", || {
+                        photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    })
+                    .ok_or(CANCELLED)?
+            };
+            target_report = Some(target::TargetReport {
+                target: goal,
+                pilot_photons: target::PILOT_PHOTONS,
+                pilot_error,
+                photons: n,
+                capped,
+                achieved: worst(&p1),
+            });
+            if capped {
+                warnings.push(format!(
+                    "target error {:.2} %: capped at {n} photons (achieved {:.2} %); pass --photons or a lower quality",
+                    goal * 100.0,
+                    worst(&p1) * 100.0
+                ));
+            }
+            p1
+        }
+    };
+    let photons = p1.budget.shot;
+    let nb = scene.bands.len();
+    let bottom_ed: Vec<f64> = match &scene.bottom {
+        Some(b) if depths.contains(&b.depth_m) => {
+            let p = depths.partition_point(|x| *x < b.depth_m);
+            (0..nb)
+                .map(|k| lights.per_nm(k) * p1.tally.sum[0][p][k] / p1.budget.shot as f64)
+                .collect()
+        }
+        _ => vec![0.0; nb],
+    };
+
+    // The photon map: a second, storing run sized for the preset's photon count.
+    let mut map_shots = 0;
+    let mut map = None;
+    let mut surface_map = None;
+    let mut max_radius_m = march::MarchSettings::default().max_radius;
+    let mut kept = Vec::new();
+    let mut beam_idx = None;
+    if needs_map || needs_surface {
+        let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
+        map_shots = if needs_map {
+            ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000)
+        } else {
+            preset_shots
+        };
+        set.photons = map_shots;
+        set.seed = seed ^ 0x9E37_79B9_7F4A_7C15;
+        set.store_photons = needs_map;
+        set.store_surface = needs_surface;
+        set.planes = tally::Planes::default();
+        set.views = Vec::new();
+        set.area_side = area.side_m;
+        set.area_center = area.center_m;
+        let pass = timer
+            .time("photon_pass", || {
+                photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+            })
+            .ok_or(CANCELLED)?;
+        if opts.cancelled() {
+            return Err(CANCELLED.into());
+        }
+        let origin = glam::DVec3::new(area.center_m[0], area.center_m[1], 0.0);
+        if needs_map {
+            max_radius_m = search_radius_for(
+                &pass.stored,
+                origin,
+                area.side_m,
+                march::MarchSettings::default().k,
+            );
+            let built = timer
+                .time("map_build", || {
+                    photon_map::PhotonMap::build(&pass.stored, origin)
+                })
+                .map_err(|e| e.to_string())?;
+            let floor = settings.march.max_radius;
+            let k = settings.beam_k;
+            beam_idx = timer.time("beam_build", || {
+                beam_index(&plan, &pass.stored, &built, k, floor)
+            });
+            map = Some(built);
+        }
+        if needs_surface {
+            surface_map = Some(
+                timer
+                    .time("map_build", || {
+                        floor_light::FloorLight::build(&pass.surface, origin, nb)
+                    })
+                    .map_err(|e| e.to_string())?,
+            );
+        }
+        if opts.keep_photons && needs_map {
+            kept = pass.stored;
+        }
+    }
+    Ok(LightField {
+        column,
+        lights,
+        plan,
+        depths,
+        owners,
+        p1,
+        bottom_ed,
+        map,
+        surface_map,
+        stored: kept,
+        map_shots,
+        seed,
+        photons,
+        quality,
+        stored_target: preset_stored,
+        warnings,
+        times: timer.times,
+        target: target_report,
+        max_radius_m,
+        beams: beam_idx,
+    })
+}
+
+/// The distinct views of the scene's radiometers, (zenith, azimuth) in
+/// degrees, in order of first appearance (nadir for a radiometer without
+/// one): pass 1 estimates the water-leaving radiance toward each.
+pub fn radiometer_views(scene: &ir::Scene) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    for s in &scene.sensors {
+        if let ir::Sensor::Radiometer { view_deg, .. } = s {
+            let v = view_deg.unwrap_or([0.0, 0.0]);
+            if !out.contains(&v) {
+                out.push(v);
+            }
+        }
+    }
+    out
+}
+
+/// Every depth any radiometer asks for (with repeats).
+fn radiometer_depths(scene: &ir::Scene) -> impl Iterator<Item = f64> + '_ {
+    scene
+        .sensors
+        .iter()
+        .flat_map(|s| match s {
+            ir::Sensor::Radiometer { depths_m, .. } => depths_m.as_slice(),
+            _ => &[],
+        })
+        .copied()
+}
+
+/// The plane-crossing quantities the scene's radiometers measure.
+fn measured_quantities(scene: &ir::Scene) -> Vec<ir::Quantity> {
+    tally::TALLIED
+        .into_iter()
+        .filter(|t| {
+            scene
+                .sensors
+                .iter()
+                .any(|s| matches!(s, ir::Sensor::Radiometer { measure, .. } if measure.contains(t)))
+        })
+        .collect()
+}
