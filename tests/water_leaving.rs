@@ -200,3 +200,32 @@ fn flat_surface_reflects_the_sky_by_fresnel() {
     let got = out.radiometers[0].above_surface["Lsr"][0];
     assert!((got - want).abs() < 1e-9 * want, "Lsr {got} vs {want}");
 }
+
+/// On a rough surface Lsr is a Monte Carlo average over facets: its stream
+/// must come from the render's seed (`--seed`), like every other estimate,
+/// so two seeds give two independent estimates that agree within their
+/// errors, and one seed repeats bit for bit.
+#[test]
+fn rough_surface_reflected_sky_follows_the_render_seed() {
+    // The camera scene has a sky (the facets sample it); a radiometer replaces the camera.
+    let mut scene = compile(SLAB_CAMERA, &[("resolution", "1"), ("depth", "3 m")]);
+    scene.surface.subgrid_wind_mps = 7.0;
+    scene.sensors = compile(SLAB, &[("depths", "[0 m]"), ("view", "(30 deg, 0 deg)")]).sensors;
+    scene.render.photons = Some(20_000);
+    let lsr = |seed: u64| {
+        let opts = RenderOptions {
+            seed: Some(seed),
+            ..RenderOptions::default()
+        };
+        let out = render(&scene, &opts).unwrap();
+        let r = &out.radiometers[0];
+        (r.above_surface["Lsr"][0], r.above_surface_stderr["Lsr"][0])
+    };
+    let ((a, sa), (b, sb), (a2, _)) = (lsr(1), lsr(2), lsr(1));
+    assert_eq!(a, a2, "one seed, one Lsr");
+    assert!(sa > 0.0 && a != b, "Lsr {a} did not change with --seed");
+    assert!(
+        (a - b).abs() < 4.0 * sa.hypot(sb),
+        "{a} ± {sa} vs {b} ± {sb}"
+    );
+}

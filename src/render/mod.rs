@@ -232,7 +232,7 @@ pub fn sense(
         {
             let idx: Vec<usize> = depths_m.iter().map(|d| lf.plane_of(k, *d)).collect();
             if let Some(mut r) =
-                radiometer::assemble(scene, s, &idx, &lf.p1, &lf.lights, &lf.column)
+                radiometer::assemble(scene, s, &idx, &lf.p1, &lf.lights, &lf.column, lf.seed)
             {
                 if let (Some(t), true) = (&tracer, measure.contains(&ir::Quantity::Lu)) {
                     timer.time("reference_paths", || {

@@ -50,7 +50,8 @@ pub(crate) fn mean_err(sum: f64, sq: f64, n: f64) -> (f64, f64) {
 }
 
 /// Builds a radiometer's results. `plane_of[d]` maps the sensor's d-th depth
-/// to the tallied plane index.
+/// to the tallied plane index. `seed` is the render's (`--seed`): on a rough
+/// surface the facets of Lsr are drawn from it.
 pub fn assemble(
     scene: &ir::Scene,
     sensor: &ir::Sensor,
@@ -58,6 +59,7 @@ pub fn assemble(
     p1: &PassOne,
     lights: &Lights,
     column: &Column,
+    seed: u64,
 ) -> Option<RadiometerResult> {
     let ir::Sensor::Radiometer {
         name,
@@ -116,13 +118,8 @@ pub fn assemble(
         above_err.insert(name.to_string(), e);
     }
     let v = crate::render::water_leaving::view_vector(view[0], view[1]);
-    let (lsr, lsr_err) = crate::render::sensors::sky_reflection::surface_reflected(
-        scene,
-        column,
-        v,
-        *at_m,
-        scene.render.seed,
-    );
+    let (lsr, lsr_err) =
+        crate::render::sensors::sky_reflection::surface_reflected(lights, column, v, *at_m, seed);
     let lt: Vec<f64> = above["Lw"].iter().zip(&lsr).map(|(a, b)| a + b).collect();
     let lt_err: Vec<f64> = above_err["Lw"]
         .iter()

@@ -12,7 +12,6 @@
 use crate::render::lights::Lights;
 use crate::render::medium::Column;
 use crate::render::rng::Rng;
-use crate::scene::ir;
 use glam::DVec3;
 
 /// Facet samples averaged on a rough surface.
@@ -25,13 +24,12 @@ const SPREAD_M: f64 = 200.0;
 /// horizontal position `at`, per band, and its standard error (0 on a flat
 /// surface, where it is exact).
 pub fn surface_reflected(
-    scene: &ir::Scene,
+    lights: &Lights,
     column: &Column,
     view: DVec3,
     at: [f64; 2],
     seed: u64,
 ) -> (Vec<f64>, Vec<f64>) {
-    let lights = Lights::new(scene);
     let nb = column.n.len();
     let mut one = vec![0.0; nb];
     if column.surface.is_flat() {
