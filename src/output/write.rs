@@ -17,6 +17,19 @@ pub fn write_all(
     out: &Path,
     total_s: f64,
 ) -> Result<(), String> {
+    write_outputs(scene, files, result, out, total_s, None)
+}
+
+/// As [`write_all`], with `extra` = (key, value) added to `report.json`
+/// (watch mode's `watch` section). The one place sensor outputs are written.
+pub fn write_outputs(
+    scene: &ir::Scene,
+    files: &[(String, String)],
+    result: &RenderOutput,
+    out: &Path,
+    total_s: f64,
+    extra: Option<(&str, serde_json::Value)>,
+) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let write = |name: &str, bytes: &[u8]| {
         let p = out.join(name);
@@ -31,7 +44,17 @@ pub fn write_all(
         write_camera(out, name, img, scene)?;
     }
     let report = crate::output::report::build(scene, files, result, total_s);
-    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    let json = match extra {
+        None => serde_json::to_string_pretty(&report),
+        Some((key, value)) => {
+            let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+            if let serde_json::Value::Object(m) = &mut v {
+                m.insert(key.into(), value);
+            }
+            serde_json::to_string_pretty(&v)
+        }
+    }
+    .map_err(|e| e.to_string())?;
     write("report.json", json.as_bytes())
 }
 

@@ -2,9 +2,8 @@
 //! up to date, and the staged (progressive) render of one compiled scene.
 
 use super::keys::{Change, SceneKeys, classify, keys};
-use crate::output::atomic::write_atomic_bytes;
 use crate::render::integrators::march;
-use crate::render::{self, LightField, PassRecord, RenderOptions, RenderOutput};
+use crate::render::{self, LightField, PassRecord, RenderOptions};
 use crate::scene::ir;
 use crate::scene::plan::Pass;
 use std::collections::{BTreeMap, BTreeSet};
@@ -302,13 +301,13 @@ impl Session {
             "sensors_kept": kept,
             "camera_downscale": st.downscale,
         });
-        write_outputs(
+        crate::output::write::write_outputs(
             scene,
             files,
             &out,
             &self.opts.out,
             t0.elapsed().as_secs_f64(),
-            watch_info,
+            Some(("watch", watch_info)),
         )?;
         times.insert("write".into(), t_write.elapsed().as_secs_f64());
         for n in wanted {
@@ -417,38 +416,6 @@ fn enlarge(
         bands: nb,
         data,
     }
-}
-
-/// Writes the sensors of `out` and then `report.json` (with a `watch`
-/// section), every file atomically.
-fn write_outputs(
-    scene: &ir::Scene,
-    files: &[(String, String)],
-    out: &RenderOutput,
-    dir: &std::path::Path,
-    total_s: f64,
-    watch: serde_json::Value,
-) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        let p = dir.join(name);
-        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
-    };
-    for r in &out.radiometers {
-        let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-        write(&format!("{}.json", r.sensor), json.as_bytes())?;
-        write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
-    }
-    for (name, img) in &out.cameras {
-        crate::output::write::write_camera(dir, name, img, scene)?;
-    }
-    let report = crate::output::report::build(scene, files, out, total_s);
-    let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
-    if let serde_json::Value::Object(m) = &mut v {
-        m.insert("watch".into(), watch);
-    }
-    let json = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
-    write("report.json", json.as_bytes())
 }
 
 /// One line per stage: what was reused and how long each part took.
