@@ -245,6 +245,68 @@ impl Lights {
 mod tests {
     use super::*;
 
+    fn scene(src: &str) -> ir::Scene {
+        let c = crate::compile_source("t", src, None, &crate::NoFiles, &[]);
+        assert!(!c.has_errors(), "{}", c.render_diagnostics());
+        c.scene.unwrap()
+    }
+
+    /// The lights' powers add up to Ed(0⁺), and pass 1 emits from each light
+    /// in proportion to its power (summed over bands × widths): a sun or sky
+    /// drawn too often or too rarely would shift every result by the ratio.
+    /// Bands of unequal width, so the per-nm scaling is exercised.
+    #[test]
+    fn photons_leave_each_light_in_proportion_to_its_power() {
+        let s = scene(
+            "import std.water\nbands [450 nm, 500 nm, 620 nm]\n\
+             sun { zenith = 50 deg irradiance = 1.5 W/m^2/nm }\n\
+             sky { radiance = std.sky.cardioidal(0.08 W/m^2/sr/nm) }\n\
+             medium m { base = water.slab(a = 0.1 /m, b = 0.5 /m) }\n\
+             sensor p = radiometer { depths = [1 m] }\n",
+        );
+        let lights = Lights::new(&s);
+        let widths = &s.bands.width_nm;
+        let powers: Vec<Vec<f64>> = lights.lights.iter().map(Light::power).collect();
+        for b in 0..widths.len() {
+            let sum: f64 = powers.iter().map(|p| p[b]).sum();
+            assert!((sum - lights.ed_above()[b]).abs() < 1e-12 * sum, "band {b}");
+        }
+        let watts = |p: &Vec<f64>| p.iter().zip(widths).map(|(e, w)| e * w).sum::<f64>();
+        let sun_share = watts(&powers[0]) / powers.iter().map(watts).sum::<f64>();
+        let n = 200_000;
+        let mut from_sun = 0;
+        let mut band_count = vec![0usize; widths.len()];
+        for i in 0..n {
+            let e = lights.emit(&mut Rng::new(3, i)).unwrap();
+            from_sun += e.from_sun as usize;
+            band_count[e.band] += 1;
+        }
+        let f = from_sun as f64 / n as f64;
+        let sigma = (sun_share * (1.0 - sun_share) / n as f64).sqrt();
+        assert!(
+            (f - sun_share).abs() < 4.0 * sigma,
+            "sun share {f} vs {sun_share}"
+        );
+        // Bands in proportion to Ed(0⁺) × width.
+        let total: f64 = (0..widths.len())
+            .map(|b| lights.ed_above()[b] * widths[b])
+            .sum();
+        for (b, c) in band_count.iter().enumerate() {
+            let p = lights.ed_above()[b] * widths[b] / total;
+            let f = *c as f64 / n as f64;
+            assert!(
+                (f - p).abs() < 4.0 * (p * (1.0 - p) / n as f64).sqrt(),
+                "band {b}: {f} vs {p}"
+            );
+        }
+        // One photon's power is the whole flux over the photons shot.
+        let side = 10.0;
+        assert!(
+            (lights.photon_power(n, side) * n as f64 - total * side * side).abs()
+                < 1e-9 * total * side * side
+        );
+    }
+
     #[test]
     fn sun_direction_points_down_and_away_from_the_sun() {
         let d = travel_direction(30.0, 180.0);
