@@ -64,10 +64,11 @@ pub fn preset(q: ir::Quality) -> Preset {
     }
 }
 
-/// Photons stored and camera beam discs are this many times the preset's in
-/// scenes that vary across the water: the map spreads over the whole area
-/// (hundreds of times the 10 m square of a homogeneous one), and four times
-/// the photons is what the default harbour affords in its minute.
+/// Photons stored, camera beam discs and the camera's core k are this many
+/// times the preset's in scenes that vary across the water: the map spreads
+/// over the whole area (hundreds of times the 10 m square of a homogeneous
+/// one), and four times the photons is what the default harbour affords in
+/// its minute.
 pub const INHOMOGENEOUS_MAP_FACTOR: u64 = 4;
 
 /// Every knob of one render, resolved.
