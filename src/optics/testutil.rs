@@ -62,3 +62,13 @@ pub fn chi2_limit(df: usize) -> f64 {
     let d = df as f64;
     d + 5.0 * (2.0 * d).sqrt()
 }
+
+/// A one-band mixture of a single scatterer (b = 1 /m) with phase `p`.
+pub fn one_phase(p: crate::scene::ir::Phase) -> crate::optics::phase::PhaseMixture {
+    crate::optics::phase::PhaseMixture::from_scatterers(&[crate::scene::ir::Scatterer {
+        name: "x".into(),
+        phase: p,
+        b: vec![1.0],
+    }])
+    .unwrap()
+}

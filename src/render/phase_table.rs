@@ -124,14 +124,7 @@ mod tests {
     use super::*;
     use crate::scene::ir;
 
-    fn mixture(p: ir::Phase) -> PhaseMixture {
-        PhaseMixture::from_scatterers(&[ir::Scatterer {
-            name: "x".into(),
-            phase: p,
-            b: vec![1.0],
-        }])
-        .unwrap()
-    }
+    use crate::optics::testutil::one_phase as mixture;
 
     /// Smoothing keeps the normalisation and leaves smooth functions alone.
     #[test]

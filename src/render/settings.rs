@@ -142,11 +142,7 @@ impl Settings {
 mod tests {
     use super::*;
 
-    fn scene(src: &str) -> ir::Scene {
-        let c = crate::compile_source("t", src, None, &crate::NoFiles, &[]);
-        assert!(!c.has_errors(), "{}", c.render_diagnostics());
-        c.scene.unwrap()
-    }
+    use crate::scene::compile_for_test as scene;
 
     const SLAB: &str = "import std.water\nbands 550 nm\nsun { zenith = 30 deg irradiance = 1 W/m^2/nm }\nmedium m { base = water.slab(a = 0.1 /m, b = 0.5 /m) }\nsensor p = radiometer { depths = [1 m] }\n";
 

@@ -561,11 +561,7 @@ fn camera_footprint(cam: &ir::Sensor) -> Vec<[f64; 2]> {
 mod tests {
     use super::*;
 
-    fn compile(src: &str) -> ir::Scene {
-        let c = crate::compile_source("t", src, None, &crate::NoFiles, &[]);
-        assert!(!c.has_errors(), "{}", c.render_diagnostics());
-        c.scene.unwrap()
-    }
+    use crate::scene::compile_for_test as compile;
 
     const BASE: &str = "import std.water\nbands 550 nm\n";
 

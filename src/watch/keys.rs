@@ -186,9 +186,7 @@ mod tests {
 
     fn k(a: &str, fov: &str, extra: &str) -> SceneKeys {
         let src = format!("{extra}{}", SCENE.replace("A", a).replace("FOV", fov));
-        let c = crate::compile_source("t", &src, None, &crate::NoFiles, &[]);
-        assert!(!c.has_errors(), "{}", c.render_diagnostics());
-        keys(c.scene.as_ref().unwrap())
+        keys(&crate::scene::compile_for_test(&src))
     }
 
     #[test]
@@ -220,8 +218,7 @@ mod tests {
             .replace("A", "0.1 /m")
             .replace("FOV", "20 deg")
             .replace("[1 m, 2 m]", "[1 m, 3 m]");
-        let c = crate::compile_source("t", &src, None, &crate::NoFiles, &[]);
-        let b = keys(c.scene.as_ref().unwrap());
+        let b = keys(&crate::scene::compile_for_test(&src));
         assert_eq!(classify(Some(&a), &b), Change::Light(vec!["tally_depths"]));
     }
 }

@@ -800,17 +800,9 @@ fn sample_attenuated(len: f64, c: f64, u: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optics::phase::PhaseMixture;
     use crate::scene::ir;
 
-    fn mixture(p: ir::Phase) -> PhaseMixture {
-        PhaseMixture::from_scatterers(&[ir::Scatterer {
-            name: "x".into(),
-            phase: p,
-            b: vec![1.0],
-        }])
-        .unwrap()
-    }
+    use crate::optics::testutil::one_phase as mixture;
 
     /// The capped phase function plus the truncated fraction is the whole
     /// phase function: ∫ min(β̃, cap) dΩ + f = 1, by fine quadrature; and an

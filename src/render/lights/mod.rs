@@ -245,11 +245,7 @@ impl Lights {
 mod tests {
     use super::*;
 
-    fn scene(src: &str) -> ir::Scene {
-        let c = crate::compile_source("t", src, None, &crate::NoFiles, &[]);
-        assert!(!c.has_errors(), "{}", c.render_diagnostics());
-        c.scene.unwrap()
-    }
+    use crate::scene::compile_for_test as scene;
 
     /// The lights' powers add up to Ed(0⁺), and pass 1 emits from each light
     /// in proportion to its power (summed over bands × widths): a sun or sky
