@@ -40,12 +40,6 @@ fn single_scattering_limit_is_analytic() {
         let column = medium::Column::new(&scene).unwrap();
         let tracer = PathTracer::new(&scene, &column);
         assert!(tracer.sun_by_next_event());
-        let n = scene.surface.n_water[0];
-        let mu0 = zen.to_radians().cos();
-        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
-        let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
-        let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
-        let c = a + b;
         for z in [0.0, 2.0] {
             let (l, se) = radiance_with_error(
                 &tracer,
@@ -55,8 +49,7 @@ fn single_scattering_limit_is_analytic() {
                 3,
                 z as u64,
             );
-            let e_perp = e_perp0 * (-c * z / mu_w).exp();
-            let expect = b * hg(g, -mu_w) * e_perp / (c * (1.0 + 1.0 / mu_w));
+            let expect = single_scattered_nadir(&scene, (a, b, zen, g), z);
             assert!(
                 (l[0] - expect).abs() <= 4.0 * se[0] + 0.01 * expect,
                 "{phase} z={z}: path {} ± {} vs analytic {expect}",
@@ -176,7 +169,12 @@ fn single_scattering_slab(photons: &str) -> Scene {
 /// at depth `z` in that slab: b β(ψ) E⊥(z) / (c (1 + 1/μw)), E⊥ the
 /// refracted beam's normal irradiance.
 fn nadir_single_scattering(scene: &Scene, z: f64) -> f64 {
-    let (a, b, zen, g) = SINGLE;
+    single_scattered_nadir(scene, SINGLE, z)
+}
+
+/// As [`nadir_single_scattering`] for a slab of absorption `a`, scattering
+/// `b` (1/m), HG asymmetry `g`, under a sun at `zen` degrees.
+fn single_scattered_nadir(scene: &Scene, (a, b, zen, g): (f64, f64, f64, f64), z: f64) -> f64 {
     let n = scene.surface.n_water[0];
     let mu0 = zen.to_radians().cos();
     let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
