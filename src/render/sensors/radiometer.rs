@@ -38,6 +38,20 @@ pub struct RadiometerResult {
     pub methods: BTreeMap<String, String>,
 }
 
+impl RadiometerResult {
+    /// Adds a depth profile `name` ([depth][band] values and standard
+    /// errors) with its unit and how it was estimated.
+    fn add_profile(&mut self, name: &str, (v, e): Profile, unit: &str, method: String) {
+        self.quantities.insert(name.into(), v);
+        self.stderr.insert(name.into(), e);
+        self.units.insert(name.into(), unit.into());
+        self.methods.insert(name.into(), method);
+    }
+}
+
+/// A depth profile: values and standard errors, [depth][band].
+type Profile = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 /// Mean and standard error of per-sample values from their sum and sum of
 /// squares over `n` samples.
 pub(crate) fn mean_err(sum: f64, sq: f64, n: f64) -> (f64, f64) {
@@ -277,12 +291,10 @@ pub fn march_lu(
     // Carlo (cone-averaged) and, in forward-peaked water, far less noisy than
     // the photon-map march, whose nadir in-scatter is dominated by rare
     // near-forward upwelling photons. The march is reported beside it.
-    r.quantities.insert("Lu_march".into(), vals);
-    r.stderr.insert("Lu_march".into(), errs);
-    r.units
-        .insert("Lu_march".into(), "W m^-2 sr^-1 nm^-1".into());
-    r.methods.insert(
-        "Lu_march".into(),
+    r.add_profile(
+        "Lu_march",
+        (vals, errs),
+        "W m^-2 sr^-1 nm^-1",
         format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {reps} positions across the propagation area (the scene is horizontally homogeneous); stderr from their spread"),
     );
 }
@@ -336,19 +348,16 @@ pub fn path_lu(
         "above_surface.Lw_path".into(),
         format!("reference backward path tracer from the sensor's view: a facet sampled where the view meets the surface, the transmitted ray traced into the water ({samples} paths per band), × Fresnel transmittance / n²"),
     );
-    r.quantities.insert("Eu_path".into(), eu);
-    r.stderr.insert("Eu_path".into(), eu_err);
-    r.units.insert("Eu_path".into(), "W m^-2 nm^-1".into());
-    r.methods.insert(
-        "Eu_path".into(),
+    r.add_profile(
+        "Eu_path",
+        (eu, eu_err),
+        "W m^-2 nm^-1",
         format!("reference backward path tracer: π × mean radiance over {samples} cosine-distributed downward views per band and depth (an independent check on the plane-crossing Eu)"),
     );
-    r.quantities.insert("Lu_path".into(), vals);
-    r.stderr.insert("Lu_path".into(), errs);
-    r.units
-        .insert("Lu_path".into(), "W m^-2 sr^-1 nm^-1".into());
-    r.methods.insert(
-        "Lu_path".into(),
+    r.add_profile(
+        "Lu_path",
+        (vals, errs),
+        "W m^-2 sr^-1 nm^-1",
         format!("reference backward path tracer along the nadir: {samples} independent paths per band and depth (sun by next-event estimation through a flat surface), stderr from their spread"),
     );
 }
