@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
-"""Regenerate stdlib/data/*.shoal from the reference CSVs in ../shared/data.
+"""Regenerate stdlib/data/*.shoal from the cited reference CSVs.
 
 The numbers are copied verbatim (no resampling); each module keeps the CSV's
-citation comments as doc comments. Run from the repository root:
-    python3 tools/gen_stdlib_tables.py ../shared/data
-The product never reads ../shared at build or run time: the generated
+citation comments as doc comments. Run from the repository root with the
+folder that holds the reference CSVs:
+    python3 tools/gen_stdlib_tables.py DATA_DIR
+The product never reads that folder at build or run time: the generated
 modules are committed and embedded in the binary.
 """
 import sys, os
 
-SRC = sys.argv[1] if len(sys.argv) > 1 else "../shared/data"
+if len(sys.argv) != 2:
+    sys.exit("usage: python3 tools/gen_stdlib_tables.py DATA_DIR (the folder of reference CSVs)")
+SRC = sys.argv[1]
 OUT = "stdlib/data"
 
 # (csv file, module name, table name, x column (name, unit), y columns [(name, unit)], keep-x-range)
