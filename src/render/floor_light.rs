@@ -11,6 +11,11 @@
 //! cost is that two points at one depth with differently filtered light
 //! (shade of a ridge, a turbid patch) share a shape, while their totals still
 //! differ. This is the floor's version of the two-step spectral collection.
+//!
+//! Where the sun's direct beam on the floor comes by next-event estimation
+//! (sharp shadows, no noise), the photons that arrived straight from the sun
+//! must not be counted again: a second estimate is built from the others
+//! alone, its k nearest spread over the diffuse light's own density.
 
 use crate::render::photon::StoredPhoton;
 use crate::render::photon_map::{PhotonMap, PhotonMapError};
@@ -22,8 +27,16 @@ const BIN_M: f64 = 0.25;
 /// bins are added until there are this many times the band count).
 const MIN_PER_BAND: usize = 200;
 
-/// The floor's photons and their depth-binned spectral shape.
+/// The floor's photons and their depth-binned spectral shape: of all of
+/// them, and of those that did not come straight from the sun.
 pub struct FloorLight {
+    all: FloorEstimate,
+    /// None when no photon came straight from the sun (then `all` is it).
+    diffuse: Option<FloorEstimate>,
+}
+
+/// One set of floor photons, indexed.
+struct FloorEstimate {
     map: PhotonMap,
     min_depth: f64,
     /// Per bin, the fraction of the flux in each band.
@@ -38,6 +51,56 @@ impl FloorLight {
         origin: DVec3,
         nb: usize,
     ) -> Result<Self, PhotonMapError> {
+        let all = FloorEstimate::build(photons, origin, nb)?;
+        let diffuse = if photons.iter().any(StoredPhoton::is_direct_sun) {
+            let rest: Vec<StoredPhoton> = photons
+                .iter()
+                .filter(|p| !p.is_direct_sun())
+                .copied()
+                .collect();
+            Some(FloorEstimate::build(&rest, origin, nb)?)
+        } else {
+            None
+        };
+        Ok(FloorLight { all, diffuse })
+    }
+
+    /// Photons stored.
+    pub fn len(&self) -> usize {
+        self.all.map.len()
+    }
+
+    /// Whether no photon reached the floor.
+    pub fn is_empty(&self) -> bool {
+        self.all.map.is_empty()
+    }
+
+    /// Irradiance at floor point `p` (area-wrapped, world coordinates) with
+    /// upward normal `n`, per band in W m⁻² nm⁻¹ (`widths_nm` per band):
+    /// the k nearest photons on faces turned the same way set the total.
+    /// With `without_direct_sun`, only the photons that did not arrive
+    /// straight from the sun count (the caller adds the sun's beam itself).
+    #[allow(clippy::too_many_arguments)]
+    pub fn irradiance(
+        &self,
+        p: DVec3,
+        n: DVec3,
+        k: usize,
+        max_radius: f64,
+        widths_nm: &[f64],
+        without_direct_sun: bool,
+        out: &mut [f64],
+    ) {
+        let e = match (&self.diffuse, without_direct_sun) {
+            (Some(d), true) => d,
+            _ => &self.all,
+        };
+        e.irradiance(p, n, k, max_radius, widths_nm, out);
+    }
+}
+
+impl FloorEstimate {
+    fn build(photons: &[StoredPhoton], origin: DVec3, nb: usize) -> Result<Self, PhotonMapError> {
         let map = PhotonMap::build(photons, origin)?;
         let depth = |p: &StoredPhoton| -p.world_position(origin).z;
         let (lo, hi) = photons
@@ -90,27 +153,14 @@ impl FloorLight {
                 s
             })
             .collect();
-        Ok(FloorLight {
+        Ok(FloorEstimate {
             map,
             min_depth,
             shape,
         })
     }
 
-    /// Photons stored.
-    pub fn len(&self) -> usize {
-        self.map.len()
-    }
-
-    /// Whether no photon reached the floor.
-    pub fn is_empty(&self) -> bool {
-        self.map.is_empty()
-    }
-
-    /// Irradiance at floor point `p` (area-wrapped, world coordinates) with
-    /// upward normal `n`, per band in W m⁻² nm⁻¹ (`widths_nm` per band):
-    /// the k nearest photons on faces turned the same way set the total.
-    pub fn irradiance(
+    fn irradiance(
         &self,
         p: DVec3,
         n: DVec3,

@@ -61,6 +61,15 @@ impl SurfaceModel {
         })
     }
 
+    /// A flat mirror (the mean plane of any surface).
+    pub fn flat() -> SurfaceModel {
+        SurfaceModel {
+            field: None,
+            subgrid_sigma2: 0.0,
+            resolved_sigma2: 0.0,
+        }
+    }
+
     /// True for a flat mirror surface.
     pub fn is_flat(&self) -> bool {
         self.field.is_none() && self.subgrid_sigma2 <= 0.0

@@ -158,8 +158,8 @@ pub struct Marcher<'a> {
     /// Photons that arrived on a shaped floor or on objects (see
     /// [`crate::render::LightField::surface_map`]): their local irradiance.
     pub floor_map: Option<&'a crate::render::floor_light::FloorLight>,
-    /// The sun's refracted beam for next-event estimation of its single
-    /// scattering (flat surface, sun up); see [`MarchSettings::sun_next_event`].
+    /// The sun's beam for next-event estimation of its single scattering
+    /// and of its light on solids (sun up); see [`MarchSettings::sun_next_event`].
     pub sun: Option<&'a crate::render::lights::sun::SunBeam>,
     /// The photons indexed for the beam radiance estimate (set by
     /// [`Marcher::with_beams`]): when set, the march gathers the
@@ -251,10 +251,10 @@ impl InWaterRadiance for Marcher<'_> {
         &self,
         p: DVec3,
         hit: &crate::render::geometry::Hit,
-        _: &mut Rng,
+        rng: &mut Rng,
         out: &mut [f64],
     ) -> bool {
-        Marcher::solid_radiance(self, p, hit, out);
+        Marcher::solid_radiance(self, p, hit, rng, out);
         true
     }
 }
@@ -507,20 +507,33 @@ impl<'a> Marcher<'a> {
 
     /// Radiance leaving a solid (floor or object) at `p`: Lambertian,
     /// ρ E / π, with E from the photons that arrived on faces turned the
-    /// same way there.
-    pub fn solid_radiance(&self, p: DVec3, h: &crate::render::geometry::Hit, out: &mut [f64]) {
+    /// same way there. With the sun by next-event estimation its beam is
+    /// added exactly (refracted and shaded, or in the air shaded by
+    /// objects) and the photons that came straight from it are left out.
+    pub fn solid_radiance(
+        &self,
+        p: DVec3,
+        h: &crate::render::geometry::Hit,
+        rng: &mut Rng,
+        out: &mut [f64],
+    ) {
         out.iter_mut().for_each(|v| *v = 0.0);
         let Some(m) = self.floor_map else { return };
         let bottom = self.column.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
         let s = &self.settings;
+        let sun = self.sun.filter(|_| s.sun_next_event);
         m.irradiance(
             self.wrap(p),
             h.normal,
             s.k * FLOOR_K_FACTOR,
             s.max_radius,
             self.widths_nm,
+            sun.is_some(),
             out,
         );
+        if let Some(sun) = sun {
+            sun.add_irradiance_on(self.column, p, h.normal, rng, out);
+        }
         for (b, v) in out.iter_mut().enumerate() {
             *v *= self.column.solids.reflectance(h.solid, bottom, b) / std::f64::consts::PI;
         }
@@ -681,10 +694,9 @@ impl<'a> Marcher<'a> {
             // with the scene's own phase function averaged over the disk
             // near the beam (no truncation: the beam is a near-delta, which
             // delta-M's smooth-radiance assumption does not fit).
-            if let Some(sun) = sun {
-                let at = pos + dir * t;
+            if let Some(beam) = sun.and_then(|sun| sun.sample(self.column, pos + dir * t, rng)) {
                 for (b, e) in est.iter_mut().enumerate() {
-                    if let Some((travel, irr, sigma)) = sun.at(self.column, at, b) {
+                    if let Some((travel, irr, sigma)) = beam.band(self.column, b) {
                         let scatter = c_full[b] * albedo[b];
                         let beta = crate::render::lights::sun::SunBeam::phase(
                             mix,
@@ -712,7 +724,7 @@ impl<'a> Marcher<'a> {
             travelled += step;
             if let Some(h) = floor_hit {
                 let mut l = vec![0.0; nb];
-                self.solid_radiance(pos, &h, &mut l);
+                self.solid_radiance(pos, &h, rng, &mut l);
                 for b in 0..nb {
                     radiance[b] += trans[b] * l[b];
                 }

@@ -93,7 +93,7 @@ impl<'a> PathTracer<'a> {
                         albedo, phase: mix, ..
                     } = &col.slabs[i];
                     let albedo = albedo[band];
-                    if let Some((travel, e, sigma)) = self.sun_at(pos, band) {
+                    if let Some((travel, e, sigma)) = self.sun_at(pos, band, rng) {
                         l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
                     }
                     if rng.next_f64() >= albedo {
@@ -107,7 +107,7 @@ impl<'a> PathTracer<'a> {
                     pos = p + normal * 1e-7;
                     let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
                     let rho = col.solids.reflectance(solid, bottom, band);
-                    if let Some((travel, e, _)) = self.sun_at(pos, band) {
+                    if let Some((travel, e, _)) = self.sun_at(pos, band, rng) {
                         // The beam's irradiance on the (possibly sloping) floor.
                         l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
                     }
@@ -154,8 +154,11 @@ impl<'a> PathTracer<'a> {
 
     /// The sun's refracted beam at `pos` (see [`SunBeam::at`]); None
     /// without next-event estimation.
-    fn sun_at(&self, pos: DVec3, band: usize) -> Option<(DVec3, f64, f64)> {
-        self.sun.as_ref()?.at(self.column, pos, band)
+    fn sun_at(&self, pos: DVec3, band: usize, rng: &mut Rng) -> Option<(DVec3, f64, f64)> {
+        self.sun
+            .as_ref()?
+            .sample(self.column, pos, rng)?
+            .band(self.column, band)
     }
 
     /// Samples a free flight from `pos` along `dir` through the slabs.

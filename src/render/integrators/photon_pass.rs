@@ -425,7 +425,8 @@ fn trace_one(
     let flux = lights.photon_power(set.photons, set.area_side);
     // Objects above the water first (a pier's deck shades the water).
     if col.solids.top_z > 0.0 {
-        match air_leg(col, set, origin, pos, dir, band, flux, rng, budget, stored) {
+        let leg = (pos, dir, band, direct_sun);
+        match air_leg(col, set, origin, leg, flux, rng, budget, stored) {
             Some((p, d)) => {
                 pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), 0.0);
                 // Reflected by an object: no longer the sun's direct beam.
@@ -594,13 +595,14 @@ fn trace_one(
                     );
                 }
                 if set.store_surface && (col.solids.floor.is_some() || solid != SolidId::Bottom) {
-                    stored[1].push(StoredPhoton::new(
+                    let p = StoredPhoton::new(
                         pos + origin,
                         origin,
                         floor_normal,
                         flux * weight,
                         band as u16,
-                    ));
+                    );
+                    stored[1].push(if direct_sun { p.with_direct_sun() } else { p });
                 }
                 if rng.next_f64() >= rho {
                     if solid == SolidId::Bottom {
@@ -702,8 +704,8 @@ fn trace_one(
 }
 
 /// Bounces on objects above the water, for a photon from the sky along
-/// `dir` that would reach the mean surface at area-relative `at`: where it
-/// meets the water (world position on z = 0, direction), or None when an
+/// `dir` that would reach the mean surface at area-relative `at` (`from_sun`
+/// when it comes straight from the sun's disk): where it meets the water (world position on z = 0, direction), or None when an
 /// object absorbed it or it went back to the sky. Arrivals on objects are
 /// stored for their irradiance in pass 2.
 #[allow(clippy::too_many_arguments)]
@@ -711,9 +713,7 @@ fn air_leg(
     col: &Column,
     set: &PassOneSettings,
     origin: DVec3,
-    at: DVec3,
-    mut dir: DVec3,
-    band: usize,
+    (at, mut dir, band, from_sun): (DVec3, DVec3, usize, bool),
     flux: f64,
     rng: &mut Rng,
     budget: &mut Budget,
@@ -725,7 +725,7 @@ fn air_leg(
     let lift = (solids.top_z + 1e-3) / down;
     let mut from = at + origin - dir * lift;
     let mut reach = lift;
-    for _ in 0..16 {
+    for bounce in 0..16 {
         let Some(h) = solids.object_hit(from, dir, reach) else {
             if dir.z >= 0.0 {
                 budget.escaped_up += 1;
@@ -736,7 +736,9 @@ fn air_leg(
         budget.interactions += 1;
         let p = from + dir * h.t;
         if set.store_surface {
-            stored[1].push(StoredPhoton::new(p, origin, h.normal, flux, band as u16));
+            let s = StoredPhoton::new(p, origin, h.normal, flux, band as u16);
+            let direct = from_sun && bounce == 0;
+            stored[1].push(if direct { s.with_direct_sun() } else { s });
         }
         if rng.next_f64() >= solids.reflectance(h.solid, &[], band) {
             budget.absorbed_objects += 1;
