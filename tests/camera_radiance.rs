@@ -5,7 +5,11 @@
 //! at 40°) in 3 bands of unequal width, so the n² and Fresnel factors at the
 //! surface, the per-nm scaling and the two-step spectral collection are all
 //! on the path. Compared per band on the image mean; the reference's error
-//! comes from two seeds' per-pixel differences. Fixed seeds.
+//! comes from two seeds' per-pixel differences. Fixed seeds. And a wavy
+//! variant (validation/wavy_camera.shoal): under FFT waves, looking up
+//! toward the sun's forward-scattered glow, where the sun's single
+//! scattering comes by next-event estimation through the waves and the
+//! photons straight from the sun must be left out of the map's estimate.
 
 use shoal::render::integrators::march::MarchSettings;
 use shoal::render::{RenderOptions, render};
@@ -14,7 +18,10 @@ use std::path::Path;
 
 const BANDS: &str = "[450 nm, 500 nm, 620 nm]";
 
-fn scene() -> shoal::scene::ir::Scene {
+const SLAB: &str = "lang_examples/validation/slab_camera.shoal";
+const WAVY: &str = "lang_examples/validation/wavy_camera.shoal";
+
+fn scene(file: &str) -> shoal::scene::ir::Scene {
     let sets = [
         ("band", BANDS),
         ("resolution", "16"),
@@ -22,10 +29,7 @@ fn scene() -> shoal::scene::ir::Scene {
         ("a", "0.1 /m"),
     ]
     .map(|(a, b)| (a.to_string(), b.to_string()));
-    let c = shoal::compile_file(
-        Path::new("lang_examples/validation/slab_camera.shoal"),
-        &sets,
-    );
+    let c = shoal::compile_file(Path::new(file), &sets);
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
     c.scene.unwrap()
 }
@@ -40,8 +44,8 @@ fn means(img: &shoal::render::sensors::camera::CameraImage) -> Vec<f64> {
 
 /// The path tracer's image mean per band and its standard error, from two
 /// seeds (the per-pixel differences give each pixel's variance).
-fn reference(spp: u32) -> (Vec<f64>, Vec<f64>) {
-    let mut s = scene();
+fn reference(file: &str, spp: u32) -> (Vec<f64>, Vec<f64>) {
+    let mut s = scene(file);
     s.render.integrator = Integrator::Path;
     let imgs: Vec<_> = [1u64, 2]
         .iter()
@@ -80,15 +84,17 @@ fn reference(spp: u32) -> (Vec<f64>, Vec<f64>) {
     (mean, se)
 }
 
-#[test]
-fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
-    let s = scene();
+/// The photon map's image means against the path tracer's, per band,
+/// for each (label, beam_k), within 3σ of the reference plus `slack`.
+fn compare(file: &str, estimators: &[(&str, usize)], stored: Option<u64>, slack: f64) {
+    let s = scene(file);
     let widths = &s.bands.width_nm;
     assert!(widths[0] != widths[2], "bands of unequal width: {widths:?}");
-    let (want, se) = reference(512);
-    for (label, beam_k) in [("beam", 300), ("point", 0)] {
+    let (want, se) = reference(file, 512);
+    for &(label, beam_k) in estimators {
         let o = RenderOptions {
             photons: Some(300_000),
+            stored_photons: stored,
             march: Some(MarchSettings {
                 beam_k,
                 ..MarchSettings::default()
@@ -97,7 +103,7 @@ fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
         };
         let out = render(&s, &o).unwrap();
         let got = means(&out.cameras[0].1);
-        eprintln!("{label}: photon map {got:?}, path {want:?} ± {se:?}");
+        eprintln!("{file} {label}: photon map {got:?}, path {want:?} ± {se:?}");
         for b in 0..3 {
             assert!(
                 se[b] < 0.01 * want[b],
@@ -105,14 +111,10 @@ fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
                 want[b],
                 se[b]
             );
-            // 3σ of the reference (≈ 0.6 %) plus 2 % for the photon map's
-            // own noise and its kernel and truncation bias (measured ±1 %
-            // for the beam, −2 to +1 % for the point estimate); a wrong
-            // factor of 1.05 fails.
-            let tol = 3.0 * se[b] + 0.02 * want[b];
+            let tol = 3.0 * se[b] + slack * want[b];
             assert!(
                 (got[b] - want[b]).abs() < tol,
-                "{label} band {b} ({} nm): photon map {} vs path {} ± {}",
+                "{file} {label} band {b} ({} nm): photon map {} vs path {} ± {}",
                 s.bands.center_nm[b],
                 got[b],
                 want[b],
@@ -120,4 +122,24 @@ fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
             );
         }
     }
+}
+
+#[test]
+fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
+    // 3σ of the reference (≈ 0.6 %) plus 2 % for the photon map's own
+    // noise and its kernel and truncation bias (measured ±1 % for the
+    // beam, −2 to +1 % for the point estimate); a wrong factor of 1.05 fails.
+    compare(SLAB, &[("beam", 300), ("point", 0)], None, 0.02);
+}
+
+/// Under waves, looking 31° from the refracted sun: the map alone (direct
+/// photons in its estimate, truncated phase function) was 11 % low here
+/// (docs/accuracy.md); with the sun by next-event estimation through the
+/// waves, within 1 %. Counting the direct photons twice, or dropping the
+/// facet weight or Fresnel factor of the crossing, fails. 3 M photons in
+/// the map: the 450 nm band gets a sixth of them, and with the default
+/// 1 M its image mean scattered ±4 % between seeds.
+#[test]
+fn photon_map_camera_under_waves_matches_the_path_tracer() {
+    compare(WAVY, &[("beam", 300)], Some(3_000_000), 0.02);
 }

@@ -107,6 +107,45 @@ impl SurfaceModel {
         w_macro * f * p / (4.0 * cos_o * cos_h.powi(4))
     }
 
+    /// The sun seen from below through the surface by next-event
+    /// estimation: the radiance arriving at an under-water viewer whose ray
+    /// travels along `up` (z > 0) to the mean-plane point (x, y), per unit
+    /// of the sun's irradiance normal to its beam, averaged over the
+    /// sub-grid facets. It is the microfacet transmission of Walter et al.
+    /// (2007), L = E |i·h||o·h| n² (1 − F) D(h) / (|o·N| (i·h + n o·h)²),
+    /// with h the half-vector of refraction −(i + n o), D the Cox–Munk
+    /// slope density in the resolved facet's frame N, times that facet's
+    /// share of the projected area. The n² is the radiance law. 0 on a
+    /// surface without sub-grid slopes (there the disk is seen in the
+    /// refracted ray itself).
+    pub fn sun_through(&self, x: f64, y: f64, up: DVec3, to_sun: DVec3, n_water: f64) -> f64 {
+        let s2 = self.subgrid_sigma2;
+        if s2 <= 0.0 || up.z <= 0.0 || to_sun.z <= 0.0 {
+            return 0.0;
+        }
+        let normal = self.field.as_ref().map_or(DVec3::Z, |f| f.normal(x, y));
+        let (i, o) = (to_sun, -up);
+        if i.dot(normal) <= 0.0 || o.dot(normal) >= 0.0 {
+            return 0.0;
+        }
+        let h = -(i + o * n_water);
+        let len = h.length();
+        if len <= 1e-12 {
+            return 0.0;
+        }
+        let h = h / len;
+        let (ih, oh, cos_h) = (i.dot(h), o.dot(h), h.dot(normal));
+        if ih <= 0.0 || oh >= 0.0 || cos_h <= 0.0 {
+            return 0.0;
+        }
+        let tan2 = (1.0 - cos_h * cos_h).max(0.0) / (cos_h * cos_h);
+        let d = (-tan2 / s2).exp() / (std::f64::consts::PI * s2 * cos_h.powi(4));
+        let t = 1.0 - crate::optics::fresnel::reflectance(ih.clamp(0.0, 1.0), 1.0, n_water);
+        let denom = (ih + n_water * oh).powi(2);
+        // f_t |i·N| × the macro facet's share |o·N| / (|o_z| N_z).
+        ih * oh.abs() * n_water * n_water * t * d / (o.z.abs() * normal.z * denom)
+    }
+
     /// A ray travelling along `dir` meets the surface at (x, y). `n_water` is
     /// the water's index; the ray comes from the air when `dir.z < 0`.
     pub fn cross(&self, x: f64, y: f64, dir: DVec3, n_water: f64, u: [f64; 2]) -> Crossing {
@@ -203,6 +242,37 @@ mod tests {
             assert!(
                 (r / f - 1.0).abs() < 0.1,
                 "σ² {sigma2}, θ {zen}: glint {r}, Fresnel {f}"
+            );
+        }
+        // Seen from below: the transmitted sun integrated over the view
+        // directions in the water, weighted by |cos|, is the irradiance the
+        // surface transmits of the beam, close to (1 − R) cos θs.
+        for (sigma2, zen) in [(0.01f64, 30f64), (0.03, 50.0)] {
+            let s = SurfaceModel {
+                field: None,
+                subgrid_sigma2: sigma2,
+                resolved_sigma2: 0.0,
+            };
+            let to_sun = DVec3::new(zen.to_radians().sin(), 0.0, zen.to_radians().cos());
+            let (nt, np) = (1600, 400);
+            let mut total = 0.0;
+            for i in 0..nt {
+                let mu = (i as f64 + 0.5) / nt as f64;
+                let sin = (1.0 - mu * mu).sqrt();
+                for j in 0..np {
+                    let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+                    let up = DVec3::new(sin * phi.cos(), sin * phi.sin(), mu);
+                    let g = s.sun_through(0.0, 0.0, up, to_sun, n_w);
+                    assert!(g.is_finite() && g >= 0.0);
+                    total += g * mu * (1.0 / nt as f64) * (std::f64::consts::TAU / np as f64);
+                }
+            }
+            let mu_s = zen.to_radians().cos();
+            let t = 1.0 - crate::optics::fresnel::reflectance(mu_s, 1.0, n_w);
+            assert!(
+                (total / (t * mu_s) - 1.0).abs() < 0.03,
+                "σ² {sigma2}, θ {zen}: transmitted {total}, (1 − R) cos θ {}",
+                t * mu_s
             );
         }
         // A mirror has no next-event glint (the disk is seen in the reflected ray).

@@ -52,7 +52,11 @@ pub(crate) const BB_MAX: f64 = 0.45;
 const H: f64 = 1e-4;
 /// Smallest t of the sampling table; below it cos ψ = 1 − t rounds to 1 anyway.
 const T_TABLE_MIN: f64 = 1e-18;
-const TABLE_N: usize = 257;
+/// Nodes of the CDF table in ln t. Dense enough that linear interpolation
+/// starts Newton's iteration within ~3e-5 of the root, so one step lands
+/// within ~1e-9 and the next confirms it: two CDF evaluations per sample
+/// (257 nodes took four or five, a quarter of harbor.shoal's pass 1).
+const TABLE_N: usize = 2049;
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct FournierForand {
@@ -269,7 +273,9 @@ impl FournierForand {
             if !(xn > lo && xn < hi && df.is_finite() && df > 0.0) {
                 xn = 0.5 * (lo + hi);
             }
-            let done = (xn - x).abs() < 1e-14 || hi - lo < 1e-14;
+            // Newton converges quadratically: a step this small leaves an
+            // error of order its square.
+            let done = (xn - x).abs() < 1e-8 || hi - lo < 1e-14;
             x = xn;
             if done || f == 0.0 {
                 break;

@@ -270,14 +270,35 @@ fn trace_view(
             return;
         }
         let n_mean = m.column().n.iter().sum::<f64>() / nb as f64;
-        let c = m.column().surface.cross(p.x, p.y, d, n_mean, rng.next_2d());
+        let surface = &m.column().surface;
+        // Through sub-grid facets the sun's disk comes by next-event
+        // estimation (a sampled facet would refract the ray into the 0.5°
+        // disk only by rare chance: the bright specks of a diver's view).
+        let sun = lights.sun().filter(|_| surface.subgrid_sigma2 > 0.0);
+        if let Some(sun) = sun {
+            let to_sun = sun.toward();
+            let g = surface.sun_through(p.x, p.y, d, to_sun, n_mean);
+            let solids = &m.column().solids;
+            let shaded = solids.top_z > 0.0 && solids.object_hit(p, to_sun, 1e6).is_some();
+            if g > 0.0 && !shaded {
+                let omega = sun.solid_angle();
+                for b in 0..nb {
+                    out[b] += weight * r.transmittance[b] * g * sun.radiance[b] * omega;
+                }
+            }
+        }
+        let c = surface.cross(p.x, p.y, d, n_mean, rng.next_2d());
         if c.weight <= 0.0 {
             return;
         }
         // Sky through Snell's window (radiance × T × n²).
         if let Some(out_dir) = c.transmitted {
             let mut s = vec![0.0; nb];
-            lights.add_radiance(out_dir, 1.0, &mut s);
+            if sun.is_some() {
+                lights.add_diffuse_radiance(out_dir, 1.0, &mut s);
+            } else {
+                lights.add_radiance(out_dir, 1.0, &mut s);
+            }
             for b in 0..nb {
                 let n = m.column().n[b];
                 out[b] +=
