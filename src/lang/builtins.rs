@@ -418,6 +418,152 @@ pub fn table_call(t: Arc<Table>, col: usize, args: ArgList, callee: Span) -> R<V
     }
 }
 
+/// Calls a formula of λ and/or z like a function: `C(z)`, `C(z - 2 m)`,
+/// `C(3 m)`, `a(λ = 500 nm)`, `f(λ, z)`. A formula of one variable takes
+/// one argument for it; a formula of both takes two positional ones, λ
+/// first, or names them. Each argument is a length (a constant or a formula
+/// itself); the result is the formula with its variables replaced, a
+/// constant when nothing variable is left.
+pub fn field_call(f: Field, args: ArgList, callee: Span) -> R<Value> {
+    let both = f.uses_lambda && f.uses_z;
+    let of = match (f.uses_lambda, f.uses_z) {
+        (true, true) => "λ and z",
+        (true, false) => "λ",
+        _ => "z",
+    };
+    let arity = || {
+        Diagnostic::error(
+            "shoal::call::arity",
+            format!(
+                "a formula of {of} takes {}",
+                if both {
+                    "two arguments, λ then z"
+                } else {
+                    "one argument"
+                }
+            ),
+            args.span,
+            "wrong arguments",
+        )
+        .with_help(if both {
+            "write e.g. `f(λ, z)`, `f(500 nm, 3 m)` or `f(z = 3 m)`"
+        } else if f.uses_lambda {
+            "write e.g. `f(λ)` or `f(500 nm)`"
+        } else {
+            "write e.g. `C(z)` or `C(3 m)`"
+        })
+    };
+    // (variable, argument): true for λ, false for z.
+    let mut subs: Vec<(bool, Value, Span)> = Vec::new();
+    let positional: Vec<bool> = if both {
+        vec![true, false]
+    } else {
+        vec![f.uses_lambda]
+    };
+    let mut next = 0;
+    for (name, v, s) in args.items.iter().cloned() {
+        let var = match &name {
+            None => {
+                let Some(&var) = positional.get(next) else {
+                    return Err(arity().into());
+                };
+                next += 1;
+                var
+            }
+            Some(id) => match id.name.as_str() {
+                "λ" | "lambda" => true,
+                "z" => false,
+                other => {
+                    return Err(Diagnostic::error(
+                        "shoal::call::unknown_argument",
+                        format!("a formula has no argument `{other}`"),
+                        id.span,
+                        "not λ or z",
+                    )
+                    .with_help(format!("this formula is of {of}"))
+                    .into());
+                }
+            },
+        };
+        if subs.iter().any(|(w, _, _)| *w == var) {
+            return Err(arity().into());
+        }
+        if (var && !f.uses_lambda) || (!var && !f.uses_z) {
+            return Err(Diagnostic::error(
+                "shoal::call::unknown_argument",
+                format!(
+                    "this formula does not depend on {}",
+                    if var { "λ" } else { "z" }
+                ),
+                s,
+                "not a variable of it",
+            )
+            .with_label(callee, format!("a formula of {of}"))
+            .into());
+        }
+        let v = column_field(v);
+        match v.num_dim() {
+            Some(d) if d == Dim::LENGTH && matches!(v, Value::Num(..) | Value::Field(_)) => {}
+            _ => {
+                return Err(Diagnostic::error(
+                    "shoal::unit::mismatch",
+                    format!(
+                        "{} is a length; found {}",
+                        if var {
+                            "λ (a wavelength)"
+                        } else {
+                            "z (a depth)"
+                        },
+                        v.type_name()
+                    ),
+                    s,
+                    "not a length",
+                )
+                .with_label(callee, format!("a formula of {of}"))
+                .into());
+            }
+        }
+        subs.push((var, v, s));
+    }
+    if subs.is_empty() || (both && subs.len() == 1 && args.items.iter().all(|a| a.0.is_none())) {
+        return Err(arity().into());
+    }
+    let mut out = f;
+    for (var, v, _) in subs {
+        out = substitute(out, var, v);
+    }
+    if !out.uses_lambda && !out.uses_z {
+        let x = out.at(0.0, 0.0).map_err(|d| *d)?;
+        return Ok(Value::Num(x, out.dim));
+    }
+    Ok(Value::Field(out))
+}
+
+/// `f` with λ (`lambda == true`) or z replaced by the length `v`.
+fn substitute(f: Field, lambda: bool, v: Value) -> Field {
+    let g = f.f.clone();
+    let (arg, uses_l, uses_z): (FieldFn, bool, bool) = match v {
+        Value::Field(a) => (a.f.clone(), a.uses_lambda, a.uses_z),
+        Value::Num(x, _) => (Arc::new(move |_, _| Ok(x)), false, false),
+        _ => unreachable!("checked to be a length"),
+    };
+    let (keep_l, keep_z) = if lambda {
+        (false, f.uses_z)
+    } else {
+        (f.uses_lambda, false)
+    };
+    Field {
+        dim: f.dim,
+        uses_lambda: keep_l || uses_l,
+        uses_z: keep_z || uses_z,
+        f: if lambda {
+            Arc::new(move |l, z| g(arg(l, z)?, z))
+        } else {
+            Arc::new(move |l, z| g(l, arg(l, z)?))
+        },
+    }
+}
+
 // ------------------------------------------------------------------ functions
 
 fn math1(ev: &mut Evaluator, b: Bound, op: fn(f64) -> f64, angle_ok: bool, out: Dim) -> R<Value> {
@@ -1047,4 +1193,64 @@ pub fn prelude_names() -> impl Iterator<Item = &'static str> {
         .map(|b| b.name)
         .chain(KEYWORDS.iter().map(|k| k.0))
         .chain(["isotropic", "rayleigh", "water_phase", "pi", "std"])
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::compile_for_test as scene;
+
+    fn medium(lets: &str, a: &str) -> crate::scene::ir::Medium {
+        scene(&format!(
+            "import std.water\nbands [450 nm, 550 nm]\n\
+             sun {{ zenith = 30 deg irradiance = 1 W/m^2/nm }}\n{lets}\n\
+             medium m {{\n base = water.slab(a = 0.1 /m, b = 0.3 /m)\n\
+             constituent c {{ a(λ, z) = {a} }}\n}}\n\
+             bottom {{ depth = 20 m reflectance = 0.1 }}\n\
+             sensor p = radiometer {{ depths = [1 m] }}\n"
+        ))
+        .medium
+    }
+
+    /// A called formula is the formula with its variable replaced: the same
+    /// water as the expression written out, for a profile of z, a spectrum
+    /// of λ, a formula of both, a shifted argument and named arguments.
+    #[test]
+    fn formulas_called_like_functions_equal_the_expression_written_out() {
+        let lets = "let C(z) = 2 + exp(-(z - 5 m)^2 / (2 * (3 m)^2))\n\
+                    let s(λ) = exp(-0.01 /nm * (λ - 440 nm))\n\
+                    let f(λ, z) = s(λ) * C(z)";
+        let gauss = |z: &str| format!("(2 + exp(-(({z}) - 5 m)^2 / (2 * (3 m)^2)))");
+        let spec = "exp(-0.01 /nm * (λ - 440 nm))";
+        for (called, written) in [
+            (
+                "0.05 /m * C(z)".to_string(),
+                format!("0.05 /m * {}", gauss("z")),
+            ),
+            (
+                "0.05 /m * C(z - 2 m)^0.62".to_string(),
+                format!("0.05 /m * {}^0.62", gauss("z - 2 m")),
+            ),
+            ("0.05 /m * s(λ)".to_string(), format!("0.05 /m * {spec}")),
+            (
+                "0.05 /m * f(λ, z)".to_string(),
+                format!("0.05 /m * {spec} * {}", gauss("z")),
+            ),
+            (
+                "0.05 /m * f(z = z, λ = λ)".to_string(),
+                format!("0.05 /m * {spec} * {}", gauss("z")),
+            ),
+            ("0.05 /m * C(5 m)".to_string(), "0.15 /m".to_string()),
+        ] {
+            let (x, y) = (medium(lets, &called), medium(lets, &written));
+            assert_eq!(x.slabs.len(), y.slabs.len(), "{called}");
+            for (p, q) in x.slabs.iter().zip(&y.slabs) {
+                for (u, v) in p.a.iter().zip(&q.a) {
+                    assert!((u - v).abs() <= 1e-12 * v.abs(), "{called}: {u} vs {v}");
+                }
+            }
+        }
+        // A constant from a call: C(5 m) = 3, so a = 0.1 + 0.15 everywhere.
+        let m = medium(lets, "0.05 /m * C(5 m)");
+        assert!(m.slabs.iter().all(|s| (s.a[0] - 0.25).abs() < 1e-12));
+    }
 }

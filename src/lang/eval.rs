@@ -1184,6 +1184,7 @@ impl<'r> Evaluator<'r> {
                 builtins::table_call(t, 0, args, callee_span)
             }
             Value::Column(t, i) => builtins::table_call(t, i, args, callee_span),
+            Value::Field(f) => builtins::field_call(f, args, callee_span),
             Value::Table(t) => Err(Diagnostic::error(
                 "shoal::call::table_column",
                 format!("table `{}` has several columns; pick one", t.qualified),
