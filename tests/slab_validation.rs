@@ -244,3 +244,62 @@ fn kd_follows_kirks_relation() {
         );
     }
 }
+
+/// Every quantity at the surface plane, at a layer edge and at the bottom
+/// plane. The bottom plane reads the floor's upwelling light: over a
+/// Lambertian bottom of albedo ρ, Eu = ρ Ed, Eou = 2ρ Ed and Lu = ρ Ed/π
+/// (it once read Eu = Eou = 0, the reflected photons being nudged off the
+/// floor past the plane). At each boundary plane every quantity equals its
+/// value 0.1 mm to the side (the same photons: a value dropped or counted
+/// twice at the boundary fails by far more than 4σ).
+#[test]
+fn boundary_planes_read_what_their_neighbours_read() {
+    let rho = 0.5;
+    let scene_text = format!(
+        "import std.water\nbands [550 nm]\n\
+         sun {{ zenith = 40 deg irradiance = 1 W/m^2/nm }}\n\
+         medium m {{\n base = water.slab(a = 0.1 /m, b = 0.4 /m)\n\
+         constituent silt {{ b(λ) = 0.6 /m  phase = hg(0.85) }}\n\
+         layer 0 m .. 2 m {{ silt.b = 1.2 /m }}\n}}\n\
+         bottom {{ depth = 5 m reflectance = {rho} }}\n\
+         sensor p = radiometer {{ depths = [0 m, 0.0001 m, 1.9999 m, 2 m, 2.0001 m, 4.9999 m, 5 m] \
+         measure = [Ed, Eu, Eod, Eou, Lu] }}\n\
+         render {{ photons = 400000 seed = 3 }}\n"
+    );
+    let c = shoal::compile_source("t", &scene_text, None, &shoal::NoFiles, &[]);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let scene = c.scene.unwrap();
+    let out = render(&scene, &RenderOptions::default()).unwrap();
+    let r = &out.radiometers[0];
+    let q = |k: &str, i: usize| (r.quantities[k][i][0], r.stderr[k][i][0]);
+    // Bottom: the floor's Lambertian light.
+    let (ed, ed_se) = q("Ed", 6);
+    for (k, factor) in [
+        ("Eu", 1.0),
+        ("Eou", 2.0),
+        ("Lu", 1.0 / std::f64::consts::PI),
+    ] {
+        let (v, se) = q(k, 6);
+        let want = factor * rho * ed;
+        let sigma = se.hypot(factor * rho * ed_se);
+        assert!(
+            v > 0.0 && (v - want).abs() < 4.0 * sigma + 1e-3 * want,
+            "bottom {k}: {v} ± {se} vs {want}"
+        );
+    }
+    // Each boundary plane against its neighbour(s).
+    for (plane, sides) in [(0, &[1][..]), (3, &[2, 4][..]), (6, &[5][..])] {
+        for k in ["Ed", "Eu", "Eod", "Eou", "Lu"] {
+            let (v, se) = q(k, plane);
+            for &n in sides {
+                let (w, se_w) = q(k, n);
+                assert!(
+                    v > 0.0 && (v - w).abs() < 4.0 * se.max(se_w) + 1e-3 * w,
+                    "{k} at {} m: {v} ± {se}, at {} m: {w} ± {se_w}",
+                    r.depths_m[plane],
+                    r.depths_m[n]
+                );
+            }
+        }
+    }
+}

@@ -615,8 +615,15 @@ fn trace_one(
                 dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
                 direct_sun = false;
                 // Off the floor, so the next flight starts in the water.
+                let on_floor = depth;
                 pos += floor_normal * 1e-7;
                 depth = -pos.z;
+                // A plane at the floor's depth sees the reflected light
+                // leave: the nudge above must not step over it.
+                if dir.z > 0.0 && depth < on_floor {
+                    let above = on_floor * (1.0 + 1e-12) + 1e-12;
+                    cross_planes(planes, above, depth, -dir.z, weight, pos, dir, pt);
+                }
             }
             Some(false) => {
                 // Water → air; total internal reflection beyond the critical angle.
