@@ -303,3 +303,88 @@ fn boundary_planes_read_what_their_neighbours_read() {
         }
     }
 }
+
+/// A depth profile's light field does not depend on how deep the column
+/// goes (issue 13, item 1): a Gaussian chlorophyll maximum at 17 m, 9 m
+/// wide, IOPs as power laws of C(z), over a black bottom at 100 m, at
+/// 1000 m, or none. With 64 uniform sub-slabs over 1000 m the maximum was
+/// averaged into 15.6 m slabs and Ed at 5 m came out 27 % low; the cut is
+/// now adaptive, its error bound recorded in the IR.
+#[test]
+fn a_depth_profile_does_not_depend_on_the_column_below() {
+    let scene = |bottom: &str| {
+        let text = format!(
+            "import std.water\nbands [440 nm, 550 nm]\n\
+             sun {{ zenith = 30 deg irradiance = 1 W/m^2/nm }}\n\
+             let C(z) = 0.2 + 1.5 * exp(-(z - 17 m)^2 / (2 * (9 m)^2))\n\
+             medium m {{\n base = water.sea\n constituent phyto {{\n\
+             a(λ, z) = 0.06 /m * C(z)^0.65 * exp(-0.005 /nm * (λ - 440 nm))\n\
+             b(λ, z) = 0.3 /m * C(z)^0.62 * (550 nm / λ)\n phase = hg(0.9)\n }}\n}}\n\
+             {bottom}\n\
+             sensor p = radiometer {{ depths = [5 m, 17 m, 30 m, 60 m] measure = [Ed, Eu] }}\n\
+             render {{ photons = 300000 seed = 2 }}\n"
+        );
+        let c = shoal::compile_source("t", &text, None, &shoal::NoFiles, &[]);
+        assert!(!c.has_errors(), "{}", c.render_diagnostics());
+        c.scene.unwrap()
+    };
+    let runs: Vec<_> = [
+        "bottom { depth = 100 m reflectance = 0 }",
+        "bottom { depth = 1000 m reflectance = 0 }",
+        "",
+    ]
+    .iter()
+    .map(|b| {
+        let s = scene(b);
+        let cut = s.medium.profile.expect("a depth profile");
+        assert!(
+            cut.tau_error <= 0.01 && !cut.capped && cut.slabs <= 192,
+            "{b}: {cut:?}"
+        );
+        render(&s, &RenderOptions::default())
+            .unwrap()
+            .radiometers
+            .remove(0)
+    })
+    .collect();
+    let base = &runs[2];
+    for r in &runs[..2] {
+        for (k, planes) in [("Ed", 0..4), ("Eu", 0..2)] {
+            for i in planes {
+                for b in 0..2 {
+                    let (v, w) = (r.quantities[k][i][b], base.quantities[k][i][b]);
+                    let se = r.stderr[k][i][b].max(base.stderr[k][i][b]);
+                    assert!(
+                        (v - w).abs() < 4.0 * se + 0.005 * w,
+                        "{k} at {} m, band {b}: {v} vs {w} (no bottom) ± {se}",
+                        r.depths_m[i]
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// A profile too steep to cut within the bound is still compiled, with its
+/// achieved bound in the IR and a warning that says so and how to help.
+#[test]
+fn a_profile_too_steep_to_cut_is_compiled_with_a_warning() {
+    let text = "import std.water\nbands [550 nm]\n\
+                sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
+                medium m {\n base = water.slab(a = 0.1 /m, b = 0.3 /m)\n\
+                constituent spike { a(λ, z) = 40 /m * exp(-z / 0.02 m) }\n}\n\
+                sensor p = radiometer { depths = [1 m] }\n";
+    let c = shoal::compile_source("t", text, None, &shoal::NoFiles, &[]);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let w = c
+        .diagnostics
+        .iter()
+        .find(|d| d.code == "shoal::medium::profile_cap")
+        .expect("a warning");
+    assert!(
+        w.message.contains("0.01 optical depths")
+            && w.help.as_deref().is_some_and(|h| h.contains("layer"))
+    );
+    let cut = c.scene.unwrap().medium.profile.unwrap();
+    assert!(cut.tau_error > 0.01 && cut.tau_error.is_finite(), "{cut:?}");
+}

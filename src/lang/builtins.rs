@@ -685,12 +685,14 @@ fn f_two_term_hg(_: &mut Evaluator, b: Bound) -> R<Value> {
 
 fn f_ff(_: &mut Evaluator, b: Bound) -> R<Value> {
     let r = b.num("bb_ratio", Dim::NONE, None)?;
-    // FF with a physical slope parameter covers bb/b up to 0.5 (isotropic).
+    // The renderer's own domain (its table of the slope parameter), so that
+    // a scene that checks clean also renders.
+    use crate::optics::phase::fournier_forand::{BB_MAX, BB_MIN};
     range_check(
         r,
-        0.0,
-        0.5,
-        false,
+        BB_MIN,
+        BB_MAX,
+        true,
         "the backscatter ratio bb/b",
         b.req("bb_ratio").1,
     )?;

@@ -15,6 +15,36 @@ use crate::scene::ir;
 use std::collections::{BTreeMap, BTreeSet};
 
 const NM: f64 = 1e-9;
+
+/// The error bound of one homogeneous sub-slab of a depth profile: the
+/// optical depth by which replacing the profile with its average over the
+/// sub-slab misplaces extinction or scattering (their spread over it × half
+/// its thickness). 64 uniform sub-slabs over 1000 m (the first build's cut)
+/// put a 9 m wide chlorophyll maximum into 15.6 m slabs and moved Ed at 5 m
+/// by 27 %.
+pub const PROFILE_TAU_ERROR: f64 = 0.01;
+/// At most this many sub-slabs per layer of a depth profile (each slab costs
+/// phase tables in the renderer); past it the compiler warns.
+pub const PROFILE_MAX_SLABS: usize = 192;
+/// Sub-slabs are not cut thinner than this, m.
+const PROFILE_MIN_SLAB_M: f64 = 0.01;
+/// An unbounded column's profile is cut down to this depth, then continues
+/// with the values there, m.
+const PROFILE_UNBOUNDED_TO_M: f64 = 200.0;
+/// Nodes (on [0, 1]) and weights of 3-point Gauss–Legendre quadrature.
+const GAUSS_LEGENDRE_3: [(f64, f64); 3] = [
+    (0.5 - 0.387_298_334_620_741_7, 5.0 / 18.0),
+    (0.5, 8.0 / 18.0),
+    (0.5 + 0.387_298_334_620_741_7, 5.0 / 18.0),
+];
+
+/// (name, a, b, phase) of the base water or one constituent.
+type Parts = (String, Option<RecField>, Option<RecField>, Option<RecField>);
+/// A profile cut's worst error bound (optical depths) and whether the cap
+/// on sub-slabs was hit.
+type CutQuality = (f64, bool);
+/// A scatterer at one depth: (name, b per band, its `phase` field, its `b` field).
+type Scat = (String, Vec<f64>, Option<RecField>, RecField);
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
 /// Lowers the main module. Returns None when errors were reported.
@@ -2203,6 +2233,7 @@ impl<'a, 'r> Lower<'a, 'r> {
         cuts.sort_by(f64::total_cmp);
         cuts.dedup();
         let mut slabs = Vec::new();
+        let mut profile = ir::ProfileCut::default();
         for i in 0..cuts.len() {
             let top = cuts[i];
             let bot = cuts.get(i + 1).copied();
@@ -2212,13 +2243,38 @@ impl<'a, 'r> Lower<'a, 'r> {
             let mid = bot.map_or(top + 1.0, |b| 0.5 * (top + b));
             let layer = layers.iter().find(|l| mid >= l.0 && mid < l.1);
             let parts = self.layer_constituents(&constituents, layer.map(|l| l.3))?;
-            let mut s = self.slabs(&base, &parts, top, bot, bands)?;
+            let (mut s, cut) = self.slabs(&base, &parts, top, bot, bands)?;
+            if let Some((err, capped)) = cut {
+                profile.slabs += s.len();
+                profile.tau_error = profile.tau_error.max(err);
+                profile.capped |= capped;
+            }
             slabs.append(&mut s);
+        }
+        if profile.tau_error > PROFILE_TAU_ERROR {
+            let why = if profile.capped {
+                format!("more than {PROFILE_MAX_SLABS} sub-slabs per layer")
+            } else {
+                format!("sub-slabs thinner than {PROFILE_MIN_SLAB_M} m")
+            };
+            self.ev.diags.push(
+                Diagnostic::warning(
+                    "shoal::medium::profile_cap",
+                    format!(
+                        "the depth profile varies too fast to cut into homogeneous sub-slabs within {PROFILE_TAU_ERROR} optical depths each without {why}; the worst is off by {:.3}",
+                        profile.tau_error
+                    ),
+                    b.keyword_span,
+                    "this medium",
+                )
+                .with_help("split the column with `layer` blocks where the profile changes fastest"),
+            );
         }
         Some((
             ir::Medium {
                 name,
                 slabs,
+                profile: (profile.slabs > 0).then_some(profile),
                 src: self.src(b.span),
             },
             n,
@@ -2333,9 +2389,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         Some(out)
     }
 
-    /// Builds the homogeneous slabs of one depth interval; formulas of z are
-    /// sampled at the centres of up to 64 sub-slabs (≤ 0.25 m thick where the
-    /// interval allows), unbounded intervals to 200 m in geometric steps.
+    /// Builds the homogeneous slabs of one depth interval. Where a property
+    /// is a formula of z the interval is cut adaptively (see
+    /// [`PROFILE_TAU_ERROR`]) and each sub-slab gets the average of a and b
+    /// over its thickness (3-point Gauss–Legendre, so the optical depth is
+    /// exact for any cubic profile); an unbounded interval is cut down to
+    /// 200 m (or its top) and continues with the values there. Returns the
+    /// slabs and, for a depth-varying interval, the worst sub-slab's error
+    /// bound and whether the cap on sub-slabs stopped the refinement.
     fn slabs(
         &mut self,
         base: &Record,
@@ -2343,9 +2404,8 @@ impl<'a, 'r> Lower<'a, 'r> {
         top: f64,
         bot: Option<f64>,
         bands: &ir::Bands,
-    ) -> Option<Vec<ir::Slab>> {
+    ) -> Option<(Vec<ir::Slab>, Option<CutQuality>)> {
         // (name, a, b, phase) of the base water and each constituent.
-        type Parts = (String, Option<RecField>, Option<RecField>, Option<RecField>);
         let mut comps: Vec<Parts> = Vec::new();
         comps.push((
             "water".into(),
@@ -2382,90 +2442,177 @@ impl<'a, 'r> Lower<'a, 'r> {
                 .iter()
                 .any(|f| matches!(f, Some(RecField { value: Value::Field(x), .. }) if x.uses_z))
         });
-        let edges: Vec<(f64, Option<f64>)> = if !depth_varying {
-            vec![(top, bot)]
-        } else {
-            match bot {
-                Some(b) => {
-                    let n = (((b - top) / 0.25).ceil() as usize).clamp(1, 64);
-                    (0..n)
-                        .map(|i| {
-                            (
-                                top + (b - top) * i as f64 / n as f64,
-                                Some(top + (b - top) * (i + 1) as f64 / n as f64),
-                            )
-                        })
-                        .collect()
+        if !depth_varying {
+            let (a, sc) = self.sample_iops(&comps, top, bands)?;
+            return Some((vec![self.slab(top, bot, a, sc)?], None));
+        }
+        let end = bot.unwrap_or(top.max(PROFILE_UNBOUNDED_TO_M));
+        let (cuts, quality) = self.profile_cuts(&comps, top, end, bands)?;
+        let mut out = Vec::with_capacity(cuts.len() + 1);
+        for (t, b) in cuts {
+            let (mut a, mut sc) = (vec![0.0; bands.len()], Vec::new());
+            for (x, w) in GAUSS_LEGENDRE_3 {
+                let (ai, si) = self.sample_iops(&comps, t + (b - t) * x, bands)?;
+                a.iter_mut().zip(&ai).for_each(|(s, v)| *s += w * v);
+                if sc.is_empty() {
+                    sc = si
+                        .iter()
+                        .map(|(n, v, p, f)| (n.clone(), vec![0.0; v.len()], p.clone(), f.clone()))
+                        .collect();
+                }
+                for ((_, acc, _, _), (_, v, _, _)) in sc.iter_mut().zip(&si) {
+                    acc.iter_mut().zip(v).for_each(|(s, x)| *s += w * x);
+                }
+            }
+            out.push(self.slab(t, Some(b), a, sc)?);
+        }
+        if bot.is_none() {
+            let (a, sc) = self.sample_iops(&comps, end, bands)?;
+            out.push(self.slab(end, None, a, sc)?);
+        }
+        Some((out, Some(quality)))
+    }
+
+    /// Cuts [top, end] where the water's properties vary: starting from
+    /// pieces of at most a sixteenth of the interval (and ≤ 64 of them),
+    /// the piece with the largest error bound (the spread of c and of b
+    /// over five points of it, per band, times half its thickness: the
+    /// optical depth a homogeneous piece misplaces) is halved until every
+    /// piece is within [`PROFILE_TAU_ERROR`] or there are
+    /// [`PROFILE_MAX_SLABS`]. Returns the pieces, the worst bound, and
+    /// whether the cap was hit.
+    fn profile_cuts(
+        &mut self,
+        comps: &[Parts],
+        top: f64,
+        end: f64,
+        bands: &ir::Bands,
+    ) -> Option<(Vec<(f64, f64)>, CutQuality)> {
+        let span = end - top;
+        if span <= 0.0 {
+            return Some((Vec::new(), (0.0, false)));
+        }
+        let n0 = ((span / 5.0).ceil() as usize).clamp(16, 64);
+        let mut pieces: Vec<(f64, f64, f64)> = Vec::with_capacity(PROFILE_MAX_SLABS);
+        for i in 0..n0 {
+            let (t, b) = (
+                top + span * i as f64 / n0 as f64,
+                top + span * (i + 1) as f64 / n0 as f64,
+            );
+            pieces.push((t, b, self.piece_error(comps, t, b, bands)?));
+        }
+        let mut capped = false;
+        loop {
+            // The worst piece that may still be halved.
+            let (k, worst) = pieces
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.1 - p.0 >= 2.0 * PROFILE_MIN_SLAB_M)
+                .map(|(k, p)| (k, p.2))
+                .fold((0, 0.0), |m, x| if x.1 > m.1 { x } else { m });
+            if worst <= PROFILE_TAU_ERROR {
+                break;
+            }
+            if pieces.len() >= PROFILE_MAX_SLABS {
+                capped = true;
+                break;
+            }
+            let (t, b, _) = pieces[k];
+            let m = 0.5 * (t + b);
+            pieces[k] = (t, m, self.piece_error(comps, t, m, bands)?);
+            pieces.push((m, b, self.piece_error(comps, m, b, bands)?));
+        }
+        pieces.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let worst = pieces.iter().map(|p| p.2).fold(0.0, f64::max);
+        Some((pieces.iter().map(|p| (p.0, p.1)).collect(), (worst, capped)))
+    }
+
+    /// The error bound of one homogeneous piece [t, b]: over its ends and
+    /// Gauss–Legendre nodes, per band, the spread of c and of b, times half
+    /// the thickness.
+    fn piece_error(&mut self, comps: &[Parts], t: f64, b: f64, bands: &ir::Bands) -> Option<f64> {
+        let nb = bands.len();
+        let (mut c_lo, mut c_hi) = (vec![f64::INFINITY; nb], vec![f64::NEG_INFINITY; nb]);
+        let (mut b_lo, mut b_hi) = (c_lo.clone(), c_hi.clone());
+        let nodes = [0.0, GAUSS_LEGENDRE_3[0].0, 0.5, GAUSS_LEGENDRE_3[2].0, 1.0];
+        for x in nodes {
+            let (a, sc) = self.sample_iops(comps, t + (b - t) * x, bands)?;
+            for k in 0..nb {
+                let bs: f64 = sc.iter().map(|s| s.1[k]).sum();
+                let c = a[k] + bs;
+                c_lo[k] = c_lo[k].min(c);
+                c_hi[k] = c_hi[k].max(c);
+                b_lo[k] = b_lo[k].min(bs);
+                b_hi[k] = b_hi[k].max(bs);
+            }
+        }
+        let spread = (0..nb)
+            .map(|k| (c_hi[k] - c_lo[k]).max(b_hi[k] - b_lo[k]))
+            .fold(0.0, f64::max);
+        Some(spread * 0.5 * (b - t))
+    }
+
+    /// Total absorption and each scatterer at depth `z`.
+    fn sample_iops(
+        &mut self,
+        comps: &[Parts],
+        z: f64,
+        bands: &ir::Bands,
+    ) -> Option<(Vec<f64>, Vec<Scat>)> {
+        let mut a_tot = vec![0.0; bands.len()];
+        let mut scatterers = Vec::new();
+        for (name, a, bf, ph) in comps {
+            if let Some(a) = a {
+                let v = self.iop(a, "a", z, bands)?;
+                for (x, y) in a_tot.iter_mut().zip(&v) {
+                    *x += y;
+                }
+            }
+            if let Some(bf) = bf {
+                let v = self.iop(bf, "b", z, bands)?;
+                scatterers.push((name.clone(), v, ph.clone(), bf.clone()));
+            }
+        }
+        Some((a_tot, scatterers))
+    }
+
+    /// One homogeneous slab; a scatterer with some b > 0 needs a phase function.
+    fn slab(&mut self, top: f64, bot: Option<f64>, a: Vec<f64>, sc: Vec<Scat>) -> Option<ir::Slab> {
+        let mut scatterers = Vec::new();
+        for (name, v, ph, bf) in sc {
+            if !v.iter().any(|x| *x > 0.0) {
+                continue;
+            }
+            let phase = match ph {
+                Some(RecField {
+                    value: Value::Phase(p),
+                    ..
+                }) => p.clone(),
+                Some(p) => {
+                    self.type_err(&p, "phase", "a phase function such as `hg(0.9)`");
+                    return None;
                 }
                 None => {
-                    let mut e = Vec::new();
-                    let mut z = top;
-                    let mut dz = 0.25f64;
-                    while z < top.max(200.0) && e.len() < 63 {
-                        e.push((z, Some(z + dz)));
-                        z += dz;
-                        dz *= 1.15;
-                    }
-                    e.push((z, None));
-                    e
+                    self.err(
+                        Diagnostic::error(
+                            "shoal::field::missing",
+                            format!("constituent `{name}` scatters but has no `phase`"),
+                            bf.name_span,
+                            "scattering given here",
+                        )
+                        .with_help("add e.g. `phase = hg(0.9)` or `phase = particles.petzold`"),
+                    );
+                    return None;
                 }
-            }
-        };
-        let mut out = Vec::new();
-        for (t, b) in edges {
-            let zc = b.map_or(t, |b| 0.5 * (t + b));
-            let mut a_tot = vec![0.0; bands.len()];
-            let mut scatterers = Vec::new();
-            for (name, a, bf, ph) in &comps {
-                if let Some(a) = a {
-                    let v = self.iop(a, "a", zc, bands)?;
-                    for (x, y) in a_tot.iter_mut().zip(&v) {
-                        *x += y;
-                    }
-                }
-                if let Some(bf) = bf {
-                    let v = self.iop(bf, "b", zc, bands)?;
-                    if v.iter().any(|x| *x > 0.0) {
-                        let phase = match ph {
-                            Some(RecField {
-                                value: Value::Phase(p),
-                                ..
-                            }) => p.clone(),
-                            Some(p) => {
-                                self.type_err(p, "phase", "a phase function such as `hg(0.9)`");
-                                return None;
-                            }
-                            None => {
-                                self.err(
-                                    Diagnostic::error(
-                                        "shoal::field::missing",
-                                        format!("constituent `{name}` scatters but has no `phase`"),
-                                        bf.name_span,
-                                        "scattering given here",
-                                    )
-                                    .with_help(
-                                        "add e.g. `phase = hg(0.9)` or `phase = particles.petzold`",
-                                    ),
-                                );
-                                return None;
-                            }
-                        };
-                        scatterers.push(ir::Scatterer {
-                            name: name.clone(),
-                            phase,
-                            b: v,
-                        });
-                    }
-                }
-            }
-            out.push(ir::Slab {
-                top_m: t,
-                bottom_m: b,
-                a: a_tot,
-                scatterers,
-            });
+            };
+            scatterers.push(ir::Scatterer { name, phase, b: v });
         }
-        Some(out)
+        Some(ir::Slab {
+            top_m: top,
+            bottom_m: bot,
+            a,
+            scatterers,
+        })
     }
 
     /// Samples an absorption/scattering coefficient at depth `z` on the bands.
@@ -2506,6 +2653,18 @@ impl<'a, 'r> Lower<'a, 'r> {
         f: &RecField,
         bands: &ir::Bands,
     ) -> Option<Vec<f64>> {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            self.err(
+                Diagnostic::error(
+                    "shoal::formula::not_finite",
+                    format!("`{name}` is {} at {} nm", v[i], bands.center_nm[i]),
+                    f.value_span,
+                    "not finite",
+                )
+                .with_help("a coefficient must be a finite number of 1/m: check for a division by zero or an overflowing exp"),
+            );
+            return None;
+        }
         if let Some(i) = v.iter().position(|x| *x < 0.0) {
             let what = if name == "a" {
                 "absorption"

@@ -240,7 +240,25 @@ impl Slab {
 pub struct Medium {
     pub name: String,
     pub slabs: Vec<Slab>,
+    /// How a depth profile was cut into slabs (None when no property
+    /// varies with z).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<ProfileCut>,
     pub src: SrcRef,
+}
+
+/// How the compiler cut a depth profile into homogeneous slabs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ProfileCut {
+    /// Sub-slabs made from formulas of z.
+    pub slabs: usize,
+    /// The worst sub-slab's error bound, optical depths (see
+    /// `lang::lower::PROFILE_TAU_ERROR`).
+    pub tau_error: f64,
+    /// Whether the cap on sub-slabs stopped the refinement somewhere (a
+    /// `tau_error` above the bound without it: the thinnest sub-slab allowed
+    /// did).
+    pub capped: bool,
 }
 
 /// The sea floor: a Lambertian reflector, flat or shaped by a bathymetry grid.

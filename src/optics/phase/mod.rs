@@ -26,7 +26,7 @@
 //! - Tabulated (`tabulated.rs`): log-log interpolation, power law to 0° (as Mobley
 //!   1994 §3.8 does for Petzold 1972).
 //! - Mixtures (`mixture.rs`): the linear rule β̃ = Σ (bᵢ/b) β̃ᵢ.
-mod fournier_forand;
+pub(crate) mod fournier_forand;
 mod hg;
 mod mixture;
 mod quadratic;
