@@ -388,3 +388,57 @@ fn a_profile_too_steep_to_cut_is_compiled_with_a_warning() {
     let cut = c.scene.unwrap().medium.profile.unwrap();
     assert!(cut.tau_error > 0.01 && cut.tau_error.is_finite(), "{cut:?}");
 }
+
+/// Gershun's law, exact for any light field: the net downward irradiance
+/// falls by what the water absorbs, (Ed − Eu)(z1) − (Ed − Eu)(z2) =
+/// a ∫ (Eod + Eou) dz over [z1, z2]. The scalar irradiances are checked by
+/// value against the plane irradiances through it: a wrong 1/|cos θ|
+/// weight, or Eou dropped, fails by far more than the tolerance (≈ 2 %).
+#[test]
+fn scalar_irradiances_obey_gershuns_law() {
+    let (a, z1, z2, n) = (0.2, 0.5, 4.5, 16);
+    let depths: Vec<String> = (0..=n)
+        .map(|i| format!("{} m", z1 + (z2 - z1) * i as f64 / n as f64))
+        .collect();
+    let depths = format!("[{}]", depths.join(", "));
+    for (phase, zen) in [("hg(0.9)", "40 deg"), ("hg(0.5)", "70 deg")] {
+        let scene = compile(&[
+            ("a", "0.2 /m"),
+            ("b", "0.6 /m"),
+            ("phase", phase),
+            ("sun_zenith", zen),
+            ("depth", "30 m"),
+            ("bottom_albedo", "0.3"),
+            ("depths", &depths),
+            ("photons", "400000"),
+        ]);
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        let q = |k: &str, i: usize| r.quantities[k][i][0];
+        let se = |k: &str, i: usize| r.stderr[k][i][0];
+        let net = |i: usize| q("Ed", i) - q("Eu", i);
+        let drop = net(0) - net(n);
+        let drop_se = se("Ed", 0) + se("Eu", 0) + se("Ed", n) + se("Eu", n);
+        // Simpson's rule over the 17 planes.
+        let h = (z2 - z1) / n as f64;
+        let (mut int, mut int_se) = (0.0, 0.0);
+        for i in 0..=n {
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            int += w * (q("Eod", i) + q("Eou", i));
+            int_se += w * (se("Eod", i) + se("Eou", i));
+        }
+        let (absorbed, absorbed_se) = (a * h / 3.0 * int, a * h / 3.0 * int_se);
+        // Both error sums are upper bounds (the planes share photons).
+        assert!(
+            (drop - absorbed).abs() < 4.0 * (drop_se + absorbed_se) && drop_se < 0.01 * drop,
+            "{phase}, sun {zen}: net irradiance falls by {drop} ± {drop_se}, a∫E0 = {absorbed} ± {absorbed_se}"
+        );
+        assert!(q("Eou", n) > 0.0 && q("Eod", 0) > q("Ed", 0));
+    }
+}
