@@ -52,11 +52,14 @@ pub(crate) const BB_MAX: f64 = 0.45;
 const H: f64 = 1e-4;
 /// Smallest t of the sampling table; below it cos ψ = 1 − t rounds to 1 anyway.
 const T_TABLE_MIN: f64 = 1e-18;
-/// Nodes of the CDF table in ln t. Dense enough that linear interpolation
-/// starts Newton's iteration within ~3e-5 of the root, so one step lands
-/// within ~1e-9 and the next confirms it: two CDF evaluations per sample
-/// (257 nodes took four or five, a quarter of harbor.shoal's pass 1).
+/// Nodes of the CDF table in ln t. Dense enough that cubic Hermite
+/// interpolation of the inverse starts Newton's iteration within ~1e-10 of
+/// the root, so the first step confirms it: one CDF evaluation per sample
+/// (257 nodes and a linear guess took four or five, a quarter of
+/// harbor.shoal's pass 1).
 const TABLE_N: usize = 2049;
+/// Entries of the sampling guide table (see `FournierForand::guide`).
+const GUIDE_N: usize = 1024;
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct FournierForand {
@@ -72,6 +75,12 @@ pub(crate) struct FournierForand {
     c2: f64,
     ln_t: Vec<f64>,
     cdf: Vec<f64>,
+    /// d ln t / dF at the table's nodes (the inverse CDF's slope), for a
+    /// cubic Hermite first guess.
+    dx_du: Vec<f64>,
+    /// Guide table: `guide[k]` is the last node with cdf ≤ k/GUIDE_N, so the
+    /// node below any u is found by a short scan from `guide[⌊u·GUIDE_N⌋]`.
+    guide: Vec<u32>,
     pub mean_cosine: f64,
 }
 
@@ -122,6 +131,8 @@ impl FournierForand {
             c2,
             ln_t: Vec::new(),
             cdf: Vec::new(),
+            dx_du: Vec::new(),
+            guide: Vec::new(),
             mean_cosine: 0.0,
         };
         let (a, b) = (T_TABLE_MIN.ln(), 2f64.ln());
@@ -142,10 +153,19 @@ impl FournierForand {
             prev = c;
             ff.ln_t.push(x);
             ff.cdf.push(c);
+            let df = 2.0 * PI * ff.eval_ts(t, 2.0 - t) * t;
+            ff.dx_du
+                .push(if df > 0.0 { 1.0 / df } else { f64::INFINITY });
         }
         if let Some(last) = ff.cdf.last_mut() {
             *last = 1.0;
         }
+        ff.guide = (0..=GUIDE_N)
+            .map(|k| {
+                let u = k as f64 / GUIDE_N as f64;
+                ff.cdf.partition_point(|&c| c <= u).saturating_sub(1) as u32
+            })
+            .collect();
         // ⟨cos ψ⟩ = 1 − ⟨t⟩ = ∫₀² F(t) dt − 1 (integration by parts), in ln t.
         // ∫₀^{t_min} F dt ≤ t_min = 1e-18 is negligible.
         let int = integrate(
@@ -250,13 +270,31 @@ impl FournierForand {
         if u >= 1.0 {
             return 2.0;
         }
-        // cdf[i] <= u < cdf[i+1]
-        let i = self.cdf.partition_point(|&c| c <= u).saturating_sub(1);
-        let i = i.min(self.cdf.len() - 2);
+        // cdf[i] <= u < cdf[i+1], scanning up from the guide.
+        let last = self.cdf.len() - 2;
+        let mut i = (self.guide[((u * GUIDE_N as f64) as usize).min(GUIDE_N)] as usize).min(last);
+        while i < last && self.cdf[i + 1] <= u {
+            i += 1;
+        }
         let (mut lo, mut hi) = (self.ln_t[i], self.ln_t[i + 1]);
         let (c_lo, c_hi) = (self.cdf[i], self.cdf[i + 1]);
-        let mut x = if c_hi > c_lo {
-            lo + (hi - lo) * (u - c_lo) / (c_hi - c_lo)
+        let h = c_hi - c_lo;
+        let mut x = if h > 0.0 {
+            // Cubic Hermite in u through the nodes and the inverse's slopes:
+            // within ~1e-10 of the root, so the first Newton step confirms it.
+            let s = (u - c_lo) / h;
+            let (m0, m1) = (self.dx_du[i], self.dx_du[i + 1]);
+            let linear = lo + (hi - lo) * s;
+            if m0.is_finite() && m1.is_finite() {
+                let (s2, s3) = (s * s, s * s * s);
+                let x = (2.0 * s3 - 3.0 * s2 + 1.0) * lo
+                    + (s3 - 2.0 * s2 + s) * h * m0
+                    + (-2.0 * s3 + 3.0 * s2) * hi
+                    + (s3 - s2) * h * m1;
+                if x > lo && x < hi { x } else { linear }
+            } else {
+                linear
+            }
         } else {
             0.5 * (lo + hi)
         };
