@@ -442,3 +442,36 @@ fn scalar_irradiances_obey_gershuns_law() {
         assert!(q("Eou", n) > 0.0 && q("Eod", 0) > q("Ed", 0));
     }
 }
+
+/// Above-surface Eu by value (issue 18 item 3): the interface absorbs
+/// nothing, so the upwelling irradiance just above it is the sun's minus
+/// what goes on into the water, Eu(0⁺) = Ed(0⁺) − (Ed(0⁻) − Eu(0⁻)), with
+/// the in-water side from the 0 m plane's crossings. Flat and rough, over a
+/// bright bottom so that much light comes back. A reflected photon dropped
+/// from the above-surface tally, or counted twice, fails.
+#[test]
+fn above_surface_eu_is_what_the_water_does_not_keep() {
+    for wind in ["0 m/s", "10 m/s"] {
+        let scene = compile(&[
+            ("a", "0.1 /m"),
+            ("b", "0.5 /m"),
+            ("depth", "5 m"),
+            ("bottom_albedo", "0.6"),
+            ("wind", wind),
+            ("sun_zenith", "50 deg"),
+            ("depths", "[0 m, 1 m]"),
+            ("photons", "300000"),
+        ]);
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        let (ed_up, eu_up) = (r.above_surface["Ed"][0], r.above_surface["Eu"][0]);
+        let eu_se = r.above_surface_stderr["Eu"][0];
+        let (ed0, eu0) = (r.quantities["Ed"][0][0], r.quantities["Eu"][0][0]);
+        let se = r.stderr["Ed"][0][0] + r.stderr["Eu"][0][0] + eu_se;
+        let want = ed_up - (ed0 - eu0);
+        assert!(
+            eu_up > 0.0 && (eu_up - want).abs() < 4.0 * se && se < 0.02 * want,
+            "wind {wind}: Eu(0+) {eu_up} ± {eu_se}, Ed(0+) − net(0−) = {want} (σ ≤ {se})"
+        );
+    }
+}
