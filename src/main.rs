@@ -92,9 +92,14 @@ enum Cmd {
         /// Quality preset
         #[arg(long, value_enum)]
         quality: Option<QualityArg>,
-        /// Photons to shoot (overrides the preset and the scene)
+        /// Pass-1 photons to shoot (overrides the preset and the scene); the
+        /// photon map's size is set by --map-photons
         #[arg(long)]
         photons: Option<u64>,
+        /// Photons stored in the volume photon map (overrides the quality
+        /// preset's): its density sets camera images' noise; 1000 to 100 M
+        #[arg(long, value_parser = parse_map_photons)]
+        map_photons: Option<u64>,
         /// Relative standard error every radiometer value must reach, e.g. 2% or 0.02
         /// (pass-1 photons chosen from a pilot run; instead of the preset's target)
         #[arg(long, value_parser = parse_fraction)]
@@ -353,6 +358,7 @@ fn run(cli: Cli) -> ExitCode {
             threads,
             quality,
             photons,
+            map_photons,
             integrator,
             target_error,
             photon_map,
@@ -385,6 +391,7 @@ fn run(cli: Cli) -> ExitCode {
             let q = quality.map(QualityArg::ir);
             let opts = shoal::render::RenderOptions {
                 photons,
+                stored_photons: map_photons,
                 seed,
                 quality: q,
                 target_error,
@@ -672,6 +679,21 @@ fn run(cli: Cli) -> ExitCode {
 }
 
 /// Parses `2%` or `0.02` as a fraction in (0, 1).
+/// `--map-photons`: a count the map can hold (28 bytes a photon, plus the
+/// beam index's 36), checked before anything is allocated.
+fn parse_map_photons(v: &str) -> Result<u64, String> {
+    let x: f64 = v
+        .replace('_', "")
+        .parse()
+        .map_err(|_| format!("`{v}` is not a number of photons"))?;
+    if !(1e3..=1e8).contains(&x) || x.fract() != 0.0 {
+        return Err(format!(
+            "the photon map holds 1000 to 100000000 photons (about 64 bytes each); got {v}"
+        ));
+    }
+    Ok(x as u64)
+}
+
 fn parse_fraction(s: &str) -> Result<f64, String> {
     let t = s.trim();
     let v = match t.strip_suffix('%') {

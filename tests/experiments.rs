@@ -669,3 +669,40 @@ fn photon_map_files_that_are_foreign_old_damaged_or_for_another_scene_are_refuse
     ]
     .concat());
 }
+
+/// `--map-photons` sizes the photon map (the preset's size otherwise), and
+/// a count it cannot hold is refused before anything is allocated.
+#[test]
+fn map_photons_sizes_the_map_and_bad_counts_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("map_photons");
+    for bad in ["0", "1e12", "abc"] {
+        let o = shoal(&[
+            "render",
+            "lang_examples/validation/slab_camera.shoal",
+            "--map-photons",
+            bad,
+            "-o",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "--map-photons {bad}");
+        assert!(!dir.join("report.json").exists());
+    }
+    let o = ok(&[
+        "render",
+        "lang_examples/validation/slab_camera.shoal",
+        "--set",
+        "resolution=8",
+        "--photons",
+        "20000",
+        "--map-photons",
+        "30000",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    drop(o);
+    let stored = json(&dir.join("report.json"))["photons_stored"]
+        .as_u64()
+        .unwrap();
+    assert!((25_000..40_000).contains(&stored), "stored {stored}");
+}
