@@ -5,7 +5,9 @@
 
 use glam::DVec3;
 use shoal::optics::fresnel;
-use shoal::render::integrators::path::{PathTracer, radiance_with_error, upwelling_irradiance};
+use shoal::render::integrators::path::{
+    PathTracer, radiance_with_error, upwelling_irradiance, upwelling_scalar_irradiance,
+};
 use shoal::render::{RenderOptions, medium, render};
 use shoal::scene::ir::{Integrator, Scene};
 use std::path::Path;
@@ -100,6 +102,66 @@ fn path_tracer_eu_matches_forward_tally() {
                 eu[0], se[0]
             );
             assert!(se[0] < 0.05 * fwd, "stderr {} too large to test", se[0]);
+        }
+    }
+}
+
+/// A reflecting bottom (issue 18 item 4): pass 1's Eu, Eou and collision Lu
+/// against the backward path tracer, over a dim (ρ = 0.1) and a white
+/// (ρ = 1) Lambertian floor, in the water and on the bottom plane itself.
+/// Eou is 2π × the mean radiance over uniform downward views, Lu the nadir
+/// path: neither shares code with the forward tallies. A floor reflecting
+/// ρ/π × the wrong irradiance, or an Eou weight off by a factor, fails.
+#[test]
+fn reflecting_bottom_matches_the_path_tracer() {
+    for rho in ["0.1", "1"] {
+        let scene = slab(&[
+            ("a", "0.1 /m"),
+            ("b", "0.4 /m"),
+            ("phase", "hg(0.7)"),
+            ("depth", "4 m"),
+            ("bottom_albedo", rho),
+            ("depths", "[1 m, 3.5 m, 4 m]"),
+            ("photons", "400000"),
+        ]);
+        let opts = RenderOptions::default();
+        let lf = shoal::render::trace_light(&scene, &opts).unwrap();
+        let out = shoal::render::sense(&scene, &lf, &opts, &|_| true).unwrap();
+        let r = &out.radiometers[0];
+        let tracer = PathTracer::new(&scene, &lf.column);
+        for (i, z) in [1.0, 3.5, 4.0].into_iter().enumerate() {
+            // Just above the floor for the bottom plane (paths start in water).
+            let pos = DVec3::new(0.0, 0.0, -(z - 1e-6f64).min(z));
+            let seed = 20 + i as u64;
+            let checks = [
+                ("Eu", upwelling_irradiance(&tracer, pos, 200_000, seed), 0.0),
+                (
+                    "Eou",
+                    upwelling_scalar_irradiance(&tracer, pos, 200_000, seed),
+                    0.0,
+                ),
+                // The collision estimator weighs β̃ capped inside 20° of
+                // forward (delta-M): ≤ 1.5 % on this slab.
+                (
+                    "Lu",
+                    radiance_with_error(&tracer, pos, -DVec3::Z, 200_000, seed, 1),
+                    0.015,
+                ),
+            ];
+            for (k, (path, se), bias) in checks {
+                let (fwd, fse) = (r.quantities[k][i][0], r.stderr[k][i][0]);
+                let tol = 4.0 * (se[0] * se[0] + fse * fse).sqrt() + bias * fwd;
+                eprintln!(
+                    "ρ={rho} z={z} {k}: path {:.5} ± {:.5}, pass 1 {fwd:.5} ± {fse:.5}",
+                    path[0], se[0]
+                );
+                assert!(
+                    (path[0] - fwd).abs() <= tol && se[0] < 0.015 * fwd,
+                    "ρ={rho} z={z} {k}: path {} ± {} vs pass 1 {fwd} ± {fse}",
+                    path[0],
+                    se[0]
+                );
+            }
         }
     }
 }

@@ -343,6 +343,31 @@ pub fn upwelling_irradiance(
     )
 }
 
+/// Upwelling scalar irradiance Eou at `pos` from the reference tracer: 2π
+/// times the mean radiance over view directions uniform on the lower
+/// hemisphere, per band, with its standard error (independent of pass 1's
+/// 1/|cos θ|-weighted crossing tally).
+pub fn upwelling_scalar_irradiance(
+    tracer: &PathTracer,
+    pos: DVec3,
+    samples: u64,
+    seed: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    mean_of_paths(
+        tracer,
+        samples,
+        seed ^ 0xE0_0000_0001,
+        |rng| {
+            let [u, v] = rng.next_2d();
+            let cos = u; // uniform in cos θ: uniform in solid angle
+            let sin = (1.0 - cos * cos).max(0.0).sqrt();
+            let phi = 2.0 * PI * v;
+            (DVec3::new(sin * phi.cos(), sin * phi.sin(), -cos), 2.0 * PI)
+        },
+        pos,
+    )
+}
+
 /// Mean and standard error per band of `samples` path estimates from `pos`,
 /// sample k drawing from stream (seed, k): `view` picks its direction and a
 /// factor. Fixed chunks summed in order, so bit-identical at any thread count.
