@@ -65,13 +65,17 @@ fn single_scattering_limit_is_analytic() {
 
 /// Two independent Monte Carlo codes on one scene: the backward tracer's
 /// Eu (π × mean radiance over cosine-distributed views) against pass 1's
-/// forward plane-crossing tally, with sun and (where set) a rough surface.
+/// forward plane-crossing tally, with sun and (in the last case) a rough
+/// surface.
 #[test]
 fn path_tracer_eu_matches_forward_tally() {
-    for (a, b, phase, bottom) in [
-        ("0.1", "0.3", "hg(0.8)", "0"),
-        ("0.2", "0.5", "isotropic", "0"),
-        ("0.05", "0.2", "hg(0.5)", "0.3"),
+    for (a, b, phase, bottom, wind) in [
+        ("0.1", "0.3", "hg(0.8)", "0", "0 m/s"),
+        ("0.2", "0.5", "isotropic", "0", "0 m/s"),
+        ("0.05", "0.2", "hg(0.5)", "0.3", "0 m/s"),
+        // Rough (issue 18 item 5): the tracer finds the sun through the
+        // facets by next-event estimation, pass 1 by sampled facets.
+        ("0.1", "0.3", "hg(0.8)", "0.3", "10 m/s"),
     ] {
         let scene = slab(&[
             ("a", &format!("{a} /m")),
@@ -79,6 +83,7 @@ fn path_tracer_eu_matches_forward_tally() {
             ("phase", phase),
             ("depth", "6 m"),
             ("bottom_albedo", bottom),
+            ("wind", wind),
             ("depths", "[1 m, 4 m]"),
             ("photons", "400000"),
         ]);
@@ -93,12 +98,12 @@ fn path_tracer_eu_matches_forward_tally() {
             let tol = 4.0 * (se[0] * se[0] + fse * fse).sqrt();
             assert!(
                 (eu[0] - fwd).abs() <= tol,
-                "a={a} b={b} {phase} ρ={bottom} z={z}: path Eu {} ± {} vs tally {fwd} ± {fse}",
+                "a={a} b={b} {phase} ρ={bottom} wind {wind} z={z}: path Eu {} ± {} vs tally {fwd} ± {fse}",
                 eu[0],
                 se[0]
             );
             eprintln!(
-                "a={a} b={b} {phase} ρ={bottom} z={z}: path Eu {:.5} ± {:.5}, tally {fwd:.5} ± {fse:.5}",
+                "a={a} b={b} {phase} ρ={bottom} wind {wind} z={z}: path Eu {:.5} ± {:.5}, tally {fwd:.5} ± {fse:.5}",
                 eu[0], se[0]
             );
             assert!(se[0] < 0.05 * fwd, "stderr {} too large to test", se[0]);
