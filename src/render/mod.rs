@@ -167,7 +167,7 @@ pub fn sense(
         && !t.sun_by_next_event()
         && scene.sun.as_ref().is_some_and(|s| s.zenith_deg < 90.0)
     {
-        warnings.push("reference path tracer with a rough surface: the sun is found only by paths that happen to hit its disk, so convergence is slow".to_string());
+        warnings.push("reference path tracer: the sun's beam does not enter the water in any band, so paths find the sun only by chance and convergence is slow".to_string());
     }
     let (ref_paths, ref_spp) = (settings.reference_paths, settings.reference_spp);
     let mut timer = Timer {

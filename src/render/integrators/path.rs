@@ -10,15 +10,15 @@
 //! traced on its own path.
 //!
 //! The sun is a near-delta source, so a path that only hit it by chance would
-//! converge very slowly. Through a flat surface the sun's refracted beam is
-//! known exactly and every collision and bottom vertex adds it by next-event
+//! converge very slowly. The sun's refracted beam below the surface is known
+//! (exactly when flat; through a sampled facet under waves) and every collision and bottom vertex adds it by next-event
 //! estimation (the disk refracted, Fresnel transmitted, attenuated along the
 //! refracted beam, and the phase function averaged over the disk); paths that escape then
 //! see the sky without the sun. A path that has only met specular events
 //! since the sensor (a camera looking through Snell's window) still sees the
-//! sun's disk, which next-event estimation cannot reach. With a rough surface
-//! there is no single refracted beam, and paths find the sun by chance:
-//! unbiased, but slow (the render warns).
+//! sun's disk, which next-event estimation cannot reach. Under waves each
+//! vertex draws the facet its beam crossed ([`SunBeam::sample`]), the same
+//! estimate the march uses, checked against pass 1's photons.
 
 use crate::optics::phase::scatter_direction;
 use crate::render::integrators::march::{InWaterRadiance, RayResult};
@@ -40,7 +40,7 @@ pub const MAX_EVENTS: u32 = 100_000;
 pub struct PathTracer<'a> {
     pub column: &'a Column,
     lights: Lights,
-    /// Next-event estimation of the sun (flat surface, sun up).
+    /// Next-event estimation of the sun (sun up).
     sun: Option<SunBeam>,
 }
 

@@ -12,7 +12,7 @@
 //!    flux, then a direction, as in the source paper's photon generation);
 //! 2. **toward a point** — the light's direction and solid angle seen from a
 //!    point, for next-event estimation (the sun's disk; the sun's refracted
-//!    beam below a flat surface, [`sun::SunBeam`]); a light without it (the
+//!    beam below the surface, flat or wavy, [`sun::SunBeam`]); a light without it (the
 //!    sky) is found by the paths and photons that meet it;
 //! 3. **radiance** along a ray that meets it;
 //! 4. **power** — its horizontal irradiance above the surface per band.

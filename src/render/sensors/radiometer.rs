@@ -358,7 +358,7 @@ pub fn path_lu(
         "Lu_path",
         (vals, errs),
         "W m^-2 sr^-1 nm^-1",
-        format!("reference backward path tracer along the nadir: {samples} independent paths per band and depth (sun by next-event estimation through a flat surface), stderr from their spread"),
+        format!("reference backward path tracer along the nadir: {samples} independent paths per band and depth (sun by next-event estimation through the surface), stderr from their spread"),
     );
 }
 
