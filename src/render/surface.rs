@@ -187,6 +187,22 @@ impl SurfaceModel {
 mod tests {
     use super::*;
 
+    /// ∫ f(ω) cos θ dω over the upper hemisphere by the midpoint rule on
+    /// `nt` × `np` cells uniform in cos θ and azimuth.
+    fn cos_weighted_over_hemisphere(nt: usize, np: usize, mut f: impl FnMut(DVec3) -> f64) -> f64 {
+        let cell = (1.0 / nt as f64) * (std::f64::consts::TAU / np as f64);
+        let mut total = 0.0;
+        for i in 0..nt {
+            let mu = (i as f64 + 0.5) / nt as f64;
+            let sin = (1.0 - mu * mu).sqrt();
+            for j in 0..np {
+                let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+                total += f(DVec3::new(sin * phi.cos(), sin * phi.sin(), mu)) * mu * cell;
+            }
+        }
+        total
+    }
+
     /// The glint radiance integrated over every view direction, weighted by
     /// cos θv, is the exitance the surface reflects of the beam it
     /// intercepts (E cos θs per unit area): their ratio is close to
@@ -202,19 +218,11 @@ mod tests {
                 resolved_sigma2: 0.0,
             };
             let to_sun = DVec3::new(zen.to_radians().sin(), 0.0, zen.to_radians().cos());
-            let (nt, np) = (800, 400);
-            let mut total = 0.0;
-            for i in 0..nt {
-                let mu = (i as f64 + 0.5) / nt as f64; // cos θv
-                let sin = (1.0 - mu * mu).sqrt();
-                for j in 0..np {
-                    let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
-                    let wo = DVec3::new(sin * phi.cos(), sin * phi.sin(), mu);
-                    let g = s.glint(0.0, 0.0, -wo, to_sun, n_w);
-                    assert!(g.is_finite() && g >= 0.0);
-                    total += g * mu * (1.0 / nt as f64) * (std::f64::consts::TAU / np as f64);
-                }
-            }
+            let total = cos_weighted_over_hemisphere(800, 400, |wo| {
+                let g = s.glint(0.0, 0.0, -wo, to_sun, n_w);
+                assert!(g.is_finite() && g >= 0.0);
+                g
+            });
             // Independently, over facet slopes: each facet intercepts the
             // beam in proportion to (ω_sun·n)/n_z and reflects F(ω_sun·n).
             let (ns, lim) = (600, 6.0 * sigma2.sqrt());
@@ -254,19 +262,11 @@ mod tests {
                 resolved_sigma2: 0.0,
             };
             let to_sun = DVec3::new(zen.to_radians().sin(), 0.0, zen.to_radians().cos());
-            let (nt, np) = (1600, 400);
-            let mut total = 0.0;
-            for i in 0..nt {
-                let mu = (i as f64 + 0.5) / nt as f64;
-                let sin = (1.0 - mu * mu).sqrt();
-                for j in 0..np {
-                    let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
-                    let up = DVec3::new(sin * phi.cos(), sin * phi.sin(), mu);
-                    let g = s.sun_through(0.0, 0.0, up, to_sun, n_w);
-                    assert!(g.is_finite() && g >= 0.0);
-                    total += g * mu * (1.0 / nt as f64) * (std::f64::consts::TAU / np as f64);
-                }
-            }
+            let total = cos_weighted_over_hemisphere(1600, 400, |up| {
+                let g = s.sun_through(0.0, 0.0, up, to_sun, n_w);
+                assert!(g.is_finite() && g >= 0.0);
+                g
+            });
             let mu_s = zen.to_radians().cos();
             let t = 1.0 - crate::optics::fresnel::reflectance(mu_s, 1.0, n_w);
             assert!(

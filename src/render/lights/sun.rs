@@ -284,18 +284,8 @@ impl SunBeam {
         }
         let (t, carried) = found?;
         let mu_w = -t.z;
-        // The floor or an object can shade the point from the beam, in the
-        // water or (a pier's deck) above it.
-        let solids = &column.solids;
-        if !solids.is_empty() {
-            let to_surface = depth / mu_w;
-            if solids.hit(pos, -t, to_surface).is_some() {
-                return None;
-            }
-            let entry = pos - t * to_surface;
-            if solids.top_z > 0.0 && solids.object_hit(entry, -self.travel, 1e5).is_some() {
-                return None;
-            }
+        if self.shaded(column, pos, t, depth / mu_w) {
+            return None;
         }
         Some(RoughCrossing {
             travel: t,
@@ -345,21 +335,26 @@ impl SunBeam {
     pub fn at(&self, column: &Column, pos: DVec3, band: usize) -> Option<(DVec3, f64, f64)> {
         let r = self.bands.get(band).copied().flatten()?;
         let t = r.travel;
-        // The floor or an object can shade the point from the refracted
-        // beam, in the water or (a pier's deck) above it.
-        let solids = &column.solids;
-        if !solids.is_empty() {
-            let to_surface = -pos.z / r.mu_w;
-            if solids.hit(pos, -t, to_surface).is_some() {
-                return None;
-            }
-            let at = pos - t * to_surface;
-            if solids.top_z > 0.0 && solids.object_hit(at, -self.travel, 1e5).is_some() {
-                return None;
-            }
+        if self.shaded(column, pos, t, -pos.z / r.mu_w) {
+            return None;
         }
         let tau = crate::render::medium::optical_depth(column, -pos.z, band) / r.mu_w;
         Some((t, r.e0 * (-tau).exp(), r.sigma))
+    }
+
+    /// Whether the floor or an object shades `pos` from the beam that
+    /// travels along `t` in the water, `to_surface` metres from where it
+    /// entered: in the water, or (a pier's deck) above the entry point.
+    fn shaded(&self, column: &Column, pos: DVec3, t: DVec3, to_surface: f64) -> bool {
+        let solids = &column.solids;
+        if solids.is_empty() {
+            return false;
+        }
+        if solids.hit(pos, -t, to_surface).is_some() {
+            return true;
+        }
+        let entry = pos - t * to_surface;
+        solids.top_z > 0.0 && solids.object_hit(entry, -self.travel, 1e5).is_some()
     }
 
     /// The phase function a collision sees the sun's disk (angular radius
