@@ -22,6 +22,7 @@ const SLAB: &str = "lang_examples/validation/slab_camera.shoal";
 const WAVY: &str = "lang_examples/validation/wavy_camera.shoal";
 
 fn scene(file: &str) -> shoal::scene::ir::Scene {
+    let (file, wind) = file.split_once('@').unwrap_or((file, "0 m/s"));
     let sets = [
         ("band", BANDS),
         ("resolution", "16"),
@@ -29,6 +30,10 @@ fn scene(file: &str) -> shoal::scene::ir::Scene {
         ("a", "0.1 /m"),
     ]
     .map(|(a, b)| (a.to_string(), b.to_string()));
+    let mut sets = sets.to_vec();
+    if file == SLAB {
+        sets.push(("wind".into(), wind.into()));
+    }
     let c = shoal::compile_file(Path::new(file), &sets);
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
     c.scene.unwrap()
@@ -139,6 +144,15 @@ fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
 /// facet weight or Fresnel factor of the crossing, fails. 3 M photons in
 /// the map: the 450 nm band gets a sixth of them, and with the default
 /// 1 M its image mean scattered ±4 % between seeds.
+/// The slab camera over a Cox–Munk surface (7 m/s) seen from the air: the
+/// sky reflected by the sub-grid facets, the floor and the water through
+/// them (16 surface rays a pixel, facets drawn per ray) against the path
+/// tracer's own facet sampling. Same allowance as the flat case.
+#[test]
+fn photon_map_camera_over_a_rough_surface_matches_the_path_tracer() {
+    compare(&format!("{SLAB}@7 m/s"), &[("beam", 300)], None, 0.02);
+}
+
 #[test]
 fn photon_map_camera_under_waves_matches_the_path_tracer() {
     compare(WAVY, &[("beam", 300)], Some(3_000_000), 0.02);
