@@ -5,7 +5,8 @@
 //! at 40°) in 3 bands of unequal width, so the n² and Fresnel factors at the
 //! surface, the per-nm scaling and the two-step spectral collection are all
 //! on the path. Compared per band on the image mean; the reference's error
-//! comes from two seeds' per-pixel differences. Fixed seeds. And a wavy
+//! comes from two seeds' per-pixel differences, the map's from the spread of
+//! four seeds (its pixels share photons). Fixed seeds. And a wavy
 //! variant (validation/wavy_camera.shoal): under FFT waves, looking up
 //! toward the sun's forward-scattered glow, where the sun's single
 //! scattering comes by next-event estimation through the waves and the
@@ -89,39 +90,63 @@ fn reference(file: &str, spp: u32) -> (Vec<f64>, Vec<f64>) {
     (mean, se)
 }
 
-/// The photon map's image means against the path tracer's, per band,
-/// for each (label, beam_k), within 3σ of the reference plus `slack`.
+/// Seeds of the photon map per comparison: its image mean is not one
+/// number per pixel but one per neighbourhood of photons that the pixels
+/// share, so its error comes from the spread between seeds (±3–4 % at one
+/// seed on the wavy view), not from the pixels.
+const MAP_SEEDS: u64 = 4;
+
+/// The photon map's image means against the path tracer's, per band, for
+/// each (label, beam_k): the mean of [`MAP_SEEDS`] seeds within 3 combined
+/// σ (reference and map) plus `slack`.
 fn compare(file: &str, estimators: &[(&str, usize)], stored: Option<u64>, slack: f64) {
     let s = scene(file);
     let widths = &s.bands.width_nm;
     assert!(widths[0] != widths[2], "bands of unequal width: {widths:?}");
     let (want, se) = reference(file, 512);
     for &(label, beam_k) in estimators {
-        let o = RenderOptions {
-            photons: Some(300_000),
-            stored_photons: stored,
-            march: Some(MarchSettings {
-                beam_k,
-                ..MarchSettings::default()
-            }),
-            ..RenderOptions::default()
-        };
-        let out = render(&s, &o).unwrap();
-        let got = means(&out.cameras[0].1);
-        eprintln!("{file} {label}: photon map {got:?}, path {want:?} ± {se:?}");
+        let runs: Vec<Vec<f64>> = (1..=MAP_SEEDS)
+            .map(|seed| {
+                let o = RenderOptions {
+                    seed: Some(seed),
+                    photons: Some(300_000),
+                    stored_photons: stored,
+                    march: Some(MarchSettings {
+                        beam_k,
+                        ..MarchSettings::default()
+                    }),
+                    ..RenderOptions::default()
+                };
+                means(&render(&s, &o).unwrap().cameras[0].1)
+            })
+            .collect();
+        let k = MAP_SEEDS as f64;
+        let got: Vec<f64> = (0..3)
+            .map(|b| runs.iter().map(|r| r[b]).sum::<f64>() / k)
+            .collect();
+        let got_se: Vec<f64> = (0..3)
+            .map(|b| {
+                let v = runs.iter().map(|r| (r[b] - got[b]).powi(2)).sum::<f64>() / (k - 1.0);
+                (v / k).sqrt()
+            })
+            .collect();
+        eprintln!("{file} {label}: photon map {got:?} ± {got_se:?}, path {want:?} ± {se:?}");
         for b in 0..3 {
             assert!(
-                se[b] < 0.01 * want[b],
-                "reference too noisy: {} ± {}",
+                se[b] < 0.01 * want[b] && got_se[b] < 0.02 * want[b],
+                "too noisy to test: path {} ± {}, map {} ± {}",
                 want[b],
-                se[b]
+                se[b],
+                got[b],
+                got_se[b]
             );
-            let tol = 3.0 * se[b] + slack * want[b];
+            let tol = 3.0 * se[b].hypot(got_se[b]) + slack * want[b];
             assert!(
                 (got[b] - want[b]).abs() < tol,
-                "{file} {label} band {b} ({} nm): photon map {} vs path {} ± {}",
+                "{file} {label} band {b} ({} nm): photon map {} ± {} vs path {} ± {}",
                 s.bands.center_nm[b],
                 got[b],
+                got_se[b],
                 want[b],
                 se[b]
             );
@@ -137,13 +162,6 @@ fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
     compare(SLAB, &[("beam", 300), ("point", 0)], None, 0.02);
 }
 
-/// Under waves, looking 31° from the refracted sun: the map alone (direct
-/// photons in its estimate, truncated phase function) was 11 % low here
-/// (docs/accuracy.md); with the sun by next-event estimation through the
-/// waves, within 1 %. Counting the direct photons twice, or dropping the
-/// facet weight or Fresnel factor of the crossing, fails. 3 M photons in
-/// the map: the 450 nm band gets a sixth of them, and with the default
-/// 1 M its image mean scattered ±4 % between seeds.
 /// The slab camera over a Cox–Munk surface (7 m/s) seen from the air: the
 /// sky reflected by the sub-grid facets, the floor and the water through
 /// them (16 surface rays a pixel, facets drawn per ray) against the path
@@ -153,7 +171,15 @@ fn photon_map_camera_over_a_rough_surface_matches_the_path_tracer() {
     compare(&format!("{SLAB}@7 m/s"), &[("beam", 300)], None, 0.02);
 }
 
+/// Under waves, looking 31° from the refracted sun: the map alone (direct
+/// photons in its estimate, truncated phase function) was 11 % low here
+/// (docs/accuracy.md); with the sun by next-event estimation through the
+/// waves, the mean of four seeds is within 1 % + 3σ (measured −2.2 ± 1.7,
+/// −1.0 ± 1.2, 0.0 ± 1.6 %). Counting the direct photons twice, or
+/// dropping the facet weight or Fresnel factor of the crossing, fails.
+/// 3 M photons in the map over the waves' 20 m period: the 450 nm band
+/// gets a sixth of them, and one seed's image mean scatters ±3–4 %.
 #[test]
 fn photon_map_camera_under_waves_matches_the_path_tracer() {
-    compare(WAVY, &[("beam", 300)], Some(3_000_000), 0.02);
+    compare(WAVY, &[("beam", 300)], Some(3_000_000), 0.01);
 }

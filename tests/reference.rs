@@ -171,6 +171,72 @@ fn reflecting_bottom_matches_the_path_tracer() {
     }
 }
 
+/// FFT waves end to end (issue 18 item 5): the validation slab under the
+/// wavy camera's Pierson–Moskowitz height field (20 m period) plus its
+/// sub-grid slopes, over a grey floor. Pass 1 refracts each photon at its
+/// facet of the height field; the path tracer finds the sun through the
+/// waves by next-event estimation and its paths leave through the same
+/// surface. The light under waves varies across the period (focusing), so
+/// the tracer's Eu and Eou are averaged over a 12 × 12 grid of points across
+/// it (the error from the points' spread), against pass 1's tallies over the whole square. This test found pass
+/// 1 shooting over a 10 m square of the 20 m period, 3–4 % low (the
+/// waves' mean slope over half a period is not zero); the propagation
+/// square is now a whole number of periods (scene::plan).
+#[test]
+fn fft_waves_path_tracer_matches_forward_tally() {
+    let mut scene = slab(&[
+        ("a", "0.1 /m"),
+        ("b", "0.3 /m"),
+        ("phase", "hg(0.8)"),
+        ("depth", "6 m"),
+        ("bottom_albedo", "0.3"),
+        ("depths", "[1 m, 4 m]"),
+        ("photons", "1600000"),
+    ]);
+    let c = shoal::compile_file(
+        Path::new("lang_examples/validation/wavy_camera.shoal"),
+        &[("band".to_string(), "[550 nm]".to_string())],
+    );
+    let waves = c.scene.unwrap().surface;
+    assert!(waves.heightfield.is_some(), "the wavy scene has FFT waves");
+    scene.surface = waves;
+    let opts = RenderOptions::default();
+    let lf = shoal::render::trace_light(&scene, &opts).unwrap();
+    let out = shoal::render::sense(&scene, &lf, &opts, &|_| true).unwrap();
+    let r = &out.radiometers[0];
+    let tracer = PathTracer::new(&scene, &lf.column);
+    for (i, z) in [1.0, 4.0].into_iter().enumerate() {
+        for (k, f) in [
+            (
+                "Eu",
+                upwelling_irradiance as fn(&PathTracer, DVec3, u64, u64) -> _,
+            ),
+            ("Eou", upwelling_scalar_irradiance),
+        ] {
+            // The spread of the 144 points' values holds both the paths'
+            // noise and the light's variation across the waves.
+            let vals: Vec<f64> = (0..144u64)
+                .map(|p| {
+                    let x = -10.0 + 20.0 * ((p % 12) as f64 + 0.5) / 12.0;
+                    let y = -10.0 + 20.0 * ((p / 12) as f64 + 0.5) / 12.0;
+                    f(&tracer, DVec3::new(x, y, -z), 3_000, 40 + p).0[0]
+                })
+                .collect();
+            let n = vals.len() as f64;
+            let sum = vals.iter().sum::<f64>() / n;
+            let var = vals.iter().map(|v| (v - sum).powi(2)).sum::<f64>() / (n - 1.0);
+            let se = (var / n).sqrt();
+            let (fwd, fse) = (r.quantities[k][i][0], r.stderr[k][i][0]);
+            eprintln!("FFT waves z={z} {k}: path {sum:.5} ± {se:.5}, pass 1 {fwd:.5} ± {fse:.5}");
+            assert!(se < 0.015 * fwd, "{k}: stderr {se} too large to test");
+            assert!(
+                (sum - fwd).abs() <= 3.0 * se.hypot(fse),
+                "FFT waves z={z} {k}: path {sum} ± {se} vs pass 1 {fwd} ± {fse}"
+            );
+        }
+    }
+}
+
 /// Phase IV: the photon-map march (`Lu_march`) against the reference
 /// (`Lu_path`) on the validation slab for several (a, b, phase function).
 /// Allowed: 4 combined standard errors plus the photon map's bias bound of

@@ -374,6 +374,33 @@ pub const DEFAULT_FOOTPRINT_M: f64 = 10.0;
 /// radiometers' footprints. It stays periodic (a photon leaving one side
 /// re-enters on the other), which keeps the light at the edges from
 /// draining away.
+/// The periodic square of a horizontally homogeneous scene without waves.
+pub const HOMOGENEOUS_SIDE_M: f64 = 10.0;
+
+/// The side of the smallest periodic square of at least
+/// [`HOMOGENEOUS_SIDE_M`] that holds a whole number of the height field's
+/// periods in x and in y, if the longer period times at most 16 is a whole
+/// number of the shorter.
+///
+/// Why: pass 1 wraps photons at the square's edges. Over a part of a
+/// period the waves' mean slope is not zero, so the facets intercept more
+/// or less than the sun's horizontal irradiance: on a 10 m square of a
+/// 20 m Pierson–Moskowitz field the mean facet weight was 0.975, and Ed at
+/// 6 m came out 2.3 % low against the reference tracer averaged over the
+/// whole period (tests/reference.rs).
+pub fn wave_period_square(h: &ir::HeightField) -> Option<f64> {
+    let [ex, ey] = h.extent_m;
+    if !(ex > 0.0 && ey > 0.0 && ex.is_finite() && ey.is_finite()) {
+        return None;
+    }
+    let (long, short) = (ex.max(ey), ex.min(ey));
+    let base = (1..=16u32).map(|k| k as f64 * long).find(|s| {
+        let r = s / short;
+        (r - r.round()).abs() < 1e-9 * r
+    })?;
+    Some(base * (HOMOGENEOUS_SIDE_M / base).ceil().max(1.0))
+}
+
 fn propagation_area(scene: &ir::Scene) -> PropagationArea {
     let pts: Vec<[f64; 2]> = scene
         .sensors
@@ -395,11 +422,32 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
                 pts.iter().map(|p| p[1]).sum::<f64>() / n,
             ]
         };
+        let Some(h) = &scene.surface.heightfield else {
+            return PropagationArea {
+                center_m: center,
+                side_m: HOMOGENEOUS_SIDE_M,
+                periodic: true,
+                reason: "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact".into(),
+            };
+        };
+        let [ex, ey] = h.extent_m;
+        let (side, whole) = match wave_period_square(h) {
+            Some(s) => (
+                s,
+                "a whole number of wave periods, so the waves' slopes average to zero over it",
+            ),
+            None => (
+                ex.max(ey) * (HOMOGENEOUS_SIDE_M / ex.max(ey)).ceil(),
+                "NOT a whole number of wave periods in both directions (their ratio is not a small fraction): the waves' mean slope over it is not zero",
+            ),
+        };
         return PropagationArea {
             center_m: center,
-            side_m: 10.0,
+            side_m: side,
             periodic: true,
-            reason: "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact".into(),
+            reason: format!(
+                "horizontally homogeneous scene under waves of period {ex} m × {ey} m: a {side} m periodic square, {whole}"
+            ),
         };
     }
     let mut lo = [f64::INFINITY; 2];
@@ -564,6 +612,30 @@ mod tests {
     use crate::scene::compile_for_test as compile;
 
     const BASE: &str = "import std.water\nbands 550 nm\n";
+
+    /// The homogeneous square under waves holds whole periods: the waves'
+    /// own extent when that is ≥ 10 m, a multiple of a short one, the
+    /// common multiple of two commensurate extents, none for two that share
+    /// no multiple of ≤ 16 periods.
+    #[test]
+    fn the_square_under_waves_holds_whole_periods() {
+        let side = |ex: f64, ey: f64| {
+            let s = compile(&format!(
+                "{BASE}sun {{ zenith = 10 deg irradiance = 1 W/m^2/nm }}\n\
+                 surface {{ waves = pierson_moskowitz(wind = 5 m/s) extent = {ex} m x {ey} m grid = 16 x 16 }}\n\
+                 medium m {{ base = water.slab(a = 0.1 /m, b = 0.1 /m) }}\nsensor p = radiometer {{ depths = [1 m] }}"
+            ));
+            let h = s.surface.heightfield.as_ref().unwrap();
+            (wave_period_square(h), plan(&s).propagation_area.side_m)
+        };
+        assert_eq!(side(20.0, 20.0), (Some(20.0), 20.0));
+        assert_eq!(side(3.0, 3.0), (Some(12.0), 12.0));
+        assert_eq!(side(20.0, 40.0), (Some(40.0), 40.0));
+        assert_eq!(side(30.0, 20.0), (Some(60.0), 60.0));
+        let (none, fallback) = side(20.0, 20.5);
+        assert_eq!(none, None);
+        assert!(fallback >= 20.5, "{fallback}");
+    }
 
     #[test]
     fn no_scattering_means_no_photon_map() {
