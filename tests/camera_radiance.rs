@@ -174,11 +174,11 @@ fn photon_map_camera_over_a_rough_surface_matches_the_path_tracer() {
 /// Under waves, looking 31° from the refracted sun: the map alone (direct
 /// photons in its estimate, truncated phase function) was 11 % low here
 /// (docs/accuracy.md); with the sun by next-event estimation through the
-/// waves, the mean of four seeds is within 1 % + 3σ (measured −2.2 ± 1.7,
-/// −1.0 ± 1.2, 0.0 ± 1.6 %). Counting the direct photons twice, or
+/// waves, the mean of four seeds is within 1 % + 3σ (measured +0.2 ± 0.9,
+/// −0.7 ± 0.7, −0.5 ± 0.9 %). Counting the direct photons twice, or
 /// dropping the facet weight or Fresnel factor of the crossing, fails.
-/// 3 M photons in the map over the waves' 20 m period: the 450 nm band
-/// gets a sixth of them, and one seed's image mean scatters ±3–4 %.
+/// 3 M photons in the map's 10 m square: the 450 nm band gets a sixth of
+/// them, and one seed's image mean scatters ±2 %.
 #[test]
 fn photon_map_camera_under_waves_matches_the_path_tracer() {
     compare(WAVY, &[("beam", 300)], Some(3_000_000), 0.01);

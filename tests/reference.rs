@@ -180,7 +180,7 @@ fn reflecting_bottom_matches_the_path_tracer() {
 /// the tracer's Eu and Eou are averaged over a 12 × 12 grid of points across
 /// it (the error from the points' spread), against pass 1's tallies over the whole square. This test found pass
 /// 1 shooting over a 10 m square of the 20 m period, 3–4 % low (the
-/// waves' mean slope over half a period is not zero); the propagation
+/// waves' mean slope over half a period is not zero); the radiometers'
 /// square is now a whole number of periods (scene::plan).
 #[test]
 fn fft_waves_path_tracer_matches_forward_tally() {

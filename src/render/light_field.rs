@@ -197,7 +197,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         warnings.push("waves are rendered by their slopes on the mean plane (normal mapping): no crest shadowing or focusing".to_string());
         if !inhomogeneous(scene) && crate::scene::plan::wave_period_square(h).is_none() {
             warnings.push(format!(
-                "the waves' extent {} m × {} m has no common multiple of 16 periods or fewer: the periodic propagation square holds a part of a period in one direction, where the mean slope is not zero (bias of a few %); make one extent a multiple of the other",
+                "the waves' extent {} m × {} m has no common multiple of 16 periods or fewer: the radiometers' periodic square holds a part of a period in one direction, where the mean slope is not zero (bias of a few %); make one extent a multiple of the other",
                 h.extent_m[0], h.extent_m[1]
             ));
         }

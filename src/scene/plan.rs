@@ -422,32 +422,11 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
                 pts.iter().map(|p| p[1]).sum::<f64>() / n,
             ]
         };
-        let Some(h) = &scene.surface.heightfield else {
-            return PropagationArea {
-                center_m: center,
-                side_m: HOMOGENEOUS_SIDE_M,
-                periodic: true,
-                reason: "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact".into(),
-            };
-        };
-        let [ex, ey] = h.extent_m;
-        let (side, whole) = match wave_period_square(h) {
-            Some(s) => (
-                s,
-                "a whole number of wave periods, so the waves' slopes average to zero over it",
-            ),
-            None => (
-                ex.max(ey) * (HOMOGENEOUS_SIDE_M / ex.max(ey)).ceil(),
-                "NOT a whole number of wave periods in both directions (their ratio is not a small fraction): the waves' mean slope over it is not zero",
-            ),
-        };
         return PropagationArea {
             center_m: center,
-            side_m: side,
+            side_m: HOMOGENEOUS_SIDE_M,
             periodic: true,
-            reason: format!(
-                "horizontally homogeneous scene under waves of period {ex} m × {ey} m: a {side} m periodic square, {whole}"
-            ),
+            reason: "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact".into(),
         };
     }
     let mut lo = [f64::INFINITY; 2];
@@ -524,7 +503,7 @@ pub const RADIOMETER_MARGIN_ABSORPTION_LENGTHS: f64 = 3.0;
 fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
     if scene.objects.is_empty() && grid.is_none() {
-        return None;
+        return wave_period_area(scene);
     }
     let a_min = scene
         .medium
@@ -559,6 +538,51 @@ fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
         reason: format!(
             "radiometer tallies: a {side:.0} m square around their footprints with a {margin:.0} m margin (3 absorption lengths at a = {a_min:.3} /m), instead of the {:.0} m area",
             full.side_m
+        ),
+    })
+}
+
+/// The radiometers' square in a horizontally homogeneous scene under FFT
+/// waves: a whole number of the waves' periods (see
+/// [`wave_period_square`]), where their values are the average over the sea
+/// state. The photon map keeps the 10 m square around the sensors: a camera
+/// sees the light under the waves where it looks, and a larger square would
+/// spread the map thinner (25× on a 50 m field).
+fn wave_period_area(scene: &ir::Scene) -> Option<PropagationArea> {
+    let h = scene.surface.heightfield.as_ref()?;
+    let pts: Vec<[f64; 2]> = scene
+        .sensors
+        .iter()
+        .filter_map(|s| match s {
+            ir::Sensor::Radiometer { at_m, .. } => Some(*at_m),
+            ir::Sensor::Camera { .. } => None,
+        })
+        .collect();
+    if pts.is_empty() {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let center = [
+        pts.iter().map(|p| p[0]).sum::<f64>() / n,
+        pts.iter().map(|p| p[1]).sum::<f64>() / n,
+    ];
+    let [ex, ey] = h.extent_m;
+    let (side, whole) = match wave_period_square(h) {
+        Some(s) => (
+            s,
+            "a whole number of wave periods, so the waves' slopes average to zero over it",
+        ),
+        None => (
+            ex.max(ey) * (HOMOGENEOUS_SIDE_M / ex.max(ey)).ceil(),
+            "NOT a whole number of periods in both directions (no common multiple of 16 periods or fewer): the waves' mean slope over it is not zero",
+        ),
+    };
+    (side != HOMOGENEOUS_SIDE_M).then(|| PropagationArea {
+        center_m: center,
+        side_m: side,
+        periodic: true,
+        reason: format!(
+            "radiometer tallies under waves of period {ex} m × {ey} m: a {side} m periodic square, {whole}"
         ),
     })
 }
@@ -613,7 +637,7 @@ mod tests {
 
     const BASE: &str = "import std.water\nbands 550 nm\n";
 
-    /// The homogeneous square under waves holds whole periods: the waves'
+    /// The radiometers' square under waves holds whole periods: the waves'
     /// own extent when that is ≥ 10 m, a multiple of a short one, the
     /// common multiple of two commensurate extents, none for two that share
     /// no multiple of ≤ 16 periods.
@@ -626,10 +650,15 @@ mod tests {
                  medium m {{ base = water.slab(a = 0.1 /m, b = 0.1 /m) }}\nsensor p = radiometer {{ depths = [1 m] }}"
             ));
             let h = s.surface.heightfield.as_ref().unwrap();
-            (wave_period_square(h), plan(&s).propagation_area.side_m)
+            let p = plan(&s);
+            // The map's square stays the 10 m one around the sensors.
+            assert_eq!(p.propagation_area.side_m, HOMOGENEOUS_SIDE_M);
+            let tallies = p.radiometer_area.map_or(HOMOGENEOUS_SIDE_M, |a| a.side_m);
+            (wave_period_square(h), tallies)
         };
         assert_eq!(side(20.0, 20.0), (Some(20.0), 20.0));
         assert_eq!(side(3.0, 3.0), (Some(12.0), 12.0));
+        assert_eq!(side(5.0, 10.0), (Some(10.0), 10.0));
         assert_eq!(side(20.0, 40.0), (Some(40.0), 40.0));
         assert_eq!(side(30.0, 20.0), (Some(60.0), 60.0));
         let (none, fallback) = side(20.0, 20.5);
