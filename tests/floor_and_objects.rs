@@ -270,6 +270,21 @@ fn a_radiometer_below_the_floor_is_warned_about() {
     let out = run(&scene, 20_000);
     let (deep, _) = get(&out, "p", "Ed", 1);
     assert_eq!(deep, 0.0);
+    // Above the floor at its centre (2.9 m) but below it in part of its
+    // 2 m footprint (2.7 m at its west edge): the footprint average would be
+    // diluted by the part that reads 0, and a warning says where.
+    let src = src.replace(
+        "at = (2.5 m, 2.5 m) depths = [1 m, 4 m]",
+        "at = (7 m, 5 m) footprint = 2 m depths = [2.8 m]",
+    );
+    let scene = compile_in(dir.path(), &src);
+    assert!(
+        scene.warnings.iter().any(|w| w.contains(
+            "below the sea floor in part of the radiometer's footprint (the floor is 2.700 m deep at (6.0 m"
+        )),
+        "{:?}",
+        scene.warnings
+    );
 }
 
 /// The top of a sunlit plate above the water, seen from above, has the
@@ -331,4 +346,99 @@ fn photon_map_files_refuse_a_shaped_floor() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bathymetry grid or objects"));
     assert!(!dir.path().join("map.bin").exists());
+}
+
+/// Bathymetry in scattering water against the reference path tracer
+/// (issue 18 item 6): a stepped floor (2 m west of x = 0, 5 m east) and a
+/// sloping one (1.5 m to 5.5 m across 40 m), a = 0.2, b = 0.4 /m, HG(0.8),
+/// ρ = 0.5, sun 30°. A radiometer's footprint tallies (Eu and Eou at three
+/// depths, near the floor included) against the tracer's Eu and Eou
+/// averaged over a 6 × 4 grid of points in the footprint. Each
+/// depth's value differs from its neighbours' by far more than the
+/// tolerance, so reading the tally of the wrong depth fails.
+#[test]
+fn bathymetry_in_scattering_water_matches_the_path_tracer() {
+    use glam::DVec3;
+    use shoal::render::integrators::path::{
+        PathTracer, upwelling_irradiance, upwelling_scalar_irradiance,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("step.asc"),
+        grid(
+            8,
+            8,
+            5.0,
+            -20.0,
+            -20.0,
+            |i, _| if i < 4 { 2.0 } else { 5.0 },
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("slope.asc"),
+        grid(16, 16, 2.5, -20.0, -20.0, |i, _| {
+            1.5 + 4.0 * (i as f64 + 0.5) / 16.0
+        }),
+    )
+    .unwrap();
+    let cases = [
+        ("step.asc", [8.0, 0.0], [1.0, 3.0, 4.5]),
+        ("slope.asc", [0.0, 0.0], [0.5, 1.5, 3.0]),
+    ];
+    for (file, at, depths) in cases {
+        let depth_list: Vec<String> = depths.iter().map(|d| format!("{d} m")).collect();
+        let src = format!(
+            "{}medium m {{ base = water.slab(a = 0.2 /m, b = 0.4 /m, phase = hg(0.8)) }}\n\
+             bottom {{ depth = bathymetry(\"{file}\") reflectance = 0.5 }}\n\
+             sensor p = radiometer {{ at = ({} m, {} m) footprint = 6 m depths = [{}] measure = [Eu, Eou] }}\n",
+            WATER.replace("SUNZ", "30 deg"),
+            at[0],
+            at[1],
+            depth_list.join(", ")
+        );
+        let scene = compile_in(dir.path(), &src);
+        let opts = RenderOptions {
+            photons: Some(8_000_000),
+            ..RenderOptions::default()
+        };
+        let lf = shoal::render::trace_light(&scene, &opts).unwrap();
+        let out = shoal::render::sense(&scene, &lf, &opts, &|_| true).unwrap();
+        let tracer = PathTracer::new(&scene, &lf.column);
+        for (i, z) in depths.into_iter().enumerate() {
+            for (q, f) in [
+                (
+                    "Eu",
+                    upwelling_irradiance as fn(&PathTracer, DVec3, u64, u64) -> _,
+                ),
+                ("Eou", upwelling_scalar_irradiance),
+            ] {
+                // A 6 × 4 grid of points, one per cell of the footprint.
+                let vals: Vec<f64> = (0..24u64)
+                    .map(|p| {
+                        let x = at[0] - 3.0 + 6.0 * ((p % 6) as f64 + 0.5) / 6.0;
+                        let y = at[1] - 3.0 + 6.0 * ((p / 6) as f64 + 0.5) / 4.0;
+                        f(&tracer, DVec3::new(x, y, -z), 16_000, 60 + p).0[0]
+                    })
+                    .collect();
+                let n = vals.len() as f64;
+                let path = vals.iter().sum::<f64>() / n;
+                // Stratified: the error from neighbouring cells' differences
+                // (paths' noise and what the light does within a cell pair),
+                // not from the spread over the footprint.
+                let pairs: f64 = vals.chunks(2).map(|c| (c[0] - c[1]).powi(2)).sum();
+                let se = pairs.sqrt() / n;
+                let (fwd, fse) = get(&out, "p", q, i);
+                eprintln!("{file} z={z} {q}: path {path:.5} ± {se:.5}, pass 1 {fwd:.5} ± {fse:.5}");
+                assert!(
+                    se < 0.02 * path && fse < 0.02 * fwd,
+                    "{file} z={z} {q}: too noisy"
+                );
+                assert!(
+                    (path - fwd).abs() < 3.0 * se.hypot(fse),
+                    "{file} z={z} {q}: path {path} ± {se} vs pass 1 {fwd} ± {fse}"
+                );
+            }
+        }
+    }
 }

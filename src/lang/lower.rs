@@ -1708,6 +1708,25 @@ impl<'a, 'r> Lower<'a, 'r> {
                     )
                     .with_help(format!("keep the radiometer's depths within 0 m .. {floor:.3} m")),
                 );
+            } else if let Some((shallow, x, y)) = bot.bathymetry.as_ref().map(|g| {
+                shallowest_in_square(
+                    g,
+                    [at[0], at[1]],
+                    footprint.unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M),
+                )
+            }) && let Some(d) = depths.iter().find(|d| **d > shallow + 1e-9)
+            {
+                // The footprint tallies average over the square: the part
+                // of it under a shallower floor reads 0 and dilutes the rest.
+                self.ev.diags.push(
+                    Diagnostic::warning(
+                        "shoal::range::depth",
+                        format!("depth {d} m is below the sea floor in part of the radiometer's footprint (the floor is {shallow:.3} m deep at ({x:.1} m, {y:.1} m)): the footprint average counts that part as 0"),
+                        span,
+                        "deeper than the floor in part of the footprint",
+                    )
+                    .with_help(format!("keep the depths within 0 m .. {shallow:.3} m, or a smaller `footprint`")),
+                );
             }
         }
         Some(ir::Sensor::Radiometer {
@@ -2786,4 +2805,21 @@ fn dim_unit(d: Dim) -> String {
         }
     }
     format!("{}{den}", num.join("·"))
+}
+
+/// The shallowest floor over the square of side `side` centred on `at`
+/// (17 × 17 points, the corners included), with where it is.
+fn shallowest_in_square(g: &ir::Bathymetry, at: [f64; 2], side: f64) -> (f64, f64, f64) {
+    let mut best = (f64::INFINITY, at[0], at[1]);
+    for i in 0..=16 {
+        for j in 0..=16 {
+            let x = at[0] + side * (i as f64 / 16.0 - 0.5);
+            let y = at[1] + side * (j as f64 / 16.0 - 0.5);
+            let d = g.depth_at(x, y);
+            if d < best.0 {
+                best = (d, x, y);
+            }
+        }
+    }
+    best
 }
