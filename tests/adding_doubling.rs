@@ -63,7 +63,13 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
 }
 
 fn slab_scene(c: &Case) -> Scene {
+    slab_over(c, 0.0)
+}
+
+/// The slab over a Lambertian bottom of albedo `rho` at its base.
+fn slab_over(c: &Case, rho: f64) -> Scene {
     let sets: Vec<(String, String)> = [
+        ("bottom_albedo", format!("{rho}")),
         ("a", format!("{} /m", (1.0 - c.albedo) * c.tau)),
         ("b", format!("{} /m", c.albedo * c.tau)),
         ("phase", format!("hg({})", c.g)),
@@ -133,6 +139,39 @@ fn diffusely_lit_slab_matches_adding_doubling() {
         check(&format!("{label} R"), r, c.diffuse.0, c.quad_err);
         if c.n == 1.0 {
             check(&format!("{label} T"), t, c.diffuse.1, c.quad_err);
+        }
+    }
+}
+
+/// A Lambertian bottom of albedo ρ under the slab (issue 18 item 4, issue
+/// 13's adding-doubling extension), n = 1. The bottom turns whatever
+/// reaches it into uniform radiance, which is the table's diffuse case seen
+/// from below (the slab is symmetric at n = 1), so adding the bottom is
+/// exact in total fluxes:
+///   R(ρ) = R_c + T_c ρ T_d / (1 − ρ R_d),
+/// the geometric series of the bottom's reflections. The tolerance is 4
+/// binomial σ plus the table's quadrature error carried through the formula.
+/// Against the black-bottom R this is 5–40 % more: a missing round trip or
+/// a bottom that reflects ρ² fails.
+#[test]
+fn lambertian_bottom_under_the_slab_matches_adding_doubling() {
+    for c in cases().into_iter().filter(|c| c.n == 1.0) {
+        for rho in [0.3, 1.0] {
+            let (r, _) = reflect_transmit(&slab_over(&c, rho));
+            let ((rc, tc), (rd, td)) = (c.collimated, c.diffuse);
+            let loop_gain = 1.0 / (1.0 - rho * rd);
+            let expect = rc + tc * rho * td * loop_gain;
+            // |∂R/∂x| summed over the four table values.
+            let sens = 1.0
+                + rho * td * loop_gain
+                + tc * rho * loop_gain
+                + tc * rho * td * rho * loop_gain * loop_gain;
+            let label = format!("ω={} τ={} g={} ρ={rho}", c.albedo, c.tau, c.g);
+            check(&format!("{label} R"), r, expect, sens * c.quad_err);
+            assert!(
+                expect > 1.05 * rc,
+                "{label}: the bottom must matter here ({expect} vs {rc})"
+            );
         }
     }
 }
