@@ -475,3 +475,88 @@ fn above_surface_eu_is_what_the_water_does_not_keep() {
         );
     }
 }
+
+/// The sun's direct beam under Cox–Munk facets against an independent facet
+/// integral (issue 18 item 5): a pure absorber under a 10 m/s wind, no sky.
+/// Each facet of slope (zx, zy) (isotropic Gaussian, σ² from Cox & Munk)
+/// takes the share (n·s)/(n_z μ0) of the beam, transmits 1 − R(n·s) and
+/// refracts it to the cosine μt, so
+///   Ed(z) / Ed(0⁺) = ∫∫ P(zx, zy) (n·s)/(n_z μ0) (1 − R) e^{−a z/μt} dzx dzy
+/// (masking is below 10⁻³ at these angles). At 60° this differs from the
+/// flat surface's value by more than the tolerance (the test asserts it),
+/// so pass 1 ignoring the slopes fails.
+#[test]
+fn the_direct_beam_under_cox_munk_facets_is_the_facet_integral() {
+    let (a, wind) = (0.1f64, 10.0);
+    let sigma2 = shoal::optics::waves::cox_munk::cox_munk_slope_variance(wind);
+    for zen in [30.0f64, 60.0] {
+        let scene = compile(&[
+            ("a", &format!("{a} /m")),
+            ("b", "0 /m"),
+            ("wind", &format!("{wind} m/s")),
+            ("sun_zenith", &format!("{zen} deg")),
+            ("depths", "[0.5 m, 3 m, 8 m]"),
+            ("photons", "1000000"),
+        ]);
+        let n = scene.surface.n_water[0];
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        let ed_top = r.above_surface["Ed"][0];
+        let (st, ct) = (zen.to_radians().sin(), zen.to_radians().cos());
+        let d = [st, 0.0, -ct]; // the beam's direction (its azimuth is irrelevant)
+        let facet = |z: f64| -> f64 {
+            // Midpoint rule over ±6σ in each slope.
+            let (m, lim) = (600, 6.0 * sigma2.sqrt());
+            let h = 2.0 * lim / m as f64;
+            let mut sum = 0.0;
+            for i in 0..m {
+                for j in 0..m {
+                    let (zx, zy) = (-lim + h * (i as f64 + 0.5), -lim + h * (j as f64 + 0.5));
+                    let p = (-(zx * zx + zy * zy) / sigma2).exp() / (std::f64::consts::PI * sigma2);
+                    let norm = (1.0 + zx * zx + zy * zy).sqrt();
+                    let nv = [-zx / norm, -zy / norm, 1.0 / norm];
+                    let cos_i = -(nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2]);
+                    if cos_i <= 0.0 {
+                        continue;
+                    }
+                    let eta = 1.0 / n;
+                    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+                    let c = eta * cos_i - k.sqrt();
+                    let tz = eta * d[2] + c * nv[2];
+                    if tz >= 0.0 {
+                        continue;
+                    }
+                    let share = cos_i / (nv[2] * ct);
+                    let t = 1.0 - shoal::optics::fresnel::reflectance(cos_i, 1.0, n);
+                    sum += p * share * t * (-a * z / -tz).exp() * h * h;
+                }
+            }
+            sum
+        };
+        for (k, z) in [0.5, 3.0, 8.0].into_iter().enumerate() {
+            let want = facet(z);
+            let (got, se) = (
+                r.quantities["Ed"][k][0] / ed_top,
+                r.stderr["Ed"][k][0] / ed_top,
+            );
+            let mu_w = (1.0 - st * st / (n * n)).sqrt();
+            let flat =
+                (1.0 - shoal::optics::fresnel::reflectance(ct, 1.0, n)) * (-a * z / mu_w).exp();
+            let tol = 4.0 * se + 2e-3 * want;
+            eprintln!(
+                "θ={zen} z={z}: Ed/Ed(0+) {got:.5} ± {se:.5}, facet integral {want:.5}, flat {flat:.5}"
+            );
+            assert!(se < 2e-3 * want, "σ {se} too large");
+            assert!(
+                (got - want).abs() < tol,
+                "θ={zen} z={z}: {got} ± {se} vs facet integral {want}"
+            );
+            if zen == 60.0 {
+                assert!(
+                    (flat - want).abs() > tol,
+                    "the facets must matter at 60°: flat {flat} vs {want}"
+                );
+            }
+        }
+    }
+}
