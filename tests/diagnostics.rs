@@ -3,16 +3,20 @@
 //!
 //! ```text
 //! //! set NAME=EXPR                       (an override, optional)
-//! //~ CODE [@set] "message fragment" [help "help fragment"]
+//! //~ [warning] CODE [@set] "message fragment" [help "help fragment"]
 //! ```
 //!
-//! A `//~` line expects an error whose primary label starts on the nearest
-//! line above it that is not a `//~` line (or, with `@set`, in the override
-//! text). Every error must be expected, and every expectation met.
+//! A `//~` line expects an error (or, with `warning`, a warning) whose
+//! primary label starts on the nearest line above it that is not a `//~`
+//! line (or, with `@set`, in the override text). Every error must be
+//! expected, and every expectation met; a file that expects a warning must
+//! expect all of its warnings (elsewhere warnings are not the case's point,
+//! e.g. a placeholder the scene uses on the way to its error).
 
 use std::path::Path;
 
 struct Expect {
+    warning: bool,
     code: String,
     line: Option<usize>,
     message: String,
@@ -37,9 +41,14 @@ fn expectations(text: &str) -> (Vec<(String, String)>, Vec<Expect>) {
             let (n, v) = s.split_once('=').expect("set NAME=EXPR");
             sets.push((n.to_string(), v.to_string()));
         } else if let Some(rest) = t.strip_prefix("//~ ") {
+            let (warning, rest) = match rest.strip_prefix("warning ") {
+                Some(r) => (true, r),
+                None => (false, rest),
+            };
             let code = rest.split_whitespace().next().unwrap().to_string();
             let q = quoted(rest);
             out.push(Expect {
+                warning,
                 code,
                 line: if rest.contains("@set") {
                     None
@@ -76,7 +85,12 @@ fn every_mistake_gets_its_diagnostic() {
         let (sets, expects) = expectations(&text);
         assert!(!expects.is_empty(), "{} has no expectation", path.display());
         let c = shoal::compile_file(path, &sets);
-        let errors: Vec<_> = c.diagnostics.iter().filter(|d| d.is_error()).collect();
+        let strict_warnings = expects.iter().any(|e| e.warning);
+        let errors: Vec<_> = c
+            .diagnostics
+            .iter()
+            .filter(|d| d.is_error() || strict_warnings)
+            .collect();
         let mut matched = vec![false; errors.len()];
         for e in &expects {
             let hit = errors.iter().position(|d| {
@@ -89,7 +103,8 @@ fn every_mistake_gets_its_diagnostic() {
                     }),
                     None => file.starts_with("--set"),
                 };
-                d.code == e.code
+                d.is_error() != e.warning
+                    && d.code == e.code
                     && d.message.contains(&e.message)
                     && place_ok
                     && e.help
@@ -111,8 +126,9 @@ fn every_mistake_gets_its_diagnostic() {
         for (i, d) in errors.iter().enumerate() {
             if !matched[i] {
                 failures.push(format!(
-                    "{}: unexpected error {} {:?}\n{}",
+                    "{}: unexpected {} {} {:?}\n{}",
                     path.display(),
+                    if d.is_error() { "error" } else { "warning" },
                     d.code,
                     d.message,
                     c.render_diagnostics()

@@ -59,34 +59,98 @@ fn pure_absorber_follows_beer_lambert_with_refraction() {
     }
 }
 
-/// With a = 0, every photon leaves through the surface or into the black
-/// bottom; with an albedo-1 bottom, all of them leave through the surface.
+/// Radiometric balance of the whole column, from the reported irradiances
+/// alone: what the sun brings down, Ed(0⁺), leaves again as Eu(0⁺) (the
+/// Fresnel-reflected sun and the light escaping the water), is absorbed by
+/// the water, ∫ a·E₀ dz with E₀ = Eod + Eou (Gershun's law integrated over
+/// the column, Simpson's rule on a 0.25 m grid), or is absorbed by the
+/// bottom, Ed(H) − Eu(H). Per-photon counters play no part: a scalar
+/// irradiance off by its 1/|μ| weighting, a lost Fresnel reflection, a
+/// transmittance applied twice or a bottom plane tallied on the wrong side
+/// each leave a residual of a few per cent of Ed(0⁺). The residual's σ comes
+/// from eight seeds; it is ~0.05 % of Ed(0⁺), so 4σ + 0.1 % catches a
+/// factor 1.05 on E₀ (≈ 3 %) or on Eu(0⁺) (≈ 0.3 %). The Lambertian bottom
+/// is also checked: Eu(H) = ρ·Ed(H).
 #[test]
-fn energy_is_conserved_without_absorption() {
-    let scene = compile(&[
-        ("a", "0 /m"),
-        ("b", "0.5 /m"),
-        ("depth", "20 m"),
-        ("bottom_albedo", "0"),
-        ("photons", "50000"),
-    ]);
-    let out = render(&scene, &RenderOptions::default()).unwrap();
-    let b = &out.budget;
-    assert_eq!(b.absorbed_water, 0);
-    assert_eq!(
-        b.escaped_up + b.absorbed_bottom + b.lost_events + b.lost_below,
-        b.shot
-    );
-    assert!(b.absorbed_bottom > 0 && b.escaped_up > 0);
-    let scene = compile(&[
-        ("a", "0 /m"),
-        ("b", "0.5 /m"),
-        ("depth", "5 m"),
-        ("bottom_albedo", "1"),
-        ("photons", "20000"),
-    ]);
-    let out = render(&scene, &RenderOptions::default()).unwrap();
-    assert_eq!(out.budget.escaped_up, out.budget.shot);
+fn the_column_balances_incident_reflected_absorbed_and_transmitted() {
+    const SEEDS: u64 = 8;
+    let cases = [
+        // (a, b, phase, bottom depth, bottom albedo)
+        (0.2, 0.5, "hg(0.9)", 4.0, 0.5),
+        (0.05, 1.0, "isotropic", 3.0, 0.2),
+        (0.0, 0.5, "hg(0.9)", 2.0, 1.0),
+    ];
+    for (a, b, phase, h, rho) in cases {
+        let steps = (h / 0.25_f64).round() as usize;
+        let dz = h / steps as f64;
+        let depths: Vec<String> = (0..=steps)
+            .map(|i| format!("{} m", i as f64 * dz))
+            .collect();
+        let scene = compile(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", phase),
+            ("depth", &format!("{h} m")),
+            ("bottom_albedo", &format!("{rho}")),
+            ("depths", &format!("[{}]", depths.join(", "))),
+            ("photons", "150000"),
+        ]);
+        let mut residuals = Vec::new();
+        let mut ed_above = 0.0;
+        for seed in 1..=SEEDS {
+            let opts = RenderOptions {
+                seed: Some(seed),
+                ..Default::default()
+            };
+            let out = render(&scene, &opts).unwrap();
+            let r = &out.radiometers[0];
+            let q = |name: &str, i: usize| r.quantities[name][i][0];
+            ed_above = r.above_surface["Ed"][0];
+            let reflected = r.above_surface["Eu"][0];
+            let e0: Vec<f64> = (0..=steps).map(|i| q("Eod", i) + q("Eou", i)).collect();
+            let simpson: f64 = (0..=steps)
+                .map(|i| {
+                    let w = if i == 0 || i == steps {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    w * e0[i]
+                })
+                .sum::<f64>()
+                * dz
+                / 3.0;
+            let absorbed_water = a * simpson;
+            let absorbed_bottom = q("Ed", steps) - q("Eu", steps);
+            let (ed_h, eu_h) = (q("Ed", steps), q("Eu", steps));
+            let se = r.stderr["Eu"][steps][0].hypot(rho * r.stderr["Ed"][steps][0]);
+            assert!(
+                (eu_h - rho * ed_h).abs() <= 4.0 * se + 1e-9,
+                "a={a} ρ={rho} seed {seed}: Eu(H) {eu_h} vs ρ·Ed(H) {}",
+                rho * ed_h
+            );
+            residuals.push(ed_above - reflected - absorbed_water - absorbed_bottom);
+        }
+        let n = residuals.len() as f64;
+        let mean = residuals.iter().sum::<f64>() / n;
+        let var = residuals.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        let sigma = (var / n).sqrt();
+        eprintln!(
+            "a={a} b={b} ρ={rho}: residual {:+.4} % of Ed(0+), σ {:.4} %",
+            100.0 * mean / ed_above,
+            100.0 * sigma / ed_above
+        );
+        assert!(
+            sigma < 2e-3 * ed_above,
+            "the residual's σ {sigma} is too wide to discriminate"
+        );
+        assert!(
+            mean.abs() <= 4.0 * sigma + 1e-3 * ed_above,
+            "a={a} b={b} ρ={rho}: Ed(0+) {ed_above} − reflected − absorbed − transmitted = {mean} (σ {sigma})"
+        );
+    }
 }
 
 /// Irradiance reflectance just below the surface against the Gordon-type
