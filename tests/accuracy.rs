@@ -18,16 +18,37 @@ fn slab(pairs: &[(&str, &str)]) -> Scene {
 }
 
 /// `--target-error`: the pilot-chosen photon count brings every radiometer
-/// value (where Ed ≥ 1e-3 Ed(0⁺)) to the target, and the report says so.
+/// value (where Ed ≥ 1e-3 Ed(0⁺)) to the target, and the report says so;
+/// and the error it claims is the error it has. The claim is checked
+/// against the backward path tracer, which shares no estimator with pass 1:
+/// at each depth Eu, Eou and Lu must lie within 3 × hypot(claimed error,
+/// the tracer's σ) of the tracer, and the six normalised deviations together
+/// must pass a χ² test (Σz² ≤ 22.5, the 0.1 % point of χ² with 6 degrees of
+/// freedom). With the tracer's σ about the claimed one, an error claim 4×
+/// too small gives Σz² ≈ 50 on average and fails; so does a bias of a few
+/// claimed σ. (The pilot overshoots here: for a 2 % target the worst value
+/// reaches 0.6 %, because the pilot's σ of Eou, with its 1/|μ| weights,
+/// is heavy-tailed: 3.6–12 % over five pilot seeds.)
 #[test]
-fn target_error_is_reached() {
-    let scene = slab(&[("depths", "[1 m, 5 m]")]);
+fn target_error_is_reached_against_the_path_tracer() {
+    use glam::DVec3;
+    use shoal::render::integrators::path::{
+        PathTracer, radiance_with_error, upwelling_irradiance, upwelling_scalar_irradiance,
+    };
+    const TARGET: f64 = 0.02;
+    let depths = [1.0, 5.0];
+    let scene = slab(&[
+        ("b", "0.3 /m"),
+        ("phase", "hg(0.5)"),
+        ("depths", "[1 m, 5 m]"),
+    ]);
     let opts = RenderOptions {
-        target_error: Some(0.04),
+        target_error: Some(TARGET),
         stored_photons: Some(20_000),
         ..RenderOptions::default()
     };
-    let out = render(&scene, &opts).unwrap();
+    let lf = shoal::render::trace_light(&scene, &opts).unwrap();
+    let out = shoal::render::sense(&scene, &lf, &opts, &|_| true).unwrap();
     let t = out.target.as_ref().expect("a target report");
     assert!(!t.capped);
     assert!(
@@ -35,8 +56,8 @@ fn target_error_is_reached() {
         "the pilot alone was not enough here"
     );
     assert!(
-        t.achieved <= 0.04 * 1.15,
-        "achieved {} for target 4 %",
+        t.achieved <= TARGET * 1.15,
+        "achieved {} for target {TARGET}",
         t.achieved
     );
     let r = &out.radiometers[0];
@@ -49,6 +70,52 @@ fn target_error_is_reached() {
             );
         }
     }
+    let tracer = PathTracer::new(&scene, &lf.column);
+    let mut chi2 = 0.0;
+    for (i, z) in depths.into_iter().enumerate() {
+        let pos = DVec3::new(0.0, 0.0, -z);
+        let seed = 40 + i as u64;
+        for (q, (path, se)) in [
+            ("Eu", upwelling_irradiance(&tracer, pos, 800_000, seed)),
+            (
+                "Eou",
+                upwelling_scalar_irradiance(&tracer, pos, 800_000, seed),
+            ),
+            (
+                "Lu",
+                radiance_with_error(&tracer, pos, -DVec3::Z, 800_000, seed, 1),
+            ),
+        ] {
+            let v = r.quantities[q][i][0];
+            let claimed = r.stderr[q][i][0];
+            let dev = v - path[0];
+            let sigma = claimed.hypot(se[0]);
+            eprintln!(
+                "z={z} {q}: {v:.5} (claimed ± {:.2} %) vs path {:.5} ± {:.2} %: {:+.2} %",
+                100.0 * claimed / v,
+                path[0],
+                100.0 * se[0] / path[0],
+                100.0 * dev / path[0]
+            );
+            assert!(
+                se[0] < 0.5 * TARGET * path[0],
+                "{q} z={z}: the tracer's σ {} is too wide to judge a {TARGET} target",
+                se[0] / path[0]
+            );
+            assert!(
+                dev.abs() <= 3.0 * sigma,
+                "{q} z={z}: {v} is {:+.2} % off the path tracer's {} (claimed ± {:.2} %)",
+                100.0 * dev / path[0],
+                path[0],
+                100.0 * claimed / v
+            );
+            chi2 += (dev / sigma).powi(2);
+        }
+    }
+    assert!(
+        chi2 <= 22.5,
+        "Σz² = {chi2:.1} over 6 values: the claimed error is too small"
+    );
     // A given photon count overrides the target.
     let fixed = RenderOptions {
         photons: Some(10_000),
