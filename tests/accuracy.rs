@@ -230,7 +230,15 @@ fn truncated_march_agrees_with_the_exact_lu_in_forward_peaked_water() {
         for i in 0..2 {
             let (m, sm) = (r.quantities["Lu_march"][i][0], r.stderr["Lu_march"][i][0]);
             let (l, sl) = (r.quantities["Lu"][i][0], r.stderr["Lu"][i][0]);
-            let tol = 4.0 * (sm * sm + sl * sl).sqrt() + 0.06 * l;
+            // 2 % for what truncation leaves between the two estimators
+            // (measured at worst +2.8 ± 1.2 %, HG(0.9) at 0.5 m; the others
+            // within 0.3 %): a march off by a factor 1.05 fails.
+            let tol = 4.0 * (sm * sm + sl * sl).sqrt() + 0.02 * l;
+            eprintln!(
+                "{phase} depth {i}: march/collision − 1 = {:+.2} % (σ {:.2} %)",
+                100.0 * (m / l - 1.0),
+                100.0 * sm.hypot(sl) / l
+            );
             assert!(
                 (m - l).abs() <= tol,
                 "{phase} depth {i}: march {m} ± {sm} vs collision {l} ± {sl}"

@@ -194,7 +194,10 @@ fn an_object_above_the_water_casts_a_shadow() {
 
 /// A camera looking down at a shaped floor sees ρE/π with E from the floor
 /// photons' density; over a grid that is flat it must see what it sees over
-/// a flat bottom, whose E is the exact plane tally.
+/// a flat bottom, whose E is the exact plane tally. Measured: +0.4 % and
+/// −0.4 % in the two bands (the density's noise over 200 k photons; the
+/// sun's part is by next-event estimation in both); the band is 1.5 %, so a
+/// grid cell's area or a floor normal off by a factor 1.05 fails.
 #[test]
 fn a_camera_sees_a_flat_grid_like_a_flat_bottom() {
     let dir = tempfile::tempdir().unwrap();
@@ -236,7 +239,7 @@ fn a_camera_sees_a_flat_grid_like_a_flat_bottom() {
         let (a, b) = (mean(&flat, band), mean(&shaped, band));
         eprintln!("band {band}: flat {a}, grid {b}");
         assert!(
-            a > 0.0 && (a - b).abs() < 0.05 * a,
+            a > 0.0 && (a - b).abs() < 0.015 * a,
             "band {band}: flat {a}, grid {b}"
         );
     }
@@ -288,9 +291,12 @@ fn a_radiometer_below_the_floor_is_warned_about() {
 }
 
 /// The top of a sunlit plate above the water, seen from above, has the
-/// Lambertian radiance ρ E cos θs / π: by the photon map (density of the
-/// photons that landed on it) and by the reference path tracer (next-event
-/// estimation of the sun) alike.
+/// Lambertian radiance ρ E cos θs / π in both integrators. Both find the
+/// sun on a surface by next-event estimation (the photon map adds only the
+/// density of photons that did not come straight from the sun, and with no
+/// sky nothing else reaches the top of the plate), so the result is exact
+/// to rounding (measured: 3e-16 relative) and the band is 1e-9: a missing
+/// cos θs, a ρ/π applied twice or a shadow ray that hits its own plate fails.
 #[test]
 fn a_sunlit_object_has_lambertian_radiance_in_both_integrators() {
     let dir = tempfile::tempdir().unwrap();
@@ -312,7 +318,7 @@ fn a_sunlit_object_has_lambertian_radiance_in_both_integrators() {
         let mean = img.data.iter().sum::<f64>() / img.data.len() as f64;
         eprintln!("{integrator}: {mean} vs {want}");
         assert!(
-            (mean / want - 1.0).abs() < 0.05,
+            (mean / want - 1.0).abs() < 1e-9,
             "{integrator}: {mean} vs {want}"
         );
     }

@@ -261,7 +261,7 @@ fn photon_map_matches_reference_on_the_slab() {
         let pm = render(&scene, &RenderOptions::default()).unwrap();
         scene.render.integrator = Integrator::Path;
         let opts = RenderOptions {
-            reference_paths: Some(40_000),
+            reference_paths: Some(160_000),
             ..RenderOptions::default()
         };
         let pt = render(&scene, &opts).unwrap();
@@ -273,7 +273,15 @@ fn photon_map_matches_reference_on_the_slab() {
         for i in 0..2 {
             let (lm, sm) = (m.quantities["Lu_march"][i][0], m.stderr["Lu_march"][i][0]);
             let (lp, sp) = (p.quantities["Lu_path"][i][0], p.stderr["Lu_path"][i][0]);
-            let tol = 4.0 * (sm * sm + sp * sp).sqrt() + 0.05 * lp;
+            // 1.5 % for the photon map's kernel bias (the density is
+            // blurred over the search radius; measured −1.0 … +1.1 % here,
+            // σ 0.3–0.9 %): a march off by a factor 1.05 fails.
+            let tol = 4.0 * (sm * sm + sp * sp).sqrt() + 0.015 * lp;
+            eprintln!(
+                "a={a} b={b} {phase} depth {i}: march/path − 1 = {:+.2} % (σ {:.2} %)",
+                100.0 * (lm / lp - 1.0),
+                100.0 * sm.hypot(sp) / lp
+            );
             assert!(
                 (lm - lp).abs() <= tol,
                 "a={a} b={b} {phase} depth {i}: march {lm} ± {sm} vs path {lp} ± {sp}"
@@ -378,8 +386,16 @@ fn march_single_scattering_by_next_event_is_analytic() {
     );
     assert!(nee_se < 0.005 * expect, "next-event noise {nee_se}");
     let (map_only, map_se) = mean_march(false);
+    eprintln!(
+        "order 1: next-event {:+.2} % (σ {:.2} %), map only {:+.2} % (σ {:.2} %)",
+        100.0 * (nee / expect - 1.0),
+        100.0 * nee_se / expect,
+        100.0 * (map_only / expect - 1.0),
+        100.0 * map_se / expect
+    );
     assert!(
-        (map_only - expect).abs() < 0.03 * expect + 4.0 * map_se,
+        // Measured −0.2 ± 0.5 %; 1 % covers the kernel's blur.
+        (map_only - expect).abs() < 0.01 * expect + 4.0 * map_se,
         "photon map's order 1 {map_only} ± {map_se} vs analytic {expect}"
     );
 }
@@ -389,7 +405,8 @@ fn march_single_scattering_by_next_event_is_analytic() {
 /// map's order-1 photons only, next-event off, exact HG(0.9) (no
 /// truncation), looking down from 1 m so the ray crosses the whole slab.
 /// A wrong kernel normalisation, a missing per-nm division or a wrong
-/// transmittance would each miss by far more than the 3 % + 4σ allowed.
+/// transmittance would each miss by far more than the 1.5 % + 4σ allowed
+/// (measured −0.8 ± 0.3 %: the beam kernel's blur across the ray).
 #[test]
 fn beam_estimate_of_single_scattering_is_analytic() {
     use shoal::render::integrators::beams::BeamIndex;
@@ -422,12 +439,17 @@ fn beam_estimate_of_single_scattering_is_analytic() {
     )
     .with_beams(&beams);
     let (mean, se) = mean_of_marches(&m, z, 13, 400);
+    eprintln!(
+        "beam order 1: {:+.2} % (σ {:.2} %)",
+        100.0 * (mean / expect - 1.0),
+        100.0 * se / expect
+    );
     assert!(
         se < 0.02 * expect,
         "beam estimate too noisy to test: ± {se}"
     );
     assert!(
-        (mean - expect).abs() < 0.03 * expect + 4.0 * se,
+        (mean - expect).abs() < 0.015 * expect + 4.0 * se,
         "beam single scattering {mean} ± {se} vs analytic {expect}"
     );
 }

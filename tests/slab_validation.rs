@@ -155,6 +155,13 @@ fn the_column_balances_incident_reflected_absorbed_and_transmitted() {
 
 /// Irradiance reflectance just below the surface against the Gordon-type
 /// relation R ≈ 0.33 bb/a for small bb/a (isotropic phase: bb = b/2).
+/// Validation phase III (an apparent against an inherent property): the
+/// relation is a regression fitted to natural, forward-peaked phase
+/// functions, and with isotropic scattering R sits 9 % below it (measured:
+/// −9.2 %, σ 0.5 %); that gap is the regression's, not noise, so the band is
+/// 15 % and this test pins the order and the bb/a scaling. The value of R
+/// for exact slabs is tested against adding-doubling to 4σ
+/// (tests/adding_doubling.rs).
 #[test]
 fn irradiance_reflectance_matches_small_bb_over_a() {
     let scene = compile(&[
@@ -169,9 +176,12 @@ fn irradiance_reflectance_matches_small_bb_over_a() {
     let r = &out.radiometers[0];
     let ratio = r.quantities["Eu"][0][0] / r.quantities["Ed"][0][0];
     let expect = 0.33 * 0.05 / 1.0;
-    // The relation itself holds to ~20 % (Gordon et al. 1975); this pins the order and the bb/a scaling.
+    eprintln!(
+        "R/(0.33 bb/a) − 1 = {:+.2} %",
+        100.0 * (ratio / expect - 1.0)
+    );
     assert!(
-        (ratio / expect - 1.0).abs() < 0.25,
+        (ratio / expect - 1.0).abs() < 0.15,
         "R = {ratio}, 0.33 bb/a = {expect}"
     );
 }
@@ -258,11 +268,18 @@ fn single_scattering_lu_matches_the_analytic_sum() {
     }
 }
 
-/// IOP ⇔ AOP (validation phase III): Kd fitted to the Ed profile (2–10 m)
-/// against Kirk's relation Kd = (1/μ0)·√(a² + (0.425 μ0 − 0.19)·a·b), with
-/// μ0 the cosine of the refracted solar zenith. Kirk fitted his relation to
-/// Monte Carlo runs with a Petzold phase function; it holds to about ±10 %
-/// over this range (the agreement found is in docs/validation.md).
+/// IOP ⇔ AOP (validation phase III): Kirk's relation
+/// Kd = (1/μ0)·√(a² + (0.425 μ0 − 0.19)·a·b), μ0 the cosine of the refracted
+/// solar zenith, is Kirk's fit to Monte Carlo runs with a Petzold phase
+/// function of the *euphotic-zone mean* Kd: ln(100)/z_eu, z_eu the depth
+/// where Ed falls to 1 % of Ed(0⁻). That is what is compared here (z_eu by
+/// log-linear interpolation on a 1 m grid). An earlier version fitted Kd over
+/// 2–10 m, where the light field is not yet asymptotic, and needed a 12 %
+/// band (it read −10 % at a = 0.1, b = 0.5). The euphotic mean is within
+/// 2.1 % in all four cases (docs/validation.md); the band is 4 % because
+/// Kirk's fit is itself a regression, not a law: a Kd off by 5 % — a
+/// scattering coefficient 1.2× too large, or a Petzold table read at the
+/// wrong angle — fails.
 #[test]
 fn kd_follows_kirks_relation() {
     for (a, b, zen) in [
@@ -271,12 +288,13 @@ fn kd_follows_kirks_relation() {
         (0.05, 0.5, 60.0),
         (0.2, 0.1, 30.0),
     ] {
+        let grid: Vec<String> = (0..=80).map(|z| format!("{z} m")).collect();
         let scene = compile(&[
             ("a", &format!("{a} /m")),
             ("b", &format!("{b} /m")),
             ("phase", "std.particles.petzold"),
             ("sun_zenith", &format!("{zen} deg")),
-            ("depths", "[2 m, 4 m, 6 m, 8 m, 10 m]"),
+            ("depths", &format!("[{}]", grid.join(", "))),
             ("photons", "300000"),
         ]);
         let mut scene = scene;
@@ -286,25 +304,26 @@ fn kd_follows_kirks_relation() {
         }
         let out = render(&scene, &RenderOptions::default()).unwrap();
         let r = &out.radiometers[0];
-        let z = &r.depths_m;
-        let y: Vec<f64> = r.quantities["Ed"].iter().map(|v| v[0].ln()).collect();
-        let (mx, my) = (
-            z.iter().sum::<f64>() / z.len() as f64,
-            y.iter().sum::<f64>() / y.len() as f64,
-        );
-        let kd = -z
+        let ed: Vec<f64> = r.quantities["Ed"].iter().map(|v| v[0]).collect();
+        let below = ed
             .iter()
-            .zip(&y)
-            .map(|(x, v)| (x - mx) * (v - my))
-            .sum::<f64>()
-            / z.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+            .position(|e| *e < 0.01 * ed[0])
+            .expect("Ed falls to 1 % within 80 m");
+        let (z0, z1) = (r.depths_m[below - 1], r.depths_m[below]);
+        let (l0, l1) = ((ed[below - 1] / ed[0]).ln(), (ed[below] / ed[0]).ln());
+        let z_eu = z0 + (0.01f64.ln() - l0) / (l1 - l0) * (z1 - z0);
+        let kd = 100f64.ln() / z_eu;
         let n = scene.surface.n_water[0];
         let mu0 = zen.to_radians().cos();
         let muw = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
         let kirk = (a * a + (0.425 * muw - 0.19) * a * b).sqrt() / muw;
+        eprintln!(
+            "a={a} b={b} θ={zen}: z_eu {z_eu:.2} m, Kd/Kirk − 1 = {:+.2} %",
+            100.0 * (kd / kirk - 1.0)
+        );
         assert!(
-            (kd / kirk - 1.0).abs() < 0.12,
-            "a={a} b={b} θ={zen}: Kd {kd} vs Kirk {kirk}"
+            (kd / kirk - 1.0).abs() < 0.04,
+            "a={a} b={b} θ={zen}: euphotic Kd {kd} vs Kirk {kirk}"
         );
     }
 }
