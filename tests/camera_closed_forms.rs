@@ -493,3 +493,60 @@ fn single_scattering_seen_by_a_camera_is_analytic() {
         }
     }
 }
+
+/// Unpolarised Fresnel reflectance from air into water (index `n`) at
+/// incidence cosine `mu`, from the textbook amplitudes (not the library's).
+fn fresnel_textbook(mu: f64, n: f64) -> f64 {
+    let mu_t = mu_water(mu, n);
+    let rs = (mu - n * mu_t) / (mu + n * mu_t);
+    let rp = (n * mu - mu_t) / (n * mu + mu_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// The sky reflected by the surface, alone: over opaque water (a = 50 /m,
+/// black floor) a camera in the air at 60° and 75° from nadir, looking away
+/// from the sun's mirror image, sees L = R(θ)·L_sky, R the unpolarised
+/// Fresnel reflectance (0.06 and 0.21 here: the reflected sky is the whole
+/// pixel, where in the floor views above it is 2 % of it). Both
+/// integrators, within 0.3 % (the 0.5° field's spread of R) + 3σ: a
+/// reflected sky off by a factor 1.05 fails.
+#[test]
+fn the_sky_over_opaque_water_is_reflected_by_fresnel() {
+    let w = Water {
+        a: 50.0,
+        b: 0.0,
+        g: 0.0,
+        depth: 2.0,
+        rho: 0.0,
+        sky: true,
+    };
+    for theta in [60.0f64, 75.0] {
+        let (s, c) = theta.to_radians().sin_cos();
+        let v = View {
+            label: "air, grazing",
+            at: [0.0, -20.0 * s, 20.0 * c],
+            look: [0.0, 0.0, 0.0],
+            up: [0.0, 0.0, 1.0],
+        };
+        for integrator in ["photon_map", "path"] {
+            let scene = compile(&source_fov(COARSE, w, &v, integrator, 0.5));
+            let nb = scene.bands.center_nm.len();
+            let want: Vec<f64> = (0..nb)
+                .map(|b| fresnel_textbook(c, scene.surface.n_water[b]) * SKY)
+                .collect();
+            let opts = RenderOptions {
+                photons: Some(50_000),
+                reference_spp: Some(1024),
+                ..RenderOptions::default()
+            };
+            let (got, se) = image_mean(&scene, &opts);
+            check(
+                &format!("sky reflected at {theta}° {integrator}"),
+                &got,
+                &se,
+                &want,
+                0.003,
+            );
+        }
+    }
+}

@@ -448,3 +448,124 @@ fn bathymetry_in_scattering_water_matches_the_path_tracer() {
         }
     }
 }
+
+/// Image means per band of `scene` by `seeds` renders: (mean, σ of the mean
+/// from the seeds' spread).
+fn camera_means(
+    scene: &shoal::scene::ir::Scene,
+    seeds: std::ops::RangeInclusive<u64>,
+    opts: RenderOptions,
+) -> (Vec<f64>, Vec<f64>) {
+    let runs: Vec<Vec<f64>> = seeds
+        .map(|seed| {
+            let o = RenderOptions {
+                seed: Some(seed),
+                ..opts.clone()
+            };
+            let img = render(scene, &o).unwrap().cameras.remove(0).1;
+            let n = (img.width * img.height) as f64;
+            (0..img.bands)
+                .map(|b| img.data.iter().skip(b).step_by(img.bands).sum::<f64>() / n)
+                .collect()
+        })
+        .collect();
+    let k = runs.len() as f64;
+    let nb = runs[0].len();
+    let mean: Vec<f64> = (0..nb)
+        .map(|b| runs.iter().map(|r| r[b]).sum::<f64>() / k)
+        .collect();
+    let se = (0..nb)
+        .map(|b| {
+            let v = runs.iter().map(|r| (r[b] - mean[b]).powi(2)).sum::<f64>() / (k - 1.0);
+            (v / k).sqrt()
+        })
+        .collect();
+    (mean, se)
+}
+
+/// A sloping floor's colour (issue 18 item 6: the floor photons' spectral
+/// shape is binned by depth, 0.25 m bins): a diver's camera under the water
+/// looks down at a floor sloping from 2.5 to 3.5 m, lit by a uniform sky
+/// alone (so all of the floor's light comes from its photons' density and
+/// shape), through water whose absorption rises from 0.05 /m at 450 nm to
+/// 0.5 /m at 620 nm. The photon map's image against the path tracer's, per
+/// band: a shape read one bin off makes the red band ~10 % dark.
+#[test]
+fn a_sloping_floor_keeps_its_colour_under_a_sky() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("slope.asc"),
+        grid(5, 2, 10.0, -25.0, -10.0, |i, _| 1.0 + i as f64),
+    )
+    .unwrap();
+    let src = |integrator: &str| {
+        format!(
+            "import std.water\nimport std.sky\nbands [450 nm, 500 nm, 620 nm]\n\
+             sky {{ radiance = std.sky.uniform(0.05 W/m^2/sr/nm) }}\n\
+             medium m {{ base = water.slab(a = (λ) => 0.05 /m + 0.45 /m * ((λ - 450 nm) / 170 nm)^2, b = 0 /m) }}\n\
+             bottom {{ depth = bathymetry(\"slope.asc\") reflectance = 0.5 }}\n\
+             sensor cam = camera {{ position = (0 m, 0 m, -0.5 m) look_at = (0 m, 0 m, -3 m) up = (0, 1, 0) fov = 40 deg resolution = 8 x 8 }}\n\
+             render {{ integrator = {integrator} }}\n"
+        )
+    };
+    let map = compile_in(dir.path(), &src("photon_map"));
+    let widths = &map.bands.width_nm;
+    assert!(widths[0] != widths[2], "{widths:?}");
+    let (got, got_se) = camera_means(
+        &map,
+        1..=4,
+        RenderOptions {
+            photons: Some(400_000),
+            ..RenderOptions::default()
+        },
+    );
+    // The path tracer's pixels are independent: σ of its image mean from
+    // two seeds' per-pixel differences.
+    let path = compile_in(dir.path(), &src("path"));
+    let imgs: Vec<_> = [1u64, 2]
+        .map(|seed| {
+            let o = RenderOptions {
+                seed: Some(seed),
+                reference_spp: Some(8192),
+                ..RenderOptions::default()
+            };
+            render(&path, &o).unwrap().cameras.remove(0).1
+        })
+        .into();
+    let n = (imgs[0].width * imgs[0].height) as f64;
+    let (mut want, mut se) = (vec![0.0; 3], vec![0.0; 3]);
+    for b in 0..3 {
+        let px = |i: &shoal::render::sensors::camera::CameraImage| -> Vec<f64> {
+            i.data.iter().skip(b).step_by(i.bands).copied().collect()
+        };
+        let (x, y) = (px(&imgs[0]), px(&imgs[1]));
+        want[b] = x.iter().chain(&y).sum::<f64>() / (2.0 * n);
+        se[b] = x
+            .iter()
+            .zip(&y)
+            .map(|(x, y)| (x - y).powi(2) / 4.0)
+            .sum::<f64>()
+            .sqrt()
+            / n;
+    }
+    eprintln!("sloping floor: photon map {got:?} ± {got_se:?}, path {want:?} ± {se:?}");
+    for b in 0..3 {
+        assert!(
+            se[b] < 0.01 * want[b] && got_se[b] < 0.015 * want[b],
+            "band {b}: too noisy to test: path {} ± {}, map {} ± {}",
+            want[b],
+            se[b],
+            got[b],
+            got_se[b]
+        );
+        let tol = 3.0 * se[b].hypot(got_se[b]) + 0.015 * want[b];
+        assert!(
+            (got[b] - want[b]).abs() < tol,
+            "band {b}: photon map {} ± {} vs path {} ± {}",
+            got[b],
+            got_se[b],
+            want[b],
+            se[b]
+        );
+    }
+}
