@@ -126,6 +126,55 @@ fn target_error_is_reached_against_the_path_tracer() {
     assert_eq!(out.budget.shot, 10_000);
 }
 
+/// Values the target leaves out are named, not dropped: in ω₀ = 0.2 water
+/// the light at 12 m is ~1e-5 of Ed(0⁺), below the 1e-3 the target counts,
+/// so its values miss a 3 % target; report.json lists each with its error
+/// and reason, a warning says how many, and the shallow values (which set
+/// the photon count) are not listed.
+#[test]
+fn values_that_miss_the_target_are_named() {
+    use shoal::render::target::MissReason;
+    let scene = slab(&[("a", "0.8 /m"), ("b", "0.2 /m"), ("depths", "[1 m, 12 m]")]);
+    let opts = RenderOptions {
+        target_error: Some(0.03),
+        stored_photons: Some(20_000),
+        ..RenderOptions::default()
+    };
+    let out = render(&scene, &opts).unwrap();
+    let t = out.target.as_ref().expect("a target report");
+    assert!(!t.capped && t.achieved <= 0.03 * 1.15, "{t:?}");
+    assert!(!t.missed.is_empty(), "{t:?}");
+    let r = &out.radiometers[0];
+    for m in &t.missed {
+        assert_eq!(m.depth_m, 12.0, "{m:?}");
+        let i = 1;
+        let (v, e) = (r.quantities[&m.quantity][i][0], r.stderr[&m.quantity][i][0]);
+        match m.reason {
+            MissReason::Faint => {
+                let rel = m.relative_error.unwrap();
+                assert!((rel - e / v).abs() < 1e-9 * rel && rel > 0.03, "{m:?}");
+            }
+            MissReason::NoPhotons => assert_eq!(v, 0.0, "{m:?}"),
+            MissReason::Capped => panic!("not capped: {m:?}"),
+        }
+    }
+    // Every value at 12 m over the target is listed.
+    for q in ["Ed", "Eu", "Eod", "Eou", "Lu"] {
+        let (v, e) = (r.quantities[q][1][0], r.stderr[q][1][0]);
+        if v > 0.0 && e / v > 0.03 {
+            assert!(t.missed.iter().any(|m| m.quantity == q), "{q} missing");
+        }
+    }
+    assert!(
+        out.warnings.iter().any(|w| w.contains(&format!(
+            "{} of 10 requested radiometer values miss it",
+            t.missed.len()
+        ))),
+        "{:?}",
+        out.warnings
+    );
+}
+
 /// The collision estimator of Lu against single-scattering theory (b ≪ a):
 /// Lu(z) = b β̃(ψ) E⊥(z) / (c (1 + 1/μw)); ω = 2 %, so multiple scattering
 /// adds under 2 %.

@@ -282,6 +282,25 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                     })
                     .ok_or(CANCELLED)?
             };
+            let mut missed = target::missed_values(
+                &p1,
+                &asked,
+                &depths,
+                &measured,
+                &lights,
+                &scene.bands.center_nm,
+                goal,
+            );
+            if !capped {
+                // Below the cap every counted value met the target by
+                // construction, up to the pilot's noise: a value just over
+                // it is not "capped".
+                missed.retain(|m| m.reason != target::MissReason::Capped);
+            }
+            let requested = asked.len() * measured.len() * scene.bands.len();
+            if let Some(w) = target::missed_warning(goal, &missed, requested) {
+                warnings.push(w);
+            }
             target_report = Some(target::TargetReport {
                 target: goal,
                 pilot_photons: target::PILOT_PHOTONS,
@@ -289,6 +308,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 photons: n,
                 capped,
                 achieved: worst(&p1),
+                missed,
             });
             if capped {
                 warnings.push(format!(

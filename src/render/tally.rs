@@ -72,6 +72,36 @@ pub const TALLIED: [ir::Quantity; 5] = [
     ir::Quantity::Lu,
 ];
 
+/// Below this |cos θ| a plane crossing's scalar-irradiance weight is
+/// [`GRAZING_WEIGHT`] instead of 1/|cos θ| (the grazing-angle rule of
+/// surface-flux tallies, as in MCNP's F2 tally).
+pub const GRAZING_COSINE: f64 = 0.1;
+
+/// The scalar-irradiance weight of a grazing crossing: 1/(GRAZING_COSINE/2).
+///
+/// Crossings arrive with density ∝ |μ| L(μ), so weighting each by 1/|μ|
+/// gives a mean of ∫ L dΩ but a variance ∝ ∫ dμ/|μ|, which diverges: a
+/// photon that skims a plane adds 10⁴× an ordinary crossing, the sample σ
+/// itself is heavy-tailed (a 50 k-photon pilot read Eou's error anywhere
+/// from 3.6 to 12 % over five seeds) and runs aimed at a target error
+/// overshoot it. Below |μ| = μc the weight 2/μc is exact wherever the
+/// radiance is constant across the band (∫₀^μc μ dμ · 2/μc = μc), and
+/// off by 2π L′ μc²/6 where it varies linearly: 1e-3 of the value even for
+/// a radiance that doubles from the horizon to the nadir, far below any
+/// tolerance a Monte Carlo value is read to. The weights are then bounded
+/// by 20.
+pub const GRAZING_WEIGHT: f64 = 2.0 / GRAZING_COSINE;
+
+/// The weight a crossing with direction cosine `mu` adds to Eod or Eou.
+pub fn scalar_irradiance_weight(mu: f64) -> f64 {
+    let a = mu.abs();
+    if a < GRAZING_COSINE {
+        GRAZING_WEIGHT
+    } else {
+        1.0 / a
+    }
+}
+
 impl Tally {
     pub(crate) fn new(planes: usize, bands: usize) -> Tally {
         let z = vec![vec![vec![0.0; bands]; planes]; TALLIED.len()];
@@ -144,5 +174,45 @@ pub(crate) fn wrap(x: f64, half: f64) -> f64 {
         x
     } else {
         (x + half).rem_euclid(2.0 * half) - half
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ∫₀¹ f(μ) dμ by a fine midpoint rule.
+    fn integrate(f: impl Fn(f64) -> f64) -> f64 {
+        let n = 200_000;
+        (0..n).map(|i| f((i as f64 + 0.5) / n as f64)).sum::<f64>() / n as f64
+    }
+
+    /// Crossings of a plane arrive with density ∝ μ L(μ); their weighted
+    /// mean must be the scalar irradiance ∫ L dμ (per unit azimuth). Exact
+    /// for a uniform field; for L = L₀ + L₁μ off by exactly L₁μc²/6 (the
+    /// rule's bias: 1.1e-3 and 1.7e-3 of the value for the two steep fields
+    /// here). And the second moment is finite, 4 + 2 ln 10 for a uniform
+    /// field (1/|μ| has ∫ 2/μ dμ, which diverges; capped where this grid
+    /// starts it is already 3× larger).
+    #[test]
+    fn grazing_weights_keep_the_mean_and_bound_the_variance() {
+        let mc = GRAZING_COSINE;
+        for (l0, l1) in [(1.0, 0.0), (1.0, 1.0), (3.0, -2.0)] {
+            let l = |mu: f64| l0 + l1 * mu;
+            let got = integrate(|mu| mu * l(mu) * scalar_irradiance_weight(mu));
+            let want = integrate(l);
+            let bias = l1 * mc * mc / 6.0;
+            assert!(
+                (got - want - bias).abs() < 1e-6 * want,
+                "L = {l0} + {l1}μ: {got} vs {want} + {bias}"
+            );
+            assert!((bias / want).abs() < 2e-3);
+        }
+        let second = integrate(|mu| 2.0 * mu * scalar_irradiance_weight(mu).powi(2));
+        let old = integrate(|mu| 2.0 * mu / mu.max(1e-6).powi(2));
+        assert!((second - (4.0 + 2.0 * 10f64.ln())).abs() < 1e-3, "{second}");
+        assert!(old > 2.5 * second, "{second} vs {old}");
+        assert!(scalar_irradiance_weight(0.0).is_finite());
+        assert_eq!(scalar_irradiance_weight(-0.5), 2.0);
     }
 }

@@ -37,6 +37,132 @@ pub struct TargetReport {
     pub capped: bool,
     /// Worst relative standard error of the final run.
     pub achieved: f64,
+    /// Requested values that do not reach the target, and why (the target
+    /// leaves out faint values, and the cap can stop short of it).
+    pub missed: Vec<Missed>,
+}
+
+/// A requested radiometer value that misses the target error.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Missed {
+    pub quantity: String,
+    pub depth_m: f64,
+    pub band_nm: f64,
+    /// Relative standard error; None where no photon reached the value.
+    pub relative_error: Option<f64>,
+    pub reason: MissReason,
+}
+
+/// Why a value misses the target.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissReason {
+    /// Ed there is below FAINT·Ed(0⁺), or the value below FAINT_VALUE·Ed(0⁺):
+    /// the photon count was not chosen for it.
+    Faint,
+    /// No photon reached it.
+    NoPhotons,
+    /// It counted toward the target, but the photon cap stopped short.
+    Capped,
+}
+
+impl MissReason {
+    fn words(self) -> &'static str {
+        match self {
+            MissReason::Faint => "too faint to count toward the target (below 1e-3 of Ed(0+))",
+            MissReason::NoPhotons => "no photon reached it",
+            MissReason::Capped => "the photon cap stopped short",
+        }
+    }
+}
+
+/// Every value at the `planes` radiometers asked for (depths `depths_m`)
+/// whose relative standard error exceeds `target`, with its reason.
+pub fn missed_values(
+    p1: &PassOne,
+    planes: &[usize],
+    depths_m: &[f64],
+    measured: &[ir::Quantity],
+    lights: &crate::render::lights::Lights,
+    bands_nm: &[f64],
+    target: f64,
+) -> Vec<Missed> {
+    let ed_above = lights.ed_above();
+    let n = p1.budget.shot.max(1) as f64;
+    let t = &p1.tally;
+    let mut out = Vec::new();
+    for (q, quantity) in TALLIED.iter().enumerate() {
+        if !measured.contains(quantity) {
+            continue;
+        }
+        for &p in planes.iter().filter(|p| **p < t.sum[q].len()) {
+            for b in 0..t.sum[q][p].len() {
+                if ed_above[b] <= 0.0 {
+                    continue;
+                }
+                let mean = t.sum[q][p][b] / n;
+                let (_, se) = crate::render::sensors::radiometer::mean_err(
+                    t.sum[q][p][b],
+                    t.sum_sq[q][p][b],
+                    n,
+                );
+                let ed = lights.per_nm(b) * t.sum[0][p][b] / n;
+                let value = lights.per_nm(b) * mean;
+                let as_irradiance = if *quantity == ir::Quantity::Lu {
+                    std::f64::consts::PI * value
+                } else {
+                    value
+                };
+                let faint = ed < FAINT * ed_above[b] || as_irradiance < FAINT_VALUE * ed_above[b];
+                let (relative_error, reason) = if mean <= 0.0 {
+                    // Exactly zero is no error where nothing can arrive:
+                    // upwelling light in clear water over a black bottom is
+                    // zero at every depth. A zero where the same quantity
+                    // reads light at another depth is a value no photon
+                    // reached.
+                    let elsewhere = t.sum[q].iter().any(|plane| plane[b] > 0.0);
+                    if !elsewhere {
+                        continue;
+                    }
+                    (None, MissReason::NoPhotons)
+                } else if se / mean <= target {
+                    continue;
+                } else if faint {
+                    (Some(se / mean), MissReason::Faint)
+                } else {
+                    (Some(se / mean), MissReason::Capped)
+                };
+                out.push(Missed {
+                    quantity: quantity.name().to_string(),
+                    depth_m: depths_m.get(p).copied().unwrap_or(f64::NAN),
+                    band_nm: bands_nm.get(b).copied().unwrap_or(f64::NAN),
+                    relative_error,
+                    reason,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// One line naming how many values miss the target and the worst of them.
+pub fn missed_warning(target: f64, missed: &[Missed], requested: usize) -> Option<String> {
+    let worst = missed.iter().max_by(|a, b| {
+        let k = |m: &Missed| m.relative_error.unwrap_or(f64::INFINITY);
+        k(a).total_cmp(&k(b))
+    })?;
+    let err = worst
+        .relative_error
+        .map_or("no estimate".to_string(), |e| format!("{:.1} %", e * 100.0));
+    Some(format!(
+        "target error {:.2} %: {} of {requested} requested radiometer values miss it (worst: {} at {} m, {} nm, {err}: {}); report.json lists them under target_error.missed",
+        target * 100.0,
+        missed.len(),
+        worst.quantity,
+        worst.depth_m,
+        worst.band_nm,
+        worst.reason.words()
+    ))
 }
 
 /// The worst relative standard error over the tallied quantities in

@@ -264,13 +264,13 @@ impl PhotonTally {
             return;
         }
         self.touched = true;
-        let a = mu.abs().max(1e-6);
+        let s = crate::render::tally::scalar_irradiance_weight(mu);
         if mu > 0.0 {
             self.x[0][p] += w;
-            self.x[2][p] += w / a;
+            self.x[2][p] += w * s;
         } else {
             self.x[1][p] += w;
-            self.x[3][p] += w / a;
+            self.x[3][p] += w * s;
         }
     }
 
