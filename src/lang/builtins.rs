@@ -667,9 +667,145 @@ fn range_check(v: f64, lo: f64, hi: f64, incl: bool, what: &str, s: Span) -> R<(
     }
 }
 
+/// The domain of one builtin's numeric parameter, in the units of `unit`
+/// (what a scene writes after the number). One table for the compiler's
+/// checks, `docs/language.md` and the test that walks every domain
+/// (tests/builtin_domains.rs): a value inside compiles *and* renders, one
+/// outside is a `shoal::range::value` error, never a render-time failure.
+#[derive(Clone, Copy, Debug)]
+pub struct Domain {
+    pub builtin: &'static str,
+    pub param: &'static str,
+    /// Words for the diagnostic.
+    pub what: &'static str,
+    pub lo: f64,
+    pub hi: f64,
+    /// Whether the ends belong to the domain.
+    pub inclusive: bool,
+    pub unit: &'static str,
+}
+
+const fn dom(
+    builtin: &'static str,
+    param: &'static str,
+    what: &'static str,
+    (lo, hi): (f64, f64),
+    inclusive: bool,
+    unit: &'static str,
+) -> Domain {
+    Domain {
+        builtin,
+        param,
+        what,
+        lo,
+        hi,
+        inclusive,
+        unit,
+    }
+}
+
+use crate::optics::phase::fournier_forand::{BB_MAX, BB_MIN};
+use crate::optics::water::{QUAN_FRY_SALINITY_PSU as QF_S, QUAN_FRY_TEMPERATURE_C as QF_T};
+
+/// Every range-checked numeric parameter of the builtins. The renderer's
+/// own domains are imported, not restated (Fournier–Forand's slope table,
+/// the Quan & Fry fit's data), so that a scene that checks clean renders.
+pub const DOMAINS: &[Domain] = &[
+    dom("hg", "g", "the HG asymmetry g", (-1.0, 1.0), false, ""),
+    dom(
+        "two_term_hg",
+        "alpha",
+        "the weight alpha",
+        (0.0, 1.0),
+        true,
+        "",
+    ),
+    dom("two_term_hg", "g1", "g1", (-1.0, 1.0), false, ""),
+    dom("two_term_hg", "g2", "g2", (-1.0, 1.0), false, ""),
+    dom(
+        "fournier_forand",
+        "bb_ratio",
+        "the backscatter ratio bb/b",
+        (BB_MIN, BB_MAX),
+        true,
+        "",
+    ),
+    dom(
+        "ephemeris",
+        "lat",
+        "latitude (deg)",
+        (-90.0, 90.0),
+        true,
+        "deg",
+    ),
+    dom(
+        "ephemeris",
+        "lon",
+        "longitude (deg)",
+        (-180.0, 180.0),
+        true,
+        "deg",
+    ),
+    dom(
+        "jonswap",
+        "wind",
+        "wind speed (m/s)",
+        (0.0, 60.0),
+        false,
+        "m/s",
+    ),
+    dom("jonswap", "fetch", "fetch (m)", (0.0, 1e7), false, "m"),
+    dom(
+        "jonswap",
+        "gamma",
+        "the peak enhancement gamma",
+        (1.0, 10.0),
+        true,
+        "",
+    ),
+    dom(
+        "pierson_moskowitz",
+        "wind",
+        "wind speed (m/s)",
+        (0.0, 60.0),
+        false,
+        "m/s",
+    ),
+    dom(
+        "quan_fry_index",
+        "temperature",
+        "temperature (°C; the range of the data Quan & Fry fitted)",
+        (QF_T[0], QF_T[1]),
+        true,
+        "degC",
+    ),
+    dom(
+        "quan_fry_index",
+        "salinity",
+        "salinity (psu; the range of the data Quan & Fry fitted)",
+        (QF_S[0], QF_S[1]),
+        true,
+        "psu",
+    ),
+];
+
+/// Checks `v` (in the domain's units) against the domain of
+/// `builtin`'s `param`.
+fn in_domain(builtin: &str, param: &str, v: f64, s: Span) -> R<()> {
+    match DOMAINS
+        .iter()
+        .find(|d| d.builtin == builtin && d.param == param)
+    {
+        Some(d) => range_check(v, d.lo, d.hi, d.inclusive, d.what, s),
+        // A missing row is a bug in this file, found by the unit test
+        // below; the value is then not checked rather than a panic.
+        None => Ok(()),
+    }
+}
+
 fn f_hg(_: &mut Evaluator, b: Bound) -> R<Value> {
     let g = b.num("g", Dim::NONE, None)?;
-    range_check(g, -1.0, 1.0, false, "the HG asymmetry g", b.req("g").1)?;
+    in_domain("hg", "g", g, b.req("g").1)?;
     Ok(Value::Phase(ir::Phase::HenyeyGreenstein { g }))
 }
 
@@ -677,25 +813,15 @@ fn f_two_term_hg(_: &mut Evaluator, b: Bound) -> R<Value> {
     let alpha = b.num("alpha", Dim::NONE, None)?;
     let g1 = b.num("g1", Dim::NONE, None)?;
     let g2 = b.num("g2", Dim::NONE, None)?;
-    range_check(alpha, 0.0, 1.0, true, "the weight alpha", b.req("alpha").1)?;
-    range_check(g1, -1.0, 1.0, false, "g1", b.req("g1").1)?;
-    range_check(g2, -1.0, 1.0, false, "g2", b.req("g2").1)?;
+    in_domain("two_term_hg", "alpha", alpha, b.req("alpha").1)?;
+    in_domain("two_term_hg", "g1", g1, b.req("g1").1)?;
+    in_domain("two_term_hg", "g2", g2, b.req("g2").1)?;
     Ok(Value::Phase(ir::Phase::TwoTermHg { alpha, g1, g2 }))
 }
 
 fn f_ff(_: &mut Evaluator, b: Bound) -> R<Value> {
     let r = b.num("bb_ratio", Dim::NONE, None)?;
-    // The renderer's own domain (its table of the slope parameter), so that
-    // a scene that checks clean also renders.
-    use crate::optics::phase::fournier_forand::{BB_MAX, BB_MIN};
-    range_check(
-        r,
-        BB_MIN,
-        BB_MAX,
-        true,
-        "the backscatter ratio bb/b",
-        b.req("bb_ratio").1,
-    )?;
+    in_domain("fournier_forand", "bb_ratio", r, b.req("bb_ratio").1)?;
     Ok(Value::Phase(ir::Phase::FournierForand { bb_ratio: r }))
 }
 
@@ -792,40 +918,26 @@ fn f_ephemeris(_: &mut Evaluator, b: Bound) -> R<Value> {
     let lat = b.num("lat", Dim::ANGLE, None)?;
     let lon = b.num("lon", Dim::ANGLE, None)?;
     let deg = 180.0 / std::f64::consts::PI;
-    range_check(
-        lat * deg,
-        -90.0,
-        90.0,
-        true,
-        "latitude (deg)",
-        b.req("lat").1,
-    )?;
-    range_check(
-        lon * deg,
-        -180.0,
-        180.0,
-        true,
-        "longitude (deg)",
-        b.req("lon").1,
-    )?;
+    in_domain("ephemeris", "lat", lat * deg, b.req("lat").1)?;
+    in_domain("ephemeris", "lon", lon * deg, b.req("lon").1)?;
     Ok(pass_through("ephemeris", b))
 }
 
 fn f_jonswap(_: &mut Evaluator, b: Bound) -> R<Value> {
     let w = b.num("wind", Dim::SPEED, None)?;
-    range_check(w, 0.0, 60.0, false, "wind speed (m/s)", b.req("wind").1)?;
+    in_domain("jonswap", "wind", w, b.req("wind").1)?;
     let f = b.num("fetch", Dim::LENGTH, None)?;
-    range_check(f, 0.0, 1e7, false, "fetch (m)", b.req("fetch").1)?;
+    in_domain("jonswap", "fetch", f, b.req("fetch").1)?;
     if let Some((_, s)) = b.get("gamma") {
         let g = b.num("gamma", Dim::NONE, None)?;
-        range_check(g, 1.0, 10.0, true, "the peak enhancement gamma", *s)?;
+        in_domain("jonswap", "gamma", g, *s)?;
     }
     Ok(pass_through("jonswap", b))
 }
 
 fn f_pm(_: &mut Evaluator, b: Bound) -> R<Value> {
     let w = b.num("wind", Dim::SPEED, None)?;
-    range_check(w, 0.0, 60.0, false, "wind speed (m/s)", b.req("wind").1)?;
+    in_domain("pierson_moskowitz", "wind", w, b.req("wind").1)?;
     Ok(pass_through("pierson_moskowitz", b))
 }
 
@@ -958,22 +1070,8 @@ fn f_quan_fry(_: &mut Evaluator, b: Bound) -> R<Value> {
     let s = b.num("salinity", Dim::NONE, None)?;
     let t_c = t_k - 273.15;
     let s_psu = s * 1e3;
-    range_check(
-        t_c,
-        -2.0,
-        40.0,
-        true,
-        "temperature (°C)",
-        b.req("temperature").1,
-    )?;
-    range_check(
-        s_psu,
-        0.0,
-        45.0,
-        true,
-        "salinity (psu)",
-        b.req("salinity").1,
-    )?;
+    in_domain("quan_fry_index", "temperature", t_c, b.req("temperature").1)?;
+    in_domain("quan_fry_index", "salinity", s_psu, b.req("salinity").1)?;
     Ok(Value::Field(Field {
         dim: Dim::NONE,
         uses_lambda: true,
