@@ -643,3 +643,87 @@ fn the_direct_beam_under_cox_munk_facets_is_the_facet_integral() {
         }
     }
 }
+
+/// Products (issue 15 item 3): the diffuse attenuation of a pure absorber's
+/// Ed is a/μw exactly, at every depth and by both the local and the layer
+/// form (the sun's disk changes μw by < 1e-4); and the mean cosine of its
+/// downwelling light is μw (Ed/Eod of a collimated beam).
+#[test]
+fn a_pure_absorbers_kd_is_a_over_mu_w() {
+    for (zen, a) in [(0.0, 0.1), (30.0, 0.3), (60.0, 0.05)] {
+        let scene = compile(&[
+            ("a", &format!("{a} /m")),
+            ("b", "0 /m"),
+            ("sun_zenith", &format!("{zen} deg")),
+            ("depths", "[0 m, 1 m, 3 m, 8 m]"),
+            ("photons", "100000"),
+        ]);
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        let n = scene.surface.n_water[0];
+        let mu0 = f64::to_radians(zen).cos();
+        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        for i in 0..r.depths_m.len() {
+            for (name, skip_first) in [("Kd", false), ("Kd_layer", true)] {
+                if skip_first && i == 0 {
+                    assert_eq!(r.products[name][0][0], None);
+                    continue;
+                }
+                let k = r.products[name][i][0].unwrap();
+                let se = r.products_stderr[name][i][0].unwrap();
+                assert!(
+                    (k - a / mu_w).abs() <= 4.0 * se + 2e-4 * a / mu_w,
+                    "θ={zen} a={a} z={}: {name} {k} ± {se} vs a/μw {}",
+                    r.depths_m[i],
+                    a / mu_w
+                );
+            }
+            let mu_d = r.products["mu_d"][i][0].unwrap();
+            assert!((mu_d - mu_w).abs() < 2e-4, "μd {mu_d} vs μw {mu_w}");
+        }
+    }
+}
+
+/// Products against a field relation (issue 15 item 3): the subsurface
+/// remote-sensing ratio rrs = Lu(0⁻)/Ed(0⁻) against Gordon et al. (1988),
+/// rrs ≈ 0.0949 u + 0.0794 u², u = bb/(a + bb), for the sun at the zenith,
+/// over deep water with the Petzold phase function, from clear (u ≈ 0.01)
+/// to turbid (u ≈ 0.15) water. The relation is a regression on Monte Carlo
+/// runs with natural phase functions, so the band is wide (15 %); the
+/// measured ratios are in docs/validation.md. The Rrs above the surface is
+/// Lw/Ed(0⁺) exactly.
+#[test]
+fn subsurface_rrs_follows_gordon_1988() {
+    for (a, b) in [(0.5, 0.3), (0.2, 0.5), (0.1, 1.0), (0.05, 2.0)] {
+        let scene = compile(&[
+            ("a", &format!("{a} /m")),
+            ("b", &format!("{b} /m")),
+            ("phase", "std.particles.petzold"),
+            ("sun_zenith", "0 deg"),
+            ("depths", "[0 m]"),
+            ("photons", "400000"),
+        ]);
+        let column = shoal::render::medium::Column::new(&scene).unwrap();
+        let bb = b * column.slabs[0].phase.backscatter_fraction(0);
+        let u = bb / (a + bb);
+        let gordon = 0.0949 * u + 0.0794 * u * u;
+        let out = render(&scene, &RenderOptions::default()).unwrap();
+        let r = &out.radiometers[0];
+        let rrs = r.products["rrs"][0][0].unwrap();
+        eprintln!(
+            "a={a} b={b} u={u:.4}: rrs {rrs:.5} ± {:.5}, Gordon {gordon:.5}, ratio {:.3}",
+            r.products_stderr["rrs"][0][0].unwrap(),
+            rrs / gordon
+        );
+        assert!(
+            (rrs / gordon - 1.0).abs() < 0.15,
+            "a={a} b={b}: rrs {rrs} vs Gordon {gordon}"
+        );
+        let above = r.above_surface["Rrs"][0];
+        let want = r.above_surface["Lw"][0] / r.above_surface["Ed"][0];
+        assert!(
+            (above - want).abs() <= 1e-12 * want,
+            "Rrs {above} vs {want}"
+        );
+    }
+}

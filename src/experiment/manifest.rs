@@ -92,9 +92,13 @@ pub fn flatten_radiometer(
         if let Some(qs) = json[key].as_object() {
             for (q, rows) in qs {
                 for (d, row) in rows.as_array().into_iter().flatten().enumerate() {
-                    for (b, v) in nums(row).iter().enumerate() {
-                        if let (Some(z), Some(l)) = (depths.get(d), bands.get(b)) {
-                            out.push((format!("{sensor}.{q}.{z}m.{l}nm"), *v));
+                    // By position: an undefined product (null) leaves a gap,
+                    // it does not shift the bands after it.
+                    for (b, v) in row.as_array().into_iter().flatten().enumerate() {
+                        if let (Some(z), Some(l), Some(v)) =
+                            (depths.get(d), bands.get(b), v.as_f64())
+                        {
+                            out.push((format!("{sensor}.{q}.{z}m.{l}nm"), v));
                         }
                     }
                 }
@@ -103,6 +107,8 @@ pub fn flatten_radiometer(
     };
     table("quantities", values);
     table("stderr", stderr);
+    table("products", values);
+    table("products_stderr", stderr);
     let above = |key: &str, out: &mut Vec<(String, f64)>| {
         if let Some(qs) = json[key].as_object() {
             for (q, row) in qs {

@@ -254,6 +254,7 @@ pub fn sense(
                 if opts.cancelled() {
                     return Err(CANCELLED.into());
                 }
+                crate::render::sensors::products::add_products(&mut r);
                 radiometers.push(r);
             }
         }

@@ -3,5 +3,6 @@
 //! profiles from the pass-1 tallies, the march (`Lu_march`), the
 //! surface-reflected sky (`Lsr`) and the water-leaving estimate.
 pub mod camera;
+pub mod products;
 pub mod radiometer;
 pub mod sky_reflection;

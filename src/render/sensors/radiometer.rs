@@ -25,6 +25,10 @@ pub struct RadiometerResult {
     /// quantity → [depth][band]
     pub quantities: BTreeMap<String, Vec<Vec<f64>>>,
     pub stderr: BTreeMap<String, Vec<Vec<f64>>>,
+    /// Derived products (R, mu_d, mu_u, rrs, Kd, Ku, KLu, Kd_layer; see
+    /// `sensors::products`), product → [depth][band]; null where undefined.
+    pub products: BTreeMap<String, Vec<Vec<Option<f64>>>>,
+    pub products_stderr: BTreeMap<String, Vec<Vec<Option<f64>>>>,
     /// Just above the surface, quantity → [band]: Ed, Eu, and toward the
     /// radiometer's view Lw (water-leaving), Lsr (surface-reflected), Lt =
     /// Lw + Lsr and Lu (= Lt, the name older outputs used).
@@ -198,6 +202,8 @@ pub fn assemble(
         depths_m: depths_m.clone(),
         quantities,
         stderr,
+        products: BTreeMap::new(),
+        products_stderr: BTreeMap::new(),
         above_surface: above,
         above_surface_stderr: above_err,
         view_deg: view,
@@ -210,11 +216,14 @@ impl RadiometerResult {
     /// CSV: one row per (depth, band), a value and a stderr column per quantity.
     pub fn to_csv(&self) -> String {
         let qs: Vec<&String> = self.quantities.keys().collect();
+        let ps: Vec<&String> = self.products.keys().collect();
         let mut s = String::from("depth_m,band_nm");
-        for q in &qs {
+        for q in qs.iter().chain(&ps) {
             s.push_str(&format!(",{q},{q}_stderr"));
         }
         s.push('\n');
+        // An undefined product (0/0) is an empty cell.
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:e}"));
         for (d, depth) in self.depths_m.iter().enumerate() {
             for (b, band) in self.bands_nm.iter().enumerate() {
                 s.push_str(&format!("{depth},{band}"));
@@ -222,6 +231,13 @@ impl RadiometerResult {
                     s.push_str(&format!(
                         ",{:e},{:e}",
                         self.quantities[*q][d][b], self.stderr[*q][d][b]
+                    ));
+                }
+                for p in &ps {
+                    s.push_str(&format!(
+                        ",{},{}",
+                        opt(self.products[*p][d][b]),
+                        opt(self.products_stderr[*p][d][b])
                     ));
                 }
                 s.push('\n');
