@@ -727,3 +727,30 @@ fn subsurface_rrs_follows_gordon_1988() {
         );
     }
 }
+
+/// `measure` takes products: each brings the quantities it is computed
+/// from, and the outputs carry it; Rrs needs no tally at all.
+#[test]
+fn measure_names_products() {
+    let text = "import std.water\nbands 550 nm\n\
+        sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
+        medium m { base = water.slab(a = 0.1 /m, b = 0.2 /m) }\n\
+        sensor p = radiometer { depths = [1 m, 2 m] measure = [Kd, mu_u] }\n\
+        sensor q = radiometer { depths = [1 m] measure = [Rrs] }\n\
+        render { photons = 20000 }\n";
+    let c = shoal::compile_source("products.shoal", text, None, &shoal::NoFiles, &[]);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let scene = c.scene.unwrap();
+    use shoal::scene::ir::{Quantity, Sensor};
+    let Sensor::Radiometer { measure, .. } = &scene.sensors[0] else {
+        panic!("a radiometer")
+    };
+    assert_eq!(measure, &[Quantity::Ed, Quantity::Eu, Quantity::Eou]);
+    let out = render(&scene, &RenderOptions::default()).unwrap();
+    let p = &out.radiometers[0];
+    assert!(p.products["Kd"][0][0].unwrap() > 0.0);
+    assert!(p.products["mu_u"][1][0].unwrap() > 0.0);
+    let q = &out.radiometers[1];
+    assert!(q.quantities.is_empty());
+    assert!(q.above_surface["Rrs"][0] > 0.0);
+}

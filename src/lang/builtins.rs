@@ -1241,13 +1241,37 @@ pub static BUILTINS: &[Builtin] = &[
     ),
 ];
 
-/// Bare words and their groups (a `--set` must keep the group).
+/// The products a radiometer's `measure` may name, and the tallied
+/// quantities each is computed from (render::sensors::products).
+pub const PRODUCTS: &[(&str, &[ir::Quantity])] = &[
+    ("Rrs", &[]),
+    ("R", &[ir::Quantity::Ed, ir::Quantity::Eu]),
+    ("rrs", &[ir::Quantity::Ed, ir::Quantity::Lu]),
+    ("mu_d", &[ir::Quantity::Ed, ir::Quantity::Eod]),
+    ("mu_u", &[ir::Quantity::Eu, ir::Quantity::Eou]),
+    ("Kd", &[ir::Quantity::Ed]),
+    ("Kd_layer", &[ir::Quantity::Ed]),
+    ("Ku", &[ir::Quantity::Eu]),
+    ("KLu", &[ir::Quantity::Lu]),
+];
+
+/// Bare words and their groups (a `--set` must keep the group; user names
+/// shadow them).
 pub const KEYWORDS: &[(&str, &str)] = &[
     ("Ed", "quantity"),
     ("Eu", "quantity"),
     ("Eod", "quantity"),
     ("Eou", "quantity"),
     ("Lu", "quantity"),
+    ("Rrs", "quantity"),
+    ("R", "quantity"),
+    ("rrs", "quantity"),
+    ("mu_d", "quantity"),
+    ("mu_u", "quantity"),
+    ("Kd", "quantity"),
+    ("Kd_layer", "quantity"),
+    ("Ku", "quantity"),
+    ("KLu", "quantity"),
     ("draft", "quality"),
     ("standard", "quality"),
     ("final", "quality"),

@@ -1821,30 +1821,53 @@ impl<'a, 'r> Lower<'a, 'r> {
             return None;
         };
         let mut out = Vec::new();
+        let mut words = Vec::new();
         for (x, s) in xs {
-            let q = match x {
-                Value::Keyword(k) => ir::Quantity::ALL.iter().copied().find(|q| q.name() == *k),
+            // A tallied quantity is itself; a product (Kd, Rrs, …) brings the
+            // quantities it is computed from.
+            let needs: Option<Vec<ir::Quantity>> = match x {
+                Value::Keyword(k) => ir::Quantity::ALL
+                    .iter()
+                    .copied()
+                    .find(|q| q.name() == *k)
+                    .map(|q| vec![q])
+                    .or_else(|| {
+                        super::builtins::PRODUCTS
+                            .iter()
+                            .find(|(p, _)| p == k)
+                            .map(|(_, q)| q.to_vec())
+                    }),
                 _ => None,
             };
-            match q {
-                Some(q) if !out.contains(&q) => out.push(q),
-                Some(_) => self.err(Diagnostic::error(
+            let Some(needs) = needs else {
+                self.err(Diagnostic::error(
+                    "shoal::type::mismatch",
+                    format!(
+                        "`measure` lists quantities (Ed, Eu, Eod, Eou, Lu) and products (Rrs, R, rrs, mu_d, mu_u, Kd, Kd_layer, Ku, KLu); found {}",
+                        x.type_name()
+                    ),
+                    *s,
+                    "not a quantity",
+                ));
+                return None;
+            };
+            let word = match x {
+                Value::Keyword(k) => *k,
+                _ => "",
+            };
+            if words.contains(&word) {
+                self.err(Diagnostic::error(
                     "shoal::name::duplicate",
                     "this quantity is listed twice",
                     *s,
                     "again",
-                )),
-                None => {
-                    self.err(Diagnostic::error(
-                        "shoal::type::mismatch",
-                        format!(
-                            "`measure` lists Ed, Eu, Eod, Eou, Lu; found {}",
-                            x.type_name()
-                        ),
-                        *s,
-                        "not a quantity",
-                    ));
-                    return None;
+                ));
+                continue;
+            }
+            words.push(word);
+            for q in needs {
+                if !out.contains(&q) {
+                    out.push(q);
                 }
             }
         }
