@@ -87,60 +87,26 @@ pub fn missed_values(
     bands_nm: &[f64],
     target: f64,
 ) -> Vec<Missed> {
-    let ed_above = lights.ed_above();
-    let n = p1.budget.shot.max(1) as f64;
-    let t = &p1.tally;
     let mut out = Vec::new();
-    for (q, quantity) in TALLIED.iter().enumerate() {
-        if !measured.contains(quantity) {
-            continue;
-        }
-        for &p in planes.iter().filter(|p| **p < t.sum[q].len()) {
-            for b in 0..t.sum[q][p].len() {
-                if ed_above[b] <= 0.0 {
-                    continue;
-                }
-                let mean = t.sum[q][p][b] / n;
-                let (_, se) = crate::render::sensors::radiometer::mean_err(
-                    t.sum[q][p][b],
-                    t.sum_sq[q][p][b],
-                    n,
-                );
-                let ed = lights.per_nm(b) * t.sum[0][p][b] / n;
-                let value = lights.per_nm(b) * mean;
-                let as_irradiance = if *quantity == ir::Quantity::Lu {
-                    std::f64::consts::PI * value
-                } else {
-                    value
-                };
-                let faint = ed < FAINT * ed_above[b] || as_irradiance < FAINT_VALUE * ed_above[b];
-                let (relative_error, reason) = if mean <= 0.0 {
-                    // Exactly zero is no error where nothing can arrive:
-                    // upwelling light in clear water over a black bottom is
-                    // zero at every depth. A zero where the same quantity
-                    // reads light at another depth is a value no photon
-                    // reached.
-                    let elsewhere = t.sum[q].iter().any(|plane| plane[b] > 0.0);
-                    if !elsewhere {
-                        continue;
-                    }
-                    (None, MissReason::NoPhotons)
-                } else if se / mean <= target {
-                    continue;
-                } else if faint {
-                    (Some(se / mean), MissReason::Faint)
-                } else {
-                    (Some(se / mean), MissReason::Capped)
-                };
-                out.push(Missed {
-                    quantity: quantity.name().to_string(),
-                    depth_m: depths_m.get(p).copied().unwrap_or(f64::NAN),
-                    band_nm: bands_nm.get(b).copied().unwrap_or(f64::NAN),
-                    relative_error,
-                    reason,
-                });
-            }
-        }
+    for v in value_errors(p1, planes, measured, lights) {
+        let (relative_error, reason) = match v.relative {
+            // Exactly zero is no error where nothing can arrive: upwelling
+            // light in clear water over a black bottom is zero at every
+            // depth. A zero where the same quantity reads light at another
+            // depth is a value no photon reached.
+            None if !v.lit_elsewhere => continue,
+            None => (None, MissReason::NoPhotons),
+            Some(e) if e <= target => continue,
+            Some(e) if v.faint => (Some(e), MissReason::Faint),
+            Some(e) => (Some(e), MissReason::Capped),
+        };
+        out.push(Missed {
+            quantity: v.quantity.name().to_string(),
+            depth_m: depths_m.get(v.plane).copied().unwrap_or(f64::NAN),
+            band_nm: bands_nm.get(v.band).copied().unwrap_or(f64::NAN),
+            relative_error,
+            reason,
+        });
     }
     out
 }
@@ -165,6 +131,69 @@ pub fn missed_warning(target: f64, missed: &[Missed], requested: usize) -> Optio
     ))
 }
 
+/// One radiometer value's standing against the target.
+struct ValueError {
+    quantity: ir::Quantity,
+    plane: usize,
+    band: usize,
+    /// se/mean; None where the value is zero.
+    relative: Option<f64>,
+    /// Too faint to count toward the target (see [`FAINT`], [`FAINT_VALUE`]).
+    faint: bool,
+    /// Whether the same quantity reads light at some plane in this band.
+    lit_elsewhere: bool,
+}
+
+/// Every tallied value in `measured` at the `planes` radiometers asked for,
+/// in every band the sources light.
+fn value_errors<'a>(
+    p1: &'a PassOne,
+    planes: &'a [usize],
+    measured: &'a [ir::Quantity],
+    lights: &'a crate::render::lights::Lights,
+) -> impl Iterator<Item = ValueError> + 'a {
+    let ed_above = lights.ed_above();
+    let n = p1.budget.shot.max(1) as f64;
+    let t = &p1.tally;
+    TALLIED
+        .iter()
+        .enumerate()
+        .filter(|(_, q)| measured.contains(q))
+        .flat_map(move |(q, quantity)| {
+            planes
+                .iter()
+                .filter(move |p| **p < t.sum[q].len())
+                .flat_map(move |&p| {
+                    (0..t.sum[q][p].len())
+                        .filter(|b| ed_above[*b] > 0.0)
+                        .map(move |b| {
+                            let mean = t.sum[q][p][b] / n;
+                            let ed = lights.per_nm(b) * t.sum[0][p][b] / n;
+                            let value = lights.per_nm(b) * mean;
+                            let as_irradiance = if *quantity == ir::Quantity::Lu {
+                                std::f64::consts::PI * value
+                            } else {
+                                value
+                            };
+                            let (_, se) = crate::render::sensors::radiometer::mean_err(
+                                t.sum[q][p][b],
+                                t.sum_sq[q][p][b],
+                                n,
+                            );
+                            ValueError {
+                                quantity: *quantity,
+                                plane: p,
+                                band: b,
+                                relative: (mean > 0.0).then(|| se / mean),
+                                faint: ed < FAINT * ed_above[b]
+                                    || as_irradiance < FAINT_VALUE * ed_above[b],
+                                lit_elsewhere: t.sum[q].iter().any(|plane| plane[b] > 0.0),
+                            }
+                        })
+                })
+        })
+}
+
 /// The worst relative standard error over the tallied quantities in
 /// `measured`, at the `planes` radiometers asked for and every band where
 /// Ed ≥ FAINT·Ed(0⁺), for values ≥ FAINT_VALUE·Ed(0⁺). A value that is
@@ -176,46 +205,10 @@ pub fn worst_relative_error(
     measured: &[ir::Quantity],
     lights: &crate::render::lights::Lights,
 ) -> f64 {
-    let ed_above = lights.ed_above();
-    let n = p1.budget.shot.max(1) as f64;
-    let mut worst: f64 = 0.0;
-    let t = &p1.tally;
-    for (q, quantity) in TALLIED.iter().enumerate() {
-        if !measured.contains(quantity) {
-            continue;
-        }
-        for &p in planes.iter().filter(|p| **p < t.sum[q].len()) {
-            for b in 0..t.sum[q][p].len() {
-                if ed_above[b] <= 0.0 {
-                    continue;
-                }
-                let ed = lights.per_nm(b) * t.sum[0][p][b] / n;
-                if ed < FAINT * ed_above[b] {
-                    continue;
-                }
-                let mean = t.sum[q][p][b] / n;
-                if mean <= 0.0 {
-                    continue;
-                }
-                let value = lights.per_nm(b) * mean;
-                let as_irradiance = if *quantity == ir::Quantity::Lu {
-                    std::f64::consts::PI * value
-                } else {
-                    value
-                };
-                if as_irradiance < FAINT_VALUE * ed_above[b] {
-                    continue;
-                }
-                let (_, se) = crate::render::sensors::radiometer::mean_err(
-                    t.sum[q][p][b],
-                    t.sum_sq[q][p][b],
-                    n,
-                );
-                worst = worst.max(se / mean);
-            }
-        }
-    }
-    worst
+    value_errors(p1, planes, measured, lights)
+        .filter(|v| !v.faint)
+        .filter_map(|v| v.relative)
+        .fold(0.0, f64::max)
 }
 
 /// Photons needed to bring `pilot_error` (at `pilot` photons) down to
