@@ -20,9 +20,11 @@
 //! Tolerances are 3σ of two seeds' per-pixel differences plus a stated
 //! allowance; a wrong factor of 1.05 anywhere fails.
 
+mod common;
+
 use shoal::optics::fresnel;
+use shoal::render::RenderOptions;
 use shoal::render::integrators::march::{KERNEL_MAX_STEP_NM, MarchSettings};
-use shoal::render::{RenderOptions, render};
 use shoal::scene::ir::Scene;
 use std::f64::consts::PI;
 
@@ -86,39 +88,6 @@ fn compile(text: &str) -> Scene {
     let c = shoal::compile_source("closed_form.shoal", text, None, &shoal::NoFiles, &[]);
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
     c.scene.unwrap()
-}
-
-/// Per band, the mean over two seeds of the image mean, and its standard
-/// error from the per-pixel differences.
-fn image_mean(scene: &Scene, opts: &RenderOptions) -> (Vec<f64>, Vec<f64>) {
-    let imgs: Vec<_> = [1u64, 2]
-        .iter()
-        .map(|seed| {
-            let o = RenderOptions {
-                seed: Some(*seed),
-                ..opts.clone()
-            };
-            render(scene, &o).unwrap().cameras.remove(0).1
-        })
-        .collect();
-    let (a, b) = (&imgs[0], &imgs[1]);
-    let (nb, n) = (a.bands, (a.width * a.height) as f64);
-    (0..nb)
-        .map(|band| {
-            let px = |img: &shoal::render::sensors::camera::CameraImage| {
-                img.data
-                    .iter()
-                    .skip(band)
-                    .step_by(nb)
-                    .copied()
-                    .collect::<Vec<f64>>()
-            };
-            let (pa, pb) = (px(a), px(b));
-            let mean = pa.iter().chain(&pb).sum::<f64>() / (2.0 * n);
-            let var: f64 = pa.iter().zip(&pb).map(|(x, y)| (x - y).powi(2) / 4.0).sum();
-            (mean, var.sqrt() / n)
-        })
-        .unzip()
 }
 
 /// cos of the refracted angle in water for a ray at cosine `mu` in air.
@@ -311,7 +280,7 @@ fn a_pure_absorber_over_a_floor_seen_from_the_air_and_from_the_water() {
                     reference_spp: Some(8192),
                     ..RenderOptions::default()
                 };
-                let (got, se) = image_mean(&scene, &opts);
+                let (got, se) = common::paired_mean(&scene, &opts);
                 check(
                     &format!("{bands} {} {integrator}", v.label),
                     &got,
@@ -398,34 +367,6 @@ fn single_scattering_image(scene: &Scene, w: Water, v: &View, fov: f64, b: usize
     })
 }
 
-/// The image means of `seeds` renders and the standard error of their mean
-/// from their spread: the photon map's noise is shared by neighbouring
-/// pixels (they gather the same photons), so per-pixel differences would
-/// understate it.
-fn seed_mean(scene: &Scene, opts: &RenderOptions, seeds: u64) -> (Vec<f64>, Vec<f64>) {
-    let runs: Vec<Vec<f64>> = (1..=seeds)
-        .map(|seed| {
-            let o = RenderOptions {
-                seed: Some(seed),
-                ..opts.clone()
-            };
-            let img = render(scene, &o).unwrap().cameras.remove(0).1;
-            let n = (img.width * img.height) as f64;
-            (0..img.bands)
-                .map(|b| img.data.iter().skip(b).step_by(img.bands).sum::<f64>() / n)
-                .collect()
-        })
-        .collect();
-    let k = seeds as f64;
-    (0..runs[0].len())
-        .map(|b| {
-            let mean = runs.iter().map(|r| r[b]).sum::<f64>() / k;
-            let var = runs.iter().map(|r| (r[b] - mean).powi(2)).sum::<f64>() / (k - 1.0);
-            (mean, (var / k).sqrt())
-        })
-        .unzip()
-}
-
 /// Single scattering of the sun (a = 0.5, b = 0.05 /m, HG(0.9), deep
 /// water, no sky), the camera limited to scattering order 1 with the phase
 /// function exact, looking down with a wide field (each pixel's directions
@@ -471,7 +412,7 @@ fn single_scattering_seen_by_a_camera_is_analytic() {
                 march: Some(order_one(true)),
                 ..RenderOptions::default()
             };
-            let (got, se) = image_mean(&scene, &opts);
+            let (got, se) = common::paired_mean(&scene, &opts);
             check(
                 &format!("{bands} {} next event", v.label),
                 &got,
@@ -486,7 +427,7 @@ fn single_scattering_seen_by_a_camera_is_analytic() {
                     march: Some(order_one(false)),
                     ..RenderOptions::default()
                 };
-                let (got, se) = seed_mean(&scene, &opts, 4);
+                let (got, se) = common::seed_mean(&scene, &opts, 4);
                 let label = format!("{bands} {} map order 1", v.label);
                 check_sigma(&label, &got, &se, &want, 0.02, 0.02);
             }
@@ -539,7 +480,7 @@ fn the_sky_over_opaque_water_is_reflected_by_fresnel() {
                 reference_spp: Some(1024),
                 ..RenderOptions::default()
             };
-            let (got, se) = image_mean(&scene, &opts);
+            let (got, se) = common::paired_mean(&scene, &opts);
             check(
                 &format!("sky reflected at {theta}° {integrator}"),
                 &got,

@@ -3,6 +3,8 @@
 //! analytic pure-absorber solution, or an open-water reference) within
 //! multiples of the estimators' standard errors. Fixed seeds.
 
+mod common;
+
 use shoal::render::geometry::glb_writer::{GltfBuilder, NodeTransform, TRIANGLES, box_mesh};
 use shoal::render::{RenderOptions, RenderOutput, render};
 use std::path::Path;
@@ -449,40 +451,6 @@ fn bathymetry_in_scattering_water_matches_the_path_tracer() {
     }
 }
 
-/// Image means per band of `scene` by `seeds` renders: (mean, σ of the mean
-/// from the seeds' spread).
-fn camera_means(
-    scene: &shoal::scene::ir::Scene,
-    seeds: std::ops::RangeInclusive<u64>,
-    opts: RenderOptions,
-) -> (Vec<f64>, Vec<f64>) {
-    let runs: Vec<Vec<f64>> = seeds
-        .map(|seed| {
-            let o = RenderOptions {
-                seed: Some(seed),
-                ..opts.clone()
-            };
-            let img = render(scene, &o).unwrap().cameras.remove(0).1;
-            let n = (img.width * img.height) as f64;
-            (0..img.bands)
-                .map(|b| img.data.iter().skip(b).step_by(img.bands).sum::<f64>() / n)
-                .collect()
-        })
-        .collect();
-    let k = runs.len() as f64;
-    let nb = runs[0].len();
-    let mean: Vec<f64> = (0..nb)
-        .map(|b| runs.iter().map(|r| r[b]).sum::<f64>() / k)
-        .collect();
-    let se = (0..nb)
-        .map(|b| {
-            let v = runs.iter().map(|r| (r[b] - mean[b]).powi(2)).sum::<f64>() / (k - 1.0);
-            (v / k).sqrt()
-        })
-        .collect();
-    (mean, se)
-}
-
 /// A sloping floor's colour (issue 18 item 6: the floor photons' spectral
 /// shape is binned by depth, 0.25 m bins): a diver's camera under the water
 /// looks down at a floor sloping from 2.5 to 3.5 m, lit by a uniform sky
@@ -511,43 +479,19 @@ fn a_sloping_floor_keeps_its_colour_under_a_sky() {
     let map = compile_in(dir.path(), &src("photon_map"));
     let widths = &map.bands.width_nm;
     assert!(widths[0] != widths[2], "{widths:?}");
-    let (got, got_se) = camera_means(
-        &map,
-        1..=4,
-        RenderOptions {
-            photons: Some(400_000),
-            ..RenderOptions::default()
-        },
-    );
+    let opts = RenderOptions {
+        photons: Some(400_000),
+        ..RenderOptions::default()
+    };
+    let (got, got_se) = common::seed_mean(&map, &opts, 4);
     // The path tracer's pixels are independent: σ of its image mean from
     // two seeds' per-pixel differences.
     let path = compile_in(dir.path(), &src("path"));
-    let imgs: Vec<_> = [1u64, 2]
-        .map(|seed| {
-            let o = RenderOptions {
-                seed: Some(seed),
-                reference_spp: Some(8192),
-                ..RenderOptions::default()
-            };
-            render(&path, &o).unwrap().cameras.remove(0).1
-        })
-        .into();
-    let n = (imgs[0].width * imgs[0].height) as f64;
-    let (mut want, mut se) = (vec![0.0; 3], vec![0.0; 3]);
-    for b in 0..3 {
-        let px = |i: &shoal::render::sensors::camera::CameraImage| -> Vec<f64> {
-            i.data.iter().skip(b).step_by(i.bands).copied().collect()
-        };
-        let (x, y) = (px(&imgs[0]), px(&imgs[1]));
-        want[b] = x.iter().chain(&y).sum::<f64>() / (2.0 * n);
-        se[b] = x
-            .iter()
-            .zip(&y)
-            .map(|(x, y)| (x - y).powi(2) / 4.0)
-            .sum::<f64>()
-            .sqrt()
-            / n;
-    }
+    let opts = RenderOptions {
+        reference_spp: Some(8192),
+        ..RenderOptions::default()
+    };
+    let (want, se) = common::paired_mean(&path, &opts);
     eprintln!("sloping floor: photon map {got:?} ± {got_se:?}, path {want:?} ± {se:?}");
     for b in 0..3 {
         assert!(
