@@ -52,17 +52,17 @@ pub fn products(r: &RadiometerResult) -> Vec<Product> {
         (
             "Kd",
             "Ed",
-            "diffuse attenuation of Ed, −d ln Ed/dz, from the neighbouring depths",
+            "diffuse attenuation of Ed, −d ln Ed/dz, from the neighbouring depths (one-sided at the ends and next to a depth without light)",
         ),
         (
             "Ku",
             "Eu",
-            "diffuse attenuation of Eu, −d ln Eu/dz, from the neighbouring depths",
+            "diffuse attenuation of Eu, −d ln Eu/dz, from the neighbouring depths (one-sided at the ends and next to a depth without light)",
         ),
         (
             "KLu",
             "Lu",
-            "diffuse attenuation of Lu, −d ln Lu/dz, from the neighbouring depths",
+            "diffuse attenuation of Lu, −d ln Lu/dz, from the neighbouring depths (one-sided at the ends and next to a depth without light)",
         ),
     ] {
         if let Some(e) = q(of).filter(|_| r.depths_m.len() >= 2) {
