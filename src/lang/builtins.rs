@@ -1065,7 +1065,10 @@ fn f_placeholder(ev: &mut Evaluator, b: Bound) -> R<Value> {
 }
 
 /// Quan & Fry (1995) refractive index of seawater relative to air, as a formula of λ.
-fn f_quan_fry(_: &mut Evaluator, b: Bound) -> R<Value> {
+fn f_quan_fry(ev: &mut Evaluator, b: Bound) -> R<Value> {
+    let [l0, l1] = crate::optics::water::QUAN_FRY_WAVELENGTH_NM;
+    ev.wavelength_fits
+        .push((l0, l1, "the Quan & Fry (1995) refractive index", b.span));
     let t_k = b.num("temperature", Dim::TEMPERATURE, None)?;
     let s = b.num("salinity", Dim::NONE, None)?;
     let t_c = t_k - 273.15;

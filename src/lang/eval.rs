@@ -130,6 +130,10 @@ pub struct Evaluator<'r> {
     depth: usize,
     /// Files read (path → text), for provenance hashes and watch mode.
     pub files_read: Vec<(String, String)>,
+    /// Models used in the scene that are fitted on a limited wavelength
+    /// range: (lo nm, hi nm, model, where it was called). The lowering
+    /// warns where a band lies outside (the model is extrapolated there).
+    pub wavelength_fits: Vec<(f64, f64, &'static str, Span)>,
 }
 
 const MAX_DEPTH: usize = 200;
@@ -147,6 +151,7 @@ impl<'r> Evaluator<'r> {
             loading: Vec::new(),
             depth: 0,
             files_read: Vec::new(),
+            wavelength_fits: Vec::new(),
         }
     }
 

@@ -143,6 +143,28 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         }
     }
     let render = cx.render(first(BlockKind::Render));
+    for (lo, hi, model, span) in std::mem::take(&mut cx.ev.wavelength_fits) {
+        let outside: Vec<String> = bands
+            .center_nm
+            .iter()
+            .filter(|c| **c < lo || **c > hi)
+            .map(|c| format!("{c} nm"))
+            .collect();
+        if !outside.is_empty() {
+            cx.ev.diags.push(
+                Diagnostic::warning(
+                    "shoal::range::extrapolated",
+                    format!(
+                        "{model} is fitted on {lo}–{hi} nm: at {} it is extrapolated",
+                        outside.join(", ")
+                    ),
+                    span,
+                    "extrapolated outside its fit",
+                )
+                .with_help("give the index as a number or a table for those bands"),
+            );
+        }
+    }
     if let Some(m) = first(BlockKind::Moon) {
         cx.ev.diags.push(
             Diagnostic::warning("shoal::moon::unsupported", "the `moon` block is not rendered yet: it is ignored", m.keyword_span, "ignored")

@@ -236,6 +236,8 @@ pub const QUAN_FRY_COEFFS: [f64; 10] = [
     1.31405, 1.779e-4, -1.05e-6, 1.6e-8, -2.02e-6, 15.868, 0.01155, -0.00423, -4382.0, 1.1455e6,
 ];
 
+/// The wavelengths (nm) of the Austin & Halikas data Quan & Fry fitted.
+pub const QUAN_FRY_WAVELENGTH_NM: [f64; 2] = [400.0, 700.0];
 /// The temperatures (°C) of the Austin & Halikas data Quan & Fry fitted.
 pub const QUAN_FRY_TEMPERATURE_C: [f64; 2] = [0.0, 30.0];
 /// The salinities (psu) of that data.
@@ -247,7 +249,8 @@ pub const QUAN_FRY_SALINITY_PSU: [f64; 2] = [0.0, 35.0];
 /// 0–35 psu.
 pub fn quan_fry_1995(lambda_nm: f64, temp_c: f64, salinity_psu: f64) -> Result<f64, ValidityError> {
     const M: &str = "Quan & Fry (1995) refractive index";
-    check(M, "wavelength (nm)", lambda_nm, 400.0, 700.0)?;
+    let [l0, l1] = QUAN_FRY_WAVELENGTH_NM;
+    check(M, "wavelength (nm)", lambda_nm, l0, l1)?;
     let ([t0, t1], [s0, s1]) = (QUAN_FRY_TEMPERATURE_C, QUAN_FRY_SALINITY_PSU);
     check(M, "temperature (°C)", temp_c, t0, t1)?;
     check(M, "salinity (psu)", salinity_psu, s0, s1)?;
