@@ -14,6 +14,11 @@ fn sets(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
         .collect()
 }
 
+/// cos of the refracted sun in water (index `n`) for a sun at cosine `mu0`.
+fn mu_water(mu0: f64, n: f64) -> f64 {
+    (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt()
+}
+
 fn compile(pairs: &[(&str, &str)]) -> shoal::scene::ir::Scene {
     let c = shoal::compile_file(Path::new(SLAB), &sets(pairs));
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
@@ -42,7 +47,7 @@ fn pure_absorber_follows_beer_lambert_with_refraction() {
             "Ed(0+) {ed_above} vs {e0}"
         );
         let t = 1.0 - fresnel::reflectance(mu0, 1.0, n);
-        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let mu_w = mu_water(mu0, n);
         for (i, z) in r.depths_m.iter().enumerate() {
             let expect = ed_above * t * (-a * z / mu_w).exp();
             let got = r.quantities["Ed"][i][0];
@@ -244,7 +249,7 @@ fn single_scattering_lu_matches_the_analytic_sum() {
         let r = &out.radiometers[0];
         let n = scene.surface.n_water[0];
         let mu0 = zen.to_radians().cos();
-        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let mu_w = mu_water(mu0, n);
         let ed0 = r.above_surface["Ed"][0] * (1.0 - fresnel::reflectance(mu0, 1.0, n));
         // Rayleigh: 3/(16π)(1 + cos²ψ) with cos ψ = −μw.
         let beta = if beta.is_nan() {
@@ -315,7 +320,7 @@ fn kd_follows_kirks_relation() {
         let kd = 100f64.ln() / z_eu;
         let n = scene.surface.n_water[0];
         let mu0 = zen.to_radians().cos();
-        let muw = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let muw = mu_water(mu0, n);
         let kirk = (a * a + (0.425 * muw - 0.19) * a * b).sqrt() / muw;
         eprintln!(
             "a={a} b={b} θ={zen}: z_eu {z_eu:.2} m, Kd/Kirk − 1 = {:+.2} %",
@@ -662,7 +667,7 @@ fn a_pure_absorbers_kd_is_a_over_mu_w() {
         let r = &out.radiometers[0];
         let n = scene.surface.n_water[0];
         let mu0 = f64::to_radians(zen).cos();
-        let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
+        let mu_w = mu_water(mu0, n);
         for i in 0..r.depths_m.len() {
             for (name, skip_first) in [("Kd", false), ("Kd_layer", true)] {
                 if skip_first && i == 0 {

@@ -1244,22 +1244,9 @@ pub static BUILTINS: &[Builtin] = &[
     ),
 ];
 
-/// The products a radiometer's `measure` may name, and the tallied
-/// quantities each is computed from (render::sensors::products).
-pub const PRODUCTS: &[(&str, &[ir::Quantity])] = &[
-    ("Rrs", &[]),
-    ("R", &[ir::Quantity::Ed, ir::Quantity::Eu]),
-    ("rrs", &[ir::Quantity::Ed, ir::Quantity::Lu]),
-    ("mu_d", &[ir::Quantity::Ed, ir::Quantity::Eod]),
-    ("mu_u", &[ir::Quantity::Eu, ir::Quantity::Eou]),
-    ("Kd", &[ir::Quantity::Ed]),
-    ("Kd_layer", &[ir::Quantity::Ed]),
-    ("Ku", &[ir::Quantity::Eu]),
-    ("KLu", &[ir::Quantity::Lu]),
-];
-
 /// Bare words and their groups (a `--set` must keep the group; user names
-/// shadow them).
+/// shadow them). The quantity words are `ir::Quantity::ALL`'s names and
+/// `ir::PRODUCTS`'s (a unit test keeps them equal).
 pub const KEYWORDS: &[(&str, &str)] = &[
     ("Ed", "quantity"),
     ("Eu", "quantity"),
@@ -1325,6 +1312,25 @@ pub fn prelude_names() -> impl Iterator<Item = &'static str> {
 #[cfg(test)]
 mod tests {
     use crate::scene::compile_for_test as scene;
+    use crate::scene::ir;
+
+    /// The quantity words are exactly the tallied quantities and the
+    /// products (a product added to one list and not the other would be
+    /// unknown in `measure`, or a word with nothing behind it).
+    #[test]
+    fn quantity_words_are_the_quantities_and_products() {
+        let words: Vec<&str> = super::KEYWORDS
+            .iter()
+            .filter(|(_, g)| *g == "quantity")
+            .map(|(w, _)| *w)
+            .collect();
+        let want: Vec<&str> = ir::Quantity::ALL
+            .iter()
+            .map(|q| q.name())
+            .chain(ir::PRODUCTS.iter().map(|p| p.0))
+            .collect();
+        assert_eq!(words, want);
+    }
 
     fn medium(lets: &str, a: &str) -> crate::scene::ir::Medium {
         scene(&format!(

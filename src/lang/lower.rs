@@ -1847,35 +1847,33 @@ impl<'a, 'r> Lower<'a, 'r> {
         for (x, s) in xs {
             // A tallied quantity is itself; a product (Kd, Rrs, …) brings the
             // quantities it is computed from.
-            let needs: Option<Vec<ir::Quantity>> = match x {
+            let found = match x {
                 Value::Keyword(k) => ir::Quantity::ALL
                     .iter()
-                    .copied()
                     .find(|q| q.name() == *k)
-                    .map(|q| vec![q])
+                    .map(|q| (*k, vec![*q]))
                     .or_else(|| {
-                        super::builtins::PRODUCTS
+                        ir::PRODUCTS
                             .iter()
                             .find(|(p, _)| p == k)
-                            .map(|(_, q)| q.to_vec())
+                            .map(|(p, q)| (*p, q.to_vec()))
                     }),
                 _ => None,
             };
-            let Some(needs) = needs else {
+            let Some((word, needs)) = found else {
+                let names = |it: &mut dyn Iterator<Item = &str>| it.collect::<Vec<_>>().join(", ");
                 self.err(Diagnostic::error(
                     "shoal::type::mismatch",
                     format!(
-                        "`measure` lists quantities (Ed, Eu, Eod, Eou, Lu) and products (Rrs, R, rrs, mu_d, mu_u, Kd, Kd_layer, Ku, KLu); found {}",
+                        "`measure` lists quantities ({}) and products ({}); found {}",
+                        names(&mut ir::Quantity::ALL.iter().map(|q| q.name())),
+                        names(&mut ir::PRODUCTS.iter().map(|p| p.0)),
                         x.type_name()
                     ),
                     *s,
                     "not a quantity",
                 ));
                 return None;
-            };
-            let word = match x {
-                Value::Keyword(k) => *k,
-                _ => "",
             };
             if words.contains(&word) {
                 self.err(Diagnostic::error(

@@ -282,7 +282,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                     })
                     .ok_or(CANCELLED)?
             };
-            let mut missed = target::missed_values(
+            let missed = target::missed_values(
                 &p1,
                 &asked,
                 &depths,
@@ -290,13 +290,8 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 &lights,
                 &scene.bands.center_nm,
                 goal,
+                capped,
             );
-            if !capped {
-                // Below the cap every counted value met the target by
-                // construction, up to the pilot's noise: a value just over
-                // it is not "capped".
-                missed.retain(|m| m.reason != target::MissReason::Capped);
-            }
             let requested = asked.len() * measured.len() * scene.bands.len();
             if let Some(w) = target::missed_warning(goal, &missed, requested) {
                 warnings.push(w);

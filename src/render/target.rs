@@ -77,7 +77,10 @@ impl MissReason {
 }
 
 /// Every value at the `planes` radiometers asked for (depths `depths_m`)
-/// whose relative standard error exceeds `target`, with its reason.
+/// whose relative standard error exceeds `target`, with its reason. Below
+/// the cap (`capped` false) every counted value met the target by
+/// construction, up to the pilot's noise: one just over it is not listed.
+#[allow(clippy::too_many_arguments)]
 pub fn missed_values(
     p1: &PassOne,
     planes: &[usize],
@@ -86,6 +89,7 @@ pub fn missed_values(
     lights: &crate::render::lights::Lights,
     bands_nm: &[f64],
     target: f64,
+    capped: bool,
 ) -> Vec<Missed> {
     let mut out = Vec::new();
     for v in value_errors(p1, planes, measured, lights) {
@@ -98,6 +102,7 @@ pub fn missed_values(
             None => (None, MissReason::NoPhotons),
             Some(e) if e <= target => continue,
             Some(e) if v.faint => (Some(e), MissReason::Faint),
+            Some(_) if !capped => continue,
             Some(e) => (Some(e), MissReason::Capped),
         };
         out.push(Missed {

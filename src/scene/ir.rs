@@ -426,6 +426,21 @@ impl Quantity {
     }
 }
 
+/// The products a radiometer reports (render::sensors::products), each with
+/// the quantities it is computed from: `measure` may name a product, and
+/// then measures those. The one list for the language and the renderer.
+pub const PRODUCTS: &[(&str, &[Quantity])] = &[
+    ("Rrs", &[]),
+    ("R", &[Quantity::Ed, Quantity::Eu]),
+    ("rrs", &[Quantity::Ed, Quantity::Lu]),
+    ("mu_d", &[Quantity::Ed, Quantity::Eod]),
+    ("mu_u", &[Quantity::Eu, Quantity::Eou]),
+    ("Kd", &[Quantity::Ed]),
+    ("Kd_layer", &[Quantity::Ed]),
+    ("Ku", &[Quantity::Eu]),
+    ("KLu", &[Quantity::Lu]),
+];
+
 /// A sensor.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

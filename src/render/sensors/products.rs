@@ -22,29 +22,31 @@ pub type Product = (&'static str, ProductProfile, &'static str, &'static str);
 pub fn products(r: &RadiometerResult) -> Vec<Product> {
     let mut out = Vec::new();
     let q = |name: &str| r.quantities.get(name).zip(r.stderr.get(name));
-    for (name, num, den, def) in [
-        ("R", "Eu", "Ed", "irradiance reflectance Eu/Ed"),
+    for (name, num, den, unit, def) in [
+        ("R", "Eu", "Ed", "1", "irradiance reflectance Eu/Ed"),
         (
             "mu_d",
             "Ed",
             "Eod",
+            "1",
             "mean cosine of the downwelling light, Ed/Eod",
         ),
         (
             "mu_u",
             "Eu",
             "Eou",
+            "1",
             "mean cosine of the upwelling light, Eu/Eou",
         ),
         (
             "rrs",
             "Lu",
             "Ed",
-            "in-water remote-sensing ratio Lu/Ed, sr^-1 (at 0 m the subsurface rrs of Gordon et al. 1988)",
+            "sr^-1",
+            "in-water remote-sensing ratio Lu/Ed (at 0 m the subsurface rrs of Gordon et al. 1988)",
         ),
     ] {
         if let (Some(n), Some(d)) = (q(num), q(den)) {
-            let unit = if name == "rrs" { "sr^-1" } else { "1" };
             out.push((name, ratio(n, d), unit, def));
         }
     }
@@ -205,6 +207,42 @@ mod tests {
             view_deg: [0.0, 0.0],
             units: BTreeMap::new(),
             methods: BTreeMap::new(),
+        }
+    }
+
+    /// What each product is computed from is what `measure` brings for it
+    /// (`ir::PRODUCTS`): given exactly those quantities (and the
+    /// above-surface Lw for Rrs), the product appears; without them it
+    /// does not.
+    #[test]
+    fn products_need_what_measure_brings() {
+        use crate::scene::ir::PRODUCTS;
+        let z: Vec<f64> = vec![0.0, 1.0];
+        let one = vec![vec![1.0], vec![0.5]];
+        for (name, needs) in PRODUCTS {
+            let mut r = result(z.clone(), vec![1.0, 0.5], vec![0.1, 0.05]);
+            r.quantities.clear();
+            r.stderr.clear();
+            for q in *needs {
+                r.quantities.insert(q.name().to_string(), one.clone());
+                r.stderr.insert(q.name().to_string(), one.clone());
+            }
+            r.above_surface.insert("Ed".into(), vec![1.0]);
+            r.above_surface.insert("Lw".into(), vec![0.01]);
+            r.above_surface_stderr.insert("Lw".into(), vec![0.0]);
+            add_products(&mut r);
+            let present = r.products.contains_key(*name) || r.above_surface.contains_key(*name);
+            assert!(present, "{name} from {needs:?}");
+            if !needs.is_empty() {
+                let mut without = result(z.clone(), vec![1.0, 0.5], vec![0.1, 0.05]);
+                without.quantities.clear();
+                without.stderr.clear();
+                add_products(&mut without);
+                assert!(
+                    !without.products.contains_key(*name),
+                    "{name} without inputs"
+                );
+            }
         }
     }
 

@@ -5,8 +5,9 @@
 //! With N photons shot, each carrying (per unit area) F/N of the total
 //! horizontal flux F, the plane irradiance in band b is E = (F/Δλ_b)·mean(x)
 //! where x is a photon's number of crossings (1/|μ| per crossing for scalar
-//! irradiance, 20 below |μ| = 0.1: see `tally::scalar_irradiance_weight`). The standard error is (F/Δλ_b)·s(x)/√N from the sample
-//! standard deviation s of the per-photon totals.
+//! irradiance, 20 below |μ| = 0.1: see `tally::scalar_irradiance_weight`).
+//! The standard error is (F/Δλ_b)·s(x)/√N from the sample standard
+//! deviation s of the per-photon totals.
 
 use crate::render::integrators::photon_pass::PassOne;
 use crate::render::lights::Lights;
@@ -174,7 +175,7 @@ pub fn assemble(
     );
     methods.insert(
         "Eod,Eou".to_string(),
-        "plane-crossing estimator weighted by 1/|cos θ| (by 20 for |cos θ| < 0.1, the grazing-angle rule: bounded variance, bias ≤ ~1e-3)".to_string(),
+        "plane-crossing estimator weighted by 1/|cos θ| (by 20 for |cos θ| < 0.1, the grazing-angle rule: bounded variance, bias L′μc²/6, ~1e-3)".to_string(),
     );
     methods.insert(
         "Lu".to_string(),
