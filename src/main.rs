@@ -28,6 +28,13 @@ enum Emit {
     Plan,
 }
 
+/// A feature switched on or off from the command line.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Switch {
+    On,
+    Off,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum IntegratorArg {
     /// Spectral photon map + ray march (the method)
@@ -104,6 +111,10 @@ enum Cmd {
         /// (pass-1 photons chosen from a pilot run; instead of the preset's target)
         #[arg(long, value_parser = parse_fraction)]
         target_error: Option<f64>,
+        /// Splitting and Russian roulette at depth planes in target-driven
+        /// runs, so deep radiometer values reach the target (docs/accuracy.md)
+        #[arg(long, value_enum, default_value = "on")]
+        splitting: Switch,
         /// Radiance integrator (overrides the scene's `render { integrator }`)
         #[arg(long, value_enum)]
         integrator: Option<IntegratorArg>,
@@ -361,6 +372,7 @@ fn run(cli: Cli) -> ExitCode {
             map_photons,
             integrator,
             target_error,
+            splitting,
             photon_map,
             tiles,
         } => {
@@ -395,6 +407,7 @@ fn run(cli: Cli) -> ExitCode {
                 seed,
                 quality: q,
                 target_error,
+                splitting: Some(splitting == Switch::On),
                 ..Default::default()
             };
             if photon_map.is_some() || tiles.is_some() {
@@ -786,6 +799,7 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
         area_side: plan.propagation_area.side_m,
         area_center: plan.propagation_area.center_m,
         views: Vec::new(),
+        importance: None,
     };
     let mut rates = Vec::new();
     for threads in [1, rayon::current_num_threads()] {
@@ -849,6 +863,12 @@ fn render_to(
             t.achieved * 100.0,
             if t.capped { " (capped)" } else { "" }
         );
+        if let Some(s) = &t.splitting {
+            eprintln!(
+                "  splitting at {} depth planes (the light asked for falls to {:.1e} of the incident): {} copies, {} lost at roulette",
+                s.planes, s.deepest_target_weight, s.copies, s.rouletted
+            );
+        }
     }
     eprintln!(
         "rendered {} photons in {:.2} s → {}",

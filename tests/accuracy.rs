@@ -127,7 +127,8 @@ fn target_error_is_reached_against_the_path_tracer() {
 }
 
 /// Values the target leaves out are named, not dropped: in ω₀ = 0.2 water
-/// the light at 12 m is ~1e-5 of Ed(0⁺), below the 1e-3 the target counts,
+/// without splitting the light at 12 m is ~1e-5 of Ed(0⁺), below the 1e-3
+/// the target counts,
 /// so its values miss a 3 % target; report.json lists each with its error
 /// and reason, a warning says how many, and the shallow values (which set
 /// the photon count) are not listed.
@@ -135,9 +136,11 @@ fn target_error_is_reached_against_the_path_tracer() {
 fn values_that_miss_the_target_are_named() {
     use shoal::render::target::MissReason;
     let scene = slab(&[("a", "0.8 /m"), ("b", "0.2 /m"), ("depths", "[1 m, 12 m]")]);
+    // Analog photons: splitting would reach 12 m (tests/depth_splitting.rs).
     let opts = RenderOptions {
         target_error: Some(0.03),
         stored_photons: Some(20_000),
+        splitting: Some(false),
         ..RenderOptions::default()
     };
     let out = render(&scene, &opts).unwrap();

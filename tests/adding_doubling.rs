@@ -56,6 +56,7 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
         area_side: 10.0,
         area_center: [0.0, 0.0],
         views: Vec::new(),
+        importance: None,
     };
     let b = photon_pass::trace(scene, &lights, &column, &set).budget;
     let n = b.shot as f64;
@@ -155,7 +156,11 @@ fn diffusely_lit_slab_matches_adding_doubling() {
 /// a bottom that reflects ρ² fails.
 #[test]
 fn lambertian_bottom_under_the_slab_matches_adding_doubling() {
-    for c in cases().into_iter().filter(|c| c.n == 1.0) {
+    // (The deep rows, for tests/depth_splitting.rs, have no light at the bottom.)
+    for c in cases()
+        .into_iter()
+        .filter(|c| c.n == 1.0 && c.collimated.1 > 1e-3)
+    {
         for rho in [0.3, 1.0] {
             let (r, _) = reflect_transmit(&slab_over(&c, rho));
             let ((rc, tc), (rd, td)) = (c.collimated, c.diffuse);

@@ -8,7 +8,7 @@ Scott Prahl's adding-doubling code (iadpython, https://github.com/scottprahl/iad
 `pip install iadpython scipy`). Shoal shares no code with it.
 
 Cases:
-  * n = 1 (no boundaries, no refraction): the slab alone, 
+  * n = 1 (no boundaries, no refraction): the slab alone,
     a photon leaving through the bottom is lost, which is Shoal's black bottom.
   * n = 1.34, normal incidence, optically semi-infinite (T below 1e-6), so the
     adding-doubling code's bottom slide cannot matter: tests the Fresnel top
@@ -34,6 +34,11 @@ CASES = [
     (0.8, 0.5, -0.5, 1.0),
     (0.95, 60.0, 0.9, 1.34),
     (0.6, 40.0, 0.0, 1.34),
+    # Deep and absorbing, for the depth splitting (tests/depth_splitting.rs):
+    # T is Ed at 10 and 20 optical depths, 1e-4 to 1e-8 of the incident.
+    (0.2, 10.0, 0.9, 1.0),
+    (0.2, 20.0, 0.9, 1.0),
+    (0.5, 20.0, 0.9, 1.0),
 ]
 
 def main():
@@ -46,10 +51,12 @@ def main():
         # Quadrature uncertainty: the change from 8 to QUAD points.
         err = max(max(abs(x - y) for x, y in zip(res[8], res[QUAD])), 1e-4)
         ur1, ut1, uru, utu = res[QUAD]
+        # Deep transmittances are tiny: their own relative uncertainty.
+        t_rel = abs(res[8][1] - ut1) / ut1 if ut1 > 0 else 0.0
         rows.append(dict(albedo=a, tau=tau, g=g, n=n,
-                         R_collimated=f"{ur1:.6f}", T_collimated=f"{ut1:.6f}",
-                         R_diffuse=f"{uru:.6f}", T_diffuse=f"{utu:.6f}",
-                         quadrature_err=f"{err:.6f}"))
+                         R_collimated=f"{ur1:.6e}", T_collimated=f"{ut1:.6e}",
+                         R_diffuse=f"{uru:.6e}", T_diffuse=f"{utu:.6e}",
+                         quadrature_err=f"{err:.6f}", T_collimated_rel_err=f"{t_rel:.2e}"))
         print(rows[-1])
     with open("validation/adding_doubling.csv", "w", newline="") as f:
         f.write(f"# iadpython {iad.__version__} adding-doubling, {QUAD} quadrature points; "

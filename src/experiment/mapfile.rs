@@ -353,6 +353,8 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         masked: c[6],
         interactions: c[7],
         scattered: c[8],
+        split: 0,
+        rouletted: 0,
         shot_per_band,
     };
     let bottom_ed = r.f64s(nb).ok_or_else(damaged)?;
@@ -406,6 +408,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         budget,
         stored: Vec::new(),
         surface: Vec::new(),
+        importance: None,
     };
     let mut warnings = h.warnings.clone();
     warnings.push(format!("pass 1 and the photon map were loaded from {name}"));

@@ -5,8 +5,8 @@
 
 use super::integrators::{beams, march, photon_pass};
 use super::{
-    CANCELLED, RenderOptions, Timer, floor_light, inhomogeneous, lights, medium, photon,
-    photon_map, settings, tally, target, water_leaving,
+    CANCELLED, RenderOptions, Timer, floor_light, importance, inhomogeneous, lights, medium,
+    photon, photon_map, settings, tally, target, water_leaving,
 };
 use crate::scene::ir;
 use crate::scene::plan::{Pass, Plan};
@@ -230,6 +230,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             .iter()
             .map(|v| water_leaving::view_vector(v[0], v[1]))
             .collect(),
+        importance: None,
     };
     let cancel = opts.cancel.as_deref();
     let measured = measured_quantities(scene);
@@ -265,11 +266,29 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 target::worst_relative_error(p, &asked, &measured, &lights)
             };
             set.photons = target::PILOT_PHOTONS;
-            let pilot = timer
+            let mut pilot = timer
                 .time("pass1", || {
                     photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?;
+            // Light asked for deep down: weight windows by depth, and the
+            // pilot again with them.
+            let deepest = asked.iter().map(|p| depths[*p]).fold(0.0, f64::max);
+            if settings.splitting && needs_splitting(&pilot, &asked, &lights) {
+                let imp = timer
+                    .time("pass1", || {
+                        importance_pilot(scene, &lights, &column, &set, deepest, cancel)
+                    })
+                    .ok_or(CANCELLED)?;
+                if imp.worth_it() {
+                    set.importance = Some(imp);
+                    pilot = timer
+                        .time("pass1", || {
+                            photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                        })
+                        .ok_or(CANCELLED)?;
+                }
+            }
             let pilot_error = worst(&pilot);
             let (n, capped) = target::photons_for(target::PILOT_PHOTONS, pilot_error, goal, cap);
             let p1 = if n == target::PILOT_PHOTONS {
@@ -304,6 +323,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 capped,
                 achieved: worst(&p1),
                 missed,
+                splitting: p1.importance.as_ref().map(|imp| target::Splitting {
+                    importance_pilot_photons: target::PILOT_PHOTONS,
+                    deepest_target_weight: imp.deepest_target(),
+                    planes: imp.plane_count(),
+                    copies: p1.budget.split,
+                    rouletted: p1.budget.rouletted,
+                }),
             });
             if capped {
                 warnings.push(format!(
@@ -345,6 +371,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.seed = seed ^ 0x9E37_79B9_7F4A_7C15;
         set.store_photons = needs_map;
         set.store_surface = needs_surface;
+        // The map's photons stay analog: equal flux is what its density
+        // estimates assume.
+        set.importance = None;
         set.planes = tally::Planes::default();
         set.views = Vec::new();
         set.area_side = area.side_m;
@@ -412,6 +441,46 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         max_radius_m,
         beams: beam_idx,
     })
+}
+
+/// Whether an analog pilot's light at the deepest plane asked for falls
+/// below [`importance::WORTH_SPLITTING`] of the incident in some lit band
+/// (Ed + Eu per photon shot; none at all counts).
+fn needs_splitting(pilot: &photon_pass::PassOne, asked: &[usize], lights: &lights::Lights) -> bool {
+    let Some(&deep) = asked.iter().max() else {
+        return false;
+    };
+    let n = pilot.budget.shot.max(1) as f64;
+    let t = &pilot.tally;
+    let ed_above = lights.ed_above();
+    (0..ed_above.len()).any(|b| {
+        ed_above[b] > 0.0
+            && (t.sum[0][deep][b] + t.sum[1][deep][b]) / n < importance::WORTH_SPLITTING
+    })
+}
+
+/// The depth importance from an analog pilot of its own (an independent
+/// stream, so the windows do not depend on the photons they steer) over
+/// [`importance::DepthImportance::grid`] down to `deepest` m.
+fn importance_pilot(
+    scene: &ir::Scene,
+    lights: &lights::Lights,
+    column: &medium::Column,
+    set: &photon_pass::PassOneSettings,
+    deepest: f64,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Option<importance::DepthImportance> {
+    let grid = importance::DepthImportance::grid(deepest);
+    let pilot_set = photon_pass::PassOneSettings {
+        photons: target::PILOT_PHOTONS,
+        seed: set.seed ^ 0x1A9F_0000_D33D_0001,
+        planes: tally::Planes::global(grid.clone()),
+        views: Vec::new(),
+        importance: None,
+        ..set.clone()
+    };
+    let p = photon_pass::trace_cancellable(scene, lights, column, &pilot_set, cancel)?;
+    Some(importance::DepthImportance::from_pilot(&p, &grid, column))
 }
 
 /// The distinct views of the scene's radiometers, (zenith, azimuth) in

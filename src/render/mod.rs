@@ -4,6 +4,7 @@
 pub mod boundary;
 pub mod floor_light;
 pub mod geometry;
+pub mod importance;
 pub mod integrators;
 pub mod light_field;
 pub mod lights;
@@ -54,6 +55,10 @@ pub struct RenderOptions {
     /// photons chosen by a pilot run); default: the quality preset's target.
     /// Ignored when the photon count is given (`--photons`, `render { photons }`).
     pub target_error: Option<f64>,
+    /// Splitting and roulette at depth planes where a target-driven run's
+    /// pilot finds the light asked for far below the incident (default on;
+    /// see [`importance`]).
+    pub splitting: Option<bool>,
     /// Render only tile `k` of `n` of every camera (a band of rows, see
     /// [`camera::tile_rows`]); radiometers are skipped.
     pub tile: Option<(usize, usize)>,

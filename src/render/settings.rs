@@ -99,6 +99,8 @@ pub struct Settings {
     pub camera_k: usize,
     /// Marches averaged per radiometer depth for `Lu_march`.
     pub lu_marches: usize,
+    /// Depth splitting in target-driven runs.
+    pub splitting: bool,
 }
 
 impl Settings {
@@ -134,6 +136,7 @@ impl Settings {
             beam_k,
             camera_k,
             lu_marches: opts.lu_marches.unwrap_or(radiometer::LU_MARCHES),
+            splitting: opts.splitting.unwrap_or(true),
         }
     }
 }

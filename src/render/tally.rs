@@ -143,6 +143,11 @@ pub struct Budget {
     pub interactions: u64,
     /// Scattering events (= photons a map would store).
     pub scattered: u64,
+    /// Copies made by the depth weight windows (see `importance`); with
+    /// splitting the counts above are of photon copies, not of shots.
+    pub split: u64,
+    /// Photons lost at the weight windows' Russian roulette.
+    pub rouletted: u64,
     /// Per band: photons shot in the band.
     pub shot_per_band: Vec<u64>,
 }
@@ -159,6 +164,8 @@ impl Budget {
         self.masked += o.masked;
         self.interactions += o.interactions;
         self.scattered += o.scattered;
+        self.split += o.split;
+        self.rouletted += o.rouletted;
         if self.shot_per_band.len() < o.shot_per_band.len() {
             self.shot_per_band.resize(o.shot_per_band.len(), 0);
         }

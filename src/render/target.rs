@@ -6,6 +6,7 @@
 //! that meets the target for the worst value is N₀·(e₀/target)², clamped.
 //! Quality presets are such targets (docs/accuracy.md measures them).
 
+use crate::render::importance::DEEPEST;
 use crate::render::integrators::photon_pass::PassOne;
 use crate::render::tally::TALLIED;
 use crate::scene::ir;
@@ -40,6 +41,24 @@ pub struct TargetReport {
     /// Requested values that do not reach the target, and why (the target
     /// leaves out faint values, and the cap can stop short of it).
     pub missed: Vec<Missed>,
+    /// Splitting at depth planes, when the pilot found the light asked for
+    /// far below the incident.
+    pub splitting: Option<Splitting>,
+}
+
+/// What the depth splitting did (see `render::importance`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Splitting {
+    /// Photons of the analog pilot the importance was read from.
+    pub importance_pilot_photons: u64,
+    /// The lowest target weight, at the deepest plane asked for: how far
+    /// below the incident the planes follow the light.
+    pub deepest_target_weight: f64,
+    /// Splitting planes, summed over the bands.
+    pub planes: usize,
+    /// Copies made and photons lost at roulette in the final run.
+    pub copies: u64,
+    pub rouletted: u64,
 }
 
 /// A requested radiometer value that misses the target error.
@@ -57,8 +76,10 @@ pub struct Missed {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MissReason {
-    /// Ed there is below FAINT·Ed(0⁺), or the value below FAINT_VALUE·Ed(0⁺):
-    /// the photon count was not chosen for it.
+    /// Ed there is below FAINT·Ed(0⁺), or the value below FAINT_VALUE·Ed(0⁺)
+    /// (with depth weight windows: Ed below DEEPEST·Ed(0⁺), or the value
+    /// below FAINT_VALUE·Ed at its depth): the photon count was not chosen
+    /// for it.
     Faint,
     /// No photon reached it.
     NoPhotons,
@@ -69,7 +90,7 @@ pub enum MissReason {
 impl MissReason {
     fn words(self) -> &'static str {
         match self {
-            MissReason::Faint => "too faint to count toward the target (below 1e-3 of Ed(0+))",
+            MissReason::Faint => "too faint to count toward the target",
             MissReason::NoPhotons => "no photon reached it",
             MissReason::Capped => "the photon cap stopped short",
         }
@@ -158,6 +179,7 @@ fn value_errors<'a>(
     lights: &'a crate::render::lights::Lights,
 ) -> impl Iterator<Item = ValueError> + 'a {
     let ed_above = lights.ed_above();
+    let deep = p1.importance.is_some();
     let n = p1.budget.shot.max(1) as f64;
     let t = &p1.tally;
     TALLIED
@@ -185,13 +207,22 @@ fn value_errors<'a>(
                                 t.sum_sq[q][p][b],
                                 n,
                             );
+                            // Weight windows carry photons as deep as the
+                            // light goes: then only values faint beside
+                            // the light at their own depth, or below any
+                            // radiometer, are left out.
+                            let faint = if deep {
+                                ed < DEEPEST * ed_above[b] || as_irradiance < FAINT_VALUE * ed
+                            } else {
+                                ed < FAINT * ed_above[b]
+                                    || as_irradiance < FAINT_VALUE * ed_above[b]
+                            };
                             ValueError {
                                 quantity: *quantity,
                                 plane: p,
                                 band: b,
                                 relative: (mean > 0.0).then(|| se / mean),
-                                faint: ed < FAINT * ed_above[b]
-                                    || as_irradiance < FAINT_VALUE * ed_above[b],
+                                faint,
                                 lit_elsewhere: t.sum[q].iter().any(|plane| plane[b] > 0.0),
                             }
                         })

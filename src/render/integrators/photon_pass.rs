@@ -19,8 +19,10 @@
 //! photons are processed in fixed chunks whose partial sums are combined in
 //! chunk order, so results are bit-identical at any thread count.
 
+use crate::optics::phase::PhaseMixture;
 use crate::optics::phase::scatter_direction;
 use crate::render::geometry::SolidId;
+use crate::render::importance::{self, DepthImportance};
 use crate::render::integrators::march::Truncation;
 use crate::render::lights::Lights;
 use crate::render::medium::{Column, Slab};
@@ -53,9 +55,12 @@ pub struct PassOne {
     /// (direction = the surface's normal, facing where they came from), if
     /// asked.
     pub surface: Vec<StoredPhoton>,
+    /// The depth weight windows the photons ran with, if any.
+    pub importance: Option<DepthImportance>,
 }
 
 /// What pass 1 must do.
+#[derive(Clone)]
 pub struct PassOneSettings {
     pub photons: u64,
     pub seed: u64,
@@ -71,6 +76,9 @@ pub struct PassOneSettings {
     /// Directions toward the sensors (unit, z > 0) to estimate the
     /// water-leaving radiance for.
     pub views: Vec<DVec3>,
+    /// Weight windows by depth (splitting and roulette), for radiometer
+    /// values deep in the water; None = analog photons.
+    pub importance: Option<DepthImportance>,
 }
 
 /// Forward-peak truncation angle of the nadir-radiance collision estimator,
@@ -227,6 +235,7 @@ pub fn trace_cancellable(
         budget,
         stored,
         surface,
+        importance: set.importance.clone(),
     })
 }
 
@@ -409,9 +418,7 @@ fn trace_one(
     let (mut dir, band) = (emitted.dir, emitted.band);
     // Straight from the sun's disk until something scatters or reflects it.
     let mut direct_sun = emitted.from_sun;
-    let (plane_tau, trunc) = (est.plane_tau, est.trunc);
     let planes = &set.planes;
-    let tau_planes = &plane_tau[band];
     let n = col.n[band];
     let half = set.area_side / 2.0;
     // Positions are kept relative to the area's centre (so scenes far from
@@ -441,7 +448,7 @@ fn trace_one(
     let c = col
         .surface
         .cross(pos.x + origin.x, pos.y + origin.y, dir, n, rng.next_2d());
-    let mut weight = c.weight;
+    let weight = c.weight;
     if weight <= 0.0 {
         budget.masked += 1;
         return Some(band);
@@ -460,251 +467,402 @@ fn trace_one(
         return Some(band);
     };
     dir = down;
-    let mut depth = 0.0f64;
     // Entering water at depth 0 counts as a downward crossing of a plane at 0.
     pt.cross_surface(planes, -dir.z, weight, pos);
-    let mut events = 0u32;
-    let mut order = 0u16;
-    loop {
-        events += 1;
-        if events > MAX_EVENTS {
-            budget.lost_events += 1;
-            return Some(band);
-        }
-        let mu = -dir.z; // positive downward
-        // Sample an optical depth and spend it slab by slab.
-        let mut tau = -(1.0 - rng.next_f64()).ln();
-        let mut i = col.slab_index(depth, mu > 0.0);
-        let mut hit_boundary = None; // Some(true) bottom, Some(false) surface
-        let mut floor_normal = DVec3::Z;
-        let mut solid = SolidId::Bottom;
-        let start = pos;
-        let new_depth;
+    let walk = Walk {
+        col,
+        set,
+        est,
+        band,
+        n,
+        half,
+        origin,
+        flux,
+    };
+    let mut copies_left = importance::MAX_COPIES;
+    let mut stack = vec![InWater {
+        pos,
+        dir,
+        depth: 0.0,
+        weight,
+        order: 0,
+        direct_sun,
+    }];
+    while let Some(photon) = stack.pop() {
+        walk.run(
+            photon,
+            (rng, nee_rng),
+            pt,
+            budget,
+            stored,
+            (&mut stack, &mut copies_left),
+        );
+    }
+    Some(band)
+}
+
+/// A photon in the water where its walk starts: just entered, or a copy
+/// split off where it crossed an importance plane going down.
+struct InWater {
+    /// Area-relative position.
+    pos: DVec3,
+    dir: DVec3,
+    depth: f64,
+    weight: f64,
+    /// Scattering events so far.
+    order: u16,
+    /// Straight from the sun's disk.
+    direct_sun: bool,
+}
+
+/// What every walk of one shot photon shares: its band and what it knows
+/// of the scene.
+struct Walk<'a> {
+    col: &'a Column,
+    set: &'a PassOneSettings,
+    est: &'a Estimators<'a>,
+    band: usize,
+    /// The water's refractive index in the band.
+    n: f64,
+    /// Half the propagation area's side.
+    half: f64,
+    /// The area's centre (positions are relative to it).
+    origin: DVec3,
+    /// Power of a photon of weight 1, W.
+    flux: f64,
+}
+
+/// The new direction of a photon scattered by `mix` in `band`.
+fn scatter(mix: &PhaseMixture, band: usize, dir: DVec3, rng: &mut Rng) -> DVec3 {
+    let cos = mix.sample_cos(band, rng.next_f64(), rng.next_f64());
+    let phi = std::f64::consts::TAU * rng.next_f64();
+    scatter_direction(dir, cos, phi).normalize()
+}
+
+impl Walk<'_> {
+    /// Follows `photon` through the water until it is absorbed, leaves or
+    /// is lost, tallying as it goes; copies it splits into go on `stack`
+    /// (at most `copies_left` more for this shot photon).
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &self,
+        photon: InWater,
+        (rng, nee_rng): (&mut Rng, &mut Rng),
+        pt: &mut PhotonTally,
+        budget: &mut Budget,
+        stored: &mut [Vec<StoredPhoton>; 2],
+        (stack, copies_left): (&mut Vec<InWater>, &mut u32),
+    ) {
+        let Walk {
+            col,
+            set,
+            est,
+            band,
+            n,
+            half,
+            origin,
+            flux,
+        } = *self;
+        let InWater {
+            mut pos,
+            mut dir,
+            mut depth,
+            mut weight,
+            mut order,
+            mut direct_sun,
+        } = photon;
+        let (plane_tau, trunc) = (est.plane_tau, est.trunc);
+        let planes = &set.planes;
+        let tau_planes = &plane_tau[band];
+        let mut events = 0u32;
         loop {
-            let Slab {
-                top,
-                bottom: bot,
-                c,
-                ..
-            } = &col.slabs[i];
-            let c = c[band];
-            let (bound, going_down) = if mu > 0.0 {
-                (*bot, true)
-            } else {
-                (*top, false)
-            };
-            let dist_to_bound = if mu.abs() < 1e-12 {
-                f64::INFINITY
-            } else {
-                (bound - depth) / mu
-            };
-            let tau_to_bound = if c > 0.0 {
-                c * dist_to_bound
-            } else if dist_to_bound.is_finite() {
-                0.0
-            } else {
-                f64::INFINITY
-            };
-            // A shaped floor or an object may cut this leg short.
-            if !col.solids.is_empty() {
-                let leg = if tau < tau_to_bound {
-                    tau / c
+            events += 1;
+            if events > MAX_EVENTS {
+                budget.lost_events += 1;
+                return;
+            }
+            let mu = -dir.z; // positive downward
+            // Sample an optical depth and spend it slab by slab.
+            let mut tau = -(1.0 - rng.next_f64()).ln();
+            let mut i = col.slab_index(depth, mu > 0.0);
+            let mut hit_boundary = None; // Some(true) bottom, Some(false) surface
+            let mut floor_normal = DVec3::Z;
+            let mut solid = SolidId::Bottom;
+            let start = pos;
+            let new_depth;
+            loop {
+                let Slab {
+                    top,
+                    bottom: bot,
+                    c,
+                    ..
+                } = &col.slabs[i];
+                let c = c[band];
+                let (slab_bound, going_down) = if mu > 0.0 {
+                    (*bot, true)
                 } else {
-                    dist_to_bound
+                    (*top, false)
                 };
-                if let Some(h) = col.solids.hit(pos + origin, dir, leg) {
-                    new_depth = depth + h.t * mu;
-                    cross_planes(planes, depth, new_depth, mu, weight, pos, dir, pt);
-                    pos += dir * h.t;
-                    floor_normal = h.normal;
-                    solid = h.solid;
-                    hit_boundary = Some(true);
+                // An importance plane before the slab's edge ends the leg there.
+                let split_plane = set
+                    .importance
+                    .as_ref()
+                    .and_then(|imp| imp.next_plane(band, depth, going_down))
+                    .filter(|z| {
+                        if going_down {
+                            *z < slab_bound
+                        } else {
+                            *z > slab_bound
+                        }
+                    });
+                let bound = split_plane.unwrap_or(slab_bound);
+                let dist_to_bound = if mu.abs() < 1e-12 {
+                    f64::INFINITY
+                } else {
+                    (bound - depth) / mu
+                };
+                let tau_to_bound = if c > 0.0 {
+                    c * dist_to_bound
+                } else if dist_to_bound.is_finite() {
+                    0.0
+                } else {
+                    f64::INFINITY
+                };
+                // A shaped floor or an object may cut this leg short.
+                if !col.solids.is_empty() {
+                    let leg = if tau < tau_to_bound {
+                        tau / c
+                    } else {
+                        dist_to_bound
+                    };
+                    if let Some(h) = col.solids.hit(pos + origin, dir, leg) {
+                        new_depth = depth + h.t * mu;
+                        cross_planes(planes, depth, new_depth, mu, weight, pos, dir, pt);
+                        pos += dir * h.t;
+                        floor_normal = h.normal;
+                        solid = h.solid;
+                        hit_boundary = Some(true);
+                        break;
+                    }
+                }
+                if tau < tau_to_bound {
+                    let s = tau / c;
+                    new_depth = depth + s * mu;
+                    pos += dir * s;
                     break;
                 }
-            }
-            if tau < tau_to_bound {
-                let s = tau / c;
-                new_depth = depth + s * mu;
-                pos += dir * s;
-                break;
-            }
-            tau -= tau_to_bound;
-            if !dist_to_bound.is_finite() {
-                budget.lost_below += 1;
-                return Some(band);
-            }
-            let leg_start = pos;
-            pos += dir * dist_to_bound;
-            let next = if going_down { i + 1 } else { i.wrapping_sub(1) };
-            cross_planes(planes, depth, bound, mu, weight, leg_start, dir, pt);
-            depth = bound;
-            if going_down
-                && (next >= col.slabs.len() || col.bottom.as_ref().is_some_and(|b| bound >= b.0))
-            {
-                hit_boundary = Some(true);
-                new_depth = bound;
-                break;
-            }
-            if !going_down && (i == 0 || bound <= 0.0) {
-                hit_boundary = Some(false);
-                new_depth = 0.0;
-                break;
-            }
-            i = next;
-        }
-        if hit_boundary.is_none() {
-            // The last leg started at the last slab boundary crossed (or the
-            // flight's start): recover it from the position.
-            let from = pos - dir * ((new_depth - depth) / mu);
-            let from = if mu.abs() < 1e-12 { start } else { from };
-            cross_planes(planes, depth, new_depth, mu, weight, from, dir, pt);
-        }
-        depth = new_depth;
-        pos.x = wrap(pos.x, half);
-        pos.y = wrap(pos.y, half);
-        pos.z = -depth;
-        budget.interactions += 1;
-        match hit_boundary {
-            Some(true) => {
-                // Lambertian bottom or object (or the end of the column).
-                let rho = match (&col.bottom, solid) {
-                    (_, SolidId::Object(_)) => col.solids.reflectance(solid, &[], band),
-                    (Some((_, refl)), SolidId::Bottom) => refl[band],
-                    (None, SolidId::Bottom) => {
-                        budget.lost_below += 1;
-                        return Some(band);
-                    }
-                };
-                {
-                    // Lambertian radiance ρE/π, E's estimate being this arrival
-                    // (on a sloping floor the radiance is the same in every
-                    // direction, so the nadir view sees it unchanged).
-                    let s = weight * rho / std::f64::consts::PI;
-                    let t = truncated_optical_depth(col, trunc, depth, band);
-                    pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
-                    // Toward each view: intensity ρΦ cos/π about the normal.
-                    let normal = floor_normal;
-                    pt.add_water_leaving(
-                        est.lw,
-                        col,
-                        pos + origin,
-                        band,
-                        t,
-                        |u| s * u.dot(normal).max(0.0),
-                        nee_rng,
-                    );
+                tau -= tau_to_bound;
+                if !dist_to_bound.is_finite() {
+                    budget.lost_below += 1;
+                    return;
                 }
-                if set.store_surface && (col.solids.floor.is_some() || solid != SolidId::Bottom) {
-                    let p = StoredPhoton::new(
-                        pos + origin,
-                        origin,
-                        floor_normal,
-                        flux * weight,
-                        band as u16,
-                    );
-                    stored[1].push(if direct_sun { p.with_direct_sun() } else { p });
-                }
-                if rng.next_f64() >= rho {
-                    if solid == SolidId::Bottom {
-                        budget.absorbed_bottom += 1;
-                    } else {
-                        budget.absorbed_objects += 1;
-                    }
-                    return Some(band);
-                }
-                dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
-                direct_sun = false;
-                // Off the floor, so the next flight starts in the water.
-                let on_floor = depth;
-                pos += floor_normal * 1e-7;
-                depth = -pos.z;
-                // A plane at the floor's depth sees the reflected light
-                // leave: the nudge above must not step over it.
-                if dir.z > 0.0 && depth < on_floor {
-                    let above = on_floor * (1.0 + 1e-12) + 1e-12;
-                    cross_planes(planes, above, depth, -dir.z, weight, pos, dir, pt);
-                }
-            }
-            Some(false) => {
-                // Water → air; total internal reflection beyond the critical angle.
-                let c =
-                    col.surface
-                        .cross(pos.x + origin.x, pos.y + origin.y, dir, n, rng.next_2d());
-                weight *= c.weight;
-                if weight <= 0.0 {
-                    budget.masked += 1;
-                    return Some(band);
-                }
-                if rng.next_f64() < c.reflectance {
-                    let Some(d) = c.reflected else {
-                        budget.masked += 1;
-                        return Some(band);
-                    };
-                    dir = d;
-                    pt.cross_surface(planes, -dir.z, weight, pos);
-                } else {
-                    if c.transmitted.is_none() {
-                        budget.masked += 1;
-                        return Some(band);
-                    }
-                    budget.escaped_up += 1;
-                    pt.above[0] += weight;
-                    return Some(band);
-                }
-            }
-            None => {
-                let Slab {
-                    albedo: w,
-                    phase: mix,
-                    ..
-                } = &col.slabs[col.slab_index(depth, mu > 0.0)];
-                if rng.next_f64() >= w[band] {
-                    budget.absorbed_water += 1;
-                    return Some(band);
-                }
-                order = order.saturating_add(1);
-                budget.scattered += 1;
-                let slab = col.slab_index(depth, mu > 0.0);
-                // This event scatters power toward u with density β̃(dir·u)
-                // per sr (capped inside the truncation cone).
-                let beta = |u: DVec3| {
-                    let cos = dir.dot(u);
-                    let b = mix.eval(band, cos);
-                    match trunc.get(slab) {
-                        Some(t) if cos > t.cos_theta => {
-                            b.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY))
+                let leg_start = pos;
+                pos += dir * dist_to_bound;
+                let next = if going_down { i + 1 } else { i.wrapping_sub(1) };
+                cross_planes(planes, depth, bound, mu, weight, leg_start, dir, pt);
+                depth = bound;
+                if split_plane.is_some() {
+                    // Down: two photons of half the weight go on (the copy
+                    // with a fresh free path; both are memoryless). Up: one
+                    // in two goes on at twice the weight.
+                    if going_down && *copies_left > 0 {
+                        weight /= 2.0;
+                        *copies_left -= 1;
+                        budget.split += 1;
+                        stack.push(InWater {
+                            pos,
+                            dir,
+                            depth,
+                            weight,
+                            order,
+                            direct_sun,
+                        });
+                    } else if !going_down {
+                        if rng.next_f64() < 0.5 {
+                            budget.rouletted += 1;
+                            return;
                         }
-                        _ => b,
+                        weight *= 2.0;
                     }
-                };
-                let needs_nadir = planes.depths.first().is_some_and(|p| *p < depth);
-                if needs_nadir || !est.lw.is_empty() {
-                    let t = truncated_optical_depth(col, trunc, depth, band);
-                    if needs_nadir {
-                        // Collision estimator of the nadir radiance.
-                        let s = weight * beta(DVec3::Z);
+                    continue;
+                }
+                if going_down
+                    && (next >= col.slabs.len()
+                        || col.bottom.as_ref().is_some_and(|b| bound >= b.0))
+                {
+                    hit_boundary = Some(true);
+                    new_depth = bound;
+                    break;
+                }
+                if !going_down && (i == 0 || bound <= 0.0) {
+                    hit_boundary = Some(false);
+                    new_depth = 0.0;
+                    break;
+                }
+                i = next;
+            }
+            if hit_boundary.is_none() {
+                // The last leg started at the last slab boundary crossed (or the
+                // flight's start): recover it from the position.
+                let from = pos - dir * ((new_depth - depth) / mu);
+                let from = if mu.abs() < 1e-12 { start } else { from };
+                cross_planes(planes, depth, new_depth, mu, weight, from, dir, pt);
+            }
+            depth = new_depth;
+            pos.x = wrap(pos.x, half);
+            pos.y = wrap(pos.y, half);
+            pos.z = -depth;
+            budget.interactions += 1;
+            match hit_boundary {
+                Some(true) => {
+                    // Lambertian bottom or object (or the end of the column).
+                    let rho = match (&col.bottom, solid) {
+                        (_, SolidId::Object(_)) => col.solids.reflectance(solid, &[], band),
+                        (Some((_, refl)), SolidId::Bottom) => refl[band],
+                        (None, SolidId::Bottom) => {
+                            budget.lost_below += 1;
+                            return;
+                        }
+                    };
+                    {
+                        // Lambertian radiance ρE/π, E's estimate being this arrival
+                        // (on a sloping floor the radiance is the same in every
+                        // direction, so the nadir view sees it unchanged).
+                        let s = weight * rho / std::f64::consts::PI;
+                        let t = truncated_optical_depth(col, trunc, depth, band);
                         pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
+                        // Toward each view: intensity ρΦ cos/π about the normal.
+                        let normal = floor_normal;
+                        pt.add_water_leaving(
+                            est.lw,
+                            col,
+                            pos + origin,
+                            band,
+                            t,
+                            |u| s * u.dot(normal).max(0.0),
+                            nee_rng,
+                        );
                     }
-                    pt.add_water_leaving(
-                        est.lw,
-                        col,
-                        pos + origin,
-                        band,
-                        t,
-                        |u| weight * beta(u),
-                        nee_rng,
+                    if set.store_surface && (col.solids.floor.is_some() || solid != SolidId::Bottom)
+                    {
+                        let p = StoredPhoton::new(
+                            pos + origin,
+                            origin,
+                            floor_normal,
+                            flux * weight,
+                            band as u16,
+                        );
+                        stored[1].push(if direct_sun { p.with_direct_sun() } else { p });
+                    }
+                    if rng.next_f64() >= rho {
+                        if solid == SolidId::Bottom {
+                            budget.absorbed_bottom += 1;
+                        } else {
+                            budget.absorbed_objects += 1;
+                        }
+                        return;
+                    }
+                    dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
+                    direct_sun = false;
+                    // Off the floor, so the next flight starts in the water.
+                    let on_floor = depth;
+                    pos += floor_normal * 1e-7;
+                    depth = -pos.z;
+                    // A plane at the floor's depth sees the reflected light
+                    // leave: the nudge above must not step over it.
+                    if dir.z > 0.0 && depth < on_floor {
+                        let above = on_floor * (1.0 + 1e-12) + 1e-12;
+                        cross_planes(planes, above, depth, -dir.z, weight, pos, dir, pt);
+                    }
+                }
+                Some(false) => {
+                    // Water → air; total internal reflection beyond the critical angle.
+                    let c = col.surface.cross(
+                        pos.x + origin.x,
+                        pos.y + origin.y,
+                        dir,
+                        n,
+                        rng.next_2d(),
                     );
+                    weight *= c.weight;
+                    if weight <= 0.0 {
+                        budget.masked += 1;
+                        return;
+                    }
+                    if rng.next_f64() < c.reflectance {
+                        let Some(d) = c.reflected else {
+                            budget.masked += 1;
+                            return;
+                        };
+                        dir = d;
+                        pt.cross_surface(planes, -dir.z, weight, pos);
+                    } else {
+                        if c.transmitted.is_none() {
+                            budget.masked += 1;
+                            return;
+                        }
+                        budget.escaped_up += 1;
+                        pt.above[0] += weight;
+                        return;
+                    }
                 }
-                if set.store_photons {
-                    let p =
-                        StoredPhoton::new(pos + origin, origin, dir, flux * weight, band as u16)
-                            .with_order(order);
-                    stored[0].push(if direct_sun { p.with_direct_sun() } else { p });
+                None => {
+                    let Slab {
+                        albedo: w,
+                        phase: mix,
+                        ..
+                    } = &col.slabs[col.slab_index(depth, mu > 0.0)];
+                    if rng.next_f64() >= w[band] {
+                        budget.absorbed_water += 1;
+                        return;
+                    }
+                    order = order.saturating_add(1);
+                    budget.scattered += 1;
+                    let slab = col.slab_index(depth, mu > 0.0);
+                    // This event scatters power toward u with density β̃(dir·u)
+                    // per sr (capped inside the truncation cone).
+                    let beta = |u: DVec3| {
+                        let cos = dir.dot(u);
+                        let b = mix.eval(band, cos);
+                        match trunc.get(slab) {
+                            Some(t) if cos > t.cos_theta => {
+                                b.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY))
+                            }
+                            _ => b,
+                        }
+                    };
+                    let needs_nadir = planes.depths.first().is_some_and(|p| *p < depth);
+                    if needs_nadir || !est.lw.is_empty() {
+                        let t = truncated_optical_depth(col, trunc, depth, band);
+                        if needs_nadir {
+                            // Collision estimator of the nadir radiance.
+                            let s = weight * beta(DVec3::Z);
+                            pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
+                        }
+                        pt.add_water_leaving(
+                            est.lw,
+                            col,
+                            pos + origin,
+                            band,
+                            t,
+                            |u| weight * beta(u),
+                            nee_rng,
+                        );
+                    }
+                    if set.store_photons {
+                        let p = StoredPhoton::new(
+                            pos + origin,
+                            origin,
+                            dir,
+                            flux * weight,
+                            band as u16,
+                        )
+                        .with_order(order);
+                        stored[0].push(if direct_sun { p.with_direct_sun() } else { p });
+                    }
+                    direct_sun = false;
+                    dir = scatter(mix, band, dir, rng);
                 }
-                direct_sun = false;
-                let cos = mix.sample_cos(band, rng.next_f64(), rng.next_f64());
-                let phi = std::f64::consts::TAU * rng.next_f64();
-                dir = scatter_direction(dir, cos, phi).normalize();
             }
         }
     }
