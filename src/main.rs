@@ -28,6 +28,13 @@ enum Emit {
     Plan,
 }
 
+/// How pass 1 estimates Eu and Eou.
+#[derive(Clone, Copy, ValueEnum)]
+enum UpwellingArg {
+    Expected,
+    Crossings,
+}
+
 /// A feature switched on or off from the command line.
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Switch {
@@ -115,6 +122,10 @@ enum Cmd {
         /// runs, so deep radiometer values reach the target (docs/accuracy.md)
         #[arg(long, value_enum, default_value = "on")]
         splitting: Switch,
+        /// Eu and Eou from the expected upward crossings of each collision's
+        /// next flight (`expected`), or from counted crossings alone
+        #[arg(long, value_enum, default_value = "expected")]
+        upwelling: UpwellingArg,
         /// Radiance integrator (overrides the scene's `render { integrator }`)
         #[arg(long, value_enum)]
         integrator: Option<IntegratorArg>,
@@ -373,6 +384,7 @@ fn run(cli: Cli) -> ExitCode {
             integrator,
             target_error,
             splitting,
+            upwelling,
             photon_map,
             tiles,
         } => {
@@ -408,6 +420,7 @@ fn run(cli: Cli) -> ExitCode {
                 quality: q,
                 target_error,
                 splitting: Some(splitting == Switch::On),
+                expected_upwelling: Some(matches!(upwelling, UpwellingArg::Expected)),
                 ..Default::default()
             };
             if photon_map.is_some() || tiles.is_some() {
@@ -800,6 +813,7 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
         area_center: plan.propagation_area.center_m,
         views: Vec::new(),
         importance: None,
+        expected_upwelling: true,
     };
     let mut rates = Vec::new();
     for threads in [1, rayon::current_num_threads()] {

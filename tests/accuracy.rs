@@ -26,16 +26,16 @@ fn slab(pairs: &[(&str, &str)]) -> Scene {
 /// must pass a χ² test (Σz² ≤ 22.5, the 0.1 % point of χ² with 6 degrees of
 /// freedom). With the tracer's σ about the claimed one, an error claim 4×
 /// too small gives Σz² ≈ 50 on average and fails; so does a bias of a few
-/// claimed σ. (The pilot overshoots here: for a 2 % target the worst value
-/// reaches 0.6 %, because the pilot's σ of Eou, with its 1/|μ| weights,
-/// is heavy-tailed: 3.6–12 % over five pilot seeds.)
+/// claimed σ. (With counted crossings the pilot's σ of Eou was heavy-tailed
+/// and a 2 % target overshot to 0.6 %; with the expected upwelling crossings
+/// the 50 000-photon pilot alone reaches 2 % here, so the target is 1 %.)
 #[test]
 fn target_error_is_reached_against_the_path_tracer() {
     use glam::DVec3;
     use shoal::render::integrators::path::{
         PathTracer, radiance_with_error, upwelling_irradiance, upwelling_scalar_irradiance,
     };
-    const TARGET: f64 = 0.02;
+    const TARGET: f64 = 0.01;
     let depths = [1.0, 5.0];
     let scene = slab(&[
         ("b", "0.3 /m"),
@@ -229,9 +229,9 @@ fn collision_lu_matches_single_scattering() {
 fn accuracy_bench_measures_error_falling_with_photons() {
     let scene = slab(&[("depths", "[1 m, 5 m]")]);
     let opts = AccuracyOptions {
-        sweeps: vec![accuracy::parse_sweep("photons=5e3,2e5").unwrap()],
+        sweeps: vec![accuracy::parse_sweep("photons=2e3,2e5").unwrap()],
         reference: Reference::Path {
-            paths: 4_000,
+            paths: 16_000,
             spp: 1,
             photons: 2_000_000,
         },
@@ -250,7 +250,7 @@ fn accuracy_bench_measures_error_falling_with_photons() {
     let (lo, hi) = (&rows[0].irradiance, &rows[1].irradiance);
     assert!(
         hi.rms < lo.rms / 2.0,
-        "40× the photons should cut the error well over 2×: {} → {}",
+        "100× the photons should cut the error well over 2×: {} → {}",
         lo.rms,
         hi.rms
     );

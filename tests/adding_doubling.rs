@@ -57,6 +57,7 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
         area_center: [0.0, 0.0],
         views: Vec::new(),
         importance: None,
+        expected_upwelling: true,
     };
     let b = photon_pass::trace(scene, &lights, &column, &set).budget;
     let n = b.shot as f64;

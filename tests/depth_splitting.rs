@@ -22,8 +22,16 @@ fn slab(pairs: &[(&str, &str)]) -> Scene {
     c.scene.unwrap()
 }
 
-/// Pass 1 over the scene's own radiometer planes, analog or with `importance`.
-fn pass(scene: &Scene, photons: u64, seed: u64, importance: Option<DepthImportance>) -> PassOne {
+/// Pass 1 over the scene's own radiometer planes: analog photons with
+/// counted crossings (`importance` None, `expected` false) is the estimator
+/// every other is checked against.
+fn pass(
+    scene: &Scene,
+    photons: u64,
+    seed: u64,
+    importance: Option<DepthImportance>,
+    expected: bool,
+) -> PassOne {
     let lights = Lights::new(scene);
     let column = Column::new(scene).unwrap();
     let depths = match &scene.sensors[0] {
@@ -40,6 +48,7 @@ fn pass(scene: &Scene, photons: u64, seed: u64, importance: Option<DepthImportan
         area_center: [0.0, 0.0],
         views: Vec::new(),
         importance,
+        expected_upwelling: expected,
     };
     photon_pass::trace(scene, &lights, &column, &set)
 }
@@ -60,6 +69,7 @@ fn importance(scene: &Scene, deepest: f64) -> DepthImportance {
         area_center: [0.0, 0.0],
         views: Vec::new(),
         importance: None,
+        expected_upwelling: true,
     };
     let pilot = photon_pass::trace(scene, &lights, &column, &set);
     DepthImportance::from_pilot(&pilot, &grid, &column)
@@ -76,9 +86,10 @@ fn value(p: &PassOne, q: usize, plane: usize) -> (f64, f64) {
 }
 
 /// Where analog photons converge too (ω₀ = 0.5, down to 6 optical depths),
-/// split ones read the same values of every quantity at every plane, within
-/// 4σ of the two runs' errors together, and their errors at depth are
-/// smaller per photon shot.
+/// split ones with the expected upwelling crossings read the same values of
+/// every quantity at every plane as analog ones with counted crossings,
+/// within 4σ of the two runs' errors together, and their errors at depth
+/// are smaller per photon shot.
 #[test]
 fn split_photons_agree_with_analog_ones_where_both_converge() {
     let scene = slab(&[
@@ -88,8 +99,8 @@ fn split_photons_agree_with_analog_ones_where_both_converge() {
     ]);
     let imp = importance(&scene, 6.0);
     assert!(imp.worth_it() && imp.deepest_target() < 0.05, "{imp:?}");
-    let analog = pass(&scene, 2_000_000, 1, None);
-    let split = pass(&scene, 300_000, 2, Some(imp));
+    let analog = pass(&scene, 2_000_000, 1, None, false);
+    let split = pass(&scene, 300_000, 2, Some(imp), true);
     assert!(split.budget.split > split.budget.shot, "{:?}", split.budget);
     assert!(split.budget.rouletted > 0);
     for (q, name) in QUANTITIES.iter().enumerate() {
@@ -136,7 +147,7 @@ fn a_pure_absorber_keeps_beer_lambert_twenty_optical_depths_down() {
     let sin_w = 30f64.to_radians().sin() / n;
     let mu_w = (1.0 - sin_w * sin_w).sqrt();
     let imp = importance(&scene, 20.0);
-    let split = pass(&scene, 20_000, 3, Some(imp));
+    let split = pass(&scene, 20_000, 3, Some(imp), true);
     let (e0, _) = value(&split, 0, 0);
     for (plane, z) in [(1, 5.0), (2, 10.0), (3, 20.0)] {
         let (ed, se) = value(&split, 0, plane);
@@ -154,7 +165,7 @@ fn a_pure_absorber_keeps_beer_lambert_twenty_optical_depths_down() {
             eod * mu_w / ed
         );
     }
-    let analog = pass(&scene, 1_000_000, 3, None);
+    let analog = pass(&scene, 1_000_000, 3, None, false);
     assert_eq!(value(&analog, 0, 3).0, 0.0, "analog photons reach 20 m");
 }
 
@@ -191,7 +202,7 @@ fn deep_transmittance_matches_adding_doubling() {
             ("depth", &depth),
             ("depths", &format!("[0 m, {depth}]")),
         ]);
-        let split = pass(&scene, 100_000, 4, Some(importance(&scene, tau)));
+        let split = pass(&scene, 100_000, 4, Some(importance(&scene, tau)), true);
         let (e0, _) = value(&split, 0, 0);
         let (ed, se) = value(&split, 0, 1);
         let (t, st) = (ed / e0, se / e0);

@@ -231,6 +231,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             .map(|v| water_leaving::view_vector(v[0], v[1]))
             .collect(),
         importance: None,
+        expected_upwelling: settings.expected_upwelling,
     };
     let cancel = opts.cancel.as_deref();
     let measured = measured_quantities(scene);
@@ -290,6 +291,11 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 }
             }
             let pilot_error = worst(&pilot);
+            // The cap bounds photon histories, copies included, so that
+            // splitting cannot make a run longer than the cap allows.
+            let b = &pilot.budget;
+            let histories = (b.shot + b.split) as f64 / b.shot.max(1) as f64;
+            let cap = ((cap as f64 / histories) as u64).max(target::PILOT_PHOTONS);
             let (n, capped) = target::photons_for(target::PILOT_PHOTONS, pilot_error, goal, cap);
             let p1 = if n == target::PILOT_PHOTONS {
                 pilot

@@ -19,6 +19,7 @@ pub mod settings;
 pub mod surface;
 pub mod tally;
 pub mod target;
+pub mod upwelling;
 pub mod water_leaving;
 
 use integrators::{march, path};
@@ -59,6 +60,9 @@ pub struct RenderOptions {
     /// pilot finds the light asked for far below the incident (default on;
     /// see [`importance`]).
     pub splitting: Option<bool>,
+    /// Eu and Eou by the expected upward crossings of each collision's next
+    /// flight where the scene allows (default on; see [`upwelling`]).
+    pub expected_upwelling: Option<bool>,
     /// Render only tile `k` of `n` of every camera (a band of rows, see
     /// [`camera::tile_rows`]); radiometers are skipped.
     pub tile: Option<(usize, usize)>,

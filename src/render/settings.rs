@@ -101,6 +101,8 @@ pub struct Settings {
     pub lu_marches: usize,
     /// Depth splitting in target-driven runs.
     pub splitting: bool,
+    /// Eu and Eou by expected upward crossings.
+    pub expected_upwelling: bool,
 }
 
 impl Settings {
@@ -137,6 +139,7 @@ impl Settings {
             camera_k,
             lu_marches: opts.lu_marches.unwrap_or(radiometer::LU_MARCHES),
             splitting: opts.splitting.unwrap_or(true),
+            expected_upwelling: opts.expected_upwelling.unwrap_or(true),
         }
     }
 }

@@ -13,7 +13,15 @@
 //! radiometer depth planes (the exact plane-crossing estimators of Ed, Eu,
 //! Eod, Eou and a collision estimate of the nadir Lu), the water-leaving
 //! radiance toward each radiometer's view by next-event estimation (see
-//! `water_leaving`), and the energy budget.
+//! `water_leaving`), and the energy budget. Where the scene allows, Eu and
+//! Eou come from each collision's expected upward crossings instead of the
+//! counted ones (`upwelling`).
+//!
+//! For radiometer values deep down, a run may split photons at depth planes
+//! and play roulette going up (`importance`): a photon and its copies are
+//! walked one after another from a stack, their tallies summed as the shot
+//! photon's, so the variance is still that of independent shots. The map's
+//! photons are never split.
 //!
 //! Determinism: photon `i` draws from the counter-based stream (seed, i), and
 //! photons are processed in fixed chunks whose partial sums are combined in
@@ -25,11 +33,13 @@ use crate::render::geometry::SolidId;
 use crate::render::importance::{self, DepthImportance};
 use crate::render::integrators::march::Truncation;
 use crate::render::lights::Lights;
+use crate::render::medium::optical_depth;
 use crate::render::medium::{Column, Slab};
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
 use crate::render::tally::{Budget, Planes, TALLIED, Tally, wrap};
+use crate::render::upwelling::{self, UpwellingTables};
 use crate::render::water_leaving::WaterLeaving;
 use crate::scene::ir;
 use glam::DVec3;
@@ -76,9 +86,12 @@ pub struct PassOneSettings {
     /// Directions toward the sensors (unit, z > 0) to estimate the
     /// water-leaving radiance for.
     pub views: Vec<DVec3>,
-    /// Weight windows by depth (splitting and roulette), for radiometer
-    /// values deep in the water; None = analog photons.
+    /// Splitting and roulette at depth planes, for radiometer values deep in
+    /// the water; None = analog photons.
     pub importance: Option<DepthImportance>,
+    /// Eu and Eou by the expected crossings of each collision's next flight
+    /// (see `upwelling`) where the scene allows; false = counted crossings.
+    pub expected_upwelling: bool,
 }
 
 /// Forward-peak truncation angle of the nadir-radiance collision estimator,
@@ -153,10 +166,40 @@ pub fn trace_cancellable(
         .collect();
     let lw = WaterLeaving::new(column, &set.views);
     let rows = 1 + lw.len();
+    // Expected upwelling crossings: planes without windows, nothing in the
+    // water to block a flight (see `upwelling`).
+    let expect_up = set.expected_upwelling
+        && np > 0
+        && column.solids.is_empty()
+        && set.planes.windows.iter().all(Option::is_none);
+    let up_tables = expect_up.then(|| UpwellingTables::new(column));
+    let full_plane_tau: Vec<Vec<f64>> = (0..nb)
+        .map(|b| {
+            set.planes
+                .depths
+                .iter()
+                .map(|d| optical_depth(column, *d, b))
+                .collect()
+        })
+        .collect();
+    let slab_top_tau: Vec<Vec<f64>> = (0..nb)
+        .map(|b| {
+            column
+                .slabs
+                .iter()
+                .map(|s| optical_depth(column, s.top, b))
+                .collect()
+        })
+        .collect();
     let lu = Estimators {
         plane_tau: &plane_tau,
         trunc: &trunc,
         lw: &lw,
+        up: up_tables.as_ref().map(|tables| ExpectedUp {
+            tables,
+            plane_tau: &full_plane_tau,
+            slab_top_tau: &slab_top_tau,
+        }),
     };
     let chunks = set.photons.div_ceil(CHUNK);
     let results: Vec<ChunkResult> = (0..chunks)
@@ -247,6 +290,9 @@ struct PhotonTally {
     /// Above-surface contributions: Eu, then Lw per view.
     above: Vec<f64>,
     touched: bool,
+    /// The flight under way started at a collision whose expected upward
+    /// crossings were added: its own are not counted.
+    skip_up: bool,
 }
 
 impl PhotonTally {
@@ -255,6 +301,7 @@ impl PhotonTally {
             x: vec![vec![0.0; planes]; TALLIED.len()],
             above: vec![0.0; above_rows],
             touched: false,
+            skip_up: false,
         }
     }
     fn clear(&mut self) {
@@ -269,7 +316,7 @@ impl PhotonTally {
     /// A crossing of plane `p` with direction cosine `mu` (positive
     /// downward) by a photon of weight `w`.
     fn cross(&mut self, p: usize, mu: f64, w: f64) {
-        if w == 0.0 {
+        if w == 0.0 || (mu <= 0.0 && self.skip_up) {
             return;
         }
         self.touched = true;
@@ -290,6 +337,57 @@ impl PhotonTally {
         for p in 0..planes.depths.partition_point(|d| *d <= 0.0) {
             let g = planes.window(p).map_or(1.0, |win| win.weight(at.x, at.y));
             self.cross(p, mu, w * g);
+        }
+    }
+
+    /// Adds the upward crossings of every plane above `depth` that the next
+    /// flight of a collision in (slab, band) is expected to make: `mu_i` the
+    /// arriving direction's upward cosine, `w` the weight times the albedo.
+    /// Near the horizon (|μᵢ| below `upwelling::SAMPLED_BELOW`) a forward
+    /// peak straddles it and G changes faster than the table's nodes: there
+    /// the next flight's directions are drawn instead (`upwelling::SAMPLES`
+    /// of them from `rng`), each adding its exact expected crossings.
+    #[allow(clippy::too_many_arguments)]
+    fn add_expected_up(
+        &mut self,
+        up: &ExpectedUp,
+        col: &Column,
+        planes: &Planes,
+        (slab, band): (usize, usize),
+        depth: f64,
+        dir: DVec3,
+        w: f64,
+        rng: &mut Rng,
+    ) {
+        // Strictly above, as a flight from `depth` counts them.
+        let above = planes.depths.partition_point(|d| *d < depth);
+        if w == 0.0 || above == 0 {
+            return;
+        }
+        self.touched = true;
+        let s = &col.slabs[slab];
+        let tau_here = up.slab_top_tau[band][slab] + s.c[band] * (depth - s.top);
+        let dtau = |p: usize| (tau_here - up.plane_tau[band][p]).max(0.0);
+        if dir.z.abs() < upwelling::SAMPLED_BELOW {
+            let wk = w / upwelling::SAMPLES as f64;
+            for _ in 0..upwelling::SAMPLES {
+                let mu = scatter(&s.phase, band, dir, rng).z;
+                if mu <= 0.0 {
+                    continue;
+                }
+                let sw = crate::render::tally::scalar_irradiance_weight(mu);
+                for p in 0..above {
+                    let e = wk * (-dtau(p) / mu).exp();
+                    self.x[1][p] += e;
+                    self.x[3][p] += e * sw;
+                }
+            }
+            return;
+        }
+        for p in 0..above {
+            let (g, h) = up.tables.eval(col, slab, band, dir.z, dtau(p));
+            self.x[1][p] += w * g;
+            self.x[3][p] += w * h;
         }
     }
 
@@ -370,6 +468,16 @@ struct Estimators<'a> {
     plane_tau: &'a [Vec<f64>],
     trunc: &'a [Truncation],
     lw: &'a WaterLeaving,
+    /// The expected-value estimator of Eu and Eou, where it applies.
+    up: Option<ExpectedUp<'a>>,
+}
+
+/// What the expected upwelling crossings need: the tables, and per band the
+/// optical depth (untruncated) of each plane and of each slab's top.
+struct ExpectedUp<'a> {
+    tables: &'a UpwellingTables,
+    plane_tau: &'a [Vec<f64>],
+    slab_top_tau: &'a [Vec<f64>],
 }
 
 /// Tallies crossings of the planes strictly between depths `z0` and `z1`
@@ -487,6 +595,7 @@ fn trace_one(
         weight,
         order: 0,
         direct_sun,
+        from_collision: false,
     }];
     while let Some(photon) = stack.pop() {
         walk.run(
@@ -513,6 +622,8 @@ struct InWater {
     order: u16,
     /// Straight from the sun's disk.
     direct_sun: bool,
+    /// Its flight started at a collision (see `PhotonTally::skip_up`).
+    from_collision: bool,
 }
 
 /// What every walk of one shot photon shares: its band and what it knows
@@ -570,6 +681,7 @@ impl Walk<'_> {
             mut weight,
             mut order,
             mut direct_sun,
+            mut from_collision,
         } = photon;
         let (plane_tau, trunc) = (est.plane_tau, est.trunc);
         let planes = &set.planes;
@@ -582,6 +694,7 @@ impl Walk<'_> {
                 return;
             }
             let mu = -dir.z; // positive downward
+            pt.skip_up = from_collision && est.up.is_some();
             // Sample an optical depth and spend it slab by slab.
             let mut tau = -(1.0 - rng.next_f64()).ln();
             let mut i = col.slab_index(depth, mu > 0.0);
@@ -676,6 +789,7 @@ impl Walk<'_> {
                             weight,
                             order,
                             direct_sun,
+                            from_collision,
                         });
                     } else if !going_down {
                         if rng.next_f64() < 0.5 {
@@ -764,6 +878,9 @@ impl Walk<'_> {
                     }
                     dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
                     direct_sun = false;
+                    // The floor's flights are counted, the nudge's crossing too.
+                    from_collision = false;
+                    pt.skip_up = false;
                     // Off the floor, so the next flight starts in the water.
                     let on_floor = depth;
                     pos += floor_normal * 1e-7;
@@ -795,6 +912,7 @@ impl Walk<'_> {
                             return;
                         };
                         dir = d;
+                        from_collision = false;
                         pt.cross_surface(planes, -dir.z, weight, pos);
                     } else {
                         if c.transmitted.is_none() {
@@ -812,6 +930,12 @@ impl Walk<'_> {
                         phase: mix,
                         ..
                     } = &col.slabs[col.slab_index(depth, mu > 0.0)];
+                    if let Some(up) = &est.up {
+                        let slab = col.slab_index(depth, mu > 0.0);
+                        let wa = weight * w[band];
+                        let at = (slab, band);
+                        pt.add_expected_up(up, col, planes, at, depth, dir, wa, nee_rng);
+                    }
                     if rng.next_f64() >= w[band] {
                         budget.absorbed_water += 1;
                         return;
@@ -861,6 +985,7 @@ impl Walk<'_> {
                         stored[0].push(if direct_sun { p.with_direct_sun() } else { p });
                     }
                     direct_sun = false;
+                    from_collision = true;
                     dir = scatter(mix, band, dir, rng);
                 }
             }
