@@ -570,9 +570,14 @@ fn above_surface_eu_is_what_the_water_does_not_keep() {
 /// takes the share (n·s)/(n_z μ0) of the beam, transmits 1 − R(n·s) and
 /// refracts it to the cosine μt, so
 ///   Ed(z) / Ed(0⁺) = ∫∫ P(zx, zy) (n·s)/(n_z μ0) (1 − R) e^{−a z/μt} dzx dzy
-/// (masking is below 10⁻³ at these angles). At 60° this differs from the
-/// flat surface's value by more than the tolerance (the test asserts it),
-/// so pass 1 ignoring the slopes fails.
+/// (masking is below 10⁻³ at these angles). A facet whose reflection goes
+/// down meets a second one (the walk on the microsurface): the ray along r
+/// takes from each facet n₂ the share (n₂·(−r)) G₁(r)/(n₂z |r_z|), G₁ the
+/// Smith masking of the Gaussian slopes, and transmits 1 − R there — one
+/// more level of the same integral (+0.6 % of Ed at 60°; further bounces
+/// are below 10⁻⁴). At 60° the facets' value differs from the flat
+/// surface's by more than the tolerance (the test asserts it), so pass 1
+/// ignoring the slopes fails.
 #[test]
 fn the_direct_beam_under_cox_munk_facets_is_the_facet_integral() {
     let (a, wind) = (0.1f64, 10.0);
@@ -592,37 +597,89 @@ fn the_direct_beam_under_cox_munk_facets_is_the_facet_integral() {
         let ed_top = r.above_surface["Ed"][0];
         let (st, ct) = (zen.to_radians().sin(), zen.to_radians().cos());
         let d = [st, 0.0, -ct]; // the beam's direction (its azimuth is irrelevant)
-        let facet = |z: f64| -> f64 {
-            // Midpoint rule over ±6σ in each slope.
-            let (m, lim) = (600, 6.0 * sigma2.sqrt());
+        // Smith's G₁ for Gaussian slopes of mean square σ² (Beckmann α² = σ²)
+        // seen along a direction with cosine μ to the vertical.
+        let g1 = |mu: f64| -> f64 {
+            let tan = (1.0 - mu * mu).max(0.0).sqrt() / mu.abs();
+            if tan == 0.0 {
+                return 1.0;
+            }
+            let x = 1.0 / (sigma2.sqrt() * tan);
+            let erf = |x: f64| shoal::optics::special::erf(x);
+            let lambda =
+                (erf(x) - 1.0) / 2.0 + (-x * x).exp() / (2.0 * x * std::f64::consts::PI.sqrt());
+            1.0 / (1.0 + lambda)
+        };
+        // Σ over facets (midpoint rule over ±6σ, m² cells) of `f(normal, p·h²)`.
+        let over_facets = |m: usize, f: &mut dyn FnMut([f64; 3], f64)| {
+            let lim = 6.0 * sigma2.sqrt();
             let h = 2.0 * lim / m as f64;
-            let mut sum = 0.0;
             for i in 0..m {
                 for j in 0..m {
                     let (zx, zy) = (-lim + h * (i as f64 + 0.5), -lim + h * (j as f64 + 0.5));
                     let p = (-(zx * zx + zy * zy) / sigma2).exp() / (std::f64::consts::PI * sigma2);
                     let norm = (1.0 + zx * zx + zy * zy).sqrt();
-                    let nv = [-zx / norm, -zy / norm, 1.0 / norm];
-                    let cos_i = -(nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2]);
-                    if cos_i <= 0.0 {
-                        continue;
-                    }
-                    let eta = 1.0 / n;
-                    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
-                    let c = eta * cos_i - k.sqrt();
-                    let tz = eta * d[2] + c * nv[2];
-                    if tz >= 0.0 {
-                        continue;
-                    }
-                    let share = cos_i / (nv[2] * ct);
-                    let t = 1.0 - shoal::optics::fresnel::reflectance(cos_i, 1.0, n);
-                    sum += p * share * t * (-a * z / -tz).exp() * h * h;
+                    f([-zx / norm, -zy / norm, 1.0 / norm], p * h * h);
                 }
             }
+        };
+        let dot = |u: [f64; 3], v: [f64; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+        let depths = [0.5, 3.0, 8.0];
+        // A ray along `dir` (down, in air) meeting facet `nv`: its share of
+        // the ray (over its |dir_z|), and what the facet transmits, weighted
+        // by e^(−a z/μt), at each of the depths.
+        let transmit = |dir: [f64; 3], nv: [f64; 3]| -> (f64, [f64; 3]) {
+            let cos_i = -dot(nv, dir);
+            if cos_i <= 0.0 {
+                return (0.0, [0.0; 3]);
+            }
+            let share = cos_i / (nv[2] * -dir[2]);
+            let eta = 1.0 / n;
+            let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+            let c = eta * cos_i - k.sqrt();
+            let tz = eta * dir[2] + c * nv[2];
+            let r = shoal::optics::fresnel::reflectance(cos_i, 1.0, n);
+            let t = |z: f64| {
+                if tz < 0.0 {
+                    share * (1.0 - r) * (-a * z / -tz).exp()
+                } else {
+                    0.0
+                }
+            };
+            (share, depths.map(t))
+        };
+        let facet = {
+            let mut sum = [0.0; 3];
+            over_facets(400, &mut |nv, w| {
+                let (share, t) = transmit(d, nv);
+                for k in 0..3 {
+                    sum[k] += w * t[k];
+                }
+                // The reflection, if it goes down, meets a second facet.
+                let cos_i = -dot(nv, d);
+                let refl = [
+                    d[0] + 2.0 * cos_i * nv[0],
+                    d[1] + 2.0 * cos_i * nv[1],
+                    d[2] + 2.0 * cos_i * nv[2],
+                ];
+                if share > 0.0 && refl[2] < 0.0 {
+                    let r = shoal::optics::fresnel::reflectance(cos_i, 1.0, n);
+                    let mut second = [0.0; 3];
+                    over_facets(40, &mut |n2, w2| {
+                        let t2 = transmit(refl, n2).1;
+                        for k in 0..3 {
+                            second[k] += w2 * t2[k];
+                        }
+                    });
+                    for k in 0..3 {
+                        sum[k] += w * share * r * g1(refl[2]) * second[k];
+                    }
+                }
+            });
             sum
         };
-        for (k, z) in [0.5, 3.0, 8.0].into_iter().enumerate() {
-            let want = facet(z);
+        for (k, z) in depths.into_iter().enumerate() {
+            let want = facet[k];
             let (got, se) = (
                 r.quantities["Ed"][k][0] / ed_top,
                 r.stderr["Ed"][k][0] / ed_top,

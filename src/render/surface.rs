@@ -9,6 +9,16 @@
 //! facet weight — the facet's share of the projected area a ray sees, times
 //! the Smith masking of the sub-grid facet — has mean 1 and multiplies the
 //! photon's weight, which keeps the estimators unbiased.
+//!
+//! A ray that leaves a sub-grid facet back toward the mean plane (reflected
+//! downward from the air, or refracted upward into the water — at grazing
+//! sun a few % of the light) meets the microsurface again: it walks on,
+//! facet after facet, each sampled for the direction it arrives from and
+//! multiplying the weight, until it leaves on one side (the random walk of
+//! Heitz et al. 2016, "Multiple-scattering microfacet BSDFs with the Smith
+//! model", without its heights: a ray going away from the mean plane
+//! leaves). Every ray then ends on one side, so a lossless interface keeps
+//! R + T = 1 at every angle and wind (tested).
 
 use crate::optics::waves::cox_munk::{
     cox_munk_slope_variance, sample_facet, subgrid_slope_variance,
@@ -32,11 +42,15 @@ pub struct Crossing {
     /// Estimator weight (mean 1); 0 when the facet is hidden from the ray.
     pub weight: f64,
     pub reflectance: f64,
-    /// Directions after reflection/refraction; None when it would not leave
-    /// to the proper side (multiple facet bounces, not modelled).
+    /// Directions after reflection/refraction: back into the incident
+    /// medium, and into the other one. After a walk over several facets the
+    /// outcome is decided (`reflectance` 1 or 0) and only its side is Some.
     pub reflected: Option<DVec3>,
     pub transmitted: Option<DVec3>,
 }
+
+/// Most facets a walk on the microsurface visits before the ray is dropped.
+const MAX_FACET_BOUNCES: usize = 16;
 
 impl SurfaceModel {
     /// Builds the model; synthesises the height field when the scene has waves.
@@ -174,11 +188,87 @@ impl SurfaceModel {
         // Reflection stays on the incident side, transmission crosses over.
         let reflected = (refl.z * side > 0.0).then_some(refl);
         let transmitted = trans.filter(|d| d.z * side < 0.0);
+        let weight = w_macro * fs.weight;
+        let stays = reflected.is_none() && fs.reflectance > 0.0;
+        let turns = trans.is_some() && transmitted.is_none();
+        if weight > 0.0 && (stays || turns) {
+            // The walk's own numbers, drawn from the crossing's (so the
+            // caller's stream is unchanged).
+            let seed = crate::render::rng::mix64(u[0].to_bits() ^ u[1].to_bits().rotate_left(29));
+            let mut rng = crate::render::rng::Rng::new(seed, 0x5EA_FACE7);
+            let first = (fs.reflectance, refl, trans);
+            return self.walk(
+                first,
+                from_air,
+                weight,
+                n_water,
+                (&to_local, &to_world),
+                &mut rng,
+            );
+        }
         Crossing {
-            weight: w_macro * fs.weight,
+            weight,
             reflectance: fs.reflectance,
             reflected,
             transmitted,
+        }
+    }
+
+    /// Walks a ray on the microsurface from its first facet (`first`: its
+    /// reflectance and directions) until it leaves, the ray having come
+    /// from the air when `from_air`. `frame` maps world ↔ the resolved
+    /// facet's frame.
+    #[allow(clippy::type_complexity)]
+    fn walk(
+        &self,
+        (mut r, mut refl, mut trans): (f64, DVec3, Option<DVec3>),
+        from_air: bool,
+        mut weight: f64,
+        n_water: f64,
+        (to_local, to_world): (&dyn Fn(DVec3) -> DVec3, &dyn Fn(DVec3) -> DVec3),
+        rng: &mut crate::render::rng::Rng,
+    ) -> Crossing {
+        let mut in_air = from_air;
+        for _ in 0..MAX_FACET_BOUNCES {
+            let (d, air) = match trans {
+                Some(t) if rng.next_f64() >= r => (t, !in_air),
+                _ => (refl, in_air),
+            };
+            // Away from the mean plane on its own side: it leaves.
+            if (air && d.z > 0.0) || (!air && d.z < 0.0) {
+                let back = air == from_air;
+                return Crossing {
+                    weight,
+                    reflectance: if back { 1.0 } else { 0.0 },
+                    reflected: back.then_some(d),
+                    transmitted: (!back).then_some(d),
+                };
+            }
+            // Toward the plane: another facet, seen from where it comes.
+            let fs = sample_facet(
+                to_local(-d),
+                rng.next_f64(),
+                rng.next_f64(),
+                self.subgrid_sigma2,
+                1.0,
+                n_water,
+            );
+            weight *= fs.weight;
+            if weight <= 0.0 {
+                break;
+            }
+            (r, refl, trans, in_air) = (
+                fs.reflectance,
+                to_world(fs.reflected),
+                fs.transmitted.map(to_world),
+                air,
+            );
+        }
+        Crossing {
+            weight: 0.0,
+            reflectance: 1.0,
+            reflected: None,
+            transmitted: None,
         }
     }
 }
@@ -186,6 +276,7 @@ impl SurfaceModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optics::waves::cox_munk::cox_munk_slope_variance;
 
     /// ∫ f(ω) cos θ dω over the upper hemisphere by the midpoint rule on
     /// `nt` × `np` cells uniform in cos θ and azimuth.
@@ -201,6 +292,52 @@ mod tests {
             }
         }
         total
+    }
+
+    /// A lossless interface (the facets' Fresnel split only) keeps every
+    /// ray: over sampled crossings the mean of weight × (R if it can go
+    /// back, 1 − R if it can go through) is 1, from the air and from the
+    /// water, at every incidence angle up to grazing and for calm to gale
+    /// winds (Cox–Munk σ² = 0.003 + 5.12e-3 U). Without the walk on the
+    /// microsurface the rays turned back toward the plane were dropped:
+    /// 3.0 % of the light at 80° from the air in a 7.23 m/s wind (the
+    /// issue's 3.5 % deficit of Ed below the surface), 4.4 % from the water,
+    /// 8 % at 70° from the water in 15 m/s.
+    #[test]
+    fn a_lossless_rough_interface_keeps_every_ray() {
+        let n_w = 1.34;
+        for wind in [2.0f64, 7.23, 15.0] {
+            let s = SurfaceModel {
+                field: None,
+                subgrid_sigma2: cox_munk_slope_variance(wind),
+                resolved_sigma2: 0.0,
+            };
+            for zen in [0.0f64, 40.0, 70.0, 80.0, 85.0, 88.0] {
+                for from_air in [true, false] {
+                    let (sin, cos) = zen.to_radians().sin_cos();
+                    let dir = DVec3::new(sin, 0.0, if from_air { -cos } else { cos });
+                    let n = 100_000;
+                    let mut rng = crate::render::rng::Rng::new(3, (zen * 10.0) as u64);
+                    let (mut sum, mut sq) = (0.0, 0.0);
+                    for _ in 0..n {
+                        let c = s.cross(0.0, 0.0, dir, n_w, rng.next_2d());
+                        assert!(c.weight.is_finite() && c.weight >= 0.0);
+                        let kept = c.weight
+                            * (c.reflected.map_or(0.0, |_| c.reflectance)
+                                + c.transmitted.map_or(0.0, |_| 1.0 - c.reflectance));
+                        sum += kept;
+                        sq += kept * kept;
+                    }
+                    let mean = sum / n as f64;
+                    let se = ((sq / n as f64 - mean * mean) / n as f64).sqrt();
+                    assert!(
+                        (mean - 1.0).abs() <= 4.0 * se + 2e-3,
+                        "wind {wind}, {zen}° from {}: {mean} ± {se}",
+                        if from_air { "air" } else { "water" }
+                    );
+                }
+            }
+        }
     }
 
     /// The glint radiance integrated over every view direction, weighted by

@@ -143,10 +143,13 @@ impl Table {
     }
 
     /// (G, H) at (μᵢ, Δτ), 0 ≤ Δτ < TAU_MAX.
+    #[cfg(test)]
     fn eval(&self, mu_i: f64, tau: f64) -> (f64, f64) {
-        let x = ((mu_i.clamp(-1.0, 1.0) + 1.0) / 2.0) * (MU_NODES - 1) as f64;
-        let i = (x as usize).min(MU_NODES - 2);
-        let fx = x - i as f64;
+        self.eval_at(mu_coords(mu_i), tau)
+    }
+
+    /// (G, H) at Δτ on the row `(i, fx)` of [`mu_coords`].
+    fn eval_at(&self, (i, fx): (usize, f64), tau: f64) -> (f64, f64) {
         let y = (tau.max(0.0) / TAU_MAX).sqrt() * (TAU_NODES - 1) as f64;
         let k = (y as usize).min(TAU_NODES - 2);
         // Bilinear in (μᵢ, Δτ), the Δτ weight from the quadratic spacing.
@@ -158,6 +161,39 @@ impl Table {
             (a * (1.0 - fx) + b * fx).exp()
         };
         (at(&self.ln_g), at(&self.ln_h))
+    }
+}
+
+/// The μᵢ node below `mu_i` and the fraction of the way to the next.
+fn mu_coords(mu_i: f64) -> (usize, f64) {
+    let x = ((mu_i.clamp(-1.0, 1.0) + 1.0) / 2.0) * (MU_NODES - 1) as f64;
+    let i = (x as usize).min(MU_NODES - 2);
+    (i, x - i as f64)
+}
+
+/// One collision's view of the tables: its mixture's components with their
+/// weights, and its arriving direction's place among the nodes.
+pub(crate) struct AtCollision<'a> {
+    weights: &'a [f64],
+    tables: &'a [usize],
+    all: &'a [Table],
+    mu: (usize, f64),
+}
+
+impl AtCollision<'_> {
+    /// (G, H) for a plane `tau` optical depths above the collision.
+    pub(crate) fn eval(&self, tau: f64) -> (f64, f64) {
+        if tau >= TAU_MAX {
+            return (0.0, 0.0);
+        }
+        self.weights
+            .iter()
+            .zip(self.tables)
+            .filter(|(w, _)| **w > 0.0)
+            .fold((0.0, 0.0), |(g, h), (w, t)| {
+                let (a, b) = self.all[*t].eval_at(self.mu, tau);
+                (g + w * a, h + w * b)
+            })
     }
 }
 
@@ -191,22 +227,21 @@ impl UpwellingTables {
         }
     }
 
-    /// (G, H) of slab `slab`'s mixture in `band` for a photon arriving with
-    /// upward direction cosine `mu_i`, `tau` optical depths below a plane.
-    pub fn eval(&self, col: &Column, slab: usize, band: usize, mu_i: f64, tau: f64) -> (f64, f64) {
-        if tau >= TAU_MAX {
-            return (0.0, 0.0);
+    /// The tables as a collision in slab `slab`, band `band`, arriving with
+    /// upward direction cosine `mu_i`, sees them.
+    pub(crate) fn at<'a>(
+        &'a self,
+        col: &'a Column,
+        slab: usize,
+        band: usize,
+        mu_i: f64,
+    ) -> AtCollision<'a> {
+        AtCollision {
+            weights: col.slabs[slab].phase.weights(band),
+            tables: &self.slab_tables[slab],
+            all: &self.tables,
+            mu: mu_coords(mu_i),
         }
-        let w = col.slabs[slab].phase.weights(band);
-        let (mut g, mut h) = (0.0, 0.0);
-        for (wk, t) in w.iter().zip(&self.slab_tables[slab]) {
-            if *wk > 0.0 {
-                let (a, b) = self.tables[*t].eval(mu_i, tau);
-                g += wk * a;
-                h += wk * b;
-            }
-        }
-        (g, h)
     }
 }
 

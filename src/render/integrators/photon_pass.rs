@@ -384,8 +384,9 @@ impl PhotonTally {
             }
             return;
         }
+        let at = up.tables.at(col, slab, band, dir.z);
         for p in 0..above {
-            let (g, h) = up.tables.eval(col, slab, band, dir.z, dtau(p));
+            let (g, h) = at.eval(dtau(p));
             self.x[1][p] += w * g;
             self.x[3][p] += w * h;
         }
