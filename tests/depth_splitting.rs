@@ -4,85 +4,17 @@
 //! photons cannot reach, and what it is for: every requested value at the
 //! target.
 
-use shoal::render::importance::DepthImportance;
-use shoal::render::integrators::photon_pass::{self, PassOne};
-use shoal::render::{RenderOptions, lights::Lights, medium::Column, render, tally};
-use shoal::scene::ir::Scene;
-use std::path::Path;
+mod pass_one;
+
+use pass_one::{importance, pass, slab};
+use shoal::render::integrators::photon_pass::PassOne;
+use shoal::render::{RenderOptions, render};
 
 const QUANTITIES: [&str; 5] = ["Ed", "Eu", "Eod", "Eou", "Lu"];
 
-fn slab(pairs: &[(&str, &str)]) -> Scene {
-    let sets: Vec<(String, String)> = pairs
-        .iter()
-        .map(|(a, b)| (a.to_string(), b.to_string()))
-        .collect();
-    let c = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
-    assert!(!c.has_errors(), "{}", c.render_diagnostics());
-    c.scene.unwrap()
-}
-
-/// Pass 1 over the scene's own radiometer planes: analog photons with
-/// counted crossings (`importance` None, `expected` false) is the estimator
-/// every other is checked against.
-fn pass(
-    scene: &Scene,
-    photons: u64,
-    seed: u64,
-    importance: Option<DepthImportance>,
-    expected: bool,
-) -> PassOne {
-    let lights = Lights::new(scene);
-    let column = Column::new(scene).unwrap();
-    let depths = match &scene.sensors[0] {
-        shoal::scene::ir::Sensor::Radiometer { depths_m, .. } => depths_m.clone(),
-        _ => unreachable!("the slab's sensor is a radiometer"),
-    };
-    let set = photon_pass::PassOneSettings {
-        photons,
-        seed,
-        planes: tally::Planes::global(depths),
-        store_photons: false,
-        store_surface: false,
-        area_side: 10.0,
-        area_center: [0.0, 0.0],
-        views: Vec::new(),
-        importance,
-        expected_upwelling: expected,
-    };
-    photon_pass::trace(scene, &lights, &column, &set)
-}
-
-/// The importance from an analog pilot of 50 000 photons (its own seed)
-/// down to `deepest` m, as a target-driven render makes it.
-fn importance(scene: &Scene, deepest: f64) -> DepthImportance {
-    let lights = Lights::new(scene);
-    let column = Column::new(scene).unwrap();
-    let grid = DepthImportance::grid(deepest);
-    let set = photon_pass::PassOneSettings {
-        photons: 50_000,
-        seed: 99,
-        planes: tally::Planes::global(grid.clone()),
-        store_photons: false,
-        store_surface: false,
-        area_side: 10.0,
-        area_center: [0.0, 0.0],
-        views: Vec::new(),
-        importance: None,
-        expected_upwelling: true,
-    };
-    let pilot = photon_pass::trace(scene, &lights, &column, &set);
-    DepthImportance::from_pilot(&pilot, &grid, &column)
-}
-
-/// Quantity `q` (index into TALLIED) at `plane`, band 0, per photon shot:
-/// mean and standard error.
+/// Quantity `q` at `plane` in the slab's one band, per photon shot.
 fn value(p: &PassOne, q: usize, plane: usize) -> (f64, f64) {
-    let (s, s2) = (p.tally.sum[q][plane][0], p.tally.sum_sq[q][plane][0]);
-    let n = p.budget.shot as f64;
-    let mean = s / n;
-    let var = (s2 / n - mean * mean).max(0.0) * n / (n - 1.0);
-    (mean, (var / n).sqrt())
+    pass_one::value(p, q, plane, 0)
 }
 
 /// Where analog photons converge too (ω₀ = 0.5, down to 6 optical depths),

@@ -7,50 +7,14 @@
 //! profile in two bands — and a smaller error per photon where the counted
 //! crossings are rare (absorbing water, a peaked phase function).
 
-use shoal::render::integrators::photon_pass::{self, PassOne};
-use shoal::render::{lights::Lights, medium::Column, tally};
-use shoal::scene::ir::{self, Scene};
-use std::path::Path;
+mod pass_one;
 
-fn slab(pairs: &[(&str, &str)]) -> Scene {
-    let sets: Vec<(String, String)> = pairs
-        .iter()
-        .map(|(a, b)| (a.to_string(), b.to_string()))
-        .collect();
-    let c = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
-    assert!(!c.has_errors(), "{}", c.render_diagnostics());
-    c.scene.unwrap()
-}
+use pass_one::{slab, value};
+use shoal::render::integrators::photon_pass::PassOne;
+use shoal::scene::ir::Scene;
 
 fn pass(scene: &Scene, photons: u64, seed: u64, expected: bool) -> PassOne {
-    let lights = Lights::new(scene);
-    let column = Column::new(scene).unwrap();
-    let depths = match &scene.sensors[0] {
-        ir::Sensor::Radiometer { depths_m, .. } => depths_m.clone(),
-        _ => unreachable!("a radiometer"),
-    };
-    let set = photon_pass::PassOneSettings {
-        photons,
-        seed,
-        planes: tally::Planes::global(depths),
-        store_photons: false,
-        store_surface: false,
-        area_side: 10.0,
-        area_center: [0.0, 0.0],
-        views: Vec::new(),
-        importance: None,
-        expected_upwelling: expected,
-    };
-    photon_pass::trace(scene, &lights, &column, &set)
-}
-
-/// Mean and standard error per photon shot of quantity `q` at `plane`, `band`.
-fn value(p: &PassOne, q: usize, plane: usize, band: usize) -> (f64, f64) {
-    let (s, s2) = (p.tally.sum[q][plane][band], p.tally.sum_sq[q][plane][band]);
-    let n = p.budget.shot as f64;
-    let mean = s / n;
-    let var = (s2 / n - mean * mean).max(0.0) * n / (n - 1.0);
-    (mean, (var / n).sqrt())
+    pass_one::pass(scene, photons, seed, None, expected)
 }
 
 /// Eu (1) and Eou (3) at every plane and band agree; returns the ratio of
