@@ -813,7 +813,8 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
         area_center: plan.propagation_area.center_m,
         views: Vec::new(),
         importance: None,
-        expected_upwelling: true,
+        // Transport alone: the expected upwelling crossings are timed apart.
+        expected_upwelling: false,
     };
     let mut rates = Vec::new();
     for threads in [1, rayon::current_num_threads()] {
@@ -839,6 +840,19 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
             rates[1] / rates[0]
         );
     }
+    // The same with Eu and Eou from the expected crossings at both planes.
+    let expected = photon_pass::PassOneSettings {
+        expected_upwelling: true,
+        ..set
+    };
+    let t = std::time::Instant::now();
+    let p1 = photon_pass::trace(scene, &lights, &column, &expected);
+    let s = t.elapsed().as_secs_f64();
+    println!(
+        "pass 1 with the expected upwelling crossings, {} thread(s): {:.2} M interactions/s",
+        rayon::current_num_threads(),
+        p1.budget.interactions as f64 / s / 1e6
+    );
     let q = shoal::render::photon_map::bench_queries(1_000_000, 50, 20_000);
     println!(
         "photon map, 1 M photons: build {:.2} s, {:.0} k-NN (k = 50) estimates/s and {:.0} two-step spectral estimates/s per thread, {:.1} bytes/photon",

@@ -272,8 +272,8 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                     photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
                 })
                 .ok_or(CANCELLED)?;
-            // Light asked for deep down: weight windows by depth, and the
-            // pilot again with them.
+            // Light asked for deep down: splitting at depth planes, and the
+            // pilot again with it.
             let deepest = asked.iter().map(|p| depths[*p]).fold(0.0, f64::max);
             if settings.splitting && needs_splitting(&pilot, &asked, &lights) {
                 let imp = timer

@@ -143,10 +143,10 @@ pub struct Budget {
     pub interactions: u64,
     /// Scattering events (= photons a map would store).
     pub scattered: u64,
-    /// Copies made by the depth weight windows (see `importance`); with
+    /// Copies made at the depth splitting planes (see `importance`); with
     /// splitting the counts above are of photon copies, not of shots.
     pub split: u64,
-    /// Photons lost at the weight windows' Russian roulette.
+    /// Photons lost at the splitting planes' Russian roulette.
     pub rouletted: u64,
     /// Per band: photons shot in the band.
     pub shot_per_band: Vec<u64>,

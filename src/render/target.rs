@@ -77,7 +77,7 @@ pub struct Missed {
 #[serde(rename_all = "snake_case")]
 pub enum MissReason {
     /// Ed there is below FAINT·Ed(0⁺), or the value below FAINT_VALUE·Ed(0⁺)
-    /// (with depth weight windows: Ed below DEEPEST·Ed(0⁺), or the value
+    /// (with depth splitting: Ed below DEEPEST·Ed(0⁺), or the value
     /// below FAINT_VALUE·Ed at its depth): the photon count was not chosen
     /// for it.
     Faint,

@@ -65,7 +65,7 @@ pub struct PassOne {
     /// (direction = the surface's normal, facing where they came from), if
     /// asked.
     pub surface: Vec<StoredPhoton>,
-    /// The depth weight windows the photons ran with, if any.
+    /// The depth splitting the photons ran with, if any.
     pub importance: Option<DepthImportance>,
 }
 
@@ -217,6 +217,8 @@ pub fn trace_cancellable(
                 return (t, above, above_sq, budget, stored);
             }
             let mut local = PhotonTally::new(np, rows);
+            // The photon in the water and its split copies, reused.
+            let mut stack = Vec::new();
             let end = ((c + 1) * CHUNK).min(set.photons);
             for i in c * CHUNK..end {
                 local.clear();
@@ -232,7 +234,7 @@ pub fn trace_cancellable(
                     (&mut rng, &mut nee_rng),
                     &mut local,
                     &mut budget,
-                    &mut stored,
+                    (&mut stored, &mut stack),
                 );
                 budget.shot += 1;
                 if let Some(b) = band {
@@ -521,7 +523,7 @@ fn trace_one(
     (rng, nee_rng): (&mut Rng, &mut Rng),
     pt: &mut PhotonTally,
     budget: &mut Budget,
-    stored: &mut [Vec<StoredPhoton>; 2],
+    (stored, stack): (&mut [Vec<StoredPhoton>; 2], &mut Vec<InWater>),
 ) -> Option<usize> {
     let emitted = lights.emit(rng)?;
     let (mut dir, band) = (emitted.dir, emitted.band);
@@ -589,7 +591,8 @@ fn trace_one(
         flux,
     };
     let mut copies_left = importance::MAX_COPIES;
-    let mut stack = vec![InWater {
+    stack.clear();
+    stack.push(InWater {
         pos,
         dir,
         depth: 0.0,
@@ -597,7 +600,7 @@ fn trace_one(
         order: 0,
         direct_sun,
         from_collision: false,
-    }];
+    });
     while let Some(photon) = stack.pop() {
         walk.run(
             photon,
@@ -605,7 +608,7 @@ fn trace_one(
             pt,
             budget,
             stored,
-            (&mut stack, &mut copies_left),
+            (&mut *stack, &mut copies_left),
         );
     }
     Some(band)
