@@ -35,7 +35,7 @@ pub const MAX_COPIES: u32 = 1 << 16;
 /// Depth planes of the importance pilot.
 pub const GRID_PLANES: usize = 64;
 /// The lowest target weight: light below 1e-12 of the incident is beyond
-/// any radiometer, so the window stops following it down.
+/// any radiometer, so the planes stop following it down.
 pub const DEEPEST: f64 = 1e-12;
 /// A pilot value this precise (relative standard error) sets the target.
 const RELIABLE: f64 = 0.1;

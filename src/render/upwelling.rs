@@ -22,8 +22,9 @@
 //! G and H are tabulated per phase-function component (a mixture's are the
 //! weighted sums), on μᵢ × Δτ nodes: the scattering angle by the
 //! component's own inverse CDF at midpoints (so a forward peak of 10¹⁰ /sr
-//! is integrated as surely as the backward lobe), the azimuth by the
-//! midpoint rule, outgoing cosines binned with their centroids; read back
+//! is integrated as surely as the backward lobe), the azimuth by midpoints
+//! shifted by the golden ratio from one angle to the next, outgoing cosines
+//! binned with their centroids; read back
 //! by bilinear interpolation of the logarithm (within 0.1 % of a Monte
 //! Carlo integral of the definition for HG(0.9) and Fournier–Forand, tested).
 //! Within 0.1 of the horizon a forward peak makes G step faster than the
