@@ -4,18 +4,9 @@
 use shoal::bench::accuracy::{self, AccuracyOptions, Reference};
 use shoal::optics::fresnel;
 use shoal::render::{RenderOptions, render};
-use shoal::scene::ir::Scene;
-use std::path::Path;
 
-fn slab(pairs: &[(&str, &str)]) -> Scene {
-    let sets: Vec<(String, String)> = pairs
-        .iter()
-        .map(|(a, b)| (a.to_string(), b.to_string()))
-        .collect();
-    let c = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
-    assert!(!c.has_errors(), "{}", c.render_diagnostics());
-    c.scene.unwrap()
-}
+mod pass_one;
+use pass_one::slab;
 
 /// `--target-error`: the pilot-chosen photon count brings every radiometer
 /// value (where Ed ≥ 1e-3 Ed(0⁺)) to the target, and the report says so;

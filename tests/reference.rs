@@ -10,17 +10,9 @@ use shoal::render::integrators::path::{
 };
 use shoal::render::{RenderOptions, medium, render};
 use shoal::scene::ir::{Integrator, Scene};
-use std::path::Path;
 
-fn slab(pairs: &[(&str, &str)]) -> Scene {
-    let sets: Vec<(String, String)> = pairs
-        .iter()
-        .map(|(a, b)| (a.to_string(), b.to_string()))
-        .collect();
-    let c = shoal::compile_file(Path::new("lang_examples/validation/slab.shoal"), &sets);
-    assert!(!c.has_errors(), "{}", c.render_diagnostics());
-    c.scene.unwrap()
-}
+mod pass_one;
+use pass_one::slab;
 
 fn hg(g: f64, cos: f64) -> f64 {
     (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * cos).powf(1.5))
@@ -194,7 +186,7 @@ fn fft_waves_path_tracer_matches_forward_tally() {
         ("photons", "1600000"),
     ]);
     let c = shoal::compile_file(
-        Path::new("lang_examples/validation/wavy_camera.shoal"),
+        std::path::Path::new("lang_examples/validation/wavy_camera.shoal"),
         &[("band".to_string(), "[550 nm]".to_string())],
     );
     let waves = c.scene.unwrap().surface;

@@ -32,6 +32,9 @@ pub struct Column {
     pub n: Vec<f64>,
     /// The air/water interface.
     pub surface: crate::render::surface::SurfaceModel,
+    /// The expected-upwelling tables of the slabs' phase functions, built
+    /// on first use and shared by every pass-1 run of the render.
+    upwelling: std::sync::OnceLock<crate::render::upwelling::UpwellingTables>,
 }
 
 impl Column {
@@ -66,7 +69,15 @@ impl Column {
             solids,
             n: scene.surface.n_water.clone(),
             surface,
+            upwelling: std::sync::OnceLock::new(),
         })
+    }
+
+    /// The tables of the expected upwelling crossings for this column
+    /// (see `upwelling`), built once.
+    pub fn upwelling_tables(&self) -> &crate::render::upwelling::UpwellingTables {
+        self.upwelling
+            .get_or_init(|| crate::render::upwelling::UpwellingTables::new(self))
     }
 
     /// The slab containing `depth`; at a boundary, the one a photon moving

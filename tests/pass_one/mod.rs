@@ -1,5 +1,5 @@
-//! Pass 1 run directly on the validation slab, for the estimator tests
-//! (tests/depth_splitting.rs, tests/upwelling_estimator.rs). Each test file
+//! The validation slab with its params set, and pass 1 run on it directly:
+//! shared by the accuracy, reference and estimator tests. Each test file
 //! uses what it needs of this module.
 #![allow(dead_code)]
 

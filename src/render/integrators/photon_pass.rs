@@ -172,7 +172,7 @@ pub fn trace_cancellable(
         && np > 0
         && column.solids.is_empty()
         && set.planes.windows.iter().all(Option::is_none);
-    let up_tables = expect_up.then(|| UpwellingTables::new(column));
+    let up_tables = expect_up.then(|| column.upwelling_tables());
     let full_plane_tau: Vec<Vec<f64>> = (0..nb)
         .map(|b| {
             set.planes
@@ -195,7 +195,7 @@ pub fn trace_cancellable(
         plane_tau: &plane_tau,
         trunc: &trunc,
         lw: &lw,
-        up: up_tables.as_ref().map(|tables| ExpectedUp {
+        up: up_tables.map(|tables| ExpectedUp {
             tables,
             plane_tau: &full_plane_tau,
             slab_top_tau: &slab_top_tau,
