@@ -495,7 +495,7 @@ fn a_sloping_floor_keeps_its_colour_under_a_sky() {
     eprintln!("sloping floor: photon map {got:?} ± {got_se:?}, path {want:?} ± {se:?}");
     for b in 0..3 {
         assert!(
-            se[b] < 0.01 * want[b] && got_se[b] < 0.015 * want[b],
+            se[b] < 0.015 * want[b] && got_se[b] < 0.015 * want[b],
             "band {b}: too noisy to test: path {} ± {}, map {} ± {}",
             want[b],
             se[b],

@@ -165,7 +165,7 @@ fn scene_far_from_the_origin() {
 
 #[test]
 fn a_band_with_zero_source_flux_and_300_bands() {
-    let src = "import std.water\nbands [500 nm, 550 nm]\nsun { zenith = 20 deg irradiance(λ) = max(0 W/m^2/nm, (λ - 520 nm) * 1 W/m^2/nm/nm) }\n\
+    let src = "import std.water\nbands [500 nm, 550 nm] { width = 10 nm }\nsun { zenith = 20 deg irradiance(λ) = max(0 W/m^2/nm, (λ - 520 nm) * 1 W/m^2/nm/nm) }\n\
                medium m { base = water.slab(a = 0.1 /m, b = 0.1 /m) }\nsensor p = radiometer { depths = [0 m, 1 m] }\nrender { photons = 5000 }";
     let o = run(&source(src));
     assert_eq!(o.radiometers[0].quantities["Ed"][0][0], 0.0);

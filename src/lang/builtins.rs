@@ -1268,6 +1268,8 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("photon_map", "integrator"),
     ("path", "integrator"),
     ("flat", "waves"),
+    ("mean", "sampling"),
+    ("centre", "sampling"),
 ];
 
 /// The group of a keyword.

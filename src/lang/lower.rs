@@ -6,6 +6,7 @@
 //! canonical SI to the scene graph's display units.
 
 use super::ast::*;
+use super::band_mean::band_value;
 use super::diagnostics::{Diagnostic, suggest};
 use super::eval::{Env, Evaluator};
 use super::span::Span;
@@ -163,6 +164,22 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
                 )
                 .with_help("give the index as a number or a table for those bands"),
             );
+        }
+    }
+    if let (Some(m), Some(b)) = (&medium, first(BlockKind::Bands)) {
+        let camera = sensors.iter().any(|s| matches!(s, ir::Sensor::Camera { .. }));
+        let deepest = sensors
+            .iter()
+            .filter_map(|s| match s {
+                ir::Sensor::Radiometer { depths_m, .. } => depths_m.last().copied(),
+                _ => None,
+            })
+            .chain(bottom.as_ref().filter(|_| camera).map(|b| b.depth_m))
+            .fold(0.0, f64::max);
+        if let Some(d) =
+            super::band_mean::within_band_attenuation(&bands, &m.0, deepest, b.keyword_span)
+        {
+            cx.ev.diags.push(d);
         }
     }
     if let Some(m) = first(BlockKind::Moon) {
@@ -556,8 +573,8 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
         };
         let mut out = Vec::with_capacity(bands.len());
-        for &c in &bands.center_nm {
-            match field.at(c * NM, 0.0) {
+        for (&c, &w) in bands.center_nm.iter().zip(&bands.width_nm) {
+            match band_value(&field, c, w, bands.sampling, 0.0) {
                 Ok(x) if x.is_finite() => out.push(x / scale),
                 Ok(x) => {
                     self.err(Diagnostic::error(
@@ -743,7 +760,8 @@ impl<'a, 'r> Lower<'a, 'r> {
         if nm.iter().any(|c| !(200.0..=2500.0).contains(c)) {
             return bad(self, "band wavelengths must lie in 200–2500 nm");
         }
-        let widths = match width {
+        let (width_set, sampling) = self.band_options(b)?;
+        let widths = match width_set.or(width) {
             Some(w) => vec![w / NM; nm.len()],
             None if nm.len() == 1 => vec![1.0],
             None => (0..nm.len())
@@ -765,7 +783,35 @@ impl<'a, 'r> Lower<'a, 'r> {
         Some(ir::Bands {
             center_nm: nm,
             width_nm: widths,
+            sampling,
         })
+    }
+
+    /// The optional `{ width = .., sampling = mean | centre }` after a band grid.
+    fn band_options(&mut self, b: &Block) -> Option<(Option<f64>, ir::BandSampling)> {
+        if b.body.is_none() {
+            return Some((None, ir::BandSampling::Mean));
+        }
+        let rec = self.body_record(b)?;
+        let mut f = Fields::new(rec, "`bands`");
+        let width = self.quantity(&mut f, "width", Dim::LENGTH, "(every band's width)");
+        if let Some((w, span)) = width {
+            if !(w > 0.0 && w / NM <= 1000.0) {
+                self.err(Diagnostic::error(
+                    "shoal::range::value",
+                    "a band's width must be in (0, 1000] nm",
+                    span,
+                    "out of range",
+                ));
+                return None;
+            }
+        }
+        let sampling = match self.keyword(&mut f, "sampling", "sampling") {
+            Some(("centre", _)) => ir::BandSampling::Centre,
+            _ => ir::BandSampling::Mean,
+        };
+        self.finish(f, &["width", "sampling"]);
+        Some((width.map(|w| w.0), sampling))
     }
 
     fn sun(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sun> {
@@ -2687,8 +2733,8 @@ impl<'a, 'r> Lower<'a, 'r> {
             }
         };
         let mut v = Vec::with_capacity(bands.len());
-        for &c in &bands.center_nm {
-            match field.at(c * NM, z) {
+        for (&c, &w) in bands.center_nm.iter().zip(&bands.width_nm) {
+            match band_value(&field, c, w, bands.sampling, z) {
                 Ok(x) if x.is_finite() => v.push(x),
                 Ok(x) => {
                     self.err(Diagnostic::error(

@@ -1,5 +1,6 @@
 //! The Shoal language: parse → resolve/evaluate (with dimensions) → lower to the scene graph.
 pub mod ast;
+pub mod band_mean;
 pub mod builtins;
 pub mod diagnostics;
 pub mod eval;

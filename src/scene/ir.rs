@@ -68,6 +68,20 @@ pub struct Bands {
     pub center_nm: Vec<f64>,
     /// Band widths in nm (the grid step; for a single band, 1 nm).
     pub width_nm: Vec<f64>,
+    /// How spectra became one value per band.
+    #[serde(default)]
+    pub sampling: BandSampling,
+}
+
+/// How a spectrum gives one value per band (docs/language.md, `bands`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BandSampling {
+    /// The spectrum's mean over the band (band power = value × width).
+    #[default]
+    Mean,
+    /// The spectrum's value at the band centre (monochromatic comparisons).
+    Centre,
 }
 
 impl Bands {
