@@ -143,6 +143,10 @@ pub struct FnParam {
     pub name: Ident,
     /// A unit annotation (`a440: 1/m`) or a type name (`phase: Phase`).
     pub ty: Option<TypeAnn>,
+    /// `in LO .. HI` (or `in LO ..`, no upper end): the closed range of
+    /// constant values the function's model is defined for, checked at
+    /// every call.
+    pub domain: Option<(Expr, Option<Expr>)>,
     pub default: Option<Expr>,
 }
 

@@ -1212,6 +1212,65 @@ impl<'r> Evaluator<'r> {
         }
     }
 
+    /// A constant argument outside its parameter's declared `in LO .. HI`
+    /// is an error at the call (formulas are checked where they are sampled).
+    #[allow(clippy::too_many_arguments)]
+    fn check_domain(
+        &mut self,
+        func: &str,
+        param: &str,
+        v: &Value,
+        at: Span,
+        lo: &Expr,
+        hi: Option<&Expr>,
+        env: &Env,
+    ) -> R<()> {
+        let Value::Num(x, d) = v else {
+            return Ok(());
+        };
+        let mut end = |e: &Expr| -> R<f64> {
+            match self.eval(e, env)? {
+                Value::Num(y, dy) if dy == *d => Ok(y),
+                other => Err(Diagnostic::error(
+                    "shoal::unit::mismatch",
+                    format!(
+                        "the domain of `{param}` is in {}, its value in {d}",
+                        other.num_dim().map_or(other.type_name(), |d| d.to_string())
+                    ),
+                    e.span,
+                    "this end",
+                )
+                .into()),
+            }
+        };
+        let l = end(lo)?;
+        let h = match hi {
+            Some(hi) => end(hi)?,
+            None => f64::INFINITY,
+        };
+        if *x >= l && *x <= h {
+            return Ok(());
+        }
+        let range = hi.map_or(lo.span, |hi| lo.span.to(hi.span));
+        Err(Diagnostic::error(
+            "shoal::range::value",
+            match hi {
+                Some(_) => format!(
+                    "`{func}` is defined for `{param}` in {}",
+                    self.sources.slice(range)
+                ),
+                None => format!(
+                    "`{func}` is defined for `{param}` ≥ {}",
+                    self.sources.slice(range)
+                ),
+            },
+            at,
+            "outside that range",
+        )
+        .with_label(range, "the model's domain")
+        .into())
+    }
+
     fn call_user(
         &mut self,
         def: Arc<FnDef>,
@@ -1307,6 +1366,12 @@ impl<'r> Evaluator<'r> {
                         .into());
                     }
                 }
+            }
+        }
+        for p in &def.params {
+            if let Some((lo, hi)) = &p.domain {
+                let (v, s) = &bound[&p.name.name];
+                self.check_domain(&def.name.name, &p.name.name, v, *s, lo, hi.as_ref(), &denv)?;
             }
         }
         let vars = bound

@@ -1028,9 +1028,14 @@ impl<'a, 'r> Lower<'a, 'r> {
                             Some(Value::Table(t)) => (t.clone(), 0),
                             _ => return None,
                         };
+                        let zenith_deg: Vec<f64> = t.x.iter().map(|x| x * deg).collect();
+                        let relative = t.columns[i].2.clone();
+                        if !self.sky_distribution_ok(&zenith_deg, &relative, rad.value_span) {
+                            return None;
+                        }
                         ir::SkyModel::Tabulated {
-                            zenith_deg: t.x.iter().map(|x| x * deg).collect(),
-                            relative: t.columns[i].2.clone(),
+                            zenith_deg,
+                            relative,
                         }
                     }
                     _ => ir::SkyModel::Uniform,
@@ -1063,6 +1068,40 @@ impl<'a, 'r> Lower<'a, 'r> {
             quads: quads?,
             src: self.src(span),
         })
+    }
+
+    /// A tabulated sky must cover the dome (0°–90°) with finite,
+    /// non-negative relative radiances: the renderer would otherwise hold
+    /// its end values flat and clip negatives to 0, silently.
+    fn sky_distribution_ok(&mut self, zenith_deg: &[f64], relative: &[f64], span: Span) -> bool {
+        let (first, last) = (zenith_deg[0], zenith_deg[zenith_deg.len() - 1]);
+        if first > 1e-9 || last < 90.0 - 1e-9 {
+            self.err(
+                Diagnostic::error(
+                    "shoal::range::value",
+                    format!(
+                        "a sky distribution must cover zenith angles 0°–90°; this one covers {first}°–{last}°"
+                    ),
+                    span,
+                    "this table",
+                )
+                .with_help("add rows at 0° and 90°"),
+            );
+            return false;
+        }
+        if let Some(k) = relative.iter().position(|r| !(r.is_finite() && *r >= 0.0)) {
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!(
+                    "relative sky radiance must be finite and ≥ 0; it is {} at {}°",
+                    relative[k], zenith_deg[k]
+                ),
+                span,
+                "this table",
+            ));
+            return false;
+        }
+        true
     }
 
     fn surface(

@@ -483,9 +483,17 @@ impl Builder {
         let mut inner = p.into_inner();
         let name = self.ident(inner.next().unwrap());
         let mut ty = None;
+        let mut domain = None;
         let mut default = None;
         for x in inner {
             match x.as_rule() {
+                Rule::kw_in => {}
+                Rule::param_domain => {
+                    let mut ends = x.into_inner();
+                    let lo = self.arith(ends.next().unwrap());
+                    let hi = ends.next().map(|h| self.arith(h));
+                    domain = Some((lo, hi));
+                }
                 Rule::type_ann => {
                     let t = x.into_inner().next().unwrap();
                     ty = Some(match t.as_rule() {
@@ -496,7 +504,12 @@ impl Builder {
                 _ => default = Some(self.expr(x)),
             }
         }
-        FnParam { name, ty, default }
+        FnParam {
+            name,
+            ty,
+            domain,
+            default,
+        }
     }
 
     fn table_col(&self, p: Pair<Rule>) -> TableCol {
