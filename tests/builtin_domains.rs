@@ -203,19 +203,88 @@ struct StdUse {
 /// Every std-library function with parameters. A new one without a row
 /// fails `every_std_function_is_walked`.
 const STD_USES: &[StdUse] = &[
-    StdUse { module: "std.particles", func: "chlorophyll", place: "constituent", args: &[("chl", "1 mg/m^3"), ("b550", "0.2 /m")] },
-    StdUse { module: "std.particles", func: "particulate", place: "constituent", args: &[("chl", "1 mg/m^3"), ("b550", "0.2 /m")] },
-    StdUse { module: "std.particles", func: "cdom", place: "constituent", args: &[("a_ref", "0.2 /m"), ("slope", "0.014 /nm")] },
-    StdUse { module: "std.particles", func: "nap", place: "constituent", args: &[("a_ref", "0.05 /m"), ("slope", "0.011 /nm"), ("b550", "0.5 /m")] },
-    StdUse { module: "std.particles", func: "sediment", place: "constituent", args: &[("b550", "0.5 /m"), ("bb_ratio", "0.02")] },
-    StdUse { module: "std.sky", func: "uniform", place: "sky", args: &[("radiance", "0.05 W/m^2/sr/nm")] },
-    StdUse { module: "std.sky", func: "cardioidal", place: "sky", args: &[("radiance", "0.05 W/m^2/sr/nm")] },
-    StdUse { module: "std.sky", func: "cie_clear", place: "sky", args: &[("radiance", "0.05 W/m^2/sr/nm")] },
-    StdUse { module: "std.sky", func: "tabulated", place: "sky", args: &[("distribution", "dist.r"), ("radiance", "0.05 W/m^2/sr/nm")] },
-    StdUse { module: "std.bottoms", func: "grey", place: "bottom", args: &[("albedo", "0.3")] },
-    StdUse { module: "std.bottoms", func: "sand_like", place: "bottom", args: &[("r550", "0.3"), ("slope", "0.0005 /nm")] },
-    StdUse { module: "std.water", func: "custom", place: "base", args: &[] },
-    StdUse { module: "std.water", func: "slab", place: "base", args: &[("a", "0.1 /m"), ("b", "0.2 /m")] },
+    StdUse {
+        module: "std.particles",
+        func: "chlorophyll",
+        place: "constituent",
+        args: &[("chl", "1 mg/m^3"), ("b550", "0.2 /m")],
+    },
+    StdUse {
+        module: "std.particles",
+        func: "particulate",
+        place: "constituent",
+        args: &[("chl", "1 mg/m^3"), ("b550", "0.2 /m")],
+    },
+    StdUse {
+        module: "std.particles",
+        func: "cdom",
+        place: "constituent",
+        args: &[("a_ref", "0.2 /m"), ("slope", "0.014 /nm")],
+    },
+    StdUse {
+        module: "std.particles",
+        func: "nap",
+        place: "constituent",
+        args: &[
+            ("a_ref", "0.05 /m"),
+            ("slope", "0.011 /nm"),
+            ("b550", "0.5 /m"),
+        ],
+    },
+    StdUse {
+        module: "std.particles",
+        func: "sediment",
+        place: "constituent",
+        args: &[("b550", "0.5 /m"), ("bb_ratio", "0.02")],
+    },
+    StdUse {
+        module: "std.sky",
+        func: "uniform",
+        place: "sky",
+        args: &[("radiance", "0.05 W/m^2/sr/nm")],
+    },
+    StdUse {
+        module: "std.sky",
+        func: "cardioidal",
+        place: "sky",
+        args: &[("radiance", "0.05 W/m^2/sr/nm")],
+    },
+    StdUse {
+        module: "std.sky",
+        func: "cie_clear",
+        place: "sky",
+        args: &[("radiance", "0.05 W/m^2/sr/nm")],
+    },
+    StdUse {
+        module: "std.sky",
+        func: "tabulated",
+        place: "sky",
+        args: &[("distribution", "dist.r"), ("radiance", "0.05 W/m^2/sr/nm")],
+    },
+    StdUse {
+        module: "std.bottoms",
+        func: "grey",
+        place: "bottom",
+        args: &[("albedo", "0.3")],
+    },
+    StdUse {
+        module: "std.bottoms",
+        func: "sand_like",
+        place: "bottom",
+        args: &[("r550", "0.3"), ("slope", "0.0005 /nm")],
+    },
+    StdUse {
+        module: "std.water",
+        func: "custom",
+        place: "base",
+        args: &[],
+    },
+    StdUse {
+        module: "std.water",
+        func: "slab",
+        place: "base",
+        args: &[("a", "0.1 /m"), ("b", "0.2 /m")],
+    },
 ];
 
 /// A std-library parameter's declared domain, as source text.
@@ -303,7 +372,9 @@ fn every_std_function_is_walked() {
     let fns = std_functions();
     for (module, func, _) in &fns {
         assert!(
-            STD_USES.iter().any(|u| u.module == *module && u.func == *func),
+            STD_USES
+                .iter()
+                .any(|u| u.module == *module && u.func == *func),
             "{module}.{func} has parameters but no row in STD_USES"
         );
     }
@@ -341,7 +412,11 @@ fn std_function_domains_render_inside_and_are_errors_outside() {
         for v in &inside {
             let text = std_scene(u, &d.param, v);
             let c = shoal::compile_source("std.shoal", &text, None, &shoal::NoFiles, &[]);
-            assert!(!c.has_errors(), "{what} {v}: {}\n{text}", c.render_diagnostics());
+            assert!(
+                !c.has_errors(),
+                "{what} {v}: {}\n{text}",
+                c.render_diagnostics()
+            );
             let opts = RenderOptions {
                 photons: Some(3000),
                 stored_photons: Some(2000),

@@ -16,8 +16,8 @@
 use super::diagnostics::Diagnostic;
 /// One nanometre in the canonical unit of wavelength (m).
 const NM: f64 = 1e-9;
-use super::value::Field;
 use super::span::Span;
+use super::value::Field;
 use crate::scene::ir::{self, BandSampling};
 
 /// Largest sub-interval of the rule, nm (the finest tables are 0.5–1 nm).
@@ -61,7 +61,6 @@ fn mean_over(field: &Field, lo: f64, hi: f64, z_m: f64) -> Result<f64, Box<Diagn
     }
     Ok(sum / (2 * pieces) as f64)
 }
-
 
 /// A warning where one absorption per band cannot stand for the band's light
 /// at depth. Light at depth is ∫ e^(−a(λ)z) dλ over the band, which exceeds
@@ -124,7 +123,9 @@ pub fn within_band_attenuation(
             span,
             "this grid",
         )
-        .with_help("use narrower bands where the water's absorption changes fast, e.g. `step 10 nm`")
+        .with_help(
+            "use narrower bands where the water's absorption changes fast, e.g. `step 10 nm`",
+        )
     })
 }
 
@@ -224,10 +225,7 @@ mod tests {
     #[test]
     fn band_powers_are_the_solar_tables_integral_over_each_band() {
         let t = thuillier();
-        for grid in [
-            "400 nm .. 700 nm step 50 nm",
-            "400 nm .. 700 nm step 10 nm",
-        ] {
+        for grid in ["400 nm .. 700 nm step 50 nm", "400 nm .. 700 nm step 10 nm"] {
             let (c, w, e) = sun_bands(grid);
             for i in 0..c.len() {
                 let exact = integral(&t, c[i] - w[i] / 2.0, c[i] + w[i] / 2.0);

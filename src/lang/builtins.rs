@@ -867,10 +867,22 @@ fn f_tabulated(_: &mut Evaluator, b: Bound) -> R<Value> {
         )
         .into());
     }
+    let angles_deg: Vec<f64> = t.x.iter().map(|a| a * deg).collect();
+    let values = t.columns[col].2.clone();
+    // The renderer's own constructor is the domain: angles in [0°, 180°],
+    // not all zero, an integrable forward extrapolation. Checked here so a
+    // scene that checks clean renders.
+    if let Err(why) =
+        crate::optics::phase::tabulated::Tabulated::new(&t.qualified, &angles_deg, &values)
+    {
+        return Err(Diagnostic::error("shoal::range::value", why, s, "this table")
+            .with_help("a phase table needs angles within 0°–180°, some non-zero value, and near 0° a value that does not rise faster than ψ^-2")
+            .into());
+    }
     Ok(Value::Phase(ir::Phase::Tabulated {
         name: t.qualified.clone(),
-        angles_deg: t.x.iter().map(|a| a * deg).collect(),
-        values: t.columns[col].2.clone(),
+        angles_deg,
+        values,
     }))
 }
 

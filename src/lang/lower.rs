@@ -167,7 +167,9 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         }
     }
     if let (Some(m), Some(b)) = (&medium, first(BlockKind::Bands)) {
-        let camera = sensors.iter().any(|s| matches!(s, ir::Sensor::Camera { .. }));
+        let camera = sensors
+            .iter()
+            .any(|s| matches!(s, ir::Sensor::Camera { .. }));
         let deepest = sensors
             .iter()
             .filter_map(|s| match s {

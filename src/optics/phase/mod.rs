@@ -30,7 +30,7 @@ pub(crate) mod fournier_forand;
 mod hg;
 mod mixture;
 mod quadratic;
-mod tabulated;
+pub mod tabulated;
 #[cfg(test)]
 mod tests;
 
