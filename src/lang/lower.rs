@@ -797,16 +797,16 @@ impl<'a, 'r> Lower<'a, 'r> {
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`bands`");
         let width = self.quantity(&mut f, "width", Dim::LENGTH, "(every band's width)");
-        if let Some((w, span)) = width {
-            if !(w > 0.0 && w / NM <= 1000.0) {
-                self.err(Diagnostic::error(
-                    "shoal::range::value",
-                    "a band's width must be in (0, 1000] nm",
-                    span,
-                    "out of range",
-                ));
-                return None;
-            }
+        if let Some((w, span)) = width
+            && !(w > 0.0 && w / NM <= 1000.0)
+        {
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                "a band's width must be in (0, 1000] nm",
+                span,
+                "out of range",
+            ));
+            return None;
         }
         let sampling = match self.keyword(&mut f, "sampling", "sampling") {
             Some(("centre", _)) => ir::BandSampling::Centre,
