@@ -181,3 +181,58 @@ fn lambertian_bottom_under_the_slab_matches_adding_doubling() {
         }
     }
 }
+
+/// Two layers of 0.5 m each, n = 1, over the black bottom at 1 m
+/// (issue 13: depth-layered IOPs against adding-doubling): the table adds
+/// each layer's reflection and transmission matrices with iadpython's own
+/// adding equations (validation/adding_doubling_layers.csv).
+#[test]
+fn layered_slab_matches_adding_doubling() {
+    let text = std::fs::read_to_string("validation/adding_doubling_layers.csv").unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("top_albedo"))
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() >= 3);
+    for v in rows {
+        let layer = |k: usize| {
+            let (albedo, tau, g) = (v[k], v[k + 1], v[k + 2]);
+            // c = τ / 0.5 m
+            (2.0 * (1.0 - albedo) * tau, 2.0 * albedo * tau, g)
+        };
+        let ((at, bt, gt), (ab, bb, gb)) = (layer(0), layer(3));
+        let light = |collimated: bool| {
+            if collimated {
+                "sun { zenith = 0 deg irradiance = 1 W/m^2/nm }".to_string()
+            } else {
+                "sky { radiance = std.sky.uniform(0.05 W/m^2/sr/nm)  quads = 32 x 8 }".to_string()
+            }
+        };
+        let label = format!(
+            "top ω={} τ={} g={} over ω={} τ={} g={}",
+            v[0], v[1], v[2], v[3], v[4], v[5]
+        );
+        for (collimated, (r_ad, t_ad)) in [(true, (v[6], v[7])), (false, (v[8], v[9]))] {
+            let src = format!(
+                "import std.water\nbands 550 nm\n{}\n\
+                 medium slab {{\n base = water.slab(a = 0 /m, b = 0 /m, n = 1)\n\
+                 constituent top {{ a(λ) = 0 /m  b(λ) = 0 /m  phase = hg({gt}) }}\n\
+                 constituent bot {{ a(λ) = 0 /m  b(λ) = 0 /m  phase = hg({gb}) }}\n\
+                 layer 0 m .. 0.5 m {{ top.a = {at} /m  top.b = {bt} /m }}\n\
+                 layer 0.5 m .. 1 m {{ bot.a = {ab} /m  bot.b = {bb} /m }}\n}}\n\
+                 bottom {{ depth = 1 m  reflectance = 0 }}\n\
+                 sensor profile = radiometer {{ depths = [0 m]  measure = [Ed] }}\n",
+                light(collimated)
+            );
+            let comp = shoal::compile_source("layers", &src, None, &shoal::FsResolver, &[]);
+            assert!(!comp.has_errors(), "{}", comp.render_diagnostics());
+            let scene = comp.scene.unwrap();
+            assert_eq!(scene.medium.slabs.len(), 2, "{label}: two slabs");
+            let (r, t) = reflect_transmit(&scene);
+            let kind = if collimated { "collimated" } else { "diffuse" };
+            check(&format!("{label} {kind} R"), r, r_ad, v[10]);
+            check(&format!("{label} {kind} T"), t, t_ad, v[10]);
+        }
+    }
+}
