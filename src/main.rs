@@ -263,7 +263,8 @@ enum BenchCmd {
     Accuracy {
         file: PathBuf,
         /// KNOB=V1,V2,… with KNOB one of photons, search, step, blur,
-        /// boundary, expansion, truncation, kernel, perband, paths (repeatable; one curve per knob)
+        /// boundary, expansion, truncation, kernel, perband, sun, beam, paths,
+        /// target, target_analog, upwelling (repeatable; one curve per knob)
         #[arg(long = "sweep", value_name = "KNOB=VALUES")]
         sweeps: Vec<String>,
         /// `path` (the brute-force path tracer at high sample count) or a

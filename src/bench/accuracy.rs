@@ -60,6 +60,14 @@ pub enum Knob {
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
+    /// A target-driven run at this relative error (pass 1 sized by its
+    /// pilot), with depth splitting and the expected upwelling crossings.
+    Target,
+    /// The same without them: analog photons, counted crossings (the
+    /// estimators before the deep-value work, for the old-against-new curve).
+    TargetAnalog,
+    /// The expected upwelling crossings (1) or counted crossings (0).
+    Upwelling,
 }
 
 impl Knob {
@@ -78,9 +86,12 @@ impl Knob {
             "sun" => Knob::Sun,
             "beam" => Knob::Beam,
             "paths" => Knob::Paths,
+            "target" => Knob::Target,
+            "target_analog" => Knob::TargetAnalog,
+            "upwelling" => Knob::Upwelling,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband, sun, beam or paths"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, kernel, perband, sun, beam, paths, target, target_analog or upwelling"
                 ));
             }
         })
@@ -100,6 +111,9 @@ impl Knob {
             Knob::Sun => "sun",
             Knob::Beam => "beam",
             Knob::Paths => "paths",
+            Knob::Target => "target",
+            Knob::TargetAnalog => "target_analog",
+            Knob::Upwelling => "upwelling",
         }
     }
 }
@@ -434,6 +448,14 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
             o.reference_paths = Some((v as u64).max(2));
             o.reference_spp = Some(((v / 1024.0) as u32).max(1));
         }
+        Knob::Target | Knob::TargetAnalog => {
+            o.photons = None;
+            o.target_error = Some(v.max(1e-4));
+            let new = knob == Knob::Target;
+            o.splitting = Some(new);
+            o.expected_upwelling = Some(new);
+        }
+        Knob::Upwelling => o.expected_upwelling = Some(v != 0.0),
     }
     o.march = Some(m);
     o
@@ -572,9 +594,13 @@ pub fn to_csv(rows: &[Row], bands_nm: &[f64]) -> String {
 }
 
 /// Error against time, log–log, one curve per knob (radiance error where the
-/// scene has radiance sensors, else irradiance error).
+/// scene has radiance sensors, else irradiance error; irradiance when only
+/// pass-1 knobs are swept, which the march's radiance does not follow).
 pub fn plot(rows: &[Row], title: &str) -> crate::output::plot::LinePlot {
-    let use_rad = rows.iter().any(|r| r.radiance.count > 0);
+    let pass_one_only = rows
+        .iter()
+        .all(|r| matches!(r.knob, "target" | "target_analog" | "upwelling"));
+    let use_rad = !pass_one_only && rows.iter().any(|r| r.radiance.count > 0);
     let mut p = crate::output::plot::LinePlot::new(
         title,
         "wall time per render (s)",
