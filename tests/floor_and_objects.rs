@@ -160,6 +160,18 @@ fn each_half_of_a_stepped_floor_reflects_like_its_own_depth() {
             (eu - want).abs() < 4.0 * se + 0.01 * want,
             "{name}: Eu {eu} ± {se}, analytic {want}"
         );
+        // The water-leaving radiance averages the footprint too (it used to
+        // average the whole area, both halves alike): the floor's ρE/π,
+        // attenuated down and back up, n = 1.
+        let r = out.radiometers.iter().find(|r| r.sensor == name).unwrap();
+        let (lw, se) = (r.above_surface["Lw"][0], r.above_surface_stderr["Lw"][0]);
+        let want = rho * ed * (-2.0 * a * depth).exp() / std::f64::consts::PI;
+        eprintln!("{name}: Lw {lw} ± {se}, analytic {want}");
+        assert!(se < 0.05 * want, "{name}: Lw stderr {se} vs {want}");
+        assert!(
+            (lw - want).abs() < 4.0 * se + 0.01 * want,
+            "{name}: Lw {lw} ± {se}, analytic {want}"
+        );
     }
 }
 

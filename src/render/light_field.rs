@@ -9,7 +9,7 @@ use super::{
     photon, photon_map, settings, tally, target, water_leaving,
 };
 use crate::scene::ir;
-use crate::scene::plan::{Pass, Plan};
+use crate::scene::plan::{Pass, Plan, PropagationArea};
 
 /// Pass 1 and the photon map: everything the sensors read from, computed
 /// once per medium/lights/surface/bottom and reusable by any number of
@@ -158,15 +158,7 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (tally::Planes, Vec<Option<us
             ..
         } = s
         {
-            let w = footprint_m
-                .unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M)
-                .min(area.side_m);
-            let win = tally::Window {
-                center: [at_m[0] - area.center_m[0], at_m[1] - area.center_m[1]],
-                half: 0.5 * w,
-                gain: (area.side_m * area.side_m) / (w * w),
-                period_half: 0.5 * area.side_m,
-            };
+            let win = footprint_window(*at_m, *footprint_m, area);
             planes.extend(depths_m.iter().map(|d| (*d, win, k)));
         }
     }
@@ -178,6 +170,23 @@ fn tally_planes(scene: &ir::Scene, plan: &Plan) -> (tally::Planes, Vec<Option<us
         },
         planes.iter().map(|p| Some(p.2)).collect(),
     )
+}
+
+/// A radiometer's footprint square as a tally window over `area`.
+fn footprint_window(
+    at_m: [f64; 2],
+    footprint_m: Option<f64>,
+    area: &PropagationArea,
+) -> tally::Window {
+    let w = footprint_m
+        .unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M)
+        .min(area.side_m);
+    tally::Window {
+        center: [at_m[0] - area.center_m[0], at_m[1] - area.center_m[1]],
+        half: 0.5 * w,
+        gain: (area.side_m * area.side_m) / (w * w),
+        period_half: 0.5 * area.side_m,
+    }
 }
 
 /// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
@@ -208,7 +217,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             .iter()
             .any(|s| matches!(s, ir::Sensor::Radiometer { .. }))
     {
-        warnings.push("radiometers average over their footprint squares; above-surface Eu and Lu average the whole propagation area".to_string());
+        warnings.push("radiometers average over their footprint squares (Lw where its light leaves the surface); above-surface Eu averages the whole propagation area".to_string());
     }
     let column = medium::Column::new(scene)?;
     let (planes, owners) = tally_planes(scene, &plan);
@@ -226,10 +235,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         store_surface: false,
         area_side: tally_area.side_m,
         area_center: tally_area.center_m,
-        views: radiometer_views(scene)
-            .iter()
-            .map(|v| water_leaving::view_vector(v[0], v[1]))
-            .collect(),
+        views: water_leaving_views(scene, tally_area),
         importance: None,
         expected_upwelling: settings.expected_upwelling,
     };
@@ -489,20 +495,67 @@ fn importance_pilot(
     Some(importance::DepthImportance::from_pilot(&p, &grid, column))
 }
 
-/// The distinct views of the scene's radiometers, (zenith, azimuth) in
-/// degrees, in order of first appearance (nadir for a radiometer without
-/// one): pass 1 estimates the water-leaving radiance toward each.
+/// The views of the scene's radiometers, (zenith, azimuth) in degrees
+/// (nadir for a radiometer without one): pass 1 estimates the water-leaving
+/// radiance toward each. In a horizontally homogeneous scene each distinct
+/// view once, in order of first appearance; in one that varies across the
+/// water one per radiometer, in order, since each averages its own footprint.
 pub fn radiometer_views(scene: &ir::Scene) -> Vec<[f64; 2]> {
+    let per_radiometer = inhomogeneous(scene);
     let mut out: Vec<[f64; 2]> = Vec::new();
     for s in &scene.sensors {
         if let ir::Sensor::Radiometer { view_deg, .. } = s {
             let v = view_deg.unwrap_or([0.0, 0.0]);
-            if !out.contains(&v) {
+            if per_radiometer || !out.contains(&v) {
                 out.push(v);
             }
         }
     }
     out
+}
+
+/// The row of [`radiometer_views`] that holds `sensor`'s water-leaving radiance.
+pub fn radiometer_view_row(scene: &ir::Scene, sensor: &ir::Sensor) -> Option<usize> {
+    let ir::Sensor::Radiometer { view_deg, .. } = sensor else {
+        return None;
+    };
+    if inhomogeneous(scene) {
+        let name = sensor.name();
+        return scene
+            .sensors
+            .iter()
+            .filter(|s| matches!(s, ir::Sensor::Radiometer { .. }))
+            .position(|s| s.name() == name);
+    }
+    let v = view_deg.unwrap_or([0.0, 0.0]);
+    radiometer_views(scene).iter().position(|x| *x == v)
+}
+
+/// [`radiometer_views`] as pass 1 takes them: directions, and footprints
+/// where the scene varies across the water.
+fn water_leaving_views(scene: &ir::Scene, area: &PropagationArea) -> Vec<water_leaving::View> {
+    let windows: Vec<Option<tally::Window>> = if inhomogeneous(scene) {
+        scene
+            .sensors
+            .iter()
+            .filter_map(|s| match s {
+                ir::Sensor::Radiometer {
+                    at_m, footprint_m, ..
+                } => Some(Some(footprint_window(*at_m, *footprint_m, area))),
+                _ => None,
+            })
+            .collect()
+    } else {
+        vec![None; radiometer_views(scene).len()]
+    };
+    radiometer_views(scene)
+        .iter()
+        .zip(windows)
+        .map(|(v, window)| water_leaving::View {
+            dir: water_leaving::view_vector(v[0], v[1]),
+            window,
+        })
+        .collect()
 }
 
 /// Every depth any radiometer asks for (with repeats).

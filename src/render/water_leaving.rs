@@ -23,7 +23,41 @@
 
 use crate::render::medium::Column;
 use crate::render::rng::Rng;
+use crate::render::tally::Window;
 use glam::DVec3;
+
+/// One sensor the water-leaving radiance is estimated for.
+#[derive(Clone, Copy, Debug)]
+pub struct View {
+    /// Unit vector from the water toward the sensor (z > 0).
+    pub dir: DVec3,
+    /// In scenes that vary across the water, the radiometer's footprint:
+    /// an event counts where its light leaves the surface inside it (× the
+    /// window's gain), so Lw averages the footprint, not the whole area.
+    pub window: Option<Window>,
+}
+
+/// Where an event is: area-relative position, the area's origin (world =
+/// pos + origin), its depth below the mean surface and its band.
+#[derive(Clone, Copy, Debug)]
+pub struct Event {
+    pos: DVec3,
+    origin: DVec3,
+    depth: f64,
+    band: usize,
+}
+
+impl Event {
+    /// An event at area-relative `pos`, `depth` m down, in `band`.
+    pub fn new(pos: DVec3, origin: DVec3, depth: f64, band: usize) -> Event {
+        Event {
+            pos,
+            origin,
+            depth,
+            band,
+        }
+    }
+}
 
 /// The in-water direction of one view on a flat surface, per band.
 #[derive(Clone, Copy, Debug)]
@@ -36,15 +70,15 @@ struct Refracted {
 
 /// The views water-leaving radiance is estimated for.
 pub struct WaterLeaving {
-    /// Unit vectors from the water toward each sensor (z > 0).
-    views: Vec<DVec3>,
+    /// The sensors.
+    views: Vec<View>,
     /// Flat surface: [view][band] refracted direction; empty when rough.
     flat: Vec<Vec<Option<Refracted>>>,
 }
 
 impl WaterLeaving {
     /// Prepares the views (each a unit vector toward the sensor, z > 0).
-    pub fn new(column: &Column, views: &[DVec3]) -> WaterLeaving {
+    pub fn new(column: &Column, views: &[View]) -> WaterLeaving {
         let flat = if column.surface.is_flat() {
             views
                 .iter()
@@ -52,7 +86,7 @@ impl WaterLeaving {
                     column
                         .n
                         .iter()
-                        .map(|&n| refract_view(column, 0.0, 0.0, *v, n, [0.5, 0.5]))
+                        .map(|&n| refract_view(column, 0.0, 0.0, v.dir, n, [0.5, 0.5]))
                         .collect()
                 })
                 .collect()
@@ -75,32 +109,44 @@ impl WaterLeaving {
         self.views.is_empty()
     }
 
-    /// Adds each view's contribution of one event to `out[view]`: an event
-    /// in `band` under the surface point (x, y) (world metres), `tau` the
-    /// vertical (truncated) optical depth from it up to the surface, and
-    /// `emit(u)` its strength per steradian toward the in-water direction `u`.
-    #[allow(clippy::too_many_arguments)]
+    /// Adds each view's contribution of one event `at` to `out[view]`:
+    /// `tau` the vertical (truncated) optical depth from it up to the
+    /// surface, and `emit(u)` its strength per steradian toward the
+    /// in-water direction `u`.
     pub fn add(
         &self,
         column: &Column,
-        x: f64,
-        y: f64,
-        band: usize,
+        at: Event,
         tau: f64,
         emit: impl Fn(DVec3) -> f64,
         rng: &mut Rng,
         out: &mut [f64],
     ) {
+        let world = at.pos + at.origin;
         for (k, v) in self.views.iter().enumerate() {
             let r = match self.flat.get(k) {
-                Some(per_band) => per_band[band],
-                None => refract_view(column, x, y, *v, column.n[band], rng.next_2d()),
+                Some(per_band) => per_band[at.band],
+                None => refract_view(
+                    column,
+                    world.x,
+                    world.y,
+                    v.dir,
+                    column.n[at.band],
+                    rng.next_2d(),
+                ),
             };
-            if let Some(r) = r {
-                let s = emit(r.up);
-                if s > 0.0 {
-                    out[k] += s * (-tau / r.up.z).exp() * r.gain;
-                }
+            let Some(r) = r else { continue };
+            // Where this light leaves the surface, for a footprint.
+            let gain = v.window.map_or(1.0, |w| {
+                let run = at.depth / r.up.z;
+                w.weight(at.pos.x + r.up.x * run, at.pos.y + r.up.y * run)
+            });
+            if gain == 0.0 {
+                continue;
+            }
+            let s = emit(r.up);
+            if s > 0.0 {
+                out[k] += gain * s * (-tau / r.up.z).exp() * r.gain;
             }
         }
     }

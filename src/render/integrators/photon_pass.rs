@@ -40,7 +40,7 @@ use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
 use crate::render::tally::{Budget, Planes, TALLIED, Tally, wrap};
 use crate::render::upwelling::{self, UpwellingTables};
-use crate::render::water_leaving::WaterLeaving;
+use crate::render::water_leaving::{Event, View, WaterLeaving};
 use crate::scene::ir;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -83,9 +83,10 @@ pub struct PassOneSettings {
     pub area_side: f64,
     /// Centre of the propagation area; also the local origin of stored photons.
     pub area_center: [f64; 2],
-    /// Directions toward the sensors (unit, z > 0) to estimate the
-    /// water-leaving radiance for.
-    pub views: Vec<DVec3>,
+    /// The sensors to estimate the water-leaving radiance for: directions
+    /// toward them and, in scenes that vary across the water, the footprint
+    /// each averages over.
+    pub views: Vec<View>,
     /// Splitting and roulette at depth planes, for radiometer values deep in
     /// the water; None = analog photons.
     pub importance: Option<DepthImportance>,
@@ -428,8 +429,7 @@ impl PhotonTally {
         &mut self,
         lw: &WaterLeaving,
         col: &Column,
-        world: DVec3,
-        band: usize,
+        at: Event,
         tau: f64,
         emit: impl Fn(DVec3) -> f64,
         rng: &mut Rng,
@@ -437,16 +437,7 @@ impl PhotonTally {
         if lw.is_empty() {
             return;
         }
-        lw.add(
-            col,
-            world.x,
-            world.y,
-            band,
-            tau,
-            emit,
-            rng,
-            &mut self.above[1..],
-        );
+        lw.add(col, at, tau, emit, rng, &mut self.above[1..]);
     }
 
     fn flush(&self, t: &mut Tally, band: usize) {
@@ -854,8 +845,7 @@ impl Walk<'_> {
                         pt.add_water_leaving(
                             est.lw,
                             col,
-                            pos + origin,
-                            band,
+                            Event::new(pos, origin, depth, band),
                             t,
                             |u| s * u.dot(normal).max(0.0),
                             nee_rng,
@@ -970,8 +960,7 @@ impl Walk<'_> {
                         pt.add_water_leaving(
                             est.lw,
                             col,
-                            pos + origin,
-                            band,
+                            Event::new(pos, origin, depth, band),
                             t,
                             |u| weight * beta(u),
                             nee_rng,

@@ -119,9 +119,7 @@ pub fn assemble(
     above.insert("Ed".to_string(), lights.ed_above().to_vec());
     above_err.insert("Ed".to_string(), vec![0.0; nb]);
     let view = view_deg.unwrap_or([0.0, 0.0]);
-    let row = crate::render::radiometer_views(scene)
-        .iter()
-        .position(|v| *v == view)
+    let row = crate::render::light_field::radiometer_view_row(scene, sensor)
         .map_or(usize::MAX, |i| i + 1);
     for (k, name) in [(0usize, "Eu"), (row, "Lw")] {
         let (v, e): (Vec<f64>, Vec<f64>) = (0..nb)
