@@ -131,6 +131,11 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     parts.insert("objects", hash_of(&(&scene.objects, mesh_hashes(scene))));
     parts.insert("render", hash_of(&scene.render));
     parts.insert("tally_depths", hash_of(&tally_depths(scene)));
+    // Pass 1 estimates Lw toward each radiometer's view.
+    parts.insert(
+        "radiometer_views",
+        hash_of(&crate::render::radiometer_views(scene)),
+    );
     parts.insert("plan", hash_of(&plan_key(&plan)));
     let light = sha256_hex(serde_json::to_string(&parts).unwrap_or_default().as_bytes());
     let sensors = scene
@@ -209,6 +214,23 @@ mod tests {
         let b = k("0.1 /m", "20 deg", "// a new comment shifts every span\n\n");
         assert_eq!(classify(Some(&a), &b), Change::Nothing);
         assert_eq!(classify(None, &b), Change::First);
+    }
+
+    #[test]
+    fn a_radiometer_view_is_a_light_change() {
+        let a = k("0.1 /m", "20 deg", "");
+        let src = SCENE
+            .replace("A", "0.1 /m")
+            .replace("FOV", "20 deg")
+            .replace(
+                "measure = [Ed, Lu] }",
+                "measure = [Ed, Lu] view = (30 deg, 90 deg) }",
+            );
+        let b = keys(&crate::scene::compile_for_test(&src));
+        assert_eq!(
+            classify(Some(&a), &b),
+            Change::Light(vec!["radiometer_views"])
+        );
     }
 
     #[test]
