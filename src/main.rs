@@ -100,15 +100,15 @@ enum Cmd {
         /// Random seed (overrides the scene's)
         #[arg(long)]
         seed: Option<u64>,
-        /// Worker threads (results are identical for any count)
-        #[arg(long)]
+        /// Worker threads, 1 to 1024 (results are identical for any count)
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Quality preset
         #[arg(long, value_enum)]
         quality: Option<QualityArg>,
-        /// Pass-1 photons to shoot (overrides the preset and the scene); the
-        /// photon map's size is set by --map-photons
-        #[arg(long)]
+        /// Pass-1 photons to shoot, 1 to 10^10, e.g. 2e6 (overrides the preset
+        /// and the scene); the photon map's size is set by --map-photons
+        #[arg(long, value_parser = parse_photons)]
         photons: Option<u64>,
         /// Photons stored in the volume photon map (overrides the quality
         /// preset's): its density sets camera images' noise; 1000 to 100 M
@@ -148,14 +148,14 @@ enum Cmd {
         /// Random seed (overrides the scene's)
         #[arg(long)]
         seed: Option<u64>,
-        /// Worker threads (results are identical for any count)
-        #[arg(long)]
+        /// Worker threads, 1 to 1024 (results are identical for any count)
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Quality preset
         #[arg(long, value_enum)]
         quality: Option<QualityArg>,
-        /// Photons to shoot (overrides the preset and the scene)
-        #[arg(long)]
+        /// Photons to shoot, 1 to 10^10, e.g. 2e6 (overrides the preset and the scene)
+        #[arg(long, value_parser = parse_photons)]
         photons: Option<u64>,
     },
     /// Watch a scene and everything it imports; re-render on save, reusing the
@@ -173,8 +173,8 @@ enum Cmd {
         /// Quality of the last stage
         #[arg(long, value_enum)]
         quality: Option<QualityArg>,
-        /// Photons to shoot (overrides the preset and the scene)
-        #[arg(long)]
+        /// Photons to shoot, 1 to 10^10, e.g. 2e6 (overrides the preset and the scene)
+        #[arg(long, value_parser = parse_photons)]
         photons: Option<u64>,
         /// Render once (all stages) and exit
         #[arg(long)]
@@ -217,14 +217,14 @@ enum Cmd {
         /// Random seed (overrides the scene's)
         #[arg(long)]
         seed: Option<u64>,
-        /// Worker threads (results are identical for any count)
-        #[arg(long)]
+        /// Worker threads, 1 to 1024 (results are identical for any count)
+        #[arg(long, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Quality preset
         #[arg(long, value_enum)]
         quality: Option<QualityArg>,
-        /// Photons to shoot (overrides the preset and the scene)
-        #[arg(long)]
+        /// Photons to shoot, 1 to 10^10, e.g. 2e6 (overrides the preset and the scene)
+        #[arg(long, value_parser = parse_photons)]
         photons: Option<u64>,
         /// Rerun every run, even those whose inputs and outputs are unchanged
         #[arg(long)]
@@ -389,14 +389,8 @@ fn run(cli: Cli) -> ExitCode {
             photon_map,
             tiles,
         } => {
-            if let Some(t) = threads {
-                if t == 0 {
-                    eprintln!("error: --threads must be at least 1");
-                    return ExitCode::from(1);
-                }
-                let _ = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build_global();
+            if let Err(code) = init_threads(threads) {
+                return code;
             }
             let c = match compile(&file, &sets) {
                 Ok(c) => c,
@@ -607,14 +601,8 @@ fn run(cli: Cli) -> ExitCode {
             emit,
             shards,
         } => {
-            if let Some(t) = threads {
-                if t == 0 {
-                    eprintln!("error: --threads must be at least 1");
-                    return ExitCode::from(1);
-                }
-                let _ = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build_global();
+            if let Err(code) = init_threads(threads) {
+                return code;
             }
             let parsed = (|| -> Result<_, String> {
                 let axes = vary
@@ -660,14 +648,8 @@ fn run(cli: Cli) -> ExitCode {
             quality,
             photons,
         } => {
-            if let Some(t) = threads {
-                if t == 0 {
-                    eprintln!("error: --threads must be at least 1");
-                    return ExitCode::from(1);
-                }
-                let _ = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build_global();
+            if let Err(code) = init_threads(threads) {
+                return code;
             }
             let c = match compile(&file, &sets) {
                 Ok(c) => c,
@@ -708,6 +690,53 @@ fn run(cli: Cli) -> ExitCode {
 /// Parses `2%` or `0.02` as a fraction in (0, 1).
 /// `--map-photons`: a count the map can hold (28 bytes a photon, plus the
 /// beam index's 36), checked before anything is allocated.
+/// Most pass-1 photons a command line may ask for (≈ 11 minutes of pass 1
+/// at 15 M interactions/s on 2 cores per 10^9 interactions; nothing is
+/// allocated per photon).
+const MAX_PHOTONS: f64 = 1e10;
+/// Most worker threads.
+const MAX_THREADS: usize = 1024;
+
+/// `--photons`: a whole count from 1 to [`MAX_PHOTONS`], in plain or e
+/// notation (`2000000`, `2_000_000`, `2e6`). 0 is refused: in a scene's
+/// `render { photons = 0 }` it means "the preset's", which is what leaving
+/// the flag out says.
+fn parse_photons(v: &str) -> Result<u64, String> {
+    let x: f64 = v
+        .replace('_', "")
+        .parse()
+        .map_err(|_| format!("`{v}` is not a number of photons"))?;
+    if !(1.0..=MAX_PHOTONS).contains(&x) || x.fract() != 0.0 {
+        return Err(format!(
+            "--photons takes a whole number from 1 to 10^10 (leave it out for the preset's count); got {v}"
+        ));
+    }
+    Ok(x as u64)
+}
+
+/// `--threads`: 1 to [`MAX_THREADS`].
+fn parse_threads(v: &str) -> Result<usize, String> {
+    match v.parse::<usize>() {
+        Ok(t) if (1..=MAX_THREADS).contains(&t) => Ok(t),
+        _ => Err(format!(
+            "--threads takes a whole number from 1 to {MAX_THREADS}; got {v}"
+        )),
+    }
+}
+
+/// Sizes rayon's global pool; a pool that cannot be built is an internal
+/// error (exit 2), reported, not ignored.
+fn init_threads(threads: Option<usize>) -> Result<(), ExitCode> {
+    let Some(t) = threads else { return Ok(()) };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(t)
+        .build_global()
+        .map_err(|e| {
+            eprintln!("error: could not start {t} worker threads: {e}");
+            ExitCode::from(2)
+        })
+}
+
 fn parse_map_photons(v: &str) -> Result<u64, String> {
     let x: f64 = v
         .replace('_', "")

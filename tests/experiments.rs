@@ -670,6 +670,38 @@ fn photon_map_files_that_are_foreign_old_damaged_or_for_another_scene_are_refuse
     .concat());
 }
 
+/// `--photons` and `--threads` out of their stated ranges are refused
+/// before anything runs (`--photons 0` used to size a 50 M-photon map from
+/// an empty pass 1; `--threads 100000` ignored the pool's error).
+#[test]
+fn bad_photon_and_thread_counts_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("counts");
+    for (flag, bad) in [
+        ("--photons", "0"),
+        ("--photons", "1e15"),
+        ("--photons", "2.5"),
+        ("--threads", "0"),
+        ("--threads", "100000"),
+    ] {
+        let o = shoal(&[
+            "render",
+            "lang_examples/validation/slab.shoal",
+            flag,
+            bad,
+            "-o",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{flag} {bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("takes a whole number from 1 to"),
+            "{flag} {bad}: {err}"
+        );
+        assert!(!dir.join("report.json").exists());
+    }
+}
+
 /// `--map-photons` sizes the photon map (the preset's size otherwise), and
 /// a count it cannot hold is refused before anything is allocated.
 #[test]

@@ -126,7 +126,10 @@ impl Settings {
         Settings {
             quality,
             seed: opts.seed.unwrap_or(scene.render.seed),
-            photons: opts.photons.or(scene.render.photons),
+            // 0 means "the preset's", as `render { photons = 0 }` does in a
+            // scene (a fixed run of 0 photons would size the map from no
+            // photons at all).
+            photons: opts.photons.or(scene.render.photons).filter(|n| *n > 0),
             preset_photons: p.photons,
             stored_photons: opts.stored_photons.unwrap_or(factor * p.stored_photons),
             target_error: opts.target_error.unwrap_or(p.target_error),
@@ -188,6 +191,23 @@ mod tests {
         assert_eq!(r.target_error, 0.2);
         assert_eq!(r.stored_photons, d.stored_photons);
         assert_eq!(r.beam_k, march::MarchSettings::default().beam_k);
+    }
+
+    /// Zero photons, from the caller or the scene, means the preset's
+    /// target-driven count, never a fixed run of none (which sized the map
+    /// from an empty pass 1: 50 M photons).
+    #[test]
+    fn zero_photons_means_the_presets() {
+        let s = scene(&format!("{SLAB}render {{ photons = 0 }}\n"));
+        assert_eq!(
+            Settings::resolve(&s, &RenderOptions::default()).photons,
+            None
+        );
+        let o = RenderOptions {
+            photons: Some(0),
+            ..Default::default()
+        };
+        assert_eq!(Settings::resolve(&scene(SLAB), &o).photons, None);
     }
 
     /// Presets get strictly more expensive and more accurate with quality.
