@@ -702,14 +702,27 @@ const MAX_THREADS: usize = 1024;
 /// `render { photons = 0 }` it means "the preset's", which is what leaving
 /// the flag out says.
 fn parse_photons(v: &str) -> Result<u64, String> {
+    photon_count(v, 1.0, MAX_PHOTONS, || {
+        format!(
+            "--photons takes a whole number from 1 to 10^10 (leave it out for the preset's count); got {v}"
+        )
+    })
+}
+
+/// A photon count written plainly or in e notation (`_` separators
+/// allowed), whole and within [lo, hi]; `out_of_range` says why not.
+fn photon_count(
+    v: &str,
+    lo: f64,
+    hi: f64,
+    out_of_range: impl FnOnce() -> String,
+) -> Result<u64, String> {
     let x: f64 = v
         .replace('_', "")
         .parse()
         .map_err(|_| format!("`{v}` is not a number of photons"))?;
-    if !(1.0..=MAX_PHOTONS).contains(&x) || x.fract() != 0.0 {
-        return Err(format!(
-            "--photons takes a whole number from 1 to 10^10 (leave it out for the preset's count); got {v}"
-        ));
+    if !(lo..=hi).contains(&x) || x.fract() != 0.0 {
+        return Err(out_of_range());
     }
     Ok(x as u64)
 }
@@ -738,16 +751,9 @@ fn init_threads(threads: Option<usize>) -> Result<(), ExitCode> {
 }
 
 fn parse_map_photons(v: &str) -> Result<u64, String> {
-    let x: f64 = v
-        .replace('_', "")
-        .parse()
-        .map_err(|_| format!("`{v}` is not a number of photons"))?;
-    if !(1e3..=1e8).contains(&x) || x.fract() != 0.0 {
-        return Err(format!(
-            "the photon map holds 1000 to 100000000 photons (about 64 bytes each); got {v}"
-        ));
-    }
-    Ok(x as u64)
+    photon_count(v, 1e3, 1e8, || {
+        format!("the photon map holds 1000 to 100000000 photons (about 64 bytes each); got {v}")
+    })
 }
 
 fn parse_fraction(s: &str) -> Result<f64, String> {

@@ -136,56 +136,58 @@ fn every_domain_row_names_a_builtin_parameter() {
     }
 }
 
+/// `text` compiles without errors and renders finite, non-negative
+/// radiometer values; `what` names the case in a failure.
+fn compiles_and_renders(text: &str, what: &str) {
+    let c = shoal::compile_source("domain.shoal", text, None, &shoal::NoFiles, &[]);
+    assert!(
+        !c.has_errors(),
+        "{what}: {}\n{text}",
+        c.render_diagnostics()
+    );
+    let opts = RenderOptions {
+        photons: Some(3000),
+        stored_photons: Some(2000),
+        ..RenderOptions::default()
+    };
+    let out = render(&c.scene.unwrap(), &opts)
+        .unwrap_or_else(|e| panic!("{what} checks clean but fails to render: {e}"));
+    for (q, rows) in &out.radiometers[0].quantities {
+        for x in rows.iter().flatten() {
+            assert!(x.is_finite() && *x >= 0.0, "{what}: {q} = {x}");
+        }
+    }
+}
+
+/// `text` is a `shoal::range::value` error at compile time.
+fn is_rejected(text: &str, what: &str) {
+    let c = shoal::compile_source("domain.shoal", text, None, &shoal::NoFiles, &[]);
+    assert!(
+        c.diagnostics
+            .iter()
+            .any(|x| x.is_error() && x.code == "shoal::range::value"),
+        "{what} was not rejected: {}",
+        c.render_diagnostics()
+    );
+}
+
 #[test]
 fn values_inside_every_domain_render_and_values_outside_are_errors() {
     for d in DOMAINS {
         let (inside, outside) = probes(d);
         for v in inside {
-            let text = scene(d, &literal(d, v));
-            let c = shoal::compile_source("domain.shoal", &text, None, &shoal::NoFiles, &[]);
-            assert!(
-                !c.has_errors(),
-                "{}.{} = {v}: {}\n{text}",
-                d.builtin,
-                d.param,
-                c.render_diagnostics()
+            compiles_and_renders(
+                &scene(d, &literal(d, v)),
+                &format!("{}.{} = {v}", d.builtin, d.param),
             );
-            let scene = c.scene.unwrap();
-            let opts = RenderOptions {
-                photons: Some(3000),
-                stored_photons: Some(2000),
-                ..RenderOptions::default()
-            };
-            let out = render(&scene, &opts).unwrap_or_else(|e| {
-                panic!(
-                    "{}.{} = {v} checks clean but fails to render: {e}",
-                    d.builtin, d.param
-                )
-            });
-            for (q, rows) in &out.radiometers[0].quantities {
-                for x in rows.iter().flatten() {
-                    assert!(
-                        x.is_finite() && *x >= 0.0,
-                        "{}.{} = {v}: {q} = {x}",
-                        d.builtin,
-                        d.param
-                    );
-                }
-            }
         }
         for v in outside {
-            let text = scene(d, &literal(d, v));
-            let c = shoal::compile_source("domain.shoal", &text, None, &shoal::NoFiles, &[]);
-            assert!(
-                c.diagnostics
-                    .iter()
-                    .any(|x| x.is_error() && x.code == "shoal::range::value"),
-                "{}.{} = {v} outside [{}, {}] was not rejected: {}",
-                d.builtin,
-                d.param,
-                d.lo,
-                d.hi,
-                c.render_diagnostics()
+            is_rejected(
+                &scene(d, &literal(d, v)),
+                &format!(
+                    "{}.{} = {v} outside [{}, {}]",
+                    d.builtin, d.param, d.lo, d.hi
+                ),
             );
         }
     }
@@ -410,36 +412,10 @@ fn std_function_domains_render_inside_and_are_errors_outside() {
         }
         let what = format!("{}.{}({} = …)", d.module, d.func, d.param);
         for v in &inside {
-            let text = std_scene(u, &d.param, v);
-            let c = shoal::compile_source("std.shoal", &text, None, &shoal::NoFiles, &[]);
-            assert!(
-                !c.has_errors(),
-                "{what} {v}: {}\n{text}",
-                c.render_diagnostics()
-            );
-            let opts = RenderOptions {
-                photons: Some(3000),
-                stored_photons: Some(2000),
-                ..RenderOptions::default()
-            };
-            let out = render(&c.scene.unwrap(), &opts)
-                .unwrap_or_else(|e| panic!("{what} {v} checks clean but fails to render: {e}"));
-            for (q, rows) in &out.radiometers[0].quantities {
-                for x in rows.iter().flatten() {
-                    assert!(x.is_finite() && *x >= 0.0, "{what} {v}: {q} = {x}");
-                }
-            }
+            compiles_and_renders(&std_scene(u, &d.param, v), &format!("{what} {v}"));
         }
         for v in &outside {
-            let text = std_scene(u, &d.param, v);
-            let c = shoal::compile_source("std.shoal", &text, None, &shoal::NoFiles, &[]);
-            assert!(
-                c.diagnostics
-                    .iter()
-                    .any(|x| x.is_error() && x.code == "shoal::range::value"),
-                "{what} {v} was not rejected: {}",
-                c.render_diagnostics()
-            );
+            is_rejected(&std_scene(u, &d.param, v), &format!("{what} {v}"));
         }
     }
 }

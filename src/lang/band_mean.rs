@@ -14,8 +14,7 @@
 //! interval centred on it where it is, down to the centre value itself.
 
 use super::diagnostics::Diagnostic;
-/// One nanometre in the canonical unit of wavelength (m).
-const NM: f64 = 1e-9;
+use super::lower::NM;
 use super::span::Span;
 use super::value::Field;
 use crate::scene::ir::{self, BandSampling};

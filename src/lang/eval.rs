@@ -1212,22 +1212,14 @@ impl<'r> Evaluator<'r> {
         }
     }
 
-    /// A constant argument outside its parameter's declared `in LO .. HI`
-    /// is an error at the call (formulas are checked where they are sampled).
-    #[allow(clippy::too_many_arguments)]
-    fn check_domain(
-        &mut self,
-        func: &str,
-        param: &str,
-        v: &Value,
-        at: Span,
-        lo: &Expr,
-        hi: Option<&Expr>,
-        env: &Env,
-    ) -> R<()> {
-        let Value::Num(x, d) = v else {
+    /// A constant argument `v` (written at `at`) outside `p`'s declared
+    /// `in LO .. HI` is an error at the call (formulas are checked where
+    /// they are sampled).
+    fn check_domain(&mut self, func: &str, p: &FnParam, v: &Value, at: Span, env: &Env) -> R<()> {
+        let (Some((lo, hi)), Value::Num(x, d)) = (&p.domain, v) else {
             return Ok(());
         };
+        let (param, hi) = (p.name.name.as_str(), hi.as_ref());
         let mut end = |e: &Expr| -> R<f64> {
             match self.eval(e, env)? {
                 Value::Num(y, dy) if dy == *d => Ok(y),
@@ -1369,10 +1361,8 @@ impl<'r> Evaluator<'r> {
             }
         }
         for p in &def.params {
-            if let Some((lo, hi)) = &p.domain {
-                let (v, s) = &bound[&p.name.name];
-                self.check_domain(&def.name.name, &p.name.name, v, *s, lo, hi.as_ref(), &denv)?;
-            }
+            let (v, s) = &bound[&p.name.name];
+            self.check_domain(&def.name.name, p, v, *s, &denv)?;
         }
         let vars = bound
             .iter()

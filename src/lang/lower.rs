@@ -15,7 +15,7 @@ use super::value::*;
 use crate::scene::ir;
 use std::collections::{BTreeMap, BTreeSet};
 
-const NM: f64 = 1e-9;
+pub(super) const NM: f64 = 1e-9;
 
 /// The error bound of one homogeneous sub-slab of a depth profile: the
 /// optical depth by which replacing the profile with its average over the

@@ -534,6 +534,7 @@ pub fn radiometer_view_row(scene: &ir::Scene, sensor: &ir::Sensor) -> Option<usi
 /// [`radiometer_views`] as pass 1 takes them: directions, and footprints
 /// where the scene varies across the water.
 fn water_leaving_views(scene: &ir::Scene, area: &PropagationArea) -> Vec<water_leaving::View> {
+    let views = radiometer_views(scene);
     let windows: Vec<Option<tally::Window>> = if inhomogeneous(scene) {
         scene
             .sensors
@@ -546,9 +547,9 @@ fn water_leaving_views(scene: &ir::Scene, area: &PropagationArea) -> Vec<water_l
             })
             .collect()
     } else {
-        vec![None; radiometer_views(scene).len()]
+        vec![None; views.len()]
     };
-    radiometer_views(scene)
+    views
         .iter()
         .zip(windows)
         .map(|(v, window)| water_leaving::View {
