@@ -255,6 +255,14 @@ pub enum ExprKind {
         lhs: Box<Expr>,
         rhs: Box<Expr>,
     },
+    /// Three or more operands joined by left-associative operators of one
+    /// precedence (`a + b - c + d`, `a * b / c`), evaluated left to right
+    /// like nested [`ExprKind::Binary`]s. Kept flat so that a long sum is one
+    /// level deep: every walk over the tree is bounded by its depth.
+    Chain {
+        first: Box<Expr>,
+        rest: Vec<(BinOp, Expr)>,
+    },
     /// `( a, b, c )` with two or more elements: a vector.
     Tuple(Vec<Expr>),
     List(Vec<Expr>),
@@ -278,4 +286,85 @@ pub enum ExprKind {
         vars: Vec<Ident>,
         body: Box<Expr>,
     },
+}
+
+impl Expr {
+    /// The direct sub-expressions, including those in a typed record's body.
+    /// One list serves the depth check and the iterative drop of refused trees.
+    pub fn children_mut(&mut self) -> Vec<&mut Expr> {
+        match &mut self.kind {
+            ExprKind::Number { .. } | ExprKind::Str(_) | ExprKind::Date(_) | ExprKind::Name(_) => {
+                Vec::new()
+            }
+            ExprKind::Member { base, .. } | ExprKind::Neg(base) => vec![&mut **base],
+            ExprKind::Call { callee, args } => std::iter::once(&mut **callee)
+                .chain(args.iter_mut().map(|a| &mut a.value))
+                .collect(),
+            ExprKind::Binary { lhs, rhs, .. } | ExprKind::Pair(lhs, rhs) => {
+                vec![&mut **lhs, &mut **rhs]
+            }
+            ExprKind::Chain { first, rest } => std::iter::once(&mut **first)
+                .chain(rest.iter_mut().map(|(_, x)| x))
+                .collect(),
+            ExprKind::Tuple(xs) | ExprKind::List(xs) => xs.iter_mut().collect(),
+            ExprKind::Record(fs) => fs.iter_mut().map(|(_, x)| x).collect(),
+            ExprKind::TypedRecord { body, .. } => body.exprs_mut(),
+            ExprKind::Range { start, end, step } => {
+                let mut v = vec![&mut **start, &mut **end];
+                v.extend(step.as_deref_mut());
+                v
+            }
+            ExprKind::Lambda { body, .. } => vec![&mut **body],
+        }
+    }
+}
+
+impl Body {
+    /// The expressions of the body's statements (not recursing into them).
+    pub fn exprs_mut(&mut self) -> Vec<&mut Expr> {
+        let mut out = Vec::new();
+        for s in &mut self.stmts {
+            match s {
+                Stmt::Field { value, .. } | Stmt::Constituent { value, .. } => out.push(value),
+                Stmt::Layer { range, body, .. } => {
+                    out.push(range);
+                    out.extend(body.exprs_mut());
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Item {
+    /// The item's own expressions (a function's body, defaults and domain
+    /// ends; a block's value and statements). A function already shared
+    /// (never the case while parsing) yields nothing.
+    pub fn exprs_mut(&mut self) -> Vec<&mut Expr> {
+        match self {
+            Item::Param { value, .. } | Item::Let { value, .. } => vec![value],
+            Item::Fn(def) => match Arc::get_mut(def) {
+                Some(def) => {
+                    let mut out = vec![&mut def.body];
+                    for p in &mut def.params {
+                        out.extend(p.default.as_mut());
+                        if let Some((lo, hi)) = &mut p.domain {
+                            out.push(lo);
+                            out.extend(hi.as_mut());
+                        }
+                    }
+                    out
+                }
+                None => Vec::new(),
+            },
+            Item::Import { .. } | Item::Table(_) => Vec::new(),
+            Item::Block(b) => {
+                let mut out: Vec<&mut Expr> = b.value.as_mut().into_iter().collect();
+                if let Some(body) = &mut b.body {
+                    out.extend(body.exprs_mut());
+                }
+                out
+            }
+        }
+    }
 }

@@ -250,6 +250,72 @@ fn column_field(v: Value) -> Value {
 
 /// `a op b` with dimension rules: + and − need equal units; ^ needs a
 /// dimensionless exponent, and an integer constant one when the base has units.
+/// `head op₁ x₁ op₂ x₂ …` (one precedence level, no `^`), folded left to
+/// right. Constants fold as nested [`binary`]s would; once a formula joins,
+/// the rest becomes one formula that loops over its terms, so a sum of
+/// 50 000 formulas is one closure deep, not 50 000.
+pub fn chain(head: Value, sh: Span, rest: Vec<(BinOp, Value, Span)>) -> R<Value> {
+    let mut acc = column_field(head);
+    let mut sacc = sh;
+    let mut rest = rest.into_iter();
+    while let Some((op, v, s)) = rest.next() {
+        let v = column_field(v);
+        if matches!(acc, Value::Field(_)) || matches!(v, Value::Field(_)) {
+            let mut terms = vec![(op, v, s)];
+            terms.extend(rest.map(|(o, x, sx)| (o, column_field(x), sx)));
+            return formula_chain(acc, sacc, terms);
+        }
+        acc = binary(op, acc, sacc, v, s)?;
+        sacc = sacc.to(s);
+    }
+    Ok(acc)
+}
+
+/// The formula part of [`chain`]. Units and types are checked on stand-ins
+/// (a formula's stand-in is `1` in its unit), so the diagnostics are those of
+/// the nested form.
+fn formula_chain(head: Value, sh: Span, terms: Vec<(BinOp, Value, Span)>) -> R<Value> {
+    let stand_in = |v: &Value| match v {
+        Value::Field(f) => Value::Num(1.0, f.dim),
+        other => other.clone(),
+    };
+    let mut check = stand_in(&head);
+    let mut sacc = sh;
+    let mut parts = Vec::with_capacity(terms.len());
+    let symbol = format!("`{}`", terms[0].0.symbol());
+    let first = as_field(&head).ok_or_else(|| not_numeric(&head, sh, &symbol))?;
+    let (mut uses_lambda, mut uses_z) = (first.uses_lambda, first.uses_z);
+    for (op, v, s) in terms {
+        let f = as_field(&v).ok_or_else(|| not_numeric(&v, s, &format!("`{}`", op.symbol())))?;
+        check = binary(op, check, sacc, stand_in(&v), s)?;
+        sacc = sacc.to(s);
+        uses_lambda |= f.uses_lambda;
+        uses_z |= f.uses_z;
+        parts.push((op, f.f));
+    }
+    let dim = check.num_dim().unwrap_or(Dim::NONE);
+    let head = first.f;
+    Ok(Value::Field(Field {
+        dim,
+        uses_lambda,
+        uses_z,
+        f: Arc::new(move |l, z| {
+            let mut x = head(l, z)?;
+            for (op, g) in &parts {
+                let y = g(l, z)?;
+                x = match op {
+                    BinOp::Add => x + y,
+                    BinOp::Sub => x - y,
+                    BinOp::Mul => x * y,
+                    BinOp::Div => x / y,
+                    BinOp::Pow => x.powf(y),
+                };
+            }
+            Ok(x)
+        }),
+    }))
+}
+
 pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
     let a = column_field(a);
     let b = column_field(b);

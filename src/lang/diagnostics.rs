@@ -5,8 +5,9 @@
 //! miette through [`Report`], which carries the source text of every file a
 //! label points into.
 
+use super::excerpt::{Shown, excerpt};
 use super::span::{SourceMap, Span};
-use miette::{LabeledSpan, NamedSource, SourceSpan};
+use miette::{LabeledSpan, SourceSpan};
 use std::fmt;
 
 /// How bad a diagnostic is.
@@ -123,7 +124,7 @@ impl Diagnostics {
 #[derive(Debug)]
 pub struct Report {
     diag: Diagnostic,
-    source: NamedSource<String>,
+    source: Shown,
     labels: Vec<LabeledSpan>,
     related: Vec<Report>,
 }
@@ -134,15 +135,31 @@ impl Report {
     pub fn new(diag: &Diagnostic, sources: &SourceMap) -> Report {
         let primary = diag.span().file;
         let file = sources.get(primary);
-        let mut labels = Vec::new();
+        let here: Vec<&Label> = diag
+            .labels
+            .iter()
+            .filter(|l| l.span.file == primary)
+            .collect();
+        let shown = excerpt(
+            &file.text,
+            &here
+                .iter()
+                .map(|l| (l.span.start, l.span.end))
+                .collect::<Vec<_>>(),
+        );
+        let labels = here
+            .iter()
+            .zip(&shown.spans)
+            .map(|(l, &(a, b))| {
+                LabeledSpan::new_with_span(
+                    Some(l.message.clone()),
+                    SourceSpan::new(a.into(), b - a),
+                )
+            })
+            .collect();
         let mut related = Vec::new();
         for l in &diag.labels {
-            if l.span.file == primary {
-                labels.push(LabeledSpan::new_with_span(
-                    Some(l.message.clone()),
-                    to_source_span(l.span),
-                ));
-            } else {
+            if l.span.file != primary {
                 let note = Diagnostic {
                     severity: diag.severity,
                     code: diag.code,
@@ -155,15 +172,14 @@ impl Report {
         }
         Report {
             diag: diag.clone(),
-            source: NamedSource::new(file.name.clone(), file.text.to_string()),
+            source: Shown {
+                name: file.name.clone(),
+                excerpt: shown,
+            },
             labels,
             related,
         }
     }
-}
-
-fn to_source_span(s: Span) -> SourceSpan {
-    SourceSpan::new(s.start.into(), s.len())
 }
 
 impl fmt::Display for Report {

@@ -136,7 +136,7 @@ pub struct Evaluator<'r> {
     pub wavelength_fits: Vec<(f64, f64, &'static str, Span)>,
 }
 
-const MAX_DEPTH: usize = 200;
+use super::syntax::MAX_DEPTH;
 
 impl<'r> Evaluator<'r> {
     /// A fresh evaluator.
@@ -787,7 +787,7 @@ impl<'r> Evaluator<'r> {
             self.depth -= 1;
             return Err(Diagnostic::error(
                 "shoal::eval::too_deep",
-                "evaluation nested too deeply (runaway recursion?)",
+                format!("evaluation nested more than {MAX_DEPTH} levels deep (runaway recursion?)"),
                 e.span,
                 "here",
             )
@@ -854,6 +854,14 @@ impl<'r> Evaluator<'r> {
                 let a = self.eval(lhs, env)?;
                 let b = self.eval(rhs, env)?;
                 builtins::binary(*op, a, lhs.span, b, rhs.span)
+            }
+            ExprKind::Chain { first, rest } => {
+                let head = self.eval(first, env)?;
+                let mut tail = Vec::with_capacity(rest.len());
+                for (op, x) in rest {
+                    tail.push((*op, self.eval(x, env)?, x.span));
+                }
+                builtins::chain(head, first.span, tail)
             }
             ExprKind::Tuple(xs) => {
                 let mut vals = Vec::new();

@@ -4,6 +4,7 @@ pub mod band_mean;
 pub mod builtins;
 pub mod diagnostics;
 pub mod eval;
+pub mod excerpt;
 pub mod lower;
 pub mod span;
 pub mod stdlib;

@@ -14,9 +14,13 @@ use std::sync::Arc;
 #[grammar = "../grammar/shoal.pest"]
 struct ShoalParser;
 
-/// Nesting deeper than this is refused: it protects the recursive parser and
-/// evaluator from stack overflow on hostile input.
-pub const MAX_NESTING: usize = 64;
+/// The one nesting limit of the language: brackets, expression depth (a
+/// chain of unary minuses, powers, calls `f()()`, members `a.b.c`, formulas
+/// `(x) => (y) => …`) and evaluation depth (calls inside calls). It keeps every
+/// recursive walk — pest's descent, evaluation, formula closures, drop — far
+/// from the stack's end, even on a 2 MB worker thread. A flat sum or product
+/// of any length is one level (see [`ExprKind::Chain`]).
+pub const MAX_DEPTH: usize = 256;
 
 /// Parses a whole file.
 pub fn parse_module(text: &str, file: FileId) -> Result<Module, Diagnostic> {
@@ -25,12 +29,65 @@ pub fn parse_module(text: &str, file: FileId) -> Result<Module, Diagnostic> {
         ShoalParser::parse(Rule::file, text).map_err(|e| syntax_error(e, text, file))?;
     let root = pairs.next().expect("file rule");
     let b = Builder { file };
-    let items = root
+    let mut items: Vec<Item> = root
         .into_inner()
         .filter(|p| p.as_rule() != Rule::EOI)
         .map(|p| b.item(p))
         .collect();
+    if let Some(at) = too_deep(items.iter_mut().flat_map(Item::exprs_mut).collect()) {
+        dismantle(items.iter_mut().flat_map(Item::exprs_mut).collect());
+        return Err(too_deep_error(Span::new(file, at.start, at.start + 1)));
+    }
     Ok(Module { items })
+}
+
+/// The first point (in a depth-first walk, without recursion) that lies more
+/// than [`MAX_DEPTH`] levels below the roots.
+fn too_deep(roots: Vec<&mut Expr>) -> Option<Span> {
+    let mut stack: Vec<(&mut Expr, usize)> = roots.into_iter().map(|e| (e, 1)).collect();
+    while let Some((e, depth)) = stack.pop() {
+        if depth > MAX_DEPTH {
+            return Some(e.span);
+        }
+        stack.extend(e.children_mut().into_iter().map(|c| (c, depth + 1)));
+    }
+    None
+}
+
+/// Takes a refused tree apart level by level, so that dropping it cannot
+/// recurse as deep as it is.
+fn dismantle(roots: Vec<&mut Expr>) {
+    let hollow = || Expr {
+        kind: ExprKind::Number {
+            value: 0.0,
+            unit: None,
+        },
+        span: Span::default(),
+    };
+    let mut owned: Vec<Expr> = roots
+        .into_iter()
+        .map(|e| std::mem::replace(e, hollow()))
+        .collect();
+    while let Some(mut e) = owned.pop() {
+        owned.extend(
+            e.children_mut()
+                .into_iter()
+                .map(|c| std::mem::replace(c, hollow())),
+        );
+    }
+}
+
+fn too_deep_error(at: Span) -> Diagnostic {
+    Diagnostic::error(
+        "shoal::syntax::too_deep",
+        format!("this expression is nested more than {MAX_DEPTH} levels deep"),
+        at,
+        "too deep from here on",
+    )
+    .with_help(
+        "split it with `let` definitions; long sums and products are fine, \
+         but chains of `-`, `^`, calls or `.` each add a level",
+    )
 }
 
 /// Parses a lone expression (a `--set` override value).
@@ -60,6 +117,11 @@ pub fn parse_expr(text: &str, file: FileId) -> Result<Expr, Diagnostic> {
         .filter(|p| p.as_rule() != Rule::EOI)
         .map(|p| b.item(p))
         .collect();
+    if let Some(at) = too_deep(items.iter_mut().flat_map(Item::exprs_mut).collect()) {
+        dismantle(items.iter_mut().flat_map(Item::exprs_mut).collect());
+        let p = at.start.saturating_sub(offset).min(text.len());
+        return Err(too_deep_error(Span::new(file, p, (p + 1).min(text.len()))));
+    }
     match items.pop() {
         Some(Item::Param { mut value, .. }) if items.is_empty() => {
             shift_expr(&mut value, offset);
@@ -81,10 +143,10 @@ fn check_nesting(text: &str, file: FileId) -> Result<(), Diagnostic> {
         match c {
             '(' | '[' | '{' => {
                 depth += 1;
-                if depth > MAX_NESTING {
+                if depth > MAX_DEPTH {
                     return Err(Diagnostic::error(
                         "shoal::syntax::too_deep",
-                        format!("brackets nested more than {MAX_NESTING} deep"),
+                        format!("brackets nested more than {MAX_DEPTH} deep"),
                         Span::new(file, i, i + 1),
                         "too deep",
                     )
@@ -130,6 +192,10 @@ fn shift_expr(e: &mut Expr, offset: usize) {
         ExprKind::Binary { lhs, rhs, .. } => {
             shift_expr(lhs, offset);
             shift_expr(rhs, offset);
+        }
+        ExprKind::Chain { first, rest } => {
+            shift_expr(first, offset);
+            rest.iter_mut().for_each(|(_, x)| shift_expr(x, offset));
         }
         ExprKind::Tuple(xs) | ExprKind::List(xs) => {
             xs.iter_mut().for_each(|x| shift_expr(x, offset))
@@ -813,15 +879,7 @@ fn climb(operands: Vec<Operand>, ops: Vec<BinOp>, file: FileId) -> Expr {
         } else {
             (lhs.finish(file), Vec::new())
         };
-        let span = lhs.span.to(rhs.span);
-        let expr = Expr {
-            kind: ExprKind::Binary {
-                op,
-                lhs: Box::new(lhs),
-                rhs: Box::new(rhs),
-            },
-            span,
-        };
+        let expr = join(op, lhs, rhs);
         out.push(Operand { expr, negs });
     };
     let mut out: Vec<Operand> = Vec::new();
@@ -844,6 +902,47 @@ fn climb(operands: Vec<Operand>, ops: Vec<BinOp>, file: FileId) -> Expr {
         apply(&mut out, op);
     }
     out.pop().unwrap().finish(file)
+}
+
+/// `lhs op rhs`, extending `lhs` when it is already a run of operators of
+/// the same precedence: `a + b - c` becomes one [`ExprKind::Chain`], which
+/// evaluates left to right exactly as the nested form would (even where
+/// `lhs` was bracketed: `(a + b) + c` is the same left fold).
+fn join(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
+    let level = |o: BinOp| match o {
+        BinOp::Add | BinOp::Sub => 1,
+        BinOp::Mul | BinOp::Div => 2,
+        BinOp::Pow => 3,
+    };
+    let span = lhs.span.to(rhs.span);
+    let kind = match lhs.kind {
+        _ if op == BinOp::Pow => ExprKind::Binary {
+            op,
+            lhs: Box::new(lhs),
+            rhs: Box::new(rhs),
+        },
+        ExprKind::Chain { first, mut rest } if level(rest[0].0) == level(op) => {
+            rest.push((op, rhs));
+            ExprKind::Chain { first, rest }
+        }
+        ExprKind::Binary {
+            op: o,
+            lhs: a,
+            rhs: b,
+        } if level(o) == level(op) => ExprKind::Chain {
+            first: a,
+            rest: vec![(o, *b), (op, rhs)],
+        },
+        kind => ExprKind::Binary {
+            op,
+            lhs: Box::new(Expr {
+                kind,
+                span: lhs.span,
+            }),
+            rhs: Box::new(rhs),
+        },
+    };
+    Expr { kind, span }
 }
 
 fn unescape(s: &str) -> String {
