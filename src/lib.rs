@@ -11,6 +11,7 @@
 
 pub mod bench;
 pub mod experiment;
+pub mod files;
 pub mod lang;
 pub mod optics;
 pub mod output;
@@ -61,6 +62,7 @@ pub fn compile_source(
         Some(main) => {
             ev.check_override_names(main);
             let s = lang::lower::lower(&mut ev, main);
+            ev.blame_overrides();
             if ev.diags.has_errors() { None } else { s }
         }
         None => None,
@@ -75,7 +77,7 @@ pub fn compile_source(
 
 /// Compiles a scene file from disk.
 pub fn compile_file(path: &Path, overrides: &[(String, String)]) -> Compiled {
-    match std::fs::read_to_string(path) {
+    match files::read_text(path) {
         Ok(text) => compile_source(
             &path.to_string_lossy(),
             &text,

@@ -629,6 +629,16 @@ fn photon_map_files_that_are_foreign_old_damaged_or_for_another_scene_are_refuse
     flipped[mid] ^= 1;
     std::fs::write(p("flipped.bin"), &flipped).unwrap();
     std::fs::write(p("foreign.bin"), b"P6\n8 8\n255\n just some other file").unwrap();
+    // A band index past the scene's, with the checksum made to match (in a
+    // map that stores photons: the b = 0 one stores none).
+    ok(&[&["photons", sc, "-o", &p("scattering.bin")], CAM].concat());
+    let mut forged = std::fs::read(p("scattering.bin")).unwrap();
+    let last = forged.len() - 32 - 24;
+    forged[last + 20..last + 22].copy_from_slice(&999u16.to_le_bytes());
+    let n = forged.len() - 32;
+    let sum = <sha2::Sha256 as sha2::Digest>::digest(&forged[..n]);
+    forged[n..].copy_from_slice(&sum);
+    std::fs::write(p("forged.bin"), &forged).unwrap();
     let cases: &[(&str, &[&str], &str)] = &[
         ("foreign.bin", &[], "not a Shoal photon map"),
         ("old.bin", &[], "format version 0"),
@@ -641,6 +651,7 @@ fn photon_map_files_that_are_foreign_old_damaged_or_for_another_scene_are_refuse
             "seed 1, but this run asks for 7",
         ),
         ("missing.bin", &[], "cannot read"),
+        ("/dev/zero", &[], "not a regular file"),
     ];
     for (file, extra, msg) in cases {
         let o = shoal(
@@ -660,6 +671,22 @@ fn photon_map_files_that_are_foreign_old_damaged_or_for_another_scene_are_refuse
         );
         assert!(!stderr(&o).contains("panicked"));
     }
+    let o = shoal(
+        &[
+            &[
+                "render",
+                sc,
+                "--photon-map",
+                &p("forged.bin"),
+                "-o",
+                &p("out"),
+            ],
+            CAM,
+        ]
+        .concat(),
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("values out of range"), "{}", stderr(&o));
     assert!(!t.path().join("out").exists());
     // The good file still works.
     ok(&[

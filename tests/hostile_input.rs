@@ -120,3 +120,143 @@ fn a_ten_megabyte_line_is_not_printed_whole() {
         "column {column}: {shown}"
     );
 }
+
+#[test]
+fn constants_that_overflow_or_are_undefined_are_errors_where_they_arise() {
+    for (a, label) in [
+        ("(0 /m) / 0", "undefined"),
+        ("exp(1000) * 1 /m", "overflows"),
+        ("1e300 /m * 1e300 * 1e300", "overflows"),
+        ("(1 /m - 1 /m) / (0 /m) * 1 /m", "undefined"),
+    ] {
+        let c = compile(&slab_with_a(a));
+        let d = c
+            .diagnostics
+            .iter()
+            .find(|d| d.code == "shoal::number::not_finite")
+            .unwrap_or_else(|| panic!("{a}: {}", c.render_diagnostics()));
+        // The label is in the user's file, on the value, not in the stdlib.
+        assert_eq!(c.sources.get(d.span().file).name, "hostile.shoal", "{a}");
+        assert!(d.labels[0].message.contains(label), "{a}: {:?}", d.labels);
+    }
+    // A formula that is constant NaN is caught when sampled on the bands.
+    let text = format!("let k(λ) = (λ - λ) / (λ - λ) * 1 /m\n{}", slab_with_a("k"));
+    refused_with(&text, "shoal::formula::not_finite");
+}
+
+#[test]
+fn unit_exponents_cannot_run_away_or_wrap() {
+    refused_with(&slab_with_a("0.1 m^99999999999"), "shoal::unit::exponent");
+    refused_with(&slab_with_a("0.1 m^-99999999999"), "shoal::unit::exponent");
+    // ((m^20)^5)^5 would wrap the exponent's byte back to a plausible unit.
+    let text = format!(
+        "let big = ((1 m^20)^5)^5\n{}",
+        slab_with_a("0.1 /m * big / big")
+    );
+    refused_with(&text, "shoal::unit::exponent");
+    // Within range, exponents still work.
+    assert_eq!(absorption(&slab_with_a("0.1 m^12 / 1 m^13")), 0.1);
+}
+
+fn with_sensors(names: &[&str]) -> String {
+    let mut s = slab_with_a("0.1 /m").replace("sensor p = ", "sensor keep = ");
+    for n in names {
+        s += &format!("sensor {n} = radiometer {{ depths = [1 m] measure = [Ed] }}\n");
+    }
+    s
+}
+
+#[test]
+fn output_names_never_collide() {
+    refused_with(&with_sensors(&["report"]), "shoal::name::reserved");
+    refused_with(&with_sensors(&["Report"]), "shoal::name::reserved");
+    refused_with(&with_sensors(&["tile"]), "shoal::name::reserved");
+    // Case-insensitive file systems would write Probe.json over probe.json.
+    refused_with(&with_sensors(&["probe", "Probe"]), "shoal::name::duplicate");
+    let c = compile(&with_sensors(&["probe", "reports"]));
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+}
+
+#[test]
+fn a_long_unknown_name_gets_no_slow_suggestion() {
+    let name = "x".repeat(300_000);
+    let t0 = std::time::Instant::now();
+    let c = compile(&slab_with_a(&format!("{name} * 1 /m")));
+    assert!(c.has_errors());
+    // Generous: the quadratic comparison took minutes; this takes milliseconds.
+    assert!(t0.elapsed().as_secs() < 20, "{:?}", t0.elapsed());
+}
+
+/// A scene in a temporary folder, compiled from disk like the CLI does.
+fn compile_in(dir: &std::path::Path, text: &str) -> shoal::Compiled {
+    let p = dir.join("scene.shoal");
+    std::fs::write(&p, text).unwrap();
+    shoal::compile_file(&p, &[])
+}
+
+fn has_error(c: &shoal::Compiled, code: &str, says: &str) -> bool {
+    c.diagnostics
+        .iter()
+        .any(|d| d.is_error() && d.code == code && d.message.contains(says))
+}
+
+#[test]
+fn special_files_are_refused_before_they_are_read() {
+    let t = tempfile::tempdir().unwrap();
+    let fifo = t.path().join("pipe.shoal");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .arg(t.path().join("pipe.asc"))
+        .status();
+    let base = slab_with_a("0.1 /m");
+    if made.is_ok_and(|s| s.success()) {
+        // Reading a named pipe blocks until someone writes: it must never be opened.
+        let c = compile_in(t.path(), &format!("import \"pipe.shoal\"\n{base}"));
+        assert!(
+            has_error(&c, "shoal::import::file", "named pipe"),
+            "{}",
+            c.render_diagnostics()
+        );
+        let grid = base.replace(
+            "medium m",
+            "bottom { depth = bathymetry(\"pipe.asc\") reflectance = 0.1 }\nmedium m",
+        );
+        let c = compile_in(t.path(), &grid);
+        assert!(
+            has_error(&c, "shoal::bathymetry::file", "named pipe"),
+            "{}",
+            c.render_diagnostics()
+        );
+    }
+    let c = compile_in(t.path(), &format!("import \"/dev/zero.shoal\"\n{base}"));
+    assert!(c.has_errors());
+    let mesh = format!("{base}object o = mesh(\"/dev/zero\")\n");
+    let c = compile_in(t.path(), &mesh);
+    assert!(
+        c.diagnostics
+            .iter()
+            .any(|d| d.is_error() && d.message.contains("not a regular file")),
+        "{}",
+        c.render_diagnostics()
+    );
+}
+
+#[test]
+fn only_shoal_files_are_imported_so_no_other_file_is_echoed() {
+    let t = tempfile::tempdir().unwrap();
+    std::fs::write(
+        t.path().join("secret.txt"),
+        "root:x:0:0:root:/root:/bin/bash\n",
+    )
+    .unwrap();
+    let c = compile_in(
+        t.path(),
+        &format!("import \"secret.txt\"\n{}", slab_with_a("0.1 /m")),
+    );
+    assert!(has_error(&c, "shoal::import::not_shoal", "secret.txt"));
+    assert!(
+        !c.render_diagnostics().contains("root:x"),
+        "{}",
+        c.render_diagnostics()
+    );
+}

@@ -30,7 +30,7 @@ pub fn report_path(run: &Path) -> PathBuf {
 pub fn read_report(run: &Path) -> Result<Value, String> {
     let p = report_path(run);
     let text =
-        std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        crate::files::read_text(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
     let v: Value = serde_json::from_str(&text)
         .map_err(|e| format!("{} is not a Shoal report (invalid JSON: {e})", p.display()))?;
     if v.get("shoal_version").is_none() || v.get("scene_hash").is_none() {

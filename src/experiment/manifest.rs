@@ -217,7 +217,7 @@ impl Manifest {
 
     /// Reads a manifest JSON file.
     pub fn read(path: &Path) -> Result<Manifest, String> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::files::read_text(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         serde_json::from_str(&text)
             .map_err(|e| format!("{} is not a Shoal sweep manifest: {e}", path.display()))

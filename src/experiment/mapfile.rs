@@ -78,6 +78,10 @@ pub enum MapFileError {
     #[error("{0} is truncated or damaged (checksum mismatch): regenerate it with `shoal photons`")]
     Damaged(String),
     #[error(
+        "{0} holds values out of range (a photon's band, position or power, or a tally): it was not written by `shoal photons`; regenerate it"
+    )]
+    OutOfRange(String),
+    #[error(
         "{path} was made from a different scene (scene hash {found}…, this scene {want}…): the scene or its params changed since `shoal photons`; regenerate the map"
     )]
     SceneMismatch {
@@ -225,9 +229,11 @@ impl<'a> Reader<'a> {
 /// header, the bytes and where the body starts.
 pub fn read_checked(path: &Path) -> Result<(Header, Vec<u8>, usize), MapFileError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|err| MapFileError::Io {
+    // A map of 10⁹ photons is 24 GB; the limit only guards against a device
+    // or a sparse file posing as a map.
+    let bytes = crate::files::read_bytes(path, 1 << 36).map_err(|e| MapFileError::Io {
         path: name.clone(),
-        err,
+        err: std::io::Error::other(e),
     })?;
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
         return Err(MapFileError::Foreign(name));
@@ -374,6 +380,24 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
             order: u16::from_le_bytes([s[22], s[23]]),
         })
         .collect();
+    // The checksum only says the bytes are those written; a file written by
+    // another program (or another version) can still hold values that would
+    // index past the bands or poison the estimates. Checked once, here.
+    let photon_ok = |p: &StoredPhoton| {
+        usize::from(p.band) < nb
+            && p.position.iter().all(|x| x.is_finite())
+            && p.flux.is_finite()
+            && p.flux >= 0.0
+    };
+    let tallies_ok = [&sum, &sum_sq]
+        .iter()
+        .flat_map(|t| t.iter().flatten().flatten())
+        .chain(above.iter().flatten())
+        .chain(&bottom_ed)
+        .all(|x| x.is_finite());
+    if !stored.iter().all(photon_ok) || !tallies_ok || !h.origin.iter().all(|x| x.is_finite()) {
+        return Err(MapFileError::OutOfRange(name));
+    }
     let plan = crate::scene::plan::plan(scene);
     let origin = glam::DVec3::from_array(h.origin);
     let max_radius_m = crate::render::search_radius_for(

@@ -123,7 +123,7 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
     for d in dirs {
         let p = d.join(TILE_META);
         let text =
-            std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            crate::files::read_text(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
         let m: TileMeta = serde_json::from_str(&text)
             .map_err(|e| format!("{} is not a tile description: {e}", p.display()))?;
         metas.push((d.clone(), m));

@@ -406,7 +406,20 @@ pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
             }
         }
     };
-    r.ok_or_else(|| not_numeric(&a, sa, "arithmetic"))
+    let r = r.ok_or_else(|| not_numeric(&a, sa, "arithmetic"))?;
+    match r.num_dim() {
+        Some(d) if !d.in_range() => Err(Diagnostic::error(
+            "shoal::unit::exponent",
+            format!(
+                "the unit of this result has an exponent beyond ±{}",
+                super::units::MAX_EXPONENT
+            ),
+            sa.to(sb),
+            "its unit runs away",
+        )
+        .into()),
+        _ => Ok(r),
+    }
 }
 
 // ------------------------------------------------------------------ tables

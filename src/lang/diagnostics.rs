@@ -266,13 +266,27 @@ pub fn levenshtein(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
+/// The longest name (in characters) that "did you mean" compares.
+pub const SUGGEST_MAX_CHARS: usize = 64;
+
 /// The closest candidate to `name`, if it is close enough to be a likely typo.
+/// Names longer than [`SUGGEST_MAX_CHARS`] get no suggestion, and a candidate
+/// whose length alone rules it out is not compared: the edit distance costs
+/// the product of the lengths, which a 300 000-character name made minutes.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let n = name.chars().count();
+    if n > SUGGEST_MAX_CHARS {
+        return None;
+    }
     let lower = name.to_lowercase();
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
+        let m = c.chars().count();
+        let limit = (n.max(m) / 3).max(1);
+        if m > SUGGEST_MAX_CHARS || n.abs_diff(m) > limit {
+            continue;
+        }
         let d = levenshtein(&lower, &c.to_lowercase());
-        let limit = (name.chars().count().max(c.chars().count()) / 3).max(1);
         if d <= limit && best.is_none_or(|(bd, bc)| d < bd || (d == bd && c < bc)) {
             best = Some((d, c));
         }

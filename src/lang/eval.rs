@@ -38,10 +38,10 @@ pub struct FsResolver;
 
 impl FileResolver for FsResolver {
     fn read(&self, path: &Path) -> Result<String, String> {
-        std::fs::read_to_string(path).map_err(|e| e.to_string())
+        crate::files::read_text(path)
     }
     fn read_bytes(&self, path: &Path) -> Result<Vec<u8>, String> {
-        std::fs::read(path).map_err(|e| e.to_string())
+        crate::files::read_bytes(path, crate::files::MAX_INPUT_BYTES)
     }
     fn list_dir(&self, dir: &Path) -> Vec<String> {
         let dir = if dir.as_os_str().is_empty() {
@@ -196,6 +196,35 @@ impl<'r> Evaluator<'r> {
                 }
                 Err(d) => self.diags.push(d),
             }
+        }
+    }
+
+    /// Points diagnostics about an overridden param's value at the override:
+    /// where a label marks a use of the param by name, the `--set` text
+    /// becomes the primary label and the use a secondary one.
+    pub fn blame_overrides(&mut self) {
+        for d in &mut self.diags.items {
+            let Some(i) = d
+                .labels
+                .iter()
+                .position(|l| self.overrides.contains_key(self.sources.slice(l.span)))
+            else {
+                continue;
+            };
+            let name = self.sources.slice(d.labels[i].span).to_string();
+            let at = self.overrides[&name].span;
+            if d.labels.iter().any(|l| l.span.file == at.file) {
+                continue;
+            }
+            let message =
+                std::mem::replace(&mut d.labels[i].message, format!("`{name}` is used here"));
+            d.labels.insert(
+                0,
+                super::diagnostics::Label {
+                    span: at,
+                    message: format!("{message} (given by `--set {name}`)"),
+                },
+            );
         }
     }
 
@@ -481,6 +510,21 @@ impl<'r> Evaluator<'r> {
                 Ok(Value::Module(self.std_module(&key, span)?))
             }
             ImportTarget::File(p, pspan) => {
+                // Only Shoal source is imported, so no other file (a password
+                // list, a key) is ever read as one and echoed in a diagnostic.
+                if Path::new(p).extension().is_none_or(|e| e != "shoal") {
+                    return Err(Diagnostic::error(
+                        "shoal::import::not_shoal",
+                        format!("`{p}` is not a Shoal file: an import names a `.shoal` file"),
+                        *pspan,
+                        "not a .shoal file",
+                    )
+                    .with_help(
+                        "data files are read by the function for their kind: \
+                         bathymetry(\"….asc\") for grids, mesh(\"….glb\") for meshes",
+                    )
+                    .into());
+                }
                 let base = self.modules[module].dir.clone().unwrap_or_default();
                 let full = base.join(p);
                 let key = full.to_string_lossy().to_string();
@@ -793,7 +837,7 @@ impl<'r> Evaluator<'r> {
             )
             .into());
         }
-        let r = self.eval_inner(e, env);
+        let r = self.eval_inner(e, env).and_then(|v| finite(v, e));
         self.depth -= 1;
         r
     }
@@ -1458,6 +1502,15 @@ pub fn unit_from_expr(u: &UnitExpr) -> R<units::Unit> {
             }
             Fail::from(d)
         }
+        units::UnitError::Exponent(i) => Fail::from(Diagnostic::error(
+            "shoal::unit::exponent",
+            format!(
+                "a unit's exponents must lie within ±{}",
+                units::MAX_EXPONENT
+            ),
+            u.factors[i].2,
+            "exponent out of range",
+        )),
         units::UnitError::AffineInCompound(i) => Fail::from(
             Diagnostic::error(
                 "shoal::unit::affine",
@@ -1468,6 +1521,37 @@ pub fn unit_from_expr(u: &UnitExpr) -> R<units::Unit> {
             .with_help("use K in compound units"),
         ),
     })
+}
+
+/// A constant that overflowed or is undefined (`exp(1000)`, `(0 /m) / 0`) is
+/// an error where it first arises, before it can reach a scene block or the
+/// transport. Formulas are checked where they are sampled on the bands.
+fn finite(v: Value, e: &Expr) -> R<Value> {
+    let bad = match &v {
+        Value::Num(x, _) => (!x.is_finite()).then_some(*x),
+        Value::Vector(xs, _) => xs.iter().copied().find(|x| !x.is_finite()),
+        Value::Range {
+            start, end, step, ..
+        } => [*start, *end, step.unwrap_or(1.0)]
+            .into_iter()
+            .find(|x| !x.is_finite()),
+        _ => None,
+    };
+    match bad {
+        None => Ok(v),
+        Some(x) => Err(Diagnostic::error(
+            "shoal::number::not_finite",
+            format!("this value is {x}"),
+            e.span,
+            if x.is_nan() {
+                "undefined (0/0, ∞−∞, …)"
+            } else {
+                "overflows"
+            },
+        )
+        .with_help("check for a division by zero or an exponent too large")
+        .into()),
+    }
 }
 
 /// Parses ISO 8601 `YYYY-MM-DD[THH:MM[:SS[.f]][Z|±HH[:MM]]]`.

@@ -48,6 +48,10 @@ type CutQuality = (f64, bool);
 type Scat = (String, Vec<f64>, Option<RecField>, RecField);
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
+/// Names a run's own files take in its output folder (`report.json`, and
+/// `tile.json` for a camera tile), which no sensor may take.
+pub const RESERVED_OUTPUT_NAMES: [&str; 2] = ["report", "tile"];
+
 /// Lowers the main module. Returns None when errors were reported.
 pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     let blocks: Vec<Block> = ev.modules[main]
@@ -283,24 +287,57 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
     }
 
+    /// Sensors name their output files (`NAME.json`, `NAME.exr`, …), so no two
+    /// may differ only in case (they collide on macOS and Windows file
+    /// systems) and none may take the name of a run's own files.
+    fn check_output_name(
+        &mut self,
+        kind: BlockKind,
+        n: &Ident,
+        names: &mut BTreeMap<String, (String, Span)>,
+    ) {
+        let folded = n.name.to_lowercase();
+        if kind == BlockKind::Sensor && RESERVED_OUTPUT_NAMES.contains(&folded.as_str()) {
+            self.err(
+                Diagnostic::error(
+                    "shoal::name::reserved",
+                    format!(
+                        "a sensor cannot be named `{}`: `{folded}.json` is the run's own file",
+                        n.name
+                    ),
+                    n.span,
+                    "reserved output name",
+                )
+                .with_help(format!(
+                    "the names {} are taken by a run's outputs",
+                    RESERVED_OUTPUT_NAMES.join(", ")
+                )),
+            );
+        }
+        if let Some((first, prev)) = names.insert(folded, (n.name.clone(), n.span)) {
+            let message = if first == n.name {
+                format!("two sensors or objects are named `{first}`")
+            } else {
+                format!("`{first}` and `{}` differ only in case", n.name)
+            };
+            self.err(
+                Diagnostic::error("shoal::name::duplicate", message, n.span, "used again here")
+                    .with_label(prev, "first used here")
+                    .with_help(
+                        "outputs are named after sensors, so names must be unique \
+                         (ignoring case: file systems on macOS and Windows do)",
+                    ),
+            );
+        }
+    }
+
     fn check_singletons(&mut self, blocks: &[Block]) {
         let mut seen: BTreeMap<BlockKind, Span> = BTreeMap::new();
-        let mut names: BTreeMap<String, Span> = BTreeMap::new();
+        let mut names = BTreeMap::new();
         for b in blocks {
             if matches!(b.kind, BlockKind::Sensor | BlockKind::Object) {
-                if let Some(n) = &b.name
-                    && let Some(prev) = names.insert(n.name.clone(), n.span)
-                {
-                    self.err(
-                        Diagnostic::error(
-                            "shoal::name::duplicate",
-                            format!("two sensors or objects are named `{}`", n.name),
-                            n.span,
-                            "used again here",
-                        )
-                        .with_label(prev, "first used here")
-                        .with_help("outputs are named after sensors, so names must be unique"),
-                    );
+                if let Some(n) = &b.name {
+                    self.check_output_name(b.kind, n, &mut names);
                 }
                 continue;
             }

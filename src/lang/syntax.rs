@@ -138,26 +138,16 @@ pub fn parse_expr(text: &str, file: FileId) -> Result<Expr, Diagnostic> {
 
 /// Rejects absurd bracket nesting before the recursive descent sees it.
 fn check_nesting(text: &str, file: FileId) -> Result<(), Diagnostic> {
-    let mut depth = 0usize;
-    for (i, c) in text.char_indices() {
-        match c {
-            '(' | '[' | '{' => {
-                depth += 1;
-                if depth > MAX_DEPTH {
-                    return Err(Diagnostic::error(
-                        "shoal::syntax::too_deep",
-                        format!("brackets nested more than {MAX_DEPTH} deep"),
-                        Span::new(file, i, i + 1),
-                        "too deep",
-                    )
-                    .with_help("flatten the expression with `let` definitions"));
-                }
-            }
-            ')' | ']' | '}' => depth = depth.saturating_sub(1),
-            _ => {}
-        }
+    match lexical(text).too_deep {
+        None => Ok(()),
+        Some(i) => Err(Diagnostic::error(
+            "shoal::syntax::too_deep",
+            format!("brackets nested more than {MAX_DEPTH} deep"),
+            Span::new(file, i, i + 1),
+            "too deep",
+        )
+        .with_help("flatten the expression with `let` definitions")),
     }
-    Ok(())
 }
 
 fn shift_expr(e: &mut Expr, offset: usize) {
@@ -281,8 +271,27 @@ fn syntax_error(e: pest::error::Error<Rule>, text: &str, file: FileId) -> Diagno
         };
         return d;
     }
+    let lex = lexical(text);
+    if let Some(open) = lex.open_comment {
+        return Diagnostic::error(
+            "shoal::syntax::unclosed_comment",
+            "this comment is never closed",
+            Span::new(file, open, open + 2),
+            "opened here",
+        )
+        .with_help("close it with `*/` (or use `//` for a comment to the end of the line)");
+    }
+    if let Some(open) = lex.open_string.filter(|&o| o <= pos) {
+        return Diagnostic::error(
+            "shoal::syntax::unclosed_string",
+            "this string is never closed",
+            Span::new(file, open, open + 1),
+            "opened here",
+        )
+        .with_help("a string ends with `\"` on the same line");
+    }
     if rest.is_empty()
-        && let Some(open) = unclosed_bracket(text)
+        && let Some(open) = lex.open_bracket
     {
         return Diagnostic::error(
             "shoal::syntax::unclosed",
@@ -324,36 +333,64 @@ fn describe_found(rest: &str) -> String {
     }
 }
 
-fn unclosed_bracket(text: &str) -> Option<usize> {
+/// What a lexical pass sees that the grammar reports badly: the innermost
+/// bracket still open at the end, brackets nested past [`MAX_DEPTH`], and a
+/// comment or string never closed (pest says "found `/`"). Brackets inside
+/// comments and strings do not count.
+#[derive(Default)]
+struct Lexical {
+    open_bracket: Option<usize>,
+    too_deep: Option<usize>,
+    open_comment: Option<usize>,
+    open_string: Option<usize>,
+}
+
+fn lexical(text: &str) -> Lexical {
+    let mut out = Lexical::default();
     let mut stack = Vec::new();
-    let mut in_str = false;
     let bytes = text.as_bytes();
     let mut i = 0;
     while i < bytes.len() {
         let c = bytes[i];
-        if in_str {
-            if c == b'\\' {
-                i += 1;
-            } else if c == b'"' {
-                in_str = false;
-            }
-        } else if c == b'/' && bytes.get(i + 1) == Some(&b'/') {
-            while i < bytes.len() && bytes[i] != b'\n' {
-                i += 1;
-            }
-        } else {
-            match c {
-                b'"' => in_str = true,
-                b'(' | b'[' | b'{' => stack.push(i),
-                b')' | b']' | b'}' => {
-                    stack.pop();
+        let next = bytes.get(i + 1).copied();
+        match c {
+            b'/' if next == Some(b'/') => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
                 }
-                _ => {}
             }
+            b'/' if next == Some(b'*') => match text[i + 2..].find("*/") {
+                Some(k) => i += k + 3,
+                None => {
+                    out.open_comment = Some(i);
+                    break;
+                }
+            },
+            b'"' => {
+                let start = i;
+                i += 1;
+                while i < bytes.len() && bytes[i] != b'"' && bytes[i] != b'\n' {
+                    i += if bytes[i] == b'\\' { 2 } else { 1 };
+                }
+                if i >= bytes.len() || bytes[i] == b'\n' {
+                    out.open_string.get_or_insert(start);
+                }
+            }
+            b'(' | b'[' | b'{' => {
+                stack.push(i);
+                if stack.len() > MAX_DEPTH && out.too_deep.is_none() {
+                    out.too_deep = Some(i);
+                }
+            }
+            b')' | b']' | b'}' => {
+                stack.pop();
+            }
+            _ => {}
         }
         i += 1;
     }
-    stack.last().copied()
+    out.open_bracket = stack.last().copied();
+    out
 }
 
 fn join_or(names: &[&str]) -> String {
@@ -829,8 +866,21 @@ impl Builder {
                 Rule::unit_atom | Rule::known_unit_atom => {
                     let mut i = x.into_inner();
                     let n = i.next().unwrap();
-                    let exp: i32 = i.next().map_or(1, |e| e.as_str()[1..].parse().unwrap_or(1));
-                    factors.push((n.as_str().to_string(), sign * exp, self.span(&n)));
+                    // An exponent too long for i32 saturates; the evaluator
+                    // refuses anything beyond units::MAX_EXPONENT.
+                    let exp: i32 = i.next().map_or(1, |e| {
+                        let digits = &e.as_str()[1..];
+                        digits.parse().unwrap_or(if digits.starts_with('-') {
+                            i32::MIN
+                        } else {
+                            i32::MAX
+                        })
+                    });
+                    factors.push((
+                        n.as_str().to_string(),
+                        exp.saturating_mul(sign),
+                        self.span(&n),
+                    ));
                     sign = 1;
                 }
                 _ => {}

@@ -16,6 +16,10 @@ const BASE_NAMES: [&str; NDIM] = ["m", "kg", "s", "K", "rad"];
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
 pub struct Dim(pub [i8; NDIM]);
 
+/// The largest exponent of a base dimension in any quantity (`m^12` is
+/// allowed, `m^99` is not): far beyond physics, well inside `i8`.
+pub const MAX_EXPONENT: i32 = 24;
+
 impl Dim {
     pub const NONE: Dim = Dim([0; NDIM]);
     pub const LENGTH: Dim = Dim([1, 0, 0, 0, 0]);
@@ -49,7 +53,7 @@ impl Dim {
     pub fn mul(self, o: Dim) -> Dim {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a += b;
+            *a = a.saturating_add(b);
         }
         Dim(r)
     }
@@ -62,9 +66,19 @@ impl Dim {
     pub fn powi(self, n: i32) -> Dim {
         let mut r = self.0;
         for a in r.iter_mut() {
-            *a = (*a as i32 * n) as i8;
+            *a = (*a as i32)
+                .saturating_mul(n)
+                .clamp(i8::MIN as i32, i8::MAX as i32) as i8;
         }
         Dim(r)
+    }
+    /// True when every exponent lies within ±[`MAX_EXPONENT`]. Arithmetic
+    /// saturates rather than wraps, so a dimension that ran away stays out of
+    /// this range and is refused instead of coming back as a wrong unit.
+    pub fn in_range(self) -> bool {
+        self.0
+            .iter()
+            .all(|e| (e.unsigned_abs() as i32) <= MAX_EXPONENT)
     }
     /// True when dimensionless.
     pub fn is_none(self) -> bool {
@@ -213,6 +227,8 @@ pub enum UnitError {
     Unknown(usize),
     /// degC combined with other factors or raised to a power.
     AffineInCompound(usize),
+    /// An exponent beyond ±[`MAX_EXPONENT`]; index of the factor.
+    Exponent(usize),
 }
 
 /// Combines written factors (name, exponent) into one unit. `1` stands for
@@ -225,6 +241,9 @@ pub fn combine(factors: &[(String, i32)]) -> Result<Unit, UnitError> {
         if name == "1" {
             continue;
         }
+        if exp.unsigned_abs() > MAX_EXPONENT as u32 {
+            return Err(UnitError::Exponent(i));
+        }
         let u = lookup(name).ok_or(UnitError::Unknown(i))?;
         if u.offset != 0.0 {
             if factors.len() != 1 || *exp != 1 {
@@ -234,6 +253,9 @@ pub fn combine(factors: &[(String, i32)]) -> Result<Unit, UnitError> {
         }
         scale *= u.scale.powi(*exp);
         dim = dim.mul(u.dim.powi(*exp));
+    }
+    if !dim.in_range() {
+        return Err(UnitError::Exponent(factors.len() - 1));
     }
     Ok(Unit { scale, dim, offset })
 }

@@ -35,6 +35,9 @@ fn err(line: usize, message: impl Into<String>) -> AscError {
     }
 }
 
+/// The farthest a grid may reach from the origin, m.
+pub const MAX_COORDINATE_M: f64 = 1e8;
+
 /// Largest grid accepted (cells): keeps the IR and the render's memory sane.
 pub const MAX_CELLS: usize = 4_000_000;
 
@@ -109,12 +112,41 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
         }
     };
     let origin = [corner("x")?, corner("y")?];
+    // Projected coordinates (UTM, national grids) stay below 10⁷ m; beyond
+    // 10⁸ m a grid is a mistake, and near 10³⁰⁸ its far edge overflows.
+    let far = (0..2).map(|k| origin[k].abs() + [dx, dy][k] * [nx, ny][k] as f64);
+    if let Some(edge) = far
+        .clone()
+        .find(|e| !(e.is_finite() && *e <= MAX_COORDINATE_M))
+    {
+        return Err(AscError {
+            line: 0,
+            message: format!(
+                "the grid reaches {edge:e} m from the origin, beyond the {MAX_COORDINATE_M:e} m Shoal accepts"
+            ),
+            help: Some(
+                "check xllcorner, yllcorner and cellsize: they are metres in a projected system"
+                    .into(),
+            ),
+        });
+    }
     let nodata = get("nodata_value");
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(ny);
     let mut row = Vec::with_capacity(nx);
     let mut last_line = 0;
     for (i, l) in lines {
         last_line = i + 1;
+        let count = l.split_whitespace().count();
+        if count != 0 && count != nx && rows.len() < ny {
+            return Err(AscError {
+                line: i + 1,
+                message: format!(
+                    "row {} has {count} values, the header says ncols {nx}",
+                    rows.len() + 1
+                ),
+                help: Some("each row of the grid is one line of ncols numbers".into()),
+            });
+        }
         for tok in l.split_whitespace() {
             let v: f64 = tok
                 .parse()
@@ -208,8 +240,27 @@ mod tests {
         assert!(land.help.unwrap().contains("elevation"));
         let gap = parse("g", &GRID.replace(" 5 ", " -9999 "), Values::Depth).unwrap_err();
         assert!(gap.message.contains("column 2, row 2"), "{}", gap.message);
-        let short = parse("g", &GRID.replace("4 5 6\n", "4 5\n"), Values::Depth).unwrap_err();
+        let short = parse("g", &GRID.replace("4 5 6\n", ""), Values::Depth).unwrap_err();
         assert!(short.message.contains("1 full rows"), "{}", short.message);
+        // Six numbers, as the header asks, but not three to a row.
+        let ragged = GRID.replace("1 2 3\n4 5 6\n", "1 2 3 4\n5 6\n");
+        let e = parse("g", &ragged, Values::Depth).unwrap_err();
+        assert_eq!(e.line, 7);
+        assert!(e.message.contains("row 1 has 4 values"), "{}", e.message);
+        let e = parse("g", &GRID.replace("4 5 6\n", "4 5\n"), Values::Depth).unwrap_err();
+        assert!(e.message.contains("row 2 has 2 values"), "{}", e.message);
+        let far = parse(
+            "g",
+            &GRID.replace("xllcorner -3", "xllcorner 1e308"),
+            Values::Depth,
+        );
+        assert!(far.unwrap_err().message.contains("from the origin"));
+        let wide = parse(
+            "g",
+            &GRID.replace("cellsize 2", "cellsize 1e300"),
+            Values::Depth,
+        );
+        assert!(wide.unwrap_err().message.contains("from the origin"));
         let nan = parse("g", &GRID.replace(" 2 ", " x "), Values::Depth).unwrap_err();
         assert!(nan.message.contains("`x`"));
         assert!(

@@ -9,6 +9,7 @@ use crate::scene::ir;
 use crate::scene::plan::Plan;
 use serde_json::Value;
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// Hashes of one compiled scene.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -110,7 +111,7 @@ fn mesh_hashes(scene: &ir::Scene) -> Vec<(String, String)> {
         .objects
         .iter()
         .map(|o| {
-            let h = std::fs::read(&o.mesh)
+            let h = crate::files::read_bytes(Path::new(&o.mesh), crate::files::MAX_INPUT_BYTES)
                 .map(|b| sha256_hex(&b))
                 .unwrap_or_else(|e| format!("unreadable: {e}"));
             (o.mesh.clone(), h)

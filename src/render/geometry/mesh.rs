@@ -341,7 +341,7 @@ impl Mesh {
 }
 
 fn fs_read(p: &Path) -> Result<Vec<u8>, String> {
-    std::fs::read(p).map_err(|e| e.to_string())
+    crate::files::read_bytes(p, crate::files::MAX_INPUT_BYTES)
 }
 
 /// The checked, non-degenerate triangles of a mesh file in the scene.
