@@ -69,7 +69,7 @@ pub fn compile_source(
     };
     Compiled {
         scene,
-        diagnostics: ev.diags.items,
+        diagnostics: ev.diags.finish(),
         sources: ev.sources,
         files: ev.files_read,
     }

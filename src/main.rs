@@ -238,6 +238,9 @@ enum Cmd {
         /// Shards in the emitted job (default: one per run)
         #[arg(long, value_name = "N")]
         shards: Option<usize>,
+        /// Refuse a sweep of more combinations than this (each is compiled before any runs)
+        #[arg(long, value_name = "N", default_value_t = shoal::experiment::sweep::DEFAULT_MAX_RUNS)]
+        max_runs: usize,
     },
     /// Merge sweep shard manifests (folders or runs*.json) into one, or stitch camera tiles
     Merge {
@@ -396,6 +399,10 @@ fn run(cli: Cli) -> ExitCode {
                 Ok(c) => c,
                 Err(code) => return code,
             };
+            if let Err(e) = shoal::output::destination::check_out_dir(&out) {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
             let mut scene = c.scene.clone().expect("scene without errors");
             match integrator {
                 Some(IntegratorArg::Path) => {
@@ -463,6 +470,10 @@ fn run(cli: Cli) -> ExitCode {
                     return ExitCode::from(1);
                 }
             };
+            if let Err(e) = shoal::output::destination::check_out_dir(&out) {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
             let opts = shoal::watch::session::WatchOptions {
                 out,
                 photons,
@@ -600,6 +611,7 @@ fn run(cli: Cli) -> ExitCode {
             shard,
             emit,
             shards,
+            max_runs,
         } => {
             if let Err(code) = init_threads(threads) {
                 return code;
@@ -632,6 +644,7 @@ fn run(cli: Cli) -> ExitCode {
                 out,
                 force,
                 shard,
+                max_runs,
             };
             let emit = emit.map(|e| match e {
                 SchedulerArg::Slurm => shoal::experiment::cli::Scheduler::Slurm,

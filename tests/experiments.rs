@@ -765,3 +765,125 @@ fn map_photons_sizes_the_map_and_bad_counts_are_refused() {
         .unwrap();
     assert!((25_000..40_000).contains(&stored), "stored {stored}");
 }
+
+/// A sweep's size is counted before anything is compiled, without overflow,
+/// and refused over `--max-runs` (16 values on 64 axes wrapped the count to
+/// 0 and "succeeded"; 10⁶ combinations were compiled one by one, silently).
+#[test]
+fn sweeps_too_large_to_run_are_refused_before_compiling() {
+    let t = tempfile::tempdir().unwrap();
+    let mut text = std::fs::read_to_string(SLAB).unwrap();
+    for k in 0..64 {
+        text += &format!("param p{k} = 1\n");
+    }
+    let scene = t.path().join("many.shoal");
+    std::fs::write(&scene, text).unwrap();
+    let values: String = (1..=16)
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(",");
+    let mut args = vec!["sweep".to_string(), scene.to_string_lossy().into_owned()];
+    for k in 0..64 {
+        args.push("--vary".into());
+        args.push(format!("p{k}={values}"));
+    }
+    args.extend([
+        "-o".into(),
+        t.path().join("out").to_string_lossy().into_owned(),
+    ]);
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = shoal(&argv);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("more than 10^19 combinations"),
+        "{}",
+        stderr(&o)
+    );
+    // Within the count, the limit is the flag's.
+    let out = t.path().join("out");
+    let small = [
+        "sweep",
+        scene.to_str().unwrap(),
+        "--vary",
+        "p0=1,2",
+        "--vary",
+        "p1=1,2",
+        "--max-runs",
+        "3",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let o = shoal(&small);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("4 combinations (2 × 2), more than the 3 allowed"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!t.path().join("out").exists());
+}
+
+/// A `tile.json` is checked before anything is allocated or read through it.
+#[test]
+fn forged_tile_descriptions_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            r#""k": 0, "n": 1000000000000, "cameras": []"#,
+            "out of range",
+        ),
+        (
+            r#""k": 0, "n": 1, "cameras": [{"name": "cam", "width": 1000000, "height": 1000000, "y0": 0, "y1": 1000000, "file": "cam.exr"}]"#,
+            "out of range",
+        ),
+        (
+            r#""k": 0, "n": 1, "cameras": [{"name": "cam", "width": 8, "height": 8, "y0": 0, "y1": 8, "file": "../../secret.exr"}]"#,
+            "not a file in the tile's folder",
+        ),
+    ];
+    for (i, (body, says)) in cases.iter().enumerate() {
+        let dir = t.path().join(format!("tile{i}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let meta = format!(r#"{{"scene_hash": "x", "seed": 1, {body}}}"#);
+        std::fs::write(dir.join("tile.json"), meta).unwrap();
+        let out = t.path().join(format!("out{i}"));
+        let o = shoal(&["merge", dir.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{body}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{body}: {}", stderr(&o));
+    }
+}
+
+/// An output path that cannot be written is the user's mistake, found
+/// before any work: exit 1 at once, not exit 2 after the render.
+#[test]
+fn unwritable_outputs_are_refused_before_any_work() {
+    let t = tempfile::tempdir().unwrap();
+    let file = t.path().join("taken");
+    std::fs::write(&file, "not a folder").unwrap();
+    let f = file.to_str().unwrap();
+    let below = file.join("out");
+    let b = below.to_str().unwrap();
+    let slab = "lang_examples/validation/slab.shoal";
+    let runs: [&[&str]; 5] = [
+        &["render", slab, "-o", f],
+        &["render", slab, "-o", b],
+        &["sweep", slab, "--vary", "a=0.1,0.2 /m", "-o", f],
+        &["photons", slab, "-o", t.path().to_str().unwrap()],
+        &["watch", slab, "--once", "-o", f],
+    ];
+    for args in runs {
+        let o = shoal(args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("not a folder") || stderr(&o).contains("is a folder"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        assert!(
+            !stderr(&o).contains("rendered"),
+            "{args:?} ran: {}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "not a folder");
+}

@@ -260,3 +260,32 @@ fn only_shoal_files_are_imported_so_no_other_file_is_echoed() {
         c.render_diagnostics()
     );
 }
+
+#[test]
+fn diagnostics_are_capped_with_a_count_of_the_rest() {
+    use shoal::lang::diagnostics::MAX_DIAGNOSTICS;
+    let dups = "let x = 1\n".repeat(5000);
+    let c = compile(&format!("{dups}{}", slab_with_a("0.1 /m")));
+    assert_eq!(c.diagnostics.len(), MAX_DIAGNOSTICS + 1);
+    let last = c.diagnostics.last().unwrap();
+    assert_eq!(last.code, "shoal::diagnostics::more");
+    // 4 999 duplicates of the first `x`, 200 of them shown.
+    let more = 4999 - MAX_DIAGNOSTICS;
+    assert!(
+        last.message.contains(&format!("and {more} more")),
+        "{}",
+        last.message
+    );
+    assert!(last.is_error());
+}
+
+#[test]
+fn a_source_file_too_large_to_parse_is_refused_unread() {
+    let limit = shoal::lang::syntax::MAX_SOURCE_BYTES;
+    let text = format!(
+        "{}{}",
+        slab_with_a("0.1 /m"),
+        "// padding\n".repeat(limit / 11 + 1)
+    );
+    refused_with(&text, "shoal::syntax::too_large");
+}

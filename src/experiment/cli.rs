@@ -14,7 +14,13 @@ pub enum Scheduler {
 
 /// `shoal sweep`: check every combination, then run (or emit a job for) them.
 pub fn sweep(opts: &SweepOptions, emit: Option<Scheduler>, shards: Option<usize>) -> u8 {
-    let plan = match crate::experiment::sweep::plan(opts) {
+    if emit.is_none()
+        && let Err(e) = crate::output::destination::check_out_dir(&opts.out)
+    {
+        eprintln!("error: {e}");
+        return 1;
+    }
+    let plan = match crate::experiment::sweep::plan(opts, &mut |l| eprintln!("{l}")) {
         Ok(p) => p,
         Err(SweepError::User(t)) => {
             eprint!("{t}");
@@ -99,6 +105,10 @@ pub fn merge(inputs: &[PathBuf], out: Option<&Path>) -> u8 {
             eprintln!("error: merging tiles needs -o DIR for the stitched images");
             return 1;
         };
+        if let Err(e) = crate::output::destination::check_out_dir(out) {
+            eprintln!("error: {e}");
+            return 1;
+        }
         return match crate::experiment::tiles::merge_tiles(inputs, out) {
             Ok(msg) => {
                 eprintln!("{msg}");
@@ -174,16 +184,31 @@ fn merge_manifests(inputs: &[PathBuf], out: Option<&Path>) -> u8 {
             return 2;
         }
     }
-    if missing.is_empty() {
-        0
-    } else {
+    let failed: Vec<String> = merged
+        .rows
+        .iter()
+        .filter(|r| r.status == "failed")
+        .map(|r| r.name.clone())
+        .collect();
+    if !missing.is_empty() {
         let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
         eprintln!(
             "error: incomplete: no manifest holds run(s) {} (rerun their shards)",
             list.join(", ")
         );
-        1
+        return 1;
     }
+    // A merged table with failed rows is not a result a later step (the
+    // merge job after a Slurm array) should take as one.
+    if !failed.is_empty() {
+        eprintln!(
+            "error: {} run(s) failed: {} (rerun their shards)",
+            failed.len(),
+            failed.join(", ")
+        );
+        return 2;
+    }
+    0
 }
 
 /// `shoal photons FILE -o map.bin`: pass 1 and the photon map, saved.
@@ -192,6 +217,10 @@ pub fn photons(
     opts: &crate::render::RenderOptions,
     out: &Path,
 ) -> u8 {
+    if let Err(e) = crate::output::destination::check_out_file(out) {
+        eprintln!("error: {e}");
+        return 1;
+    }
     if crate::render::inhomogeneous(scene) {
         // Refused before tracing: the file format has no room yet for
         // floor/object photons or footprint tallies.

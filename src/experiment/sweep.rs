@@ -25,7 +25,14 @@ pub struct SweepOptions {
     pub out: PathBuf,
     pub force: bool,
     pub shard: Option<(usize, usize)>,
+    /// The most combinations compiled and run ([`DEFAULT_MAX_RUNS`] from
+    /// the CLI unless `--max-runs` raises it): each is compiled before
+    /// anything runs, so a million of them would take an hour just to check.
+    pub max_runs: usize,
 }
+
+/// The largest sweep run without `--max-runs`.
+pub const DEFAULT_MAX_RUNS: usize = 10_000;
 
 /// Why a sweep stopped.
 #[derive(Debug)]
@@ -133,7 +140,7 @@ pub fn merge_axes(block: &[Axis], vary: &[Axis]) -> Result<Vec<Axis>, String> {
 
 /// Compiles the base scene and every combination; any error stops here,
 /// before anything runs, with every bad value reported.
-pub fn plan(opts: &SweepOptions) -> Result<SweepPlan, SweepError> {
+pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<SweepPlan, SweepError> {
     let base = crate::compile_file(&opts.file, &opts.sets);
     if base.has_errors() {
         return Err(SweepError::User(render_diags(&base)));
@@ -172,6 +179,27 @@ pub fn plan(opts: &SweepOptions) -> Result<SweepPlan, SweepError> {
             )));
         }
     }
+    // 0. The number of combinations, counted without overflow (16 values on
+    //    64 axes wrapped to 0 and "succeeded") and before any compiling.
+    let shape: Vec<String> = axes.iter().map(|a| a.values.len().to_string()).collect();
+    let shape = shape.join(" × ");
+    let total = axes
+        .iter()
+        .try_fold(1usize, |n, a| n.checked_mul(a.values.len()));
+    let total = match total {
+        Some(t) if t <= opts.max_runs => t,
+        _ => {
+            let count = total.map_or("more than 10^19".into(), |t| t.to_string());
+            return Err(SweepError::User(format!(
+                "error: the sweep has {count} combinations ({shape}), more than the {} allowed; nothing was run\n\
+                 help: sweep fewer values, or raise the limit with --max-runs N\n",
+                opts.max_runs
+            )));
+        }
+    };
+    progress(&format!(
+        "sweep: {total} combinations ({shape}); compiling each before any runs"
+    ));
     // 1. Each value on its own (the others at their defaults): a bad value
     //    is reported once, not once per combination.
     let mut errors = String::new();
@@ -212,7 +240,6 @@ pub fn plan(opts: &SweepOptions) -> Result<SweepPlan, SweepError> {
         return Err(SweepError::User(errors));
     }
     // 2. Every combination (first axis slowest).
-    let total: usize = axes.iter().map(|a| a.values.len()).product();
     let mut runs = Vec::with_capacity(total);
     let mut n_bad = 0;
     for index in 0..total {

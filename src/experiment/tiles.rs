@@ -38,6 +38,41 @@ pub struct TileMeta {
     pub cameras: Vec<TileCamera>,
 }
 
+/// A camera's side is at most this many pixels (as the language allows),
+/// and a render has at most one tile per row.
+const MAX_SIDE: usize = 65_536;
+
+/// What a `tile.json` claims, checked before anything is allocated from it
+/// (a description claiming 10¹² pixels or tiles would abort the merge) or
+/// read through it (a camera file must lie in its tile's folder).
+fn check_meta(m: &TileMeta) -> Result<(), String> {
+    if !(1..=MAX_SIDE).contains(&m.n) || m.k >= m.n {
+        return Err(format!(
+            "tile {} of {} is out of range (at most {MAX_SIDE} tiles)",
+            m.k, m.n
+        ));
+    }
+    for c in &m.cameras {
+        let sides_ok = (1..=MAX_SIDE).contains(&c.width) && (1..=MAX_SIDE).contains(&c.height);
+        if !sides_ok || c.y0 > c.y1 || c.y1 > c.height {
+            return Err(format!(
+                "camera `{}` claims {} × {} pixels, rows {}..{}: out of range",
+                c.name, c.width, c.height, c.y0, c.y1
+            ));
+        }
+        let plain = Path::new(&c.file)
+            .file_name()
+            .is_some_and(|f| f == c.file.as_str());
+        if !plain {
+            return Err(format!(
+                "camera `{}` names `{}`, not a file in the tile's folder",
+                c.name, c.file
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// True when `dir` holds a camera tile.
 pub fn is_tile_dir(dir: &Path) -> bool {
     dir.join(TILE_META).is_file()
@@ -126,6 +161,7 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
             crate::files::read_text(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
         let m: TileMeta = serde_json::from_str(&text)
             .map_err(|e| format!("{} is not a tile description: {e}", p.display()))?;
+        check_meta(&m).map_err(|e| format!("{}: {e}", p.display()))?;
         metas.push((d.clone(), m));
     }
     let (_, first) = metas.first().ok_or("no tiles")?;

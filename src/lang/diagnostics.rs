@@ -92,31 +92,74 @@ impl Diagnostic {
     }
 }
 
+/// The most diagnostics one compilation keeps. A file of three million
+/// duplicate definitions made 2.8 GB of them; past this many the rest are
+/// counted, and [`Diagnostics::finish`] says how many.
+pub const MAX_DIAGNOSTICS: usize = 200;
+
 /// A collection of diagnostics gathered during one compilation.
 #[derive(Clone, Debug, Default)]
 pub struct Diagnostics {
     pub items: Vec<Diagnostic>,
+    /// (code, span, message) of every one kept, so a repeat is found at once.
+    seen: std::collections::HashSet<(&'static str, Span, String)>,
+    /// Errors and warnings past [`MAX_DIAGNOSTICS`], counted only.
+    dropped_errors: usize,
+    dropped_warnings: usize,
 }
 
 impl Diagnostics {
     /// Records one.
     pub fn push(&mut self, d: Diagnostic) {
-        // The same mistake reached twice (e.g. through two uses) is reported once.
-        if !self
-            .items
-            .iter()
-            .any(|x| x.code == d.code && x.span() == d.span() && x.message == d.message)
-        {
+        // The same mistake reached twice (e.g. through two uses) is reported
+        // once. Past the cap nothing more is stored, not even for this check.
+        let key = (d.code, d.span(), d.message.clone());
+        if self.seen.contains(&key) {
+            return;
+        }
+        if self.items.len() < MAX_DIAGNOSTICS {
+            self.seen.insert(key);
             self.items.push(d);
+        } else if d.is_error() {
+            self.dropped_errors += 1;
+        } else {
+            self.dropped_warnings += 1;
         }
     }
     /// True when any error was recorded.
     pub fn has_errors(&self) -> bool {
-        self.items.iter().any(Diagnostic::is_error)
+        self.dropped_errors > 0 || self.items.iter().any(Diagnostic::is_error)
     }
     /// Errors only.
     pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
         self.items.iter().filter(|d| d.is_error())
+    }
+    /// The diagnostics kept, and a last one saying how many more there were.
+    pub fn finish(self) -> Vec<Diagnostic> {
+        let mut items = self.items;
+        let more = self.dropped_errors + self.dropped_warnings;
+        if more > 0 {
+            let at = items.last().map(Diagnostic::span).unwrap_or_default();
+            let d = Diagnostic {
+                severity: if self.dropped_errors > 0 {
+                    Severity::Error
+                } else {
+                    Severity::Warning
+                },
+                code: "shoal::diagnostics::more",
+                message: format!(
+                    "… and {more} more ({} errors, {} warnings) not shown",
+                    self.dropped_errors, self.dropped_warnings
+                ),
+                labels: vec![Label {
+                    span: at,
+                    message: format!("the first {MAX_DIAGNOSTICS} are above"),
+                }],
+                help: Some("fix these and check again".into()),
+            };
+            items.push(d);
+        }
+        items
     }
 }
 

@@ -22,8 +22,29 @@ struct ShoalParser;
 /// of any length is one level (see [`ExprKind::Chain`]).
 pub const MAX_DEPTH: usize = 256;
 
+/// The largest Shoal source file parsed, bytes. Parsing takes about 75
+/// bytes of memory per byte of source (a file of 3 million one-line
+/// definitions, 40 MB, took 3 GB), so the limit keeps a check under ~1 GB;
+/// the std library's largest table is 43 kB.
+pub const MAX_SOURCE_BYTES: usize = 16 << 20;
+
 /// Parses a whole file.
 pub fn parse_module(text: &str, file: FileId) -> Result<Module, Diagnostic> {
+    if text.len() > MAX_SOURCE_BYTES {
+        return Err(Diagnostic::error(
+            "shoal::syntax::too_large",
+            format!(
+                "this file is {} MiB; a Shoal source may be at most {} MiB",
+                text.len() >> 20,
+                MAX_SOURCE_BYTES >> 20
+            ),
+            Span::new(file, 0, 0),
+            "this file",
+        )
+        .with_help(
+            "put large data in a bathymetry grid or a mesh file, or split the tables over imports",
+        ));
+    }
     check_nesting(text, file)?;
     let mut pairs =
         ShoalParser::parse(Rule::file, text).map_err(|e| syntax_error(e, text, file))?;

@@ -2,6 +2,7 @@
 pub mod atomic;
 pub mod cie;
 mod cie1931_table;
+pub mod destination;
 pub mod envi;
 pub mod exr;
 pub mod image;
