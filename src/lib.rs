@@ -20,7 +20,7 @@ pub mod scene;
 pub mod watch;
 
 use lang::diagnostics::Diagnostic;
-pub use lang::eval::{FileResolver, FsResolver, NoFiles};
+pub use lang::eval::{ConfinedResolver, FileResolver, FsResolver, NoFiles};
 use lang::span::SourceMap;
 use std::path::{Path, PathBuf};
 
@@ -75,14 +75,30 @@ pub fn compile_source(
     }
 }
 
-/// Compiles a scene file from disk.
+/// Compiles a scene file from disk. The files it names (imports, grids,
+/// meshes and their buffers) must lie in the scene's own folder tree.
 pub fn compile_file(path: &Path, overrides: &[(String, String)]) -> Compiled {
+    compile_file_allowing(path, overrides, &[])
+}
+
+/// [`compile_file`], also letting the scene read inside the folders `allow`
+/// (the CLI's `--allow-path`).
+pub fn compile_file_allowing(
+    path: &Path,
+    overrides: &[(String, String)],
+    allow: &[PathBuf],
+) -> Compiled {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let resolver = ConfinedResolver::new(std::iter::once(dir).chain(allow.iter().cloned()));
     match files::read_text(path) {
         Ok(text) => compile_source(
             &path.to_string_lossy(),
             &text,
             path.parent().map(Path::to_path_buf),
-            &FsResolver,
+            &resolver,
             overrides,
         ),
         Err(e) => {

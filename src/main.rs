@@ -14,12 +14,15 @@ struct Cli {
     cmd: Cmd,
 }
 
-/// `--set NAME=EXPR`, repeatable.
+/// What a scene is compiled with: `--set NAME=EXPR` and `--allow-path DIR`, repeatable.
 #[derive(clap::Args, Clone)]
 struct Sets {
     /// Override a scene param with a Shoal expression, e.g. --set wind=8m/s
     #[arg(long = "set", value_name = "NAME=EXPR")]
     set: Vec<String>,
+    /// Let the scene read files in DIR too (by default only its own folder tree)
+    #[arg(long = "allow-path", value_name = "DIR")]
+    allow_path: Vec<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -321,7 +324,7 @@ fn compile(file: &std::path::Path, sets: &Sets) -> Result<shoal::Compiled, ExitC
         eprintln!("error: {e}");
         ExitCode::from(1)
     })?;
-    let c = shoal::compile_file(file, &overrides);
+    let c = shoal::compile_file_allowing(file, &overrides, &sets.allow_path);
     print_diags(&c);
     if c.has_errors() {
         return Err(ExitCode::from(1));
@@ -475,6 +478,7 @@ fn run(cli: Cli) -> ExitCode {
                 return ExitCode::from(1);
             }
             let opts = shoal::watch::session::WatchOptions {
+                allow: sets.allow_path.clone(),
                 out,
                 photons,
                 seed,
@@ -627,6 +631,7 @@ fn run(cli: Cli) -> ExitCode {
                     .transpose()?;
                 Ok((parse_sets(&sets)?, axes, shard))
             })();
+            let sets_allow = sets.allow_path.clone();
             let (sets, axes, shard) = match parsed {
                 Ok(x) => x,
                 Err(e) => {
@@ -645,6 +650,7 @@ fn run(cli: Cli) -> ExitCode {
                 force,
                 shard,
                 max_runs,
+                allow: sets_allow,
             };
             let emit = emit.map(|e| match e {
                 SchedulerArg::Slurm => shoal::experiment::cli::Scheduler::Slurm,

@@ -230,8 +230,10 @@ fn special_files_are_refused_before_they_are_read() {
     }
     let c = compile_in(t.path(), &format!("import \"/dev/zero.shoal\"\n{base}"));
     assert!(c.has_errors());
+    // A device is refused as one even where its folder is allowed.
     let mesh = format!("{base}object o = mesh(\"/dev/zero\")\n");
-    let c = compile_in(t.path(), &mesh);
+    std::fs::write(t.path().join("scene.shoal"), &mesh).unwrap();
+    let c = shoal::compile_file_allowing(&t.path().join("scene.shoal"), &[], &["/dev".into()]);
     assert!(
         c.diagnostics
             .iter()
@@ -288,4 +290,55 @@ fn a_source_file_too_large_to_parse_is_refused_unread() {
         "// padding\n".repeat(limit / 11 + 1)
     );
     refused_with(&text, "shoal::syntax::too_large");
+}
+
+#[test]
+fn scenes_read_only_inside_their_own_tree_unless_allowed() {
+    let t = tempfile::tempdir().unwrap();
+    let (home, elsewhere) = (t.path().join("scene"), t.path().join("elsewhere"));
+    std::fs::create_dir_all(home.join("sub")).unwrap();
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let lib = "let k = 0.25 /m\n";
+    std::fs::write(elsewhere.join("lib.shoal"), lib).unwrap();
+    std::fs::write(home.join("sub/lib.shoal"), lib).unwrap();
+    let scene = |import: &str| format!("import \"{import}\" as l\n{}", slab_with_a("l.k"));
+    let path = home.join("scene.shoal");
+    let outside = "shoal::import::file";
+    // Inside the tree: fine.
+    std::fs::write(&path, scene("sub/lib.shoal")).unwrap();
+    assert!(!shoal::compile_file(&path, &[]).has_errors());
+    // `..`, an absolute path and a symbolic link out are all refused.
+    std::os::unix::fs::symlink(elsewhere.join("lib.shoal"), home.join("sub/link.shoal")).unwrap();
+    for import in [
+        "../elsewhere/lib.shoal",
+        elsewhere.join("lib.shoal").to_str().unwrap(),
+        "sub/link.shoal",
+    ] {
+        std::fs::write(&path, scene(import)).unwrap();
+        let c = shoal::compile_file(&path, &[]);
+        assert!(
+            has_error(&c, outside, "outside the folders"),
+            "{import}: {}",
+            c.render_diagnostics()
+        );
+        assert!(c.render_diagnostics().contains("--allow-path"));
+        let allowed = shoal::compile_file_allowing(&path, &[], std::slice::from_ref(&elsewhere));
+        assert!(
+            !allowed.has_errors(),
+            "{import}: {}",
+            allowed.render_diagnostics()
+        );
+    }
+    // The CLI's --allow-path reaches the same resolver.
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .args(["check", path.to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap()
+            .status
+            .code()
+    };
+    assert_eq!(run(&[]), Some(1));
+    assert_eq!(run(&["--allow-path", elsewhere.to_str().unwrap()]), Some(0));
 }

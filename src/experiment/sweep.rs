@@ -29,6 +29,8 @@ pub struct SweepOptions {
     /// the CLI unless `--max-runs` raises it): each is compiled before
     /// anything runs, so a million of them would take an hour just to check.
     pub max_runs: usize,
+    /// `--allow-path` folders the scene may read besides its own tree.
+    pub allow: Vec<PathBuf>,
 }
 
 /// The largest sweep run without `--max-runs`.
@@ -141,7 +143,7 @@ pub fn merge_axes(block: &[Axis], vary: &[Axis]) -> Result<Vec<Axis>, String> {
 /// Compiles the base scene and every combination; any error stops here,
 /// before anything runs, with every bad value reported.
 pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<SweepPlan, SweepError> {
-    let base = crate::compile_file(&opts.file, &opts.sets);
+    let base = crate::compile_file_allowing(&opts.file, &opts.sets, &opts.allow);
     if base.has_errors() {
         return Err(SweepError::User(render_diags(&base)));
     }
@@ -208,7 +210,7 @@ pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<Sweep
         for (i, v) in a.values.iter().enumerate() {
             let mut ov = opts.sets.clone();
             ov.push((a.name.clone(), v.clone()));
-            let c = crate::compile_file(&opts.file, &ov);
+            let c = crate::compile_file_allowing(&opts.file, &ov, &opts.allow);
             if c.diagnostics
                 .iter()
                 .any(|d| d.code == "shoal::override::unknown")
@@ -252,7 +254,7 @@ pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<Sweep
         }
         let mut ov = opts.sets.clone();
         ov.extend(overrides.iter().cloned());
-        let c = crate::compile_file(&opts.file, &ov);
+        let c = crate::compile_file_allowing(&opts.file, &ov, &opts.allow);
         if c.has_errors() {
             n_bad += 1;
             let desc: Vec<String> = overrides.iter().map(|(n, v)| format!("{n}={v}")).collect();
@@ -511,6 +513,10 @@ pub fn command_args(opts: &SweepOptions) -> Vec<String> {
     for (n, v) in &opts.sets {
         a.push("--set".into());
         a.push(format!("{n}={v}"));
+    }
+    for d in &opts.allow {
+        a.push("--allow-path".into());
+        a.push(d.to_string_lossy().into());
     }
     if let Some(s) = opts.seed {
         a.extend(["--seed".into(), s.to_string()]);

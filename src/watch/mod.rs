@@ -76,6 +76,7 @@ struct Next {
 struct Loop<'a> {
     file: &'a Path,
     overrides: &'a [(String, String)],
+    allow: Vec<PathBuf>,
     out: PathBuf,
     watcher: Option<files::FileWatcher>,
     last_good: Vec<(String, String)>,
@@ -86,7 +87,7 @@ impl Loop<'_> {
     /// Compiles the scene, prints its diagnostics, updates the watched files;
     /// the scene when it compiled.
     fn compile(&mut self, t_save: Instant) -> Option<Next> {
-        let c = crate::compile_file(self.file, self.overrides);
+        let c = crate::compile_file_allowing(self.file, self.overrides, &self.allow);
         let diags = crate::lang::diagnostics::render_terminal(&c.diagnostics, &c.sources);
         if !diags.is_empty() {
             eprint!("{diags}");
@@ -163,6 +164,7 @@ pub fn run(
     let mut lp = Loop {
         file,
         overrides,
+        allow: opts.allow.clone(),
         out: opts.out.clone(),
         watcher,
         last_good: Vec::new(),

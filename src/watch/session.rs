@@ -81,6 +81,8 @@ pub fn stages(requested: ir::Quality, photons: Option<u64>) -> Vec<Stage> {
 pub struct WatchOptions {
     /// Output directory.
     pub out: PathBuf,
+    /// `--allow-path` folders the scene may read besides its own tree.
+    pub allow: Vec<PathBuf>,
     /// Overrides `--photons`, `--seed`, `--quality` (the requested, last stage).
     pub photons: Option<u64>,
     pub seed: Option<u64>,
