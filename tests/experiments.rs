@@ -887,3 +887,80 @@ fn unwritable_outputs_are_refused_before_any_work() {
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "not a folder");
 }
+
+/// Whether `dir` holds one run's complete set of outputs: a report, and
+/// every file it lists with the hash it gives. None when there is no report.
+fn complete_set(dir: &Path) -> Option<Result<(), String>> {
+    let text = std::fs::read_to_string(dir.join("report.json")).ok()?;
+    let report: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let outputs = report["outputs"].as_object().cloned().unwrap_or_default();
+    Some((|| {
+        if outputs.is_empty() {
+            return Err("the report lists no outputs".to_string());
+        }
+        for (name, hash) in &outputs {
+            let bytes = std::fs::read(dir.join(name)).map_err(|e| format!("{name}: {e}"))?;
+            let have = <sha2::Sha256 as sha2::Digest>::digest(&bytes);
+            let have: String = have.iter().map(|b| format!("{b:02x}")).collect();
+            if hash.as_str() != Some(have.as_str()) {
+                return Err(format!("{name} is not the file the report lists"));
+            }
+        }
+        Ok(())
+    })())
+}
+
+/// A run killed while writing its outputs never leaves a report beside
+/// files of another run: the old report goes first, the new one (listing
+/// every file and its hash) comes last, and the next run removes the dead
+/// run's temporary files.
+#[test]
+fn a_run_killed_while_writing_leaves_no_report_over_a_mixed_set() {
+    let t = tempfile::tempdir().unwrap();
+    let scene = camera_scene(t.path());
+    let sc = scene.to_str().unwrap();
+    let out = t.path().join("out");
+    let o = out.to_str().unwrap();
+    let args = [&["render", sc, "-o", o], CAM].concat();
+    ok(&args);
+    assert_eq!(complete_set(&out), Some(Ok(())));
+    let mut interrupted = 0;
+    for (k, offset_ms) in [0u64, 37, 81, 133, 190, 251, 317, 420]
+        .into_iter()
+        .enumerate()
+    {
+        // Another seed each time, so every run's files differ from the last.
+        let seed = (k + 2).to_string();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .args([&args[..], &["--seed", &seed]].concat())
+            .env("SHOAL_WRITE_PAUSE_MS", "60")
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Writing starts when the old report goes.
+        let t0 = std::time::Instant::now();
+        while out.join("report.json").exists() && t0.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(offset_ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        match complete_set(&out) {
+            None => interrupted += 1,
+            Some(r) => assert!(r.is_ok(), "kill at +{offset_ms} ms: {r:?}"),
+        }
+    }
+    // The pauses make the writing last ~300 ms: most kills land inside it.
+    assert!(
+        interrupted >= 4,
+        "only {interrupted} kills landed while writing"
+    );
+    ok(&args);
+    assert_eq!(complete_set(&out), Some(Ok(())));
+    let stale: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(stale.is_empty(), "{stale:?}");
+}

@@ -72,6 +72,48 @@ fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, File)> {
     ))
 }
 
+/// Removes the temporary files in `dir` left by writers that were killed
+/// (`.NAME.PID.N.tmp` whose process is gone; where that cannot be told, those
+/// older than a day). A live writer's temporaries are left alone.
+pub fn clean_stale_temporaries(dir: &Path) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    let me = std::process::id();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = temp_writer(&name) else {
+            continue;
+        };
+        if pid != me && !alive(pid, &e) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// The writer's process id, when `name` is one of our temporary names.
+fn temp_writer(name: &str) -> Option<u32> {
+    let inner = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let mut parts = inner.rsplitn(3, '.');
+    parts.next()?.parse::<u64>().ok()?;
+    let pid = parts.next()?.parse().ok()?;
+    parts.next().filter(|n| !n.is_empty())?;
+    Some(pid)
+}
+
+fn alive(pid: u32, entry: &fs::DirEntry) -> bool {
+    let proc = Path::new("/proc");
+    if proc.join("self").exists() {
+        return proc.join(pid.to_string()).exists();
+    }
+    let age = entry
+        .metadata()
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok());
+    age.is_none_or(|a| a.as_secs() < 24 * 3600)
+}
+
 #[cfg(unix)]
 fn sync_dir(dir: &Path) {
     // Best effort: some file systems refuse fsync on directories.
@@ -93,6 +135,25 @@ mod tests {
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .filter(|n| n.ends_with(".tmp"))
             .collect()
+    }
+
+    #[test]
+    fn stale_temporaries_of_dead_writers_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        // No process has pid 4 000 000 000 (above Linux's pid_max).
+        let dead = dir.path().join(".view.exr.4000000000.7.tmp");
+        let mine = dir
+            .path()
+            .join(format!(".view.exr.{}.0.tmp", std::process::id()));
+        let other = dir.path().join(".notes.tmp");
+        for p in [&dead, &mine, &other] {
+            fs::write(p, b"x").unwrap();
+        }
+        clean_stale_temporaries(dir.path());
+        assert!(!dead.exists());
+        assert!(mine.exists() && other.exists());
+        assert_eq!(temp_writer(".a.b.c.12.3.tmp"), Some(12));
+        assert_eq!(temp_writer(".12.3.tmp"), None);
     }
 
     #[test]

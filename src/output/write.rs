@@ -31,31 +31,75 @@ pub fn write_outputs(
     extra: Option<(&str, serde_json::Value)>,
 ) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        let p = out.join(name);
-        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))
+    crate::output::atomic::clean_stale_temporaries(out);
+    // Each file is atomic, the set is not: the old report would vouch for a
+    // mix of old and new files if this run were killed half-way. It goes
+    // first; the new one, listing every file of the set with its hash, last.
+    let report_path = out.join(REPORT);
+    match std::fs::remove_file(&report_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(format!("cannot replace {}: {e}", report_path.display()));
+        }
+        _ => {}
+    }
+    let mut written: Vec<String> = Vec::new();
+    let mut write = |name: String, bytes: &[u8]| {
+        let p = out.join(&name);
+        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        written.push(name);
+        test_pause();
+        Ok::<(), String>(())
     };
     for r in &result.radiometers {
         let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-        write(&format!("{}.json", r.sensor), json.as_bytes())?;
-        write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
+        write(format!("{}.json", r.sensor), json.as_bytes())?;
+        write(format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
     }
     for (name, img) in &result.cameras {
         write_camera(out, name, img, scene)?;
+        written.extend(CAMERA_FILES.iter().map(|ext| format!("{name}.{ext}")));
+        test_pause();
     }
     let report = crate::output::report::build(scene, files, result, total_s);
-    let json = match extra {
-        None => serde_json::to_string_pretty(&report),
-        Some((key, value)) => {
-            let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
-            if let serde_json::Value::Object(m) = &mut v {
-                m.insert(key.into(), value);
-            }
-            serde_json::to_string_pretty(&v)
+    let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+    let mut outputs = serde_json::Map::new();
+    for name in &written {
+        let p = out.join(name);
+        let bytes =
+            std::fs::read(&p).map_err(|e| format!("cannot read back {}: {e}", p.display()))?;
+        outputs.insert(
+            name.clone(),
+            crate::output::report::sha256_hex(&bytes).into(),
+        );
+    }
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("outputs".into(), outputs.into());
+        if let Some((key, value)) = extra {
+            m.insert(key.into(), value);
         }
     }
-    .map_err(|e| e.to_string())?;
-    write("report.json", json.as_bytes())
+    let json = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
+    write_atomic_bytes(&report_path, json.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", report_path.display()))
+}
+
+/// The run's report, written last: a folder holds a complete set of one
+/// run's outputs when it has a report and every file the report's `outputs`
+/// lists has the hash given there.
+pub const REPORT: &str = "report.json";
+
+/// What a camera writes, by extension.
+const CAMERA_FILES: [&str; 4] = ["exr", "hdr", "img", "png"];
+
+/// Test hook: `SHOAL_WRITE_PAUSE_MS` sleeps after each output file, so the
+/// interrupted-write test can kill a run between two files on purpose.
+fn test_pause() {
+    if let Some(ms) = std::env::var("SHOAL_WRITE_PAUSE_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+    }
 }
 
 /// Writes a camera as EXR, ENVI and an sRGB PNG preview, after checking every
