@@ -241,6 +241,15 @@ enum Cmd {
         /// Shards in the emitted job (default: one per run)
         #[arg(long, value_name = "N")]
         shards: Option<usize>,
+        /// CPUs per task of the emitted job (its --threads)
+        #[arg(long, value_name = "N", default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        job_cpus: u16,
+        /// Memory per task of the emitted job, e.g. 4G
+        #[arg(long, value_name = "MEM", default_value = "4G")]
+        job_mem: String,
+        /// Wall time per task of the emitted job, [D-]HH:MM:SS
+        #[arg(long, value_name = "TIME", default_value = "12:00:00")]
+        job_time: String,
         /// Refuse a sweep of more combinations than this (each is compiled before any runs)
         #[arg(long, value_name = "N", default_value_t = shoal::experiment::sweep::DEFAULT_MAX_RUNS)]
         max_runs: usize,
@@ -616,6 +625,9 @@ fn run(cli: Cli) -> ExitCode {
             emit,
             shards,
             max_runs,
+            job_cpus,
+            job_mem,
+            job_time,
         } => {
             if let Err(code) = init_threads(threads) {
                 return code;
@@ -656,7 +668,18 @@ fn run(cli: Cli) -> ExitCode {
                 SchedulerArg::Slurm => shoal::experiment::cli::Scheduler::Slurm,
                 SchedulerArg::K8s => shoal::experiment::cli::Scheduler::K8s,
             });
-            ExitCode::from(shoal::experiment::cli::sweep(&opts, emit, shards))
+            let resources = shoal::experiment::shard::JobResources {
+                cpus: usize::from(job_cpus),
+                mem: job_mem,
+                time: job_time,
+            };
+            if let Err(e) = resources.check() {
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
+            ExitCode::from(shoal::experiment::cli::sweep(
+                &opts, emit, shards, &resources,
+            ))
         }
         Cmd::Photons {
             file,

@@ -445,16 +445,67 @@ fn emit_writes_batch_jobs_that_call_the_shards() {
         "{k}"
     );
     assert!(k.contains("--shard \"${JOB_COMPLETION_INDEX}/4\""), "{k}");
-    // The emitted command, run by hand for one shard, works.
-    let line = s.lines().find(|l| l.starts_with("shoal sweep")).unwrap();
+    // Resources from flags (the defaults fit a 2-CPU node), the directory
+    // to start in, and the binary that emitted the job, not `shoal` on PATH.
+    for line in [
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --mem=4G",
+        "#SBATCH --time=12:00:00",
+    ] {
+        assert!(s.contains(line), "{line}: {s}");
+    }
+    assert!(s.contains("#SBATCH --chdir=/"), "{s}");
+    assert!(s.contains("--dependency=afterany"), "{s}");
+    assert!(
+        k.contains("--threads 2") && k.contains("memory: \"4G\""),
+        "{k}"
+    );
+    let o = ok(&sweep_args(
+        so,
+        &[
+            "--emit",
+            "slurm",
+            "--job-cpus",
+            "1",
+            "--job-mem",
+            "512M",
+            "--job-time",
+            "1-00:30:00",
+        ],
+    ));
+    let s1 = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        s1.contains("--cpus-per-task=1")
+            && s1.contains("--mem=512M")
+            && s1.contains("--time=1-00:30:00")
+    );
+    for bad in [
+        ["--job-time", "5h"],
+        ["--job-mem", "lots"],
+        ["--job-cpus", "0"],
+    ] {
+        let o = shoal(&sweep_args(
+            so,
+            &[&["--emit", "slurm"][..], &bad[..]].concat(),
+        ));
+        assert_eq!(o.status.code(), Some(1), "{bad:?}");
+    }
+    // The emitted command, run by hand for one shard from another folder
+    // (every path in it is absolute), works.
+    let exe = env!("CARGO_BIN_EXE_shoal");
+    let line = s
+        .lines()
+        .find(|l| l.starts_with(&format!("{exe} sweep")))
+        .unwrap();
     let line = line
-        .replace(
-            "shoal sweep",
-            &format!("{} sweep", env!("CARGO_BIN_EXE_shoal")),
-        )
         .replace("${SLURM_ARRAY_TASK_ID}", "1")
-        .replace("${SLURM_CPUS_PER_TASK:-1}", "1");
-    let st = Command::new("sh").arg("-c").arg(&line).output().unwrap();
+        .replace("${SLURM_CPUS_PER_TASK:-2}", "1");
+    let st = Command::new("sh")
+        .arg("-c")
+        .arg(&line)
+        .current_dir("/")
+        .output()
+        .unwrap();
     assert!(st.status.success(), "{line}\n{}", stderr(&st));
     assert!(out.join("runs.shard-1-of-2.json").exists());
 }
@@ -963,4 +1014,24 @@ fn a_run_killed_while_writing_leaves_no_report_over_a_mixed_set() {
         .filter(|n| n.ends_with(".tmp"))
         .collect();
     assert!(stale.is_empty(), "{stale:?}");
+}
+
+/// The scene's path spelt another way is the same scene: a resumed sweep
+/// reuses every run (the hashes held the path as written).
+#[test]
+fn a_sweep_resumed_from_another_spelling_of_the_path_reuses_its_runs() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sw");
+    let so = out.to_str().unwrap();
+    ok(&sweep_args(so, &[]));
+    assert!(statuses(&out).iter().all(|s| s == "ran"));
+    let other = format!("./lang_examples/../{SLAB}");
+    let mut args = sweep_args(so, &[]);
+    args[1] = &other;
+    ok(&args);
+    assert!(
+        statuses(&out).iter().all(|s| s == "cached"),
+        "{:?}",
+        statuses(&out)
+    );
 }

@@ -13,7 +13,12 @@ pub enum Scheduler {
 }
 
 /// `shoal sweep`: check every combination, then run (or emit a job for) them.
-pub fn sweep(opts: &SweepOptions, emit: Option<Scheduler>, shards: Option<usize>) -> u8 {
+pub fn sweep(
+    opts: &SweepOptions,
+    emit: Option<Scheduler>,
+    shards: Option<usize>,
+    resources: &crate::experiment::shard::JobResources,
+) -> u8 {
     if emit.is_none()
         && let Err(e) = crate::output::destination::check_out_dir(&opts.out)
     {
@@ -34,11 +39,19 @@ pub fn sweep(opts: &SweepOptions, emit: Option<Scheduler>, shards: Option<usize>
     let total = plan.runs.len();
     if let Some(s) = emit {
         let n = shards.unwrap_or(total).clamp(1, total.max(1));
-        let args = crate::experiment::sweep::command_args(opts);
-        let out = opts.out.to_string_lossy();
+        let local = s == Scheduler::Slurm;
+        let args = crate::experiment::sweep::command_args(opts, local);
+        let out = if local {
+            crate::experiment::sweep::absolute(&opts.out)
+        } else {
+            opts.out.to_string_lossy().into_owned()
+        };
         let text = match s {
-            Scheduler::Slurm => crate::experiment::shard::slurm_script(&args, n, total, &out),
-            Scheduler::K8s => crate::experiment::shard::k8s_job(&args, n, total, &out),
+            Scheduler::Slurm => {
+                let wd = crate::experiment::sweep::absolute(std::path::Path::new("."));
+                crate::experiment::shard::slurm_script(&args, n, total, &out, &wd, resources)
+            }
+            Scheduler::K8s => crate::experiment::shard::k8s_job(&args, n, total, &out, resources),
         };
         print!("{text}");
         eprintln!("{total} run(s) checked; {n} shard(s)");

@@ -497,15 +497,35 @@ pub fn execute(
     Ok(manifest)
 }
 
+/// `p` made absolute (against the working directory), without resolving links.
+pub fn absolute(p: &Path) -> String {
+    std::path::absolute(p)
+        .unwrap_or_else(|_| p.to_path_buf())
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// The `shoal sweep …` arguments that reproduce this sweep (for `--emit`),
 /// without `--shard`: the `--vary` axes given on the command line (a block
 /// is in the file already), `--set`, seed, quality, photons and `-o`.
-pub fn command_args(opts: &SweepOptions) -> Vec<String> {
-    let mut a = vec![
-        "shoal".to_string(),
-        "sweep".into(),
-        opts.file.to_string_lossy().into(),
-    ];
+/// `local`: for nodes that share this machine's file system (Slurm), the
+/// program is the binary that emitted the job (a node's PATH may hold no
+/// `shoal`, or another version) and every path is absolute, so the job runs
+/// the same wherever it is submitted from. Otherwise (a container image)
+/// `shoal` and the paths as given.
+pub fn command_args(opts: &SweepOptions, local: bool) -> Vec<String> {
+    let exe = std::env::current_exe()
+        .ok()
+        .filter(|_| local)
+        .map_or_else(|| "shoal".into(), |p| p.to_string_lossy().into_owned());
+    let path = |p: &Path| {
+        if local {
+            absolute(p)
+        } else {
+            p.to_string_lossy().into_owned()
+        }
+    };
+    let mut a = vec![exe, "sweep".into(), path(&opts.file)];
     for ax in &opts.vary {
         a.push("--vary".into());
         a.push(format!("{}={}", ax.name, ax.values.join(",")));
@@ -516,7 +536,7 @@ pub fn command_args(opts: &SweepOptions) -> Vec<String> {
     }
     for d in &opts.allow {
         a.push("--allow-path".into());
-        a.push(d.to_string_lossy().into());
+        a.push(path(d));
     }
     if let Some(s) = opts.seed {
         a.extend(["--seed".into(), s.to_string()]);
@@ -527,7 +547,7 @@ pub fn command_args(opts: &SweepOptions) -> Vec<String> {
     if let Some(p) = opts.photons {
         a.extend(["--photons".into(), p.to_string()]);
     }
-    a.extend(["-o".into(), opts.out.to_string_lossy().into()]);
+    a.extend(["-o".into(), path(&opts.out)]);
     a
 }
 

@@ -41,8 +41,33 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 /// Hash of a scene graph.
+/// File names in it (the sources of blocks, a grid, a mesh) are hashed as
+/// their canonical paths, so the hash does not depend on how the scene's
+/// path was spelt (`a/s.shoal`, `./a/../a/s.shoal`): a sweep resumed from
+/// another spelling reuses its runs.
 pub fn scene_hash(scene: &ir::Scene) -> String {
-    sha256_hex(serde_json::to_string(scene).unwrap_or_default().as_bytes())
+    let mut v = serde_json::to_value(scene).unwrap_or_default();
+    canonical_paths(&mut v);
+    sha256_hex(v.to_string().as_bytes())
+}
+
+fn canonical_paths(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m.iter_mut() {
+                match x {
+                    serde_json::Value::String(s) if k == "file" || k == "mesh" => {
+                        if let Ok(p) = std::fs::canonicalize(&*s) {
+                            *s = p.to_string_lossy().into_owned();
+                        }
+                    }
+                    _ => canonical_paths(x),
+                }
+            }
+        }
+        serde_json::Value::Array(xs) => xs.iter_mut().for_each(canonical_paths),
+        _ => {}
+    }
 }
 
 /// Peak resident memory of this process (Linux), if known.
