@@ -62,7 +62,7 @@ pub fn compile_source(
         Some(main) => {
             ev.check_override_names(main);
             let s = lang::lower::lower(&mut ev, main);
-            ev.blame_overrides();
+            ev.blame_overrides(main);
             if ev.diags.has_errors() { None } else { s }
         }
         None => None,

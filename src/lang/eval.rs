@@ -256,15 +256,15 @@ impl<'r> Evaluator<'r> {
     }
 
     /// Points diagnostics about an overridden param's value at the override:
-    /// where a label marks a use of the param by name, the `--set` text
+    /// where a label marks a use of the param by name in the main file (the
+    /// only file that sees the main module's params), the `--set` text
     /// becomes the primary label and the use a secondary one.
-    pub fn blame_overrides(&mut self) {
+    pub fn blame_overrides(&mut self, main: usize) {
+        let main_file = self.modules[main].file;
         for d in &mut self.diags.items {
-            let Some(i) = d
-                .labels
-                .iter()
-                .position(|l| self.overrides.contains_key(self.sources.slice(l.span)))
-            else {
+            let Some(i) = d.labels.iter().position(|l| {
+                l.span.file == main_file && self.overrides.contains_key(self.sources.slice(l.span))
+            }) else {
                 continue;
             };
             let name = self.sources.slice(d.labels[i].span).to_string();
