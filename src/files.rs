@@ -11,6 +11,15 @@ use std::path::Path;
 /// a mesh and its buffers, a manifest): 1 GiB.
 pub const MAX_INPUT_BYTES: u64 = 1 << 30;
 
+/// The folder `path` lies in: its parent, or `.` for a bare file name
+/// (whose parent is the empty path, which no file call accepts).
+pub fn folder_of(path: &Path) -> std::path::PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    }
+}
+
 /// The bytes of the regular file at `path`, at most `limit` of them.
 pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
     let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;

@@ -88,11 +88,8 @@ pub fn compile_file_allowing(
     overrides: &[(String, String)],
     allow: &[PathBuf],
 ) -> Compiled {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let resolver = ConfinedResolver::new(std::iter::once(dir).chain(allow.iter().cloned()));
+    let home = files::folder_of(path);
+    let resolver = ConfinedResolver::new(std::iter::once(home).chain(allow.iter().cloned()));
     match files::read_text(path) {
         Ok(text) => compile_source(
             &path.to_string_lossy(),

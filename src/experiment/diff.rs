@@ -20,7 +20,7 @@ pub struct Difference {
 /// The report of a run: a `report.json` path or a folder holding one.
 pub fn report_path(run: &Path) -> PathBuf {
     if run.is_dir() {
-        run.join("report.json")
+        run.join(crate::output::write::REPORT)
     } else {
         run.to_path_buf()
     }

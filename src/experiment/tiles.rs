@@ -137,7 +137,7 @@ pub fn write_tile(
     };
     let report = crate::output::report::build(scene, files, result, total_s);
     write(
-        "report.json",
+        crate::output::write::REPORT,
         serde_json::to_string_pretty(&report)
             .map_err(|e| e.to_string())?
             .as_bytes(),

@@ -248,8 +248,6 @@ fn column_field(v: Value) -> Value {
     v
 }
 
-/// `a op b` with dimension rules: + and − need equal units; ^ needs a
-/// dimensionless exponent, and an integer constant one when the base has units.
 /// `head op₁ x₁ op₂ x₂ …` (one precedence level, no `^`), folded left to
 /// right. Constants fold as nested [`binary`]s would; once a formula joins,
 /// the rest becomes one formula that loops over its terms, so a sum of
@@ -316,6 +314,8 @@ fn formula_chain(head: Value, sh: Span, terms: Vec<(BinOp, Value, Span)>) -> R<V
     }))
 }
 
+/// `a op b` with dimension rules: + and − need equal units; ^ needs a
+/// dimensionless exponent, and an integer constant one when the base has units.
 pub fn binary(op: BinOp, a: Value, sa: Span, b: Value, sb: Span) -> R<Value> {
     let a = column_field(a);
     let b = column_field(b);

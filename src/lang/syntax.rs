@@ -55,11 +55,19 @@ pub fn parse_module(text: &str, file: FileId) -> Result<Module, Diagnostic> {
         .filter(|p| p.as_rule() != Rule::EOI)
         .map(|p| b.item(p))
         .collect();
-    if let Some(at) = too_deep(items.iter_mut().flat_map(Item::exprs_mut).collect()) {
-        dismantle(items.iter_mut().flat_map(Item::exprs_mut).collect());
-        return Err(too_deep_error(Span::new(file, at.start, at.start + 1)));
+    if let Some(at) = refuse_too_deep(&mut items) {
+        return Err(too_deep_error(Span::new(file, at, at + 1)));
     }
     Ok(Module { items })
+}
+
+/// Where the items nest past [`MAX_DEPTH`] (a byte offset), with their
+/// expressions taken apart so that dropping them is safe; None when they
+/// are within the limit.
+fn refuse_too_deep(items: &mut [Item]) -> Option<usize> {
+    let at = too_deep(items.iter_mut().flat_map(Item::exprs_mut).collect())?;
+    dismantle(items.iter_mut().flat_map(Item::exprs_mut).collect());
+    Some(at.start)
 }
 
 /// The first point (in a depth-first walk, without recursion) that lies more
@@ -138,9 +146,8 @@ pub fn parse_expr(text: &str, file: FileId) -> Result<Expr, Diagnostic> {
         .filter(|p| p.as_rule() != Rule::EOI)
         .map(|p| b.item(p))
         .collect();
-    if let Some(at) = too_deep(items.iter_mut().flat_map(Item::exprs_mut).collect()) {
-        dismantle(items.iter_mut().flat_map(Item::exprs_mut).collect());
-        let p = at.start.saturating_sub(offset).min(text.len());
+    if let Some(at) = refuse_too_deep(&mut items) {
+        let p = at.saturating_sub(offset).min(text.len());
         return Err(too_deep_error(Span::new(file, p, (p + 1).min(text.len()))));
     }
     match items.pop() {
@@ -932,15 +939,17 @@ impl Operand {
     }
 }
 
+/// How tightly an operator binds: `^` over `* /` over `+ -`.
+fn precedence(op: BinOp) -> u8 {
+    match op {
+        BinOp::Add | BinOp::Sub => 1,
+        BinOp::Mul | BinOp::Div => 2,
+        BinOp::Pow => 3,
+    }
+}
+
 /// Shunting-yard over the flat operand/operator list.
 fn climb(operands: Vec<Operand>, ops: Vec<BinOp>, file: FileId) -> Expr {
-    fn prec(op: BinOp) -> u8 {
-        match op {
-            BinOp::Add | BinOp::Sub => 1,
-            BinOp::Mul | BinOp::Div => 2,
-            BinOp::Pow => 3,
-        }
-    }
     let apply = |out: &mut Vec<Operand>, op: BinOp| {
         let rhs = out.pop().unwrap().finish(file);
         let lhs = out.pop().unwrap();
@@ -959,7 +968,9 @@ fn climb(operands: Vec<Operand>, ops: Vec<BinOp>, file: FileId) -> Expr {
     out.push(it.next().expect("operand"));
     for op in ops {
         while let Some(&top) = stack.last() {
-            if prec(top) > prec(op) || (prec(top) == prec(op) && op != BinOp::Pow) {
+            if precedence(top) > precedence(op)
+                || (precedence(top) == precedence(op) && op != BinOp::Pow)
+            {
                 stack.pop();
                 apply(&mut out, top);
             } else {
@@ -980,11 +991,6 @@ fn climb(operands: Vec<Operand>, ops: Vec<BinOp>, file: FileId) -> Expr {
 /// evaluates left to right exactly as the nested form would (even where
 /// `lhs` was bracketed: `(a + b) + c` is the same left fold).
 fn join(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
-    let level = |o: BinOp| match o {
-        BinOp::Add | BinOp::Sub => 1,
-        BinOp::Mul | BinOp::Div => 2,
-        BinOp::Pow => 3,
-    };
     let span = lhs.span.to(rhs.span);
     let kind = match lhs.kind {
         _ if op == BinOp::Pow => ExprKind::Binary {
@@ -992,7 +998,7 @@ fn join(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
             lhs: Box::new(lhs),
             rhs: Box::new(rhs),
         },
-        ExprKind::Chain { first, mut rest } if level(rest[0].0) == level(op) => {
+        ExprKind::Chain { first, mut rest } if precedence(rest[0].0) == precedence(op) => {
             rest.push((op, rhs));
             ExprKind::Chain { first, rest }
         }
@@ -1000,7 +1006,7 @@ fn join(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
             op: o,
             lhs: a,
             rhs: b,
-        } if level(o) == level(op) => ExprKind::Chain {
+        } if precedence(o) == precedence(op) => ExprKind::Chain {
             first: a,
             rest: vec![(o, *b), (op, rhs)],
         },

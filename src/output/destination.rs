@@ -37,10 +37,7 @@ pub fn check_out_file(file: &Path) -> Result<(), String> {
     if file.is_dir() {
         return Err(format!("{} is a folder, not a file", file.display()));
     }
-    match file.parent() {
-        Some(p) if !p.as_os_str().is_empty() => check_out_dir(p),
-        _ => check_out_dir(Path::new(".")),
-    }
+    check_out_dir(&crate::files::folder_of(file))
 }
 
 /// The nearest part of `path` that exists (`.` for a relative path none of

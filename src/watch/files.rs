@@ -25,11 +25,7 @@ pub struct FileWatcher {
 /// A file's absolute path with its directory resolved (the form events carry).
 pub fn normalise(p: &Path) -> Option<PathBuf> {
     let name = p.file_name()?;
-    let parent = match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    Some(parent.canonicalize().ok()?.join(name))
+    Some(crate::files::folder_of(p).canonicalize().ok()?.join(name))
 }
 
 impl FileWatcher {
