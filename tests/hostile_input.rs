@@ -342,3 +342,52 @@ fn scenes_read_only_inside_their_own_tree_unless_allowed() {
     assert_eq!(run(&[]), Some(1));
     assert_eq!(run(&["--allow-path", elsewhere.to_str().unwrap()]), Some(0));
 }
+
+/// The renderer builds meshes from the bytes the compiler read through the
+/// resolver (it reads nothing again), and a scene rebuilt from JSON, which
+/// has only the mesh's hash, refuses a file that changed since it compiled.
+#[test]
+fn the_renderer_renders_the_mesh_the_compiler_read() {
+    use shoal::render::geometry::glb_writer::{GltfBuilder, NodeTransform, TRIANGLES, box_mesh};
+    let t = tempfile::tempdir().unwrap();
+    // A 30 m plate 1 m above the water, over the radiometer at the origin.
+    let plate = |lo: f32, hi: f32| {
+        let mut b = GltfBuilder::new();
+        let (p, i) = box_mesh([lo, 1.0, lo], [hi, 1.2, hi]);
+        let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
+        let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
+        b.root(n);
+        b.to_glb()
+    };
+    let glb = t.path().join("plate.glb");
+    std::fs::write(&glb, plate(-15.0, 15.0)).unwrap();
+    let text = "import std.water\nbands 550 nm\nsun { zenith = 0 deg irradiance = 1 W/m^2/nm }\n\
+         medium m { base = water.slab(a = 0.1 /m, b = 0 /m) }\n\
+         object plate = mesh(\"plate.glb\", material = lambertian(0))\n\
+         sensor under = radiometer { at = (0 m, 0 m) footprint = 10 m depths = [0.5 m] measure = [Ed] }\n";
+    let c = compile_in(t.path(), text);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let scene = c.scene.unwrap();
+    let ed_under = |scene: &shoal::scene::ir::Scene| {
+        let opts = shoal::render::RenderOptions {
+            photons: Some(20_000),
+            ..Default::default()
+        };
+        shoal::render::render(scene, &opts).map(|o| o.radiometers[0].quantities["Ed"][0][0])
+    };
+    let shaded = ed_under(&scene).unwrap();
+    // The plate moved 100 m away after the compile: the render still sees
+    // the plate that was checked (in the shade), not the file as it is now.
+    std::fs::write(&glb, plate(85.0, 115.0)).unwrap();
+    let again = ed_under(&scene).unwrap();
+    assert_eq!(again, shaded, "the render read the mesh file again");
+    assert!(shaded < 0.01, "Ed under the plate {shaded}");
+    // From JSON the bytes are gone; the hash catches the changed file.
+    let json = serde_json::to_string(&scene).unwrap();
+    let rebuilt: shoal::scene::ir::Scene = serde_json::from_str(&json).unwrap();
+    let e = ed_under(&rebuilt).unwrap_err();
+    assert!(e.contains("changed since the scene was compiled"), "{e}");
+    // The same file as compiled renders the same.
+    std::fs::write(&glb, plate(-15.0, 15.0)).unwrap();
+    assert_eq!(ed_under(&rebuilt).unwrap(), shaded);
+}

@@ -392,3 +392,68 @@ fn bench_harbor_save_to_preview() {
             .join("\n")
     );
 }
+
+/// The harbour (a bathymetry grid and a pier) with its camera's `look_at`
+/// and `fov` replaced and `extra` added to its `render` block, compiled from a copy of
+/// lang_examples: its keys, propagation area side and warning codes.
+fn harbor(
+    dir: &Path,
+    look_at: &str,
+    fov: &str,
+    extra: &str,
+) -> (shoal::watch::keys::SceneKeys, f64, Vec<String>) {
+    let ex = Path::new(env!("CARGO_MANIFEST_DIR")).join("lang_examples");
+    for f in ["harbor_bathymetry.asc", "pier.glb"] {
+        std::fs::copy(ex.join(f), dir.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(ex.join("harbor.shoal"))
+        .unwrap()
+        .replace("look_at = (0 m, 0 m, 0 m)", &format!("look_at = {look_at}"))
+        .replace("fov = 8 deg", &format!("fov = {fov}"));
+    let path = dir.join("harbor.shoal");
+    let text = text.replace("seed = 1 }", &format!("seed = 1 {extra}}}"));
+    std::fs::write(&path, text).unwrap();
+    let c = shoal::compile_file(&path, &[]);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let codes = c.diagnostics.iter().map(|d| d.code.to_string()).collect();
+    let scene = c.scene.unwrap();
+    let side = shoal::scene::plan::plan(&scene).propagation_area.side_m;
+    (shoal::watch::keys::keys(&scene), side, codes)
+}
+
+/// Moving or zooming the harbour's camera is a sensor edit: the
+/// propagation area comes from the grid, the pier and the radiometer, not
+/// from the cameras, so the light is reused. A view beyond the area is
+/// warned about; `render { area = camera_views }` spreads pass 1 over it.
+#[test]
+fn moving_the_harbor_camera_reuses_the_light() {
+    use shoal::watch::keys::{Change, classify};
+    const BEYOND: &str = "shoal::camera::beyond_area";
+    let d = tempfile::tempdir().unwrap();
+    let (base, side, codes) = harbor(d.path(), "(0 m, 0 m, 0 m)", "8 deg", "");
+    // The grid is 64 cells of 3.5 m: the area is the grid, as before.
+    assert!((side - 224.0).abs() < 1e-9, "area side {side}");
+    assert!(!codes.iter().any(|c| c == BEYOND), "{codes:?}");
+    for (look_at, fov) in [
+        ("(12 m, -9 m, 0 m)", "8 deg"),
+        ("(0 m, 0 m, 0 m)", "6 deg"),
+        ("(-20 m, 15 m, 0 m)", "8.5 deg"),
+        ("(400 m, 0 m, 0 m)", "8 deg"),
+    ] {
+        let (k, s, _) = harbor(d.path(), look_at, fov, "");
+        assert_eq!(s, side, "look_at {look_at} fov {fov}");
+        match classify(Some(&base), &k) {
+            Change::Sensors(names) => assert_eq!(names, vec!["aerial".to_string()]),
+            other => panic!("look_at {look_at} fov {fov}: {other:?}"),
+        }
+    }
+    let (_, _, codes) = harbor(d.path(), "(400 m, 0 m, 0 m)", "8 deg", "");
+    assert!(codes.iter().any(|c| c == BEYOND), "{codes:?}");
+    // Covering the views: the area grows to the far view, without a warning.
+    let views = "area = camera_views ";
+    let (_, s, codes) = harbor(d.path(), "(400 m, 0 m, 0 m)", "8 deg", views);
+    assert!(s > 500.0, "area side {s}");
+    assert!(!codes.iter().any(|c| c == BEYOND), "{codes:?}");
+    let (_, s, _) = harbor(d.path(), "(0 m, 0 m, 0 m)", "8 deg", views);
+    assert_eq!(s, side, "the base view lies inside the grid");
+}

@@ -1358,6 +1358,8 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("final", "quality"),
     ("photon_map", "integrator"),
     ("path", "integrator"),
+    ("scene_extent", "area"),
+    ("camera_views", "area"),
     ("flat", "waves"),
     ("mean", "sampling"),
     ("centre", "sampling"),

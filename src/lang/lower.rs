@@ -136,9 +136,11 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         medium.as_ref().map(|m| &m.1),
     );
     let mut sensors = Vec::new();
+    let mut sensor_spans = Vec::new();
     for b in blocks.iter().filter(|b| b.kind == BlockKind::Sensor) {
         if let Some(s) = cx.sensor(b, bottom.as_ref()) {
             sensors.push(s);
+            sensor_spans.push(b.keyword_span);
         }
     }
     let mut objects = Vec::new();
@@ -211,15 +213,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     if cx.ev.diags.has_errors() {
         return None;
     }
-    let warnings = cx
-        .ev
-        .diags
-        .items
-        .iter()
-        .filter(|d| !d.is_error())
-        .map(|d| d.message.clone())
-        .collect();
-    Some(ir::Scene {
+    let mut scene = ir::Scene {
         version: env!("CARGO_PKG_VERSION").to_string(),
         bands,
         sun,
@@ -231,9 +225,40 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         sensors,
         render: render?,
         params,
-        warnings,
+        warnings: Vec::new(),
         sweep,
-    })
+    };
+    warn_views_beyond_area(&mut cx, &scene, &sensor_spans);
+    scene.warnings = cx
+        .ev
+        .diags
+        .items
+        .iter()
+        .filter(|d| !d.is_error())
+        .map(|d| d.message.clone())
+        .collect();
+    Some(scene)
+}
+
+/// Warns about each camera that sees the water beyond the propagation area
+/// of a scene that varies across the water: there it sees the area's light
+/// field repeated, not the light of the place it looks at.
+fn warn_views_beyond_area(cx: &mut Lower, scene: &ir::Scene, spans: &[Span]) {
+    for (i, beyond) in crate::scene::plan::camera_views_beyond_area(scene) {
+        let area = crate::scene::plan::plan(scene).propagation_area.side_m;
+        cx.ev.diags.push(
+            Diagnostic::warning(
+                "shoal::camera::beyond_area",
+                format!(
+                    "camera `{}` sees the water up to {beyond:.0} m beyond the {area:.0} m propagation area (the grid, 30 m around each object, the radiometers' footprints): there the light field repeats the area's",
+                    scene.sensors[i].name()
+                ),
+                spans[i],
+                "this camera",
+            )
+            .with_help("aim it inside the area, or write `render { area = camera_views }` to spread pass 1 over what the cameras see (fewer photons per m², and an edit of a camera then re-shoots pass 1)"),
+        );
+    }
 }
 
 struct Lower<'a, 'r> {
@@ -1476,11 +1501,12 @@ impl<'a, 'r> Lower<'a, 'r> {
         let placement = self.placement(r)?;
         let dir = self.ev.modules[0].dir.clone().unwrap_or_default();
         let full = dir.join(&path);
-        let mesh_sha256 = self.check_mesh(&path, &full, path_span, &placement)?;
+        let (mesh_sha256, bytes) = self.check_mesh(&path, &full, path_span, &placement)?;
         Some(ir::Object {
             name,
             mesh: full.to_string_lossy().into_owned(),
             mesh_sha256,
+            bytes,
             placement,
             material,
             src: self.src(b.span),
@@ -1551,24 +1577,19 @@ impl<'a, 'r> Lower<'a, 'r> {
         full: &std::path::Path,
         span: Span,
         placement: &ir::Placement,
-    ) -> Option<String> {
-        use crate::output::report::sha256_hex;
+    ) -> Option<(String, ir::MeshBytes)> {
         use crate::render::geometry::mesh::{Mesh, MeshError};
-        let hashes = std::cell::RefCell::new(Vec::new());
+        let read_files = std::cell::RefCell::new(Vec::new());
         let ev = &*self.ev;
         let read = |p: &std::path::Path| {
             let b = ev.read_bytes(p)?;
-            hashes.borrow_mut().push(sha256_hex(&b));
+            read_files.borrow_mut().push((p.to_path_buf(), b.clone()));
             Ok(b)
         };
         let err = match Mesh::scan_with(full, &placement.into(), &read) {
             Ok(_) => {
-                let h = hashes.into_inner();
-                return Some(if h.len() == 1 {
-                    h[0].clone()
-                } else {
-                    sha256_hex(h.join("\n").as_bytes())
-                });
+                let bytes = ir::MeshBytes(std::sync::Arc::new(read_files.into_inner()));
+                return Some((bytes.sha256(), bytes));
             }
             Err(e) => e,
         };
@@ -2025,11 +2046,12 @@ impl<'a, 'r> Lower<'a, 'r> {
             quality: ir::Quality::Standard,
             seed: 1,
             integrator: ir::Integrator::PhotonMap,
+            area: ir::AreaCover::SceneExtent,
         };
         let Some(b) = b else { return Some(out) };
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`render`");
-        let schema = ["photons", "quality", "seed", "integrator"];
+        let schema = ["photons", "quality", "seed", "integrator", "area"];
         let mut ok = true;
         if let Some(p) = f.get("photons") {
             // 0 = chosen by the quality preset (its target error).
@@ -2059,6 +2081,13 @@ impl<'a, 'r> Lower<'a, 'r> {
         if f.rec.fields.contains_key("integrator") {
             match self.keyword(&mut f, "integrator", "integrator") {
                 Some(("path", _)) => out.integrator = ir::Integrator::Path,
+                Some(_) => {}
+                None => ok = false,
+            }
+        }
+        if f.rec.fields.contains_key("area") {
+            match self.keyword(&mut f, "area", "area") {
+                Some(("camera_views", _)) => out.area = ir::AreaCover::CameraViews,
                 Some(_) => {}
                 None => ok = false,
             }

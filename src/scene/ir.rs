@@ -354,10 +354,12 @@ pub enum Material {
 
 /// A mesh object.
 ///
-/// The IR names the file rather than holding its triangles, to stay small;
-/// the renderer loads it with `render::geometry::Mesh::load(mesh,
-/// placement)`. The compiler has already loaded it once (so every mistake in
-/// the file is a diagnostic) and recorded its hash.
+/// The IR names the file and carries the bytes the compiler read for it
+/// (through the host's resolver, once), not its triangles: the renderer
+/// builds the mesh from those bytes, so it renders exactly what was checked
+/// and hashed, and reads nothing the host did not allow. A scene rebuilt
+/// from JSON has no bytes; the renderer then reads the file and refuses it
+/// unless its hash is still `mesh_sha256`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Object {
     pub name: String,
@@ -368,11 +370,61 @@ pub struct Object {
     /// resume and provenance) changes when the mesh file does.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub mesh_sha256: String,
+    /// What the compiler read: not serialised (the hash stands for it).
+    #[serde(skip)]
+    pub bytes: MeshBytes,
     /// Where the mesh goes, after the glTF (y-up) → Shoal (z-up) axis change.
     #[serde(default)]
     pub placement: Placement,
     pub material: Material,
     pub src: SrcRef,
+}
+
+/// The files a mesh was read from, in the order read: the glTF/GLB file,
+/// then each external buffer, by resolved path. Shared, so cloning a scene
+/// (a sweep compiles many) copies no bytes.
+#[derive(Clone, Default, PartialEq)]
+pub struct MeshBytes(pub std::sync::Arc<Vec<(std::path::PathBuf, Vec<u8>)>>);
+
+impl MeshBytes {
+    /// The bytes read for `path`, if the compiler read it.
+    pub fn get(&self, path: &std::path::Path) -> Option<&[u8]> {
+        self.0
+            .iter()
+            .find(|(p, _)| p == path)
+            .map(|(_, b)| b.as_slice())
+    }
+
+    /// The hash recorded as [`Object::mesh_sha256`]: the SHA-256 of the one
+    /// file, or of the files' hashes joined by newlines.
+    pub fn sha256(&self) -> String {
+        use crate::output::report::sha256_hex;
+        match self.0.as_slice() {
+            [(_, b)] => sha256_hex(b),
+            files => {
+                let h: Vec<String> = files.iter().map(|(_, b)| sha256_hex(b)).collect();
+                sha256_hex(h.join("\n").as_bytes())
+            }
+        }
+    }
+
+    /// Whether the compiler read nothing (a scene rebuilt from JSON).
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// The paths read, in order (watch mode watches them all).
+    pub fn paths(&self) -> impl Iterator<Item = &std::path::Path> {
+        self.0.iter().map(|(p, _)| p.as_path())
+    }
+}
+
+impl std::fmt::Debug for MeshBytes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list()
+            .entries(self.0.iter().map(|(p, b)| (p, b.len())))
+            .finish()
+    }
 }
 
 /// Placement of a mesh object: scale about the model origin, then turn about
@@ -527,4 +579,32 @@ pub struct RenderSettings {
     pub quality: Quality,
     pub seed: u64,
     pub integrator: Integrator,
+    /// What the propagation area of a scene that varies across the water
+    /// covers (see `scene::plan`).
+    #[serde(default, skip_serializing_if = "AreaCover::is_scene_extent")]
+    pub area: AreaCover,
+}
+
+/// What the propagation area of a scene that varies across the water (a
+/// bathymetry grid, objects) covers: `render { area = … }`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AreaCover {
+    /// The scene's own extent: the grid, 30 m around each object and the
+    /// radiometers' footprints. Cameras never change it (an edit of a
+    /// camera reuses the light); beyond it a camera sees the area's light
+    /// field repeated (a compiler warning says where).
+    #[default]
+    SceneExtent,
+    /// Also every camera's view of the water (up to 5 km): exact where the
+    /// cameras look, at the cost of spreading the photons wider.
+    CameraViews,
+}
+
+impl AreaCover {
+    /// Whether this is the default (kept out of the serialised scene, so
+    /// the scene hash of a scene that does not name it is unchanged).
+    pub fn is_scene_extent(&self) -> bool {
+        *self == AreaCover::SceneExtent
+    }
 }

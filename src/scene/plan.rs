@@ -429,37 +429,31 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
             reason: "horizontally homogeneous scene: a 10 m periodic square centred on the sensors is exact".into(),
         };
     }
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    let mut grow = |p: [f64; 2], r: f64| {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k] - r);
-            hi[k] = hi[k].max(p[k] + r);
-        }
-    };
+    let mut scene_box = Bounds::EMPTY;
     let mut covers = Vec::new();
     if let Some(g) = grid {
         let (a, b) = g.extent_m();
-        grow(a, 0.0);
-        grow(b, 0.0);
+        scene_box.grow(a, 0.0);
+        scene_box.grow(b, 0.0);
         covers.push("the bathymetry grid");
     }
     for o in &scene.objects {
-        grow([o.placement.position_m[0], o.placement.position_m[1]], 30.0);
+        scene_box.grow([o.placement.position_m[0], o.placement.position_m[1]], 30.0);
     }
     if !scene.objects.is_empty() {
         covers.push("30 m around each object");
     }
+    let mut cameras = Bounds::EMPTY;
     for s in &scene.sensors {
         match s {
             ir::Sensor::Radiometer {
                 at_m, footprint_m, ..
             } => {
-                grow(*at_m, footprint_m.unwrap_or(DEFAULT_FOOTPRINT_M));
+                scene_box.grow(*at_m, footprint_m.unwrap_or(DEFAULT_FOOTPRINT_M));
             }
             ir::Sensor::Camera { .. } => {
                 for p in camera_footprint(s) {
-                    grow(p, 0.0);
+                    cameras.grow(p, 0.0);
                 }
             }
         }
@@ -467,6 +461,12 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
     if !scene.sensors.is_empty() {
         covers.push("the sensors' footprints");
     }
+    if scene.render.area == ir::AreaCover::CameraViews && cameras.side() > 0.0 {
+        scene_box.grow(cameras.lo, 0.0);
+        scene_box.grow(cameras.hi, 0.0);
+        covers.push("the cameras' views (render { area = camera_views })");
+    }
+    let Bounds { lo, hi } = scene_box;
     let side = (hi[0] - lo[0]).max(hi[1] - lo[1]).clamp(1.0, 5_000.0);
     PropagationArea {
         center_m: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])],
@@ -482,6 +482,61 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
             covers.join(", ")
         ),
     }
+}
+
+/// An axis-aligned box on the water, m.
+#[derive(Clone, Copy, Debug)]
+struct Bounds {
+    lo: [f64; 2],
+    hi: [f64; 2],
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds {
+        lo: [f64::INFINITY; 2],
+        hi: [f64::NEG_INFINITY; 2],
+    };
+
+    /// Grows the box to hold the square of half-side `r` around `p`.
+    fn grow(&mut self, p: [f64; 2], r: f64) {
+        for k in 0..2 {
+            self.lo[k] = self.lo[k].min(p[k] - r);
+            self.hi[k] = self.hi[k].max(p[k] + r);
+        }
+    }
+
+    /// The longer side (0 for an empty box).
+    fn side(&self) -> f64 {
+        (self.hi[0] - self.lo[0])
+            .max(self.hi[1] - self.lo[1])
+            .max(0.0)
+    }
+}
+
+/// The cameras that see the water beyond the propagation area of a scene
+/// that varies across the water: (index in `scene.sensors`, how far
+/// beyond, m). More than 1 % of the area's side counts; underwater cameras
+/// are judged by the 20 m around them and the point they look at.
+pub fn camera_views_beyond_area(scene: &ir::Scene) -> Vec<(usize, f64)> {
+    let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
+    if scene.objects.is_empty() && grid.is_none() {
+        return Vec::new();
+    }
+    let area = propagation_area(scene);
+    let h = 0.5 * area.side_m;
+    let c = area.center_m;
+    scene
+        .sensors
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| {
+            let beyond = camera_footprint(s)
+                .iter()
+                .map(|p| ((p[0] - c[0]).abs() - h).max((p[1] - c[1]).abs() - h))
+                .fold(0.0f64, f64::max);
+            (beyond > 0.01 * area.side_m).then_some((i, beyond))
+        })
+        .collect()
 }
 
 /// Absorption lengths of margin around the radiometers' footprints in

@@ -9,7 +9,6 @@ use crate::scene::ir;
 use crate::scene::plan::Plan;
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::Path;
 
 /// Hashes of one compiled scene.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -84,9 +83,10 @@ fn tally_depths(scene: &ir::Scene) -> Vec<f64> {
 
 /// What of the plan the light field depends on: which passes are enabled
 /// (a camera added to a radiometer-only scene needs a photon map) and the
-/// propagation area (its centre only where the scene is not periodic: in a
-/// horizontally homogeneous scene the light field is the same everywhere).
-fn plan_key(plan: &Plan) -> Value {
+/// propagation area (its centre only where the scene varies across the
+/// water: in a horizontally homogeneous scene the light field is the same
+/// everywhere, so a square shot elsewhere serves as well).
+fn plan_key(plan: &Plan, varies: bool) -> Value {
     let flags: Vec<(&str, bool)> = plan
         .passes
         .iter()
@@ -98,25 +98,10 @@ fn plan_key(plan: &Plan) -> Value {
         "bands_simulated": plan.bands_simulated,
         "area_side_m": a.side_m,
         "periodic": a.periodic,
-        "center_m": if a.periodic { Value::Null } else { serde_json::json!(a.center_m) },
+        "center_m": if varies { serde_json::json!(a.center_m) } else { Value::Null },
         // Where the radiometers' own pass 1 shoots (it moves with them).
         "radiometer_area": serde_json::to_value(&plan.radiometer_area).unwrap_or(Value::Null),
     })
-}
-
-/// Hash of a mesh file's bytes (objects name their glTF by path: an edit of
-/// the file must rebuild the light field even though the scene text did not change).
-fn mesh_hashes(scene: &ir::Scene) -> Vec<(String, String)> {
-    scene
-        .objects
-        .iter()
-        .map(|o| {
-            let h = crate::files::read_bytes(Path::new(&o.mesh), crate::files::MAX_INPUT_BYTES)
-                .map(|b| sha256_hex(&b))
-                .unwrap_or_else(|e| format!("unreadable: {e}"));
-            (o.mesh.clone(), h)
-        })
-        .collect()
 }
 
 /// Computes the keys of a scene.
@@ -129,7 +114,9 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     parts.insert("surface", hash_of(&scene.surface));
     parts.insert("medium", hash_of(&scene.medium));
     parts.insert("bottom", hash_of(&scene.bottom));
-    parts.insert("objects", hash_of(&(&scene.objects, mesh_hashes(scene))));
+    // An object's `mesh_sha256` is the hash of the bytes this compile read:
+    // an edit of the mesh file (watched) changes it.
+    parts.insert("objects", hash_of(&scene.objects));
     parts.insert("render", hash_of(&scene.render));
     parts.insert("tally_depths", hash_of(&tally_depths(scene)));
     // Pass 1 estimates Lw toward each radiometer's view.
@@ -137,7 +124,12 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
         "radiometer_views",
         hash_of(&crate::render::radiometer_views(scene)),
     );
-    parts.insert("plan", hash_of(&plan_key(&plan)));
+    let varies = !scene.objects.is_empty()
+        || scene
+            .bottom
+            .as_ref()
+            .is_some_and(|b| b.bathymetry.is_some());
+    parts.insert("plan", hash_of(&plan_key(&plan, varies)));
     let light = sha256_hex(serde_json::to_string(&parts).unwrap_or_default().as_bytes());
     let sensors = scene
         .sensors

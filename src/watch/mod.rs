@@ -50,7 +50,7 @@ fn stamp() -> String {
 
 /// The files to watch: the last good compile's (imports included), the
 /// latest compile's (which may have failed before reading them all), the
-/// scene file itself and the mesh files of objects.
+/// scene file itself and the files of objects' meshes (with their buffers).
 fn watch_set(
     main: &Path,
     latest: &crate::Compiled,
@@ -92,10 +92,23 @@ impl Loop<'_> {
         if !diags.is_empty() {
             eprint!("{diags}");
         }
+        // The mesh files and their external buffers.
         let meshes: Vec<String> = c
             .scene
             .as_ref()
-            .map(|s| s.objects.iter().map(|o| o.mesh.clone()).collect())
+            .map(|s| {
+                s.objects
+                    .iter()
+                    .flat_map(|o| {
+                        std::iter::once(o.mesh.clone()).chain(
+                            o.bytes
+                                .paths()
+                                .skip(1)
+                                .map(|p| p.to_string_lossy().into_owned()),
+                        )
+                    })
+                    .collect()
+            })
             .unwrap_or_default();
         if let Some(w) = &mut self.watcher {
             let set = watch_set(self.file, &c, &self.last_good, &meshes);

@@ -59,6 +59,40 @@ pub struct Solids {
     pub top_z: f64,
 }
 
+/// Builds an object's mesh from the bytes the compiler read for it. A
+/// scene without them (rebuilt from JSON) reads the files itself and
+/// refuses them when they changed since the scene was compiled.
+fn load_object(o: &crate::scene::ir::Object) -> Result<Mesh, String> {
+    use std::path::Path;
+    let path = Path::new(&o.mesh);
+    let placement = Placement::from(&o.placement);
+    if !o.bytes.is_empty() {
+        let read = |p: &Path| {
+            o.bytes
+                .get(p)
+                .map(<[u8]>::to_vec)
+                .ok_or_else(|| format!("{} was not read when the scene was compiled", p.display()))
+        };
+        return Mesh::load_with(path, &placement, &read).map_err(|e| e.to_string());
+    }
+    let read_files = std::cell::RefCell::new(Vec::new());
+    let read = |p: &Path| {
+        let b = crate::files::read_bytes(p, crate::files::MAX_INPUT_BYTES)?;
+        read_files.borrow_mut().push((p.to_path_buf(), b.clone()));
+        Ok(b)
+    };
+    let mesh = Mesh::load_with(path, &placement, &read).map_err(|e| e.to_string())?;
+    let now = crate::scene::ir::MeshBytes(std::sync::Arc::new(read_files.into_inner())).sha256();
+    if !o.mesh_sha256.is_empty() && now != o.mesh_sha256 {
+        return Err(format!(
+            "{} changed since the scene was compiled (SHA-256 {} then, {now} now): compile the scene again",
+            path.display(),
+            o.mesh_sha256
+        ));
+    }
+    Ok(mesh)
+}
+
 impl Solids {
     /// Loads the scene's floor grid and meshes (the compiler has checked
     /// the files; an error here means one changed or vanished since).
@@ -71,11 +105,7 @@ impl Solids {
         let mut objects = Vec::new();
         let mut top_z = f64::NEG_INFINITY;
         for o in &scene.objects {
-            let mesh = Mesh::load(
-                std::path::Path::new(&o.mesh),
-                &Placement::from(&o.placement),
-            )
-            .map_err(|e| format!("object `{}`: {e}", o.name))?;
+            let mesh = load_object(o).map_err(|e| format!("object `{}`: {e}", o.name))?;
             top_z = top_z.max(mesh.bounds().1.z);
             let crate::scene::ir::Material::Lambertian { reflectance } = &o.material;
             objects.push(SolidObject {
