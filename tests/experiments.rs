@@ -657,6 +657,42 @@ fn photon_map_round_trip_and_tiles_merge_bit_identical_to_one_render() {
     for f in ["cam.exr", "cam.hdr", "cam.img", "cam.png"] {
         same(&d("one"), &d("stitched"), f);
     }
+    // Each tile's report, written last, lists its files; the stitched
+    // folder's lists the stitched images.
+    let r = json(&Path::new(&tiles[1]).join("report.json"));
+    assert!(r["outputs"]["cam.tile-1-of-3.exr"].is_string(), "{r}");
+    assert!(r["outputs"]["tile.json"].is_string(), "{r}");
+    let r = json(&t.path().join("stitched/report.json"));
+    let digest = |f: &str| {
+        shoal::output::report::sha256_hex(
+            &std::fs::read(t.path().join("stitched").join(f)).unwrap(),
+        )
+    };
+    assert_eq!(
+        r["outputs"]["cam.exr"].as_str(),
+        Some(digest("cam.exr").as_str())
+    );
+    assert_eq!(r["stitched_tiles"], 3);
+    // A tile whose image is not the one its report lists (an interrupted
+    // re-render), or that has no report, is refused, not stitched.
+    let tile1 = Path::new(&tiles[1]);
+    let exr = tile1.join("cam.tile-1-of-3.exr");
+    let good = std::fs::read(&exr).unwrap();
+    let mut other = good.clone();
+    *other.last_mut().unwrap() ^= 1;
+    std::fs::write(&exr, &other).unwrap();
+    let o = shoal(&["merge", &tiles[0], &tiles[1], &tiles[2], "-o", &d("bad2")]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not the file its report lists"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::write(&exr, &good).unwrap();
+    std::fs::remove_file(tile1.join("report.json")).unwrap();
+    let o = shoal(&["merge", &tiles[0], &tiles[1], &tiles[2], "-o", &d("bad3")]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("has no report"), "{}", stderr(&o));
     // The pixels are real data, not all zeros.
     let (img, _) = shoal::output::exr::read_exr(&t.path().join("stitched/cam.exr")).unwrap();
     assert!(img.data().iter().any(|v| *v > 0.0));
@@ -1034,4 +1070,174 @@ fn a_sweep_resumed_from_another_spelling_of_the_path_reuses_its_runs() {
         "{:?}",
         statuses(&out)
     );
+}
+
+/// Whether a tool this test needs is there; without it the test is skipped
+/// with a message, unless `require` (an environment variable `.ci/run`
+/// sets once it has installed the tool) says it must run.
+fn have(tool: &str, probe: &[&str], require: &str) -> bool {
+    let ok = Command::new(tool)
+        .args(probe)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os(require).is_none(),
+            "{require} is set but `{tool}` does not answer"
+        );
+        eprintln!(
+            "skipped: `{tool}` is not installed or does not answer here (tools/slurm_single_node.sh starts Slurm; `pip install kubernetes-validate` validates manifests; .ci/run does both)"
+        );
+    }
+    ok
+}
+
+/// Polls `squeue` until none of `jobs` is queued or running (at most 5 min).
+fn wait_for_slurm(jobs: &[&str]) {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs() < 300 {
+        let q = Command::new("squeue")
+            .args(["-h", "-o", "%i", "-j", &jobs.join(",")])
+            .output()
+            .unwrap();
+        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    panic!("Slurm jobs {jobs:?} still queued after 5 min");
+}
+
+/// `scontrol`'s `JobState` and `ExitCode` of every task of a job.
+fn slurm_states(job: &str) -> Vec<String> {
+    let o = Command::new("scontrol")
+        .args(["show", "job", job, "-o"])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| {
+            l.split_whitespace()
+                .filter(|w| w.starts_with("JobState=") || w.starts_with("ExitCode="))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect()
+}
+
+/// The emitted job array and the documented merge recipe, submitted as
+/// they are to a real (one-node) Slurm from another folder, give the local
+/// sweep's table and byte-identical run outputs. Skipped where Slurm does
+/// not run (`.ci/run` starts it with tools/slurm_single_node.sh).
+#[test]
+fn slurm_runs_the_emitted_array_and_merge_like_a_local_sweep() {
+    if !have("sinfo", &["-h"], "SHOAL_REQUIRE_SLURM") {
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let (local, cluster) = (t.path().join("local"), t.path().join("cluster"));
+    ok(&sweep_args(local.to_str().unwrap(), &[]));
+    // Tasks ask for what the test node has (1 CPU, 200 MB of its 1 GB).
+    let limits = [
+        "--emit",
+        "slurm",
+        "--shards",
+        "3",
+        "--job-cpus",
+        "1",
+        "--job-mem",
+        "200M",
+        "--job-time",
+        "0:10:00",
+    ];
+    // Emitted from a folder of the test's own (the job starts there and
+    // leaves its logs there), with the scene given by its absolute path.
+    let slab = Path::new(env!("CARGO_MANIFEST_DIR")).join(SLAB);
+    let args: Vec<&str> = sweep_args(cluster.to_str().unwrap(), &limits)
+        .into_iter()
+        .map(|a| if a == SLAB { slab.to_str().unwrap() } else { a })
+        .collect();
+    let o = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(&args)
+        .current_dir(t.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let script = t.path().join("sweep.sbatch");
+    std::fs::write(&script, &o.stdout).unwrap();
+    let recipe = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("#   sbatch --dependency=afterany:$jobid "))
+        .expect("the merge recipe")
+        .to_string();
+    // Submitted from elsewhere: the job must not depend on the folder.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let sbatch = |args: &str| {
+        let o = Command::new("sh")
+            .arg("-c")
+            .arg(format!("sbatch --parsable {args}"))
+            .current_dir(elsewhere.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "sbatch {args}: {}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let array = sbatch(&script.display().to_string());
+    let merge = sbatch(&format!("--dependency=afterany:{array} {recipe}"));
+    wait_for_slurm(&[&array, &merge]);
+    let tasks = slurm_states(&array);
+    assert_eq!(tasks.len(), 3, "{tasks:?}");
+    for s in tasks.iter().chain(&slurm_states(&merge)) {
+        assert_eq!(s, "JobState=COMPLETED ExitCode=0:0", "array {tasks:?}");
+    }
+    assert_eq!(
+        csv_without_time(&cluster.join("runs.csv")),
+        csv_without_time(&local.join("runs.csv"))
+    );
+    for r in json(&local.join("runs.json"))["rows"].as_array().unwrap() {
+        let d = r["dir"].as_str().unwrap();
+        assert_eq!(
+            std::fs::read(local.join(d).join("profile.json")).unwrap(),
+            std::fs::read(cluster.join(d).join("profile.json")).unwrap(),
+            "{d}"
+        );
+    }
+}
+
+/// The emitted Kubernetes Indexed Job is valid against the Kubernetes API
+/// schema (strict: no unknown fields), checked offline by
+/// `kubernetes-validate`. Skipped where it is not installed.
+#[test]
+fn the_kubernetes_job_passes_the_api_schema() {
+    if !have(
+        "kubernetes-validate",
+        &["--version"],
+        "SHOAL_REQUIRE_K8S_VALIDATE",
+    ) {
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sw");
+    let o = ok(&sweep_args(
+        out.to_str().unwrap(),
+        &["--emit", "k8s", "--shards", "3", "--job-mem", "1G"],
+    ));
+    let manifest = t.path().join("job.yaml");
+    std::fs::write(&manifest, &o.stdout).unwrap();
+    let v = Command::new("kubernetes-validate")
+        .arg("--strict")
+        .arg(&manifest)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&v.stdout).into_owned() + &stderr(&v);
+    assert!(v.status.success() && said.contains("passed"), "{said}");
+    // And the validator does catch a broken manifest.
+    let broken = String::from_utf8_lossy(&o.stdout).replace("completions: 3", "completions: three");
+    std::fs::write(&manifest, broken).unwrap();
+    let v = Command::new("kubernetes-validate")
+        .arg("--strict")
+        .arg(&manifest)
+        .output()
+        .unwrap();
+    assert!(!v.status.success(), "a string completion count passed");
 }

@@ -88,7 +88,7 @@ pub fn write_tile(
     total_s: f64,
 ) -> Result<TileMeta, String> {
     let (k, n) = result.tile.ok_or("not a tile render")?;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut set = crate::output::write::OutputSet::begin(out)?;
     let mut cameras = Vec::new();
     for (name, img) in &result.cameras {
         let full_h = scene
@@ -115,6 +115,7 @@ pub fn write_tile(
         let file = format!("{name}.tile-{k}-of-{n}.exr");
         exr::write_exr(&out.join(&file), &si, "radiance", "W m^-2 sr^-1 nm^-1")
             .map_err(|e| format!("{e:?}"))?;
+        set.record(&file)?;
         cameras.push(TileCamera {
             name: name.clone(),
             width: w,
@@ -131,24 +132,43 @@ pub fn write_tile(
         seed: result.seed,
         cameras,
     };
-    let write = |name: &str, bytes: &[u8]| {
-        crate::output::atomic::write_atomic_bytes(&out.join(name), bytes)
-            .map_err(|e| format!("cannot write {name}: {e}"))
-    };
-    let report = crate::output::report::build(scene, files, result, total_s);
-    write(
-        crate::output::write::REPORT,
-        serde_json::to_string_pretty(&report)
-            .map_err(|e| e.to_string())?
-            .as_bytes(),
-    )?;
-    write(
+    set.write(
         TILE_META,
         serde_json::to_string_pretty(&meta)
             .map_err(|e| e.to_string())?
             .as_bytes(),
     )?;
+    let report = crate::output::report::build(scene, files, result, total_s);
+    set.finish(serde_json::to_value(&report).map_err(|e| e.to_string())?)?;
     Ok(meta)
+}
+
+/// The report of the tile in `dir`, once every file its `tile.json` names
+/// has the hash its report lists: a tile folder whose render was killed
+/// while writing has no report, or a report over other files.
+fn complete_tile(dir: &Path, meta: &TileMeta) -> Result<serde_json::Value, String> {
+    let p = dir.join(crate::output::write::REPORT);
+    let text = crate::files::read_text(&p).map_err(|e| {
+        format!(
+            "{}: {e} (a tile whose render did not finish writing has no report)",
+            p.display()
+        )
+    })?;
+    let report: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("{} is not a run report: {e}", p.display()))?;
+    for c in &meta.cameras {
+        let f = dir.join(&c.file);
+        let bytes = crate::files::read_bytes(&f, crate::files::MAX_INPUT_BYTES)
+            .map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+        let listed = report["outputs"][&c.file].as_str();
+        if listed != Some(crate::output::report::sha256_hex(&bytes).as_str()) {
+            return Err(format!(
+                "{} is not the file its report lists (a render was interrupted, or the file changed since): render the tile again",
+                f.display()
+            ));
+        }
+    }
+    Ok(report)
 }
 
 /// Stitches the tiles in `dirs` (all `N` of one render, each once) into
@@ -199,7 +219,11 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
     if !twice.is_empty() {
         return Err(format!("tile(s) {} given twice", twice.join(", ")));
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut reports = Vec::new();
+    for (d, m) in &metas {
+        reports.push(complete_tile(d, m)?);
+    }
+    let mut set = crate::output::write::OutputSet::begin(out)?;
     let mut done = Vec::new();
     for cam in &first.cameras {
         let (w, h) = (cam.width, cam.height);
@@ -249,8 +273,18 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
         let (planar, centers, widths, _) = full.ok_or("empty image")?;
         let si = SpectralImage::new(w, h, centers, widths, planar).map_err(|e| format!("{e:?}"))?;
         crate::output::write::write_spectral(out, &cam.name, &si)?;
+        for ext in crate::output::write::CAMERA_FILES {
+            set.record(&format!("{}.{ext}", cam.name))?;
+        }
         done.push(cam.name.clone());
     }
+    // The merged folder's report: the first tile's (the scene, inputs and
+    // provenance are the same for all), with the stitched images' hashes.
+    let mut report = reports.swap_remove(0);
+    if let serde_json::Value::Object(m) = &mut report {
+        m.insert("stitched_tiles".into(), n.into());
+    }
+    set.finish(report)?;
     Ok(format!(
         "stitched {n} tile(s) of {} → {}",
         done.join(", "),

@@ -30,57 +30,93 @@ pub fn write_outputs(
     total_s: f64,
     extra: Option<(&str, serde_json::Value)>,
 ) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    crate::output::atomic::clean_stale_temporaries(out);
-    // Each file is atomic, the set is not: the old report would vouch for a
-    // mix of old and new files if this run were killed half-way. It goes
-    // first; the new one, listing every file of the set with its hash, last.
-    let report_path = out.join(REPORT);
-    match std::fs::remove_file(&report_path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            return Err(format!("cannot replace {}: {e}", report_path.display()));
-        }
-        _ => {}
-    }
-    let mut written: Vec<String> = Vec::new();
-    let mut write = |name: String, bytes: &[u8]| {
-        let p = out.join(&name);
-        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-        written.push(name);
-        test_pause();
-        Ok::<(), String>(())
-    };
+    let mut set = OutputSet::begin(out)?;
     for r in &result.radiometers {
         let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-        write(format!("{}.json", r.sensor), json.as_bytes())?;
-        write(format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
+        set.write(&format!("{}.json", r.sensor), json.as_bytes())?;
+        set.write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
     }
     for (name, img) in &result.cameras {
         write_camera(out, name, img, scene)?;
-        written.extend(CAMERA_FILES.iter().map(|ext| format!("{name}.{ext}")));
+        for ext in CAMERA_FILES {
+            set.record(&format!("{name}.{ext}"))?;
+        }
         test_pause();
     }
     let report = crate::output::report::build(scene, files, result, total_s);
     let mut v = serde_json::to_value(&report).map_err(|e| e.to_string())?;
-    let mut outputs = serde_json::Map::new();
-    for name in &written {
-        let p = out.join(name);
+    if let (serde_json::Value::Object(m), Some((key, value))) = (&mut v, extra) {
+        m.insert(key.into(), value);
+    }
+    set.finish(v)
+}
+
+/// One run's outputs in a folder, written so a reader can tell a complete
+/// set. Each file is atomic, the set is not: the old report would vouch for
+/// a mix of old and new files if the run were killed half-way. So the old
+/// report goes first, and the new one, listing every file of the set with
+/// its SHA-256 under `outputs`, is written last.
+pub struct OutputSet<'a> {
+    out: &'a Path,
+    hashes: serde_json::Map<String, serde_json::Value>,
+}
+
+impl<'a> OutputSet<'a> {
+    /// Creates `out` if missing, removes temporaries that dead writers left
+    /// there and the old report.
+    pub fn begin(out: &'a Path) -> Result<OutputSet<'a>, String> {
+        std::fs::create_dir_all(out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        crate::output::atomic::clean_stale_temporaries(out);
+        let report = out.join(REPORT);
+        match std::fs::remove_file(&report) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(format!("cannot replace {}: {e}", report.display()));
+            }
+            _ => {}
+        }
+        Ok(OutputSet {
+            out,
+            hashes: serde_json::Map::new(),
+        })
+    }
+
+    /// Writes `name` atomically and records its hash.
+    pub fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
+        let p = self.out.join(name);
+        write_atomic_bytes(&p, bytes).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        self.hashes.insert(
+            name.to_string(),
+            crate::output::report::sha256_hex(bytes).into(),
+        );
+        test_pause();
+        Ok(())
+    }
+
+    /// Records the hash of `name`, written by another writer (the image
+    /// encoders write their own files).
+    pub fn record(&mut self, name: &str) -> Result<(), String> {
+        let p = self.out.join(name);
         let bytes =
             std::fs::read(&p).map_err(|e| format!("cannot read back {}: {e}", p.display()))?;
-        outputs.insert(
-            name.clone(),
+        self.hashes.insert(
+            name.to_string(),
             crate::output::report::sha256_hex(&bytes).into(),
         );
+        Ok(())
     }
-    if let serde_json::Value::Object(m) = &mut v {
-        m.insert("outputs".into(), outputs.into());
-        if let Some((key, value)) = extra {
-            m.insert(key.into(), value);
+
+    /// Writes `report` (a JSON object) with the set's `outputs` as
+    /// `report.json`, last.
+    pub fn finish(self, mut report: serde_json::Value) -> Result<(), String> {
+        if let serde_json::Value::Object(m) = &mut report {
+            m.insert("outputs".into(), self.hashes.into());
         }
+        let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+        let p = self.out.join(REPORT);
+        write_atomic_bytes(&p, json.as_bytes())
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))
     }
-    let json = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
-    write_atomic_bytes(&report_path, json.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", report_path.display()))
 }
 
 /// The run's report, written last: a folder holds a complete set of one
@@ -89,7 +125,7 @@ pub fn write_outputs(
 pub const REPORT: &str = "report.json";
 
 /// What a camera writes, by extension.
-const CAMERA_FILES: [&str; 4] = ["exr", "hdr", "img", "png"];
+pub const CAMERA_FILES: [&str; 4] = ["exr", "hdr", "img", "png"];
 
 /// Test hook: `SHOAL_WRITE_PAUSE_MS` sleeps after each output file, so the
 /// interrupted-write test can kill a run between two files on purpose.
