@@ -391,3 +391,47 @@ fn the_renderer_renders_the_mesh_the_compiler_read() {
     std::fs::write(&glb, plate(-15.0, 15.0)).unwrap();
     assert_eq!(ed_under(&rebuilt).unwrap(), shaded);
 }
+
+/// `let b1 = b0 + b0`, `let b2 = b1 + b1`, …: n lines, 2ⁿ work. As
+/// formulas (shared parts, exponential sampling) and as functions of
+/// constants (exponential evaluation) both are refused in well under a
+/// second or a few, with the diagnostic naming the line; a few levels pass.
+#[test]
+fn work_that_doubles_per_line_is_refused_not_run() {
+    let lines = |n: usize, step: &dyn Fn(usize) -> String, first: &str, used: &str| {
+        let mut s = String::from("import std.water\n") + first + "\n";
+        for i in 1..=n {
+            s += &step(i);
+            s.push('\n');
+        }
+        s + &slab_with_a(&used.replace("N", &n.to_string())).replace("import std.water\n", "")
+    };
+    let formula = |n| {
+        lines(
+            n,
+            &|i| format!("let b{i} = 0.5 * b{} + 0.5 * b{}", i - 1, i - 1),
+            "let b0(λ) = 0.1 /m * (λ / 550 nm)",
+            "bN",
+        )
+    };
+    let function = |n| {
+        lines(
+            n,
+            &|i| {
+                format!(
+                    "fn g{i}(x: 1/m) = 0.5 * g{}(x) + 0.5 * g{}(x)",
+                    i - 1,
+                    i - 1
+                )
+            },
+            "fn g0(x: 1/m) = x",
+            "gN(0.1 /m)",
+        )
+    };
+    let t0 = std::time::Instant::now();
+    refused_with(&formula(64), "shoal::formula::too_costly");
+    refused_with(&function(64), "shoal::eval::too_long");
+    assert!(t0.elapsed().as_secs() < 60, "{:?}", t0.elapsed());
+    assert!((absorption(&formula(8)) - 0.1).abs() < 1e-12);
+    assert!((absorption(&function(8)) - 0.1).abs() < 1e-12);
+}

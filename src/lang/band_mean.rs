@@ -143,6 +143,7 @@ mod tests {
     fn field(f: impl Fn(f64) -> Option<f64> + Send + Sync + 'static) -> Field {
         Field {
             dim: Dim::NONE,
+            cost: 1,
             uses_lambda: true,
             uses_z: false,
             f: Arc::new(move |l, _| {

@@ -170,6 +170,7 @@ fn as_field(v: &Value) -> Option<Field> {
                 uses_lambda: false,
                 uses_z: false,
                 f: Arc::new(move |_, _| Ok(x)),
+                cost: 1,
             })
         }
         Value::Field(f) => Some(f.clone()),
@@ -190,6 +191,7 @@ fn lift2(a: &Value, b: &Value, dim: Dim, op: fn(f64, f64) -> f64) -> Option<Valu
         uses_lambda: fa.uses_lambda || fb.uses_lambda,
         uses_z: fa.uses_z || fb.uses_z,
         f: Arc::new(move |l, z| Ok(op(ga(l, z)?, gb(l, z)?))),
+        cost: 1u64.saturating_add(fa.cost).saturating_add(fb.cost),
     }))
 }
 
@@ -204,6 +206,7 @@ pub fn lift1(a: &Value, dim: Dim, op: fn(f64) -> f64) -> Option<Value> {
                 uses_lambda: f.uses_lambda,
                 uses_z: f.uses_z,
                 f: Arc::new(move |l, z| Ok(op(g(l, z)?))),
+                cost: f.cost.saturating_add(1),
             }))
         }
         _ => None,
@@ -243,6 +246,7 @@ fn column_field(v: Value) -> Value {
             uses_lambda: true,
             uses_z: false,
             f: Arc::new(move |l, _| interp(&t, i, l, Span::default()).map_err(Box::new)),
+            cost: 1,
         });
     }
     v
@@ -283,12 +287,14 @@ fn formula_chain(head: Value, sh: Span, terms: Vec<(BinOp, Value, Span)>) -> R<V
     let symbol = format!("`{}`", terms[0].0.symbol());
     let first = as_field(&head).ok_or_else(|| not_numeric(&head, sh, &symbol))?;
     let (mut uses_lambda, mut uses_z) = (first.uses_lambda, first.uses_z);
+    let mut cost = first.cost.saturating_add(1);
     for (op, v, s) in terms {
         let f = as_field(&v).ok_or_else(|| not_numeric(&v, s, &format!("`{}`", op.symbol())))?;
         check = binary(op, check, sacc, stand_in(&v), s)?;
         sacc = sacc.to(s);
         uses_lambda |= f.uses_lambda;
         uses_z |= f.uses_z;
+        cost = cost.saturating_add(f.cost);
         parts.push((op, f.f));
     }
     let dim = check.num_dim().unwrap_or(Dim::NONE);
@@ -297,6 +303,7 @@ fn formula_chain(head: Value, sh: Span, terms: Vec<(BinOp, Value, Span)>) -> R<V
         dim,
         uses_lambda,
         uses_z,
+        cost,
         f: Arc::new(move |l, z| {
             let mut x = head(l, z)?;
             for (op, g) in &parts {
@@ -491,6 +498,7 @@ pub fn table_call(t: Arc<Table>, col: usize, args: ArgList, callee: Span) -> R<V
                 uses_lambda: f.uses_lambda,
                 uses_z: f.uses_z,
                 f: Arc::new(move |l, z| interp(&t, col, g(l, z)?, s).map_err(Box::new)),
+                cost: f.cost.saturating_add(1),
             }))
         }
         other => Err(not_numeric(&other, s, "a table lookup")),
@@ -621,9 +629,9 @@ pub fn field_call(f: Field, args: ArgList, callee: Span) -> R<Value> {
 /// `f` with λ (`lambda == true`) or z replaced by the length `v`.
 fn substitute(f: Field, lambda: bool, v: Value) -> Field {
     let g = f.f.clone();
-    let (arg, uses_l, uses_z): (FieldFn, bool, bool) = match v {
-        Value::Field(a) => (a.f.clone(), a.uses_lambda, a.uses_z),
-        Value::Num(x, _) => (Arc::new(move |_, _| Ok(x)), false, false),
+    let (arg, uses_l, uses_z, arg_cost): (FieldFn, bool, bool, u64) = match v {
+        Value::Field(a) => (a.f.clone(), a.uses_lambda, a.uses_z, a.cost),
+        Value::Num(x, _) => (Arc::new(move |_, _| Ok(x)), false, false, 1),
         _ => unreachable!("checked to be a length"),
     };
     let (keep_l, keep_z) = if lambda {
@@ -640,6 +648,7 @@ fn substitute(f: Field, lambda: bool, v: Value) -> Field {
         } else {
             Arc::new(move |l, z| g(l, arg(l, z)?))
         },
+        cost: f.cost.saturating_add(arg_cost).saturating_add(1),
     }
 }
 
@@ -1177,6 +1186,7 @@ fn f_quan_fry(ev: &mut Evaluator, b: Bound) -> R<Value> {
                 s_psu,
             ))
         }),
+        cost: 1,
     }))
 }
 

@@ -126,6 +126,26 @@ impl FileResolver for NoFiles {
     }
 }
 
+/// `v`, unless it is a formula whose one evaluation would make more than
+/// [`MAX_FIELD_COST`] closure calls: refused where it is built, before a
+/// sampling of it could run for hours.
+fn affordable(v: Value, e: &Expr) -> R<Value> {
+    match &v {
+        Value::Field(f) if f.cost > MAX_FIELD_COST => Err(Diagnostic::error(
+            "shoal::formula::too_costly",
+            format!(
+                "this formula takes {} steps to evaluate once, more than the limit of {MAX_FIELD_COST}",
+                if f.cost == u64::MAX { "more than 10^19".to_string() } else { f.cost.to_string() }
+            ),
+            e.span,
+            "built here",
+        )
+        .with_help("a formula that uses a `let` formula twice doubles its cost at each level: use it once (`2 * b` instead of `b + b`)")
+        .into()),
+        _ => Ok(v),
+    }
+}
+
 /// State of a global definition.
 enum Slot {
     Pending,
@@ -184,6 +204,8 @@ pub struct Evaluator<'r> {
     /// Modules being loaded, for import cycles.
     loading: Vec<(String, Span)>,
     depth: usize,
+    /// Expressions evaluated so far, against [`MAX_EVAL_STEPS`].
+    steps: u64,
     /// Files read (path → text), for provenance hashes and watch mode.
     pub files_read: Vec<(String, String)>,
     /// Models used in the scene that are fitted on a limited wavelength
@@ -193,6 +215,12 @@ pub struct Evaluator<'r> {
 }
 
 use super::syntax::MAX_DEPTH;
+
+/// The most expressions one compile evaluates. The harbour takes 228
+/// (formulas are built once as closures, not re-evaluated per band); a
+/// function that calls another twice per level reaches the limit in 24
+/// levels, in about a second, instead of running for days.
+pub const MAX_EVAL_STEPS: u64 = 10_000_000;
 
 impl<'r> Evaluator<'r> {
     /// A fresh evaluator.
@@ -206,6 +234,7 @@ impl<'r> Evaluator<'r> {
             stack: Vec::new(),
             loading: Vec::new(),
             depth: 0,
+            steps: 0,
             files_read: Vec::new(),
             wavelength_fits: Vec::new(),
         }
@@ -728,12 +757,14 @@ impl<'r> Evaluator<'r> {
                     uses_lambda: true,
                     uses_z: false,
                     f: Arc::new(|l, _| Ok(l)),
+                    cost: 1,
                 },
                 "z" => Field {
                     dim: Dim::LENGTH,
                     uses_lambda: false,
                     uses_z: true,
                     f: Arc::new(|_, z| Ok(z)),
+                    cost: 1,
                 },
                 other => {
                     return Err(Diagnostic::error(
@@ -882,6 +913,21 @@ impl<'r> Evaluator<'r> {
 
     /// Evaluates an expression.
     pub fn eval(&mut self, e: &Expr, env: &Env) -> R<Value> {
+        self.steps += 1;
+        if self.steps > MAX_EVAL_STEPS + 1 {
+            // Said once; whatever is still evaluating stops quietly.
+            return Err(Fail::Reported);
+        }
+        if self.steps > MAX_EVAL_STEPS {
+            return Err(Diagnostic::error(
+                "shoal::eval::too_long",
+                format!("the scene takes more than {MAX_EVAL_STEPS} steps to evaluate"),
+                e.span,
+                "still evaluating here",
+            )
+            .with_help("a function that calls another twice doubles the work at each level: compute the value once with `let`")
+            .into());
+        }
         self.depth += 1;
         if self.depth > MAX_DEPTH {
             self.depth -= 1;
@@ -893,7 +939,10 @@ impl<'r> Evaluator<'r> {
             )
             .into());
         }
-        let r = self.eval_inner(e, env).and_then(|v| finite(v, e));
+        let r = self
+            .eval_inner(e, env)
+            .and_then(|v| finite(v, e))
+            .and_then(|v| affordable(v, e));
         self.depth -= 1;
         r
     }

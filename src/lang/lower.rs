@@ -613,6 +613,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                     f: std::sync::Arc::new(move |l, _| {
                         super::builtins::interp(&t, i, l, span).map_err(Box::new)
                     }),
+                    cost: 1,
                 }
             }
             other => {

@@ -41,7 +41,17 @@ pub struct Field {
     pub uses_lambda: bool,
     pub uses_z: bool,
     pub f: FieldFn,
+    /// Closure calls one evaluation makes (saturating). Parts are shared,
+    /// not copied, so `let b1 = b0 + b0`, `let b2 = b1 + b1`, … builds a
+    /// formula of 2ⁿ calls from n lines; the evaluator refuses one over
+    /// [`MAX_FIELD_COST`] before it is ever sampled.
+    pub cost: u64,
 }
+
+/// The most closure calls one evaluation of a formula may make: a flat sum
+/// of 50 000 terms makes about 50 000; sampled on every band and depth, a
+/// formula at the limit takes seconds, not hours.
+pub const MAX_FIELD_COST: u64 = 1_000_000;
 
 impl Field {
     /// Evaluates at wavelength `lambda_m` and depth `z_m`.
