@@ -92,7 +92,9 @@ enum Cmd {
         #[command(flatten)]
         sets: Sets,
     },
-    /// Render a scene: radiometer profiles (JSON + CSV) and report.json into DIR
+    /// Render a scene into DIR: radiometer profiles (NAME.json, NAME.csv), camera
+    /// images (NAME.exr spectral OpenEXR, NAME.hdr + NAME.img ENVI, NAME.png preview)
+    /// and report.json
     Render {
         file: PathBuf,
         /// Output directory
@@ -138,6 +140,9 @@ enum Cmd {
         /// Render only camera tile K of N (row bands, K from 0); `shoal merge` stitches them
         #[arg(long, value_name = "K/N")]
         tiles: Option<String>,
+        /// No progress bars and no summary of passes (warnings and errors still print)
+        #[arg(short, long)]
+        quiet: bool,
     },
     /// Trace pass 1 and the photon map once and save them (for --photon-map)
     Photons {
@@ -160,6 +165,9 @@ enum Cmd {
         /// Photons to shoot, 1 to 10^10, e.g. 2e6 (overrides the preset and the scene)
         #[arg(long, value_parser = parse_photons)]
         photons: Option<u64>,
+        /// No progress bars (warnings and errors still print)
+        #[arg(short, long)]
+        quiet: bool,
     },
     /// Watch a scene and everything it imports; re-render on save, reusing the
     /// photon map when only sensors changed (preview first, then refine)
@@ -179,6 +187,9 @@ enum Cmd {
         /// Photons to shoot, 1 to 10^10, e.g. 2e6 (overrides the preset and the scene)
         #[arg(long, value_parser = parse_photons)]
         photons: Option<u64>,
+        /// Worker threads, 1 to 1024 (results are identical for any count)
+        #[arg(long, value_parser = parse_threads)]
+        threads: Option<usize>,
         /// Render once (all stages) and exit
         #[arg(long)]
         once: bool,
@@ -403,6 +414,7 @@ fn run(cli: Cli) -> ExitCode {
             upwelling,
             photon_map,
             tiles,
+            quiet,
         } => {
             if let Err(code) = init_threads(threads) {
                 return code;
@@ -435,6 +447,7 @@ fn run(cli: Cli) -> ExitCode {
                 target_error,
                 splitting: Some(splitting == Switch::On),
                 expected_upwelling: Some(matches!(upwelling, UpwellingArg::Expected)),
+                progress: progress_bars(quiet),
                 ..Default::default()
             };
             if photon_map.is_some() || tiles.is_some() {
@@ -458,7 +471,7 @@ fn run(cli: Cli) -> ExitCode {
                     &out,
                 ));
             }
-            match render_to(scene, &c.files, &opts, &out) {
+            match render_to(scene, &c.files, &opts, &out, quiet) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -473,8 +486,12 @@ fn run(cli: Cli) -> ExitCode {
             seed,
             quality,
             photons,
+            threads,
             once,
         } => {
+            if let Err(code) = init_threads(threads) {
+                return code;
+            }
             let overrides = match parse_sets(&sets) {
                 Ok(o) => o,
                 Err(e) => {
@@ -689,6 +706,7 @@ fn run(cli: Cli) -> ExitCode {
             threads,
             quality,
             photons,
+            quiet,
         } => {
             if let Err(code) = init_threads(threads) {
                 return code;
@@ -701,6 +719,7 @@ fn run(cli: Cli) -> ExitCode {
                 photons,
                 seed,
                 quality: quality.map(QualityArg::ir),
+                progress: progress_bars(quiet),
                 ..Default::default()
             };
             ExitCode::from(shoal::experiment::cli::photons(
@@ -939,17 +958,27 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
 }
 
 /// Renders and writes every output, then prints the warnings and the passes.
+/// Progress bars on stderr unless `quiet` or stderr is not a terminal.
+fn progress_bars(quiet: bool) -> Option<shoal::render::control::ProgressSink> {
+    shoal::output::progress::Bars::for_stderr(quiet)
+        .map(|b| shoal::render::control::ProgressSink(std::sync::Arc::new(b)))
+}
+
 fn render_to(
     scene: &shoal::scene::ir::Scene,
     files: &[(String, String)],
     opts: &shoal::render::RenderOptions,
     out: &std::path::Path,
+    quiet: bool,
 ) -> Result<(), String> {
     let t0 = std::time::Instant::now();
     let result = shoal::render::render(scene, opts)?;
     shoal::output::write::write_all(scene, files, &result, out, t0.elapsed().as_secs_f64())?;
     for w in &result.warnings {
         eprintln!("warning: {w}");
+    }
+    if quiet {
+        return Ok(());
     }
     for p in &result.passes {
         let state = if p.ran {

@@ -312,3 +312,86 @@ fn one_band_does_no_expanded_search() {
     let st = three.estimate_spectral(q, &sq, |_| 1.0, ball_volume, &mut out);
     assert!(st.n_expanded > 50, "{}", st.n_expanded);
 }
+
+/// Counts what a render reports to its progress sink, per stage.
+#[derive(Default)]
+struct Counted {
+    stages: std::sync::Mutex<Vec<(String, u64, u64)>>,
+}
+
+impl shoal::render::control::Progress for Counted {
+    fn begin(&self, what: &str, total: u64) {
+        self.stages
+            .lock()
+            .unwrap()
+            .push((what.to_string(), total, 0));
+    }
+    fn advance(&self, n: u64) {
+        self.stages.lock().unwrap().last_mut().unwrap().2 += n;
+    }
+    fn end(&self) {}
+}
+
+/// Progress covers pass 1, the map pass and build, and each camera's rows,
+/// counting exactly the work done; watching it changes no result.
+#[test]
+fn progress_counts_the_work_and_changes_nothing() {
+    let scene = compile(&format!("{SUN}{SCATTER}{RAD}{CAM}"));
+    let sink = std::sync::Arc::new(Counted::default());
+    let watched = RenderOptions {
+        progress: Some(shoal::render::control::ProgressSink(sink.clone())),
+        ..opts()
+    };
+    let plain = shoal::render::render(&scene, &opts()).unwrap();
+    let seen = shoal::render::render(&scene, &watched).unwrap();
+    assert_eq!(
+        serde_json::to_string(&plain.radiometers).unwrap(),
+        serde_json::to_string(&seen.radiometers).unwrap()
+    );
+    assert_eq!(plain.cameras[0].1.data, seen.cameras[0].1.data);
+    let stages = sink.stages.lock().unwrap().clone();
+    let names: Vec<&str> = stages.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(
+        names,
+        ["pass 1", "photon map pass", "photon map build", "camera c"],
+        "{stages:?}"
+    );
+    for (what, total, done) in &stages {
+        assert_eq!(done, total, "{what}");
+    }
+    assert_eq!(stages[0].1, 4000);
+    assert_eq!(stages[3].1, 4);
+}
+
+/// `--quiet` leaves warnings and errors but no pass table or summary, and
+/// where stderr is not a terminal no progress bar is drawn.
+#[test]
+fn quiet_renders_say_nothing_but_warnings() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.shoal");
+    std::fs::write(
+        &scene,
+        format!("import std.water\nbands 550 nm\n{SUN}{SCATTER}{RAD}{RENDER}"),
+    )
+    .unwrap();
+    let run = |extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(dir.path().join("out"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let loud = run(&[]);
+    assert!(loud.contains("rendered 4000 photons"), "{loud}");
+    assert!(!loud.contains("ETA"), "a progress bar in a pipe: {loud}");
+    let quiet = run(&["--quiet"]);
+    assert!(
+        !quiet.contains("rendered") && !quiet.contains("ran ("),
+        "{quiet}"
+    );
+}

@@ -278,10 +278,10 @@ pub fn render_plain(diags: &[Diagnostic], sources: &SourceMap) -> String {
     out
 }
 
-/// Renders diagnostics for a terminal (colour when stderr is a tty).
+/// Renders diagnostics for a terminal (colour when stderr is a tty and
+/// `NO_COLOR` is not set).
 pub fn render_terminal(diags: &[Diagnostic], sources: &SourceMap) -> String {
-    use std::io::IsTerminal;
-    let theme = if std::io::stderr().is_terminal() {
+    let theme = if crate::output::progress::colour() {
         miette::GraphicalTheme::unicode()
     } else {
         miette::GraphicalTheme::unicode_nocolor()

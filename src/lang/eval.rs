@@ -146,6 +146,14 @@ fn affordable(v: Value, e: &Expr) -> R<Value> {
     }
 }
 
+/// `m^3` for `m3`, `m^-1` for `m-1`: a unit written with its exponent but
+/// without the `^`.
+fn bare_exponent(name: &str) -> Option<String> {
+    let i = name.find(|c: char| c.is_ascii_digit() || c == '-')?;
+    let (stem, exp) = name.split_at(i);
+    (exp.parse::<i32>().is_ok() && units::lookup(stem).is_some()).then(|| format!("{stem}^{exp}"))
+}
+
 /// State of a global definition.
 enum Slot {
     Pending,
@@ -473,6 +481,27 @@ impl<'r> Evaluator<'r> {
             .filter(|(_, g)| matches!(g.decl, Decl::Param { .. }))
             .map(|(n, _)| n.clone())
             .collect()
+    }
+
+    /// The unit a param's default is written in (`param chl = 2 mg/m^3` →
+    /// `mg/m^3`), to echo its value in the user's terms whatever `--set`
+    /// gave: (the unit as written, the unit). None where the default is not
+    /// a number with a unit.
+    pub fn param_unit(&self, module: usize, name: &str) -> Option<(String, units::Unit)> {
+        let g = self.modules[module].globals.get(name)?;
+        let Decl::Param { value } = &g.decl else {
+            return None;
+        };
+        let ExprKind::Number { unit: Some(u), .. } = &value.kind else {
+            return None;
+        };
+        let unit = unit_from_expr(u).ok()?;
+        let text = self
+            .sources
+            .get(u.span.file)
+            .text
+            .get(u.span.start..u.span.end)?;
+        Some((text.split_whitespace().collect::<Vec<_>>().join(" "), unit))
     }
 
     /// Loads (or finds) the stdlib module `std.a.b`.
@@ -896,7 +925,11 @@ impl<'r> Evaluator<'r> {
             id.span,
             "not defined",
         );
-        if let Some(s) = suggest(&id.name, cands.iter().map(String::as_str)) {
+        if let Some(fixed) = bare_exponent(&id.name) {
+            d = d.with_help(format!(
+                "did you mean the unit `{fixed}`? (exponents are written with `^`)"
+            ));
+        } else if let Some(s) = suggest(&id.name, cands.iter().map(String::as_str)) {
             d = d.with_help(format!("did you mean `{s}`?"));
         } else if let Some(u) = suggest(&id.name, units::names()) {
             d = d.with_help(format!(
@@ -1598,7 +1631,11 @@ pub fn unit_from_expr(u: &UnitExpr) -> R<units::Unit> {
                 *span,
                 "not a unit",
             );
-            if let Some(s) = suggest(name, units::names()) {
+            if let Some(fixed) = bare_exponent(name) {
+                d = d.with_help(format!(
+                    "did you mean `{fixed}`? (exponents are written with `^`)"
+                ));
+            } else if let Some(s) = suggest(name, units::names()) {
                 d = d.with_help(format!("did you mean `{s}`?"));
             } else {
                 d = d.with_help(

@@ -1722,7 +1722,8 @@ impl<'a, 'r> Lower<'a, 'r> {
             let schema = ["position", "look_at", "up", "fov", "resolution"];
             let pos = self.vector(&mut f, "position", 3, Dim::LENGTH);
             let look = self.vector(&mut f, "look_at", 3, Dim::LENGTH);
-            let up = if f.rec.fields.contains_key("up") {
+            let up_given = f.rec.fields.contains_key("up");
+            let up = if up_given {
                 self.vector(&mut f, "up", 3, Dim::NONE)
             } else {
                 Some(vec![0.0, 0.0, 1.0])
@@ -1763,6 +1764,22 @@ impl<'a, 'r> Lower<'a, 'r> {
                 return None;
             }
             let dir: Vec<f64> = (0..3).map(|i| look[i] - pos[i]).collect();
+            let mut up = up;
+            let vertical = dir[0] == 0.0 && dir[1] == 0.0;
+            if vertical && !up_given {
+                // Straight down (or up) the default `up` is the view axis:
+                // north-up, as maps and nadir imagery are, and said so.
+                up = vec![0.0, 1.0, 0.0];
+                self.ev.diags.push(
+                    Diagnostic::warning(
+                        "shoal::camera::north_up",
+                        "the camera looks straight along the vertical: its image is north-up (`up = (0, 1, 0)`, +y at the top)",
+                        src_span(b),
+                        "no `up` given",
+                    )
+                    .with_help("write `up = (0, 1, 0)` to say so, or another direction to turn the image"),
+                );
+            }
             let cross = [
                 dir[1] * up[2] - dir[2] * up[1],
                 dir[2] * up[0] - dir[0] * up[2],
@@ -2225,7 +2242,13 @@ impl<'a, 'r> Lower<'a, 'r> {
         let mut out = BTreeMap::new();
         for name in self.ev.param_names(main) {
             if let Ok(Some(v)) = self.ev.global(main, &name, Span::default()) {
-                out.insert(name, display_value(&v));
+                let shown = match (&v, self.ev.param_unit(main, &name)) {
+                    (Value::Num(x, d), Some((text, u))) if u.dim == *d && u.scale != 0.0 => {
+                        format!("{} {text}", significant((x - u.offset) / u.scale))
+                    }
+                    _ => display_value(&v),
+                };
+                out.insert(name, shown);
             }
         }
         out
@@ -2918,6 +2941,21 @@ fn src_span(b: &Block) -> Span {
 }
 
 /// Prints a value back as Shoal text (canonical units), for reports.
+/// `x` to 12 significant digits, so a value converted back into the unit it
+/// was written in reads as written (2, not 1.9999999999999998).
+fn significant(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let p = 10f64.powi(11 - x.abs().log10().floor() as i32);
+    let r = (x * p).round() / p;
+    if r.is_finite() {
+        format!("{r}")
+    } else {
+        format!("{x}")
+    }
+}
+
 pub fn display_value(v: &Value) -> String {
     fn num(x: f64, d: Dim) -> String {
         // Wavelengths in nm and angles in degrees read as a scientist wrote them.

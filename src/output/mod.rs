@@ -8,5 +8,6 @@ pub mod exr;
 pub mod image;
 pub mod plot;
 pub mod preview;
+pub mod progress;
 pub mod report;
 pub mod write;

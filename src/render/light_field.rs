@@ -239,7 +239,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         importance: None,
         expected_upwelling: settings.expected_upwelling,
     };
-    let cancel = opts.cancel.as_deref();
+    let ctl = opts.control();
     let measured = measured_quantities(scene);
     let mut target_report = None;
     let p1 = match fixed_photons {
@@ -247,7 +247,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = n;
             timer
                 .time("pass1", || {
-                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    ctl.stage("pass 1", set.photons, || {
+                        photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
+                    })
                 })
                 .ok_or(CANCELLED)?
         }
@@ -255,7 +257,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = preset_shots;
             timer
                 .time("pass1", || {
-                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    ctl.stage("pass 1", set.photons, || {
+                        photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
+                    })
                 })
                 .ok_or(CANCELLED)?
         }
@@ -275,7 +279,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             set.photons = target::PILOT_PHOTONS;
             let mut pilot = timer
                 .time("pass1", || {
-                    photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                    ctl.stage("pass 1", set.photons, || {
+                        photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
+                    })
                 })
                 .ok_or(CANCELLED)?;
             // Light asked for deep down: splitting at depth planes, and the
@@ -284,14 +290,16 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             if settings.splitting && needs_splitting(&pilot, &asked, &lights) {
                 let imp = timer
                     .time("pass1", || {
-                        importance_pilot(scene, &lights, &column, &set, deepest, cancel)
+                        importance_pilot(scene, &lights, &column, &set, deepest, ctl)
                     })
                     .ok_or(CANCELLED)?;
                 if imp.worth_it() {
                     set.importance = Some(imp);
                     pilot = timer
                         .time("pass1", || {
-                            photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                            ctl.stage("pass 1", set.photons, || {
+                                photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
+                            })
                         })
                         .ok_or(CANCELLED)?;
                 }
@@ -309,7 +317,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 set.photons = n;
                 timer
                     .time("pass1", || {
-                        photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                        ctl.stage("pass 1", set.photons, || {
+                            photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
+                        })
                     })
                     .ok_or(CANCELLED)?
             };
@@ -392,7 +402,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.area_center = area.center_m;
         let pass = timer
             .time("photon_pass", || {
-                photon_pass::trace_cancellable(scene, &lights, &column, &set, cancel)
+                ctl.stage("photon map pass", set.photons, || {
+                    photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
+                })
             })
             .ok_or(CANCELLED)?;
         if opts.cancelled() {
@@ -408,7 +420,9 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             );
             let built = timer
                 .time("map_build", || {
-                    photon_map::PhotonMap::build(&pass.stored, origin)
+                    ctl.stage("photon map build", 0, || {
+                        photon_map::PhotonMap::build(&pass.stored, origin)
+                    })
                 })
                 .map_err(|e| e.to_string())?;
             let floor = settings.march.max_radius;
@@ -480,7 +494,7 @@ fn importance_pilot(
     column: &medium::Column,
     set: &photon_pass::PassOneSettings,
     deepest: f64,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    ctl: crate::render::control::Control,
 ) -> Option<importance::DepthImportance> {
     let grid = importance::DepthImportance::grid(deepest);
     let pilot_set = photon_pass::PassOneSettings {
@@ -491,7 +505,9 @@ fn importance_pilot(
         importance: None,
         ..set.clone()
     };
-    let p = photon_pass::trace_cancellable(scene, lights, column, &pilot_set, cancel)?;
+    let p = ctl.stage("pass 1 (depth pilot)", pilot_set.photons, || {
+        photon_pass::trace_cancellable(scene, lights, column, &pilot_set, ctl)
+    })?;
     Some(importance::DepthImportance::from_pilot(&p, &grid, column))
 }
 

@@ -2,6 +2,7 @@
 //! the photon map) and pass 2 (ray march for radiance: radiometer Lu and
 //! cameras), run as the effects plan says.
 pub mod boundary;
+pub mod control;
 pub mod floor_light;
 pub mod geometry;
 pub mod importance;
@@ -75,9 +76,19 @@ pub struct RenderOptions {
     /// pass-1 chunks, camera rows and sensors); the render then returns
     /// [`CANCELLED`] and nothing partial. Unset, results are unchanged.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Where to report progress (stages and their counts); None: nowhere.
+    pub progress: Option<control::ProgressSink>,
 }
 
 impl RenderOptions {
+    /// The stop flag and progress sink, borrowed for a render.
+    pub fn control(&self) -> control::Control<'_> {
+        control::Control {
+            cancel: self.cancel.as_deref(),
+            progress: self.progress.as_ref().map(|p| &*p.0),
+        }
+    }
+
     /// Whether the cancel flag is set.
     pub fn cancelled(&self) -> bool {
         self.cancel
@@ -270,21 +281,18 @@ pub fn sense(
     }
     let mut cameras = Vec::new();
     if plan.enabled(Pass::CameraMarch) {
-        for s in scene.sensors.iter().filter(|s| wanted(s)) {
+        let is_camera = |s: &&ir::Sensor| matches!(s, ir::Sensor::Camera { .. });
+        for s in scene.sensors.iter().filter(|s| wanted(s)).filter(is_camera) {
             let (estimator, spp): (&dyn march::InWaterRadiance, u32) = match &tracer {
                 Some(t) => (t, ref_spp),
                 None => (&cam_marcher, spp),
             };
+            let ctl = opts.control();
+            let rows = camera::rows_to_render(s, opts.tile);
             let img = timer.time("camera_march", || {
-                camera::render_camera_tile(
-                    s,
-                    estimator,
-                    &lf.lights,
-                    seed,
-                    spp,
-                    opts.tile,
-                    opts.cancel.as_deref(),
-                )
+                ctl.stage(&format!("camera {}", s.name()), rows, || {
+                    camera::render_camera_tile(s, estimator, &lf.lights, seed, spp, opts.tile, ctl)
+                })
             });
             if opts.cancelled() {
                 return Err(CANCELLED.into());

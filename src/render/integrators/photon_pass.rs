@@ -29,6 +29,7 @@
 
 use crate::optics::phase::PhaseMixture;
 use crate::optics::phase::scatter_direction;
+use crate::render::control::Control;
 use crate::render::geometry::SolidId;
 use crate::render::importance::{self, DepthImportance};
 use crate::render::integrators::march::Truncation;
@@ -132,21 +133,22 @@ pub fn trace(
     column: &Column,
     set: &PassOneSettings,
 ) -> PassOne {
-    trace_cancellable(scene, lights, column, set, None)
+    trace_cancellable(scene, lights, column, set, Control::default())
         .expect("pass 1 without a cancel flag always finishes")
 }
 
-/// Runs pass 1, checking `cancel` before every chunk: None when it was set
-/// (the partial sums are dropped). Without cancellation the result is
-/// bit-identical to [`trace`].
+/// Runs pass 1, checking `ctl`'s stop flag before every chunk (None when
+/// it was set: the partial sums are dropped) and counting photons done to
+/// its progress sink. Without cancellation the result is bit-identical to
+/// [`trace`].
 pub fn trace_cancellable(
     scene: &ir::Scene,
     lights: &Lights,
     column: &Column,
     set: &PassOneSettings,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    ctl: Control,
 ) -> Option<PassOne> {
-    let cancelled = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
+    let cancelled = || ctl.cancelled();
     let nb = scene.bands.len();
     let np = set.planes.depths.len();
     // Optical depth from the surface to each plane, per band (for the
@@ -247,6 +249,7 @@ pub fn trace_cancellable(
                     }
                 }
             }
+            ctl.advance(end - c * CHUNK);
             (t, above, above_sq, budget, stored)
         })
         .collect();

@@ -8,6 +8,7 @@
 //! itself by total internal reflection. Pixels are independent, with
 //! per-pixel random streams, so images do not depend on thread count.
 
+use crate::render::control::Control;
 use crate::render::integrators::march::InWaterRadiance;
 use crate::render::lights::Lights;
 use crate::render::rng::Rng;
@@ -31,11 +32,20 @@ pub fn render_camera(
     seed: u64,
     samples: u32,
 ) -> Option<CameraImage> {
-    render_camera_tile(sensor, marcher, lights, seed, samples, None, None)
+    render_camera_tile(
+        sensor,
+        marcher,
+        lights,
+        seed,
+        samples,
+        None,
+        Control::default(),
+    )
 }
 
-/// [`render_camera`], checking `cancel` before every row and pixel: once it
-/// is set the remaining pixels are left black and the caller must discard the image.
+/// [`render_camera`], checking `ctl`'s stop flag before every row and
+/// pixel (once it is set the remaining pixels are left black and the caller
+/// must discard the image) and counting rows done to its progress sink.
 /// Without cancellation the image is bit-identical to [`render_camera`]'s.
 pub fn render_camera_cancellable(
     sensor: &ir::Sensor,
@@ -43,9 +53,22 @@ pub fn render_camera_cancellable(
     lights: &Lights,
     seed: u64,
     samples: u32,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    ctl: Control,
 ) -> Option<CameraImage> {
-    render_camera_tile(sensor, marcher, lights, seed, samples, None, cancel)
+    render_camera_tile(sensor, marcher, lights, seed, samples, None, ctl)
+}
+
+/// How many rows [`render_camera_tile`] renders for `sensor` (0 for a
+/// radiometer): its progress total.
+pub fn rows_to_render(sensor: &ir::Sensor, tile: Option<(usize, usize)>) -> u64 {
+    match sensor {
+        ir::Sensor::Camera { resolution, .. } => {
+            let h = resolution[1] as usize;
+            let (y0, y1) = tile.map_or((0, h), |(k, n)| tile_rows(h, k, n));
+            (y1 - y0) as u64
+        }
+        ir::Sensor::Radiometer { .. } => 0,
+    }
 }
 
 /// Rows `[y0, y1)` of tile `k` of `n` of an image `height` rows high:
@@ -61,7 +84,7 @@ pub fn tile_rows(height: usize, k: usize, n: usize) -> (usize, usize) {
 /// Renders one camera, or only the rows of tile `(k, n)` (see [`tile_rows`]):
 /// then the image holds just those rows. Every pixel draws from its own
 /// random stream keyed by its index in the full image, so stitched tiles are
-/// bit-identical to the whole image. `cancel` as in [`render_camera_cancellable`].
+/// bit-identical to the whole image. `ctl` as in [`render_camera_cancellable`].
 pub fn render_camera_tile(
     sensor: &ir::Sensor,
     marcher: &dyn InWaterRadiance,
@@ -69,7 +92,7 @@ pub fn render_camera_tile(
     seed: u64,
     samples: u32,
     tile: Option<(usize, usize)>,
-    cancel: Option<&std::sync::atomic::AtomicBool>,
+    ctl: Control,
 ) -> Option<CameraImage> {
     let ir::Sensor::Camera {
         position_m,
@@ -101,12 +124,12 @@ pub fn render_camera_tile(
         .into_par_iter()
         .map(|y| {
             let mut row = vec![0.0; w * nb];
-            if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+            if ctl.cancelled() {
                 return row;
             }
             let mut px = vec![0.0; nb];
             for x in 0..w {
-                if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                if ctl.cancelled() {
                     break;
                 }
                 px.iter_mut().for_each(|v| *v = 0.0);
@@ -135,6 +158,7 @@ pub fn render_camera_tile(
                 }
                 row[x * nb..(x + 1) * nb].copy_from_slice(&px);
             }
+            ctl.advance(1);
             row
         })
         .collect();

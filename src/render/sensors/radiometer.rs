@@ -212,37 +212,79 @@ pub fn assemble(
 }
 
 impl RadiometerResult {
-    /// CSV: one row per (depth, band), a value and a stderr column per quantity.
+    /// The results as CSV, one row per depth and band, for spreadsheets
+    /// and pandas: a `where` column (`in_water`, or `above_surface` for the
+    /// row per band just above the surface, whose `depth_m` is empty), each
+    /// column's unit in its header (`Ed [W m^-2 nm^-1]`), and numbers in
+    /// plain decimal or, far from 1, scientific notation (round-trip
+    /// exact). An undefined product (0/0) or a quantity not measured there
+    /// is an empty cell.
     pub fn to_csv(&self) -> String {
-        let qs: Vec<&String> = self.quantities.keys().collect();
-        let ps: Vec<&String> = self.products.keys().collect();
-        let mut s = String::from("depth_m,band_nm");
-        for q in qs.iter().chain(&ps) {
-            s.push_str(&format!(",{q},{q}_stderr"));
+        let mut cols: Vec<&String> = self.quantities.keys().chain(self.products.keys()).collect();
+        for k in self.above_surface.keys() {
+            if !cols.contains(&k) {
+                cols.push(k);
+            }
+        }
+        let unit = |q: &str| self.units.get(q).map_or("1", String::as_str);
+        let mut s = String::from("where,depth_m [m],band_nm [nm]");
+        for q in &cols {
+            let u = unit(q);
+            s.push_str(&format!(",{q} [{u}],{q}_stderr [{u}]"));
         }
         s.push('\n');
-        // An undefined product (0/0) is an empty cell.
-        let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:e}"));
+        let cell = |v: Option<f64>| v.map_or(String::new(), csv_number);
+        let at = |m: &BTreeMap<String, Vec<Vec<f64>>>, q: &str, d: usize, b: usize| {
+            m.get(q).map(|v| v[d][b])
+        };
+        let product = |m: &BTreeMap<String, Vec<Vec<Option<f64>>>>, q: &str, d: usize, b: usize| {
+            m.get(q).and_then(|v| v[d][b])
+        };
         for (d, depth) in self.depths_m.iter().enumerate() {
             for (b, band) in self.bands_nm.iter().enumerate() {
-                s.push_str(&format!("{depth},{band}"));
-                for q in &qs {
-                    s.push_str(&format!(
-                        ",{:e},{:e}",
-                        self.quantities[*q][d][b], self.stderr[*q][d][b]
-                    ));
+                s.push_str(&format!(
+                    "in_water,{},{}",
+                    csv_number(*depth),
+                    csv_number(*band)
+                ));
+                for q in &cols {
+                    let (v, e) = if self.quantities.contains_key(*q) {
+                        (at(&self.quantities, q, d, b), at(&self.stderr, q, d, b))
+                    } else {
+                        (
+                            product(&self.products, q, d, b),
+                            product(&self.products_stderr, q, d, b),
+                        )
+                    };
+                    s.push_str(&format!(",{},{}", cell(v), cell(e)));
                 }
-                for p in &ps {
-                    s.push_str(&format!(
-                        ",{},{}",
-                        opt(self.products[*p][d][b]),
-                        opt(self.products_stderr[*p][d][b])
-                    ));
+                s.push('\n');
+            }
+        }
+        if !self.above_surface.is_empty() {
+            for (b, band) in self.bands_nm.iter().enumerate() {
+                s.push_str(&format!("above_surface,,{}", csv_number(*band)));
+                for q in &cols {
+                    let v = self.above_surface.get(*q).map(|v| v[b]);
+                    let e = self.above_surface_stderr.get(*q).map(|v| v[b]);
+                    s.push_str(&format!(",{},{}", cell(v), cell(e)));
                 }
                 s.push('\n');
             }
         }
         s
+    }
+}
+
+/// A number as CSV readers and people expect it: plain decimal between
+/// 10⁻⁴ and 10⁶ (`0.0123`, `550`), scientific outside (`1.5e-7`), never
+/// Rust's `1.23e0`; the shortest text that reads back as the same `f64`.
+pub fn csv_number(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || (1e-4..1e6).contains(&a) || !x.is_finite() {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 

@@ -1,0 +1,75 @@
+//! Progress bars on the terminal for long work (pass 1, the map build,
+//! each camera, sweep runs), with an ETA. Drawn only where stderr is a
+//! terminal and not `--quiet`: a log file or a pipe gets none of it.
+
+use crate::render::control::Progress;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::sync::Mutex;
+
+/// One bar at a time on stderr, replaced at each stage.
+pub struct Bars {
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl Bars {
+    /// Bars for stderr, or None where they would not be seen (`quiet`, or
+    /// stderr is not a terminal).
+    pub fn for_stderr(quiet: bool) -> Option<Bars> {
+        (!quiet && std::io::stderr().is_terminal()).then(|| Bars {
+            bar: Mutex::new(None),
+        })
+    }
+
+    fn style(total: u64) -> ProgressStyle {
+        let template = if total > 0 {
+            "{prefix:>20} [{bar:30}] {human_pos}/{human_len} {elapsed}, ETA {eta}"
+        } else {
+            "{prefix:>20} {spinner} {elapsed}"
+        };
+        ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ")
+    }
+}
+
+impl Progress for Bars {
+    fn begin(&self, what: &str, total: u64) {
+        let bar = ProgressBar::with_draw_target(
+            (total > 0).then_some(total),
+            ProgressDrawTarget::stderr_with_hz(4),
+        )
+        .with_style(Self::style(total))
+        .with_prefix(what.to_string());
+        if total == 0 {
+            bar.enable_steady_tick(std::time::Duration::from_millis(250));
+        }
+        if let Ok(mut b) = self.bar.lock()
+            && let Some(old) = b.replace(bar)
+        {
+            old.finish_and_clear();
+        }
+    }
+
+    fn advance(&self, n: u64) {
+        if let Ok(b) = self.bar.lock()
+            && let Some(bar) = b.as_ref()
+        {
+            bar.inc(n);
+        }
+    }
+
+    fn end(&self) {
+        if let Ok(mut b) = self.bar.lock()
+            && let Some(bar) = b.take()
+        {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Whether output may be coloured: stderr is a terminal and `NO_COLOR` is
+/// unset or empty (<https://no-color.org>).
+pub fn colour() -> bool {
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+}
