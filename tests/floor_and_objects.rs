@@ -80,7 +80,7 @@ fn a_flat_grid_matches_a_flat_bottom() {
     )
     .unwrap();
     let body = "medium m { base = water.slab(a = 0.2 /m, b = 0.3 /m, phase = hg(0.8)) }\n\
-        sensor p = radiometer { at = (0 m, 0 m) footprint = 10 m depths = [0 m, 1 m, 2.5 m] measure = [Ed, Eu] }\n";
+        sensor p = radiometer { at = (0 m, 0 m) footprint = 10 m depths = [0 m, 1 m, 2.5 m] measure = [Ed, Eu, Lu] }\n";
     let head = WATER.replace("SUNZ", "30 deg");
     let flat = compile_in(
         dir.path(),
@@ -92,7 +92,18 @@ fn a_flat_grid_matches_a_flat_bottom() {
     );
     let a = run(&flat, 100_000);
     let b = run(&shaped, 400_000);
-    for (q, d) in [("Ed", 0), ("Ed", 1), ("Ed", 2), ("Eu", 0), ("Eu", 2)] {
+    // Lu_march too: with no camera the march sees the floor only through
+    // the floor photons' map (it read 3× too low when that was not built).
+    let cases = [
+        ("Ed", 0),
+        ("Ed", 1),
+        ("Ed", 2),
+        ("Eu", 0),
+        ("Eu", 2),
+        ("Lu_march", 1),
+        ("Lu_march", 2),
+    ];
+    for (q, d) in cases {
         let (va, ea) = get(&a, "p", q, d);
         let (vb, eb) = get(&b, "p", q, d);
         let sigma = (ea * ea + eb * eb).sqrt();

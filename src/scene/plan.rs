@@ -249,16 +249,18 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .as_ref()
         .is_some_and(|b| b.bathymetry.is_some());
     let objects = !scene.objects.is_empty();
-    let surface_map = cameras && !reference && ((bottom_lit && shaped) || objects);
+    // Radiometers' Lu is marched through the map too, and sees the floor.
+    let marches = cameras || (lu_asked && needs_map);
+    let surface_map = marches && !reference && ((bottom_lit && shaped) || objects);
     passes.push(pass(
         Pass::SurfacePhotonMap,
         surface_map,
         if surface_map {
-            "a camera sees a shaped sea floor or objects: their irradiance varies across them, estimated from the density of photons arriving there"
+            "a camera or a radiometer's marched Lu sees a shaped sea floor or objects: their irradiance varies across them, estimated from the density of photons arriving there"
         } else if !shaped && !objects {
             "flat floor and no objects: the floor's irradiance is the exact plane tally at its depth"
-        } else if !cameras || reference {
-            "no photon-map camera looks at the floor or objects"
+        } else if !marches || reference {
+            "no photon-map camera or marched Lu looks at the floor or objects"
         } else {
             "the floor is out of reach"
         },

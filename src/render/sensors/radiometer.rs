@@ -308,6 +308,26 @@ pub fn march_lu(
     use glam::DVec3;
     let reps = reps.max(2);
     let nb = scene.bands.len();
+    let varies = !scene.objects.is_empty()
+        || scene.bottom.as_ref().is_some_and(|b| b.bathymetry.is_some());
+    let footprint = scene.sensors.iter().find_map(|s| match s {
+        ir::Sensor::Radiometer {
+            name, footprint_m, ..
+        } if *name == r.sensor => *footprint_m,
+        _ => None,
+    });
+    let half = if varies {
+        0.5 * footprint
+            .unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M)
+            .min(m.area_side)
+    } else {
+        m.area_side / 2.0
+    };
+    let over = if varies {
+        format!("its {} m footprint (the scene varies across the water)", 2.0 * half)
+    } else {
+        "the propagation area (the scene is horizontally homogeneous)".to_string()
+    };
     let mut vals = Vec::new();
     let mut errs = Vec::new();
     for (i, d) in r.depths_m.iter().enumerate() {
@@ -315,16 +335,17 @@ pub fn march_lu(
             // The caller sees the flag and discards the result.
             return;
         }
-        // The scene is horizontally homogeneous, so the radiance at the
+        // Where the scene is horizontally homogeneous the radiance at the
         // radiometer equals that anywhere at its depth: march at many
         // positions spread over the propagation area. Each draws on different
         // photons, so the spread of the results is an honest standard error
         // (one position alone would reuse the same few photons every time).
+        // Where it varies across the water, over the footprint the
+        // radiometer's other values average: not over a harbour of depths.
         let mut acc = vec![Vec::new(); nb];
         for k in 0..reps {
             let mut rng =
                 crate::render::rng::Rng::new(seed ^ 0x1u64.rotate_left(40), (i * reps + k) as u64);
-            let half = m.area_side / 2.0;
             let x = at[0] + (rng.next_f64() - 0.5) * 2.0 * half;
             let y = at[1] + (rng.next_f64() - 0.5) * 2.0 * half;
             let res = m.march(DVec3::new(x, y, -d.max(1e-9)), -DVec3::Z, &mut rng);
@@ -352,7 +373,7 @@ pub fn march_lu(
         "Lu_march",
         (vals, errs),
         "W m^-2 sr^-1 nm^-1",
-        format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {reps} positions across the propagation area (the scene is horizontally homogeneous); stderr from their spread"),
+        format!("ray march along the nadir with in-scattered radiance from the photon map (k-nearest, boundary-corrected volume, two-step spectral collection), averaged over {reps} positions across {over}; stderr from their spread"),
     );
 }
 
