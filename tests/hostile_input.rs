@@ -435,3 +435,57 @@ fn work_that_doubles_per_line_is_refused_not_run() {
     assert!((absorption(&formula(8)) - 0.1).abs() < 1e-12);
     assert!((absorption(&function(8)) - 0.1).abs() < 1e-12);
 }
+
+/// Numbers that only fail at render, or render wrong, are refused at
+/// compile: sensors beyond 1e8 m (f64 loses the precision rays need) and
+/// wave grids the synthesis cannot build.
+#[test]
+fn out_of_range_positions_and_wave_grids_are_refused_at_compile() {
+    let base = slab_with_a("0.1 /m");
+    let far = base.replace(
+        "sensor p = radiometer {",
+        "sensor p = radiometer { at = (1e20 m, 0 m)",
+    );
+    refused_with(&far, "shoal::range::value");
+    let cam = format!(
+        "{base}sensor c = camera {{ position = (1e20 m, 1e20 m, 10 m) look_at = (0 m, 0 m, 0 m) up = (0, 1, 0) fov = 10 deg resolution = 4 x 4 }}\n"
+    );
+    refused_with(&cam, "shoal::range::value");
+    let near = base.replace(
+        "sensor p = radiometer {",
+        "sensor p = radiometer { at = (9e7 m, 0 m)",
+    );
+    assert!(!compile(&near).has_errors());
+    for grid in ["1 x 1", "8192 x 8192"] {
+        let waves =
+            format!("{base}surface {{ waves = pierson_moskowitz(wind = 5 m/s) grid = {grid} }}\n");
+        refused_with(&waves, "shoal::range::value");
+    }
+}
+
+/// A line break in a path or value never reaches an emitted batch job,
+/// where it would run the rest of the line as a command.
+#[test]
+fn batch_jobs_refuse_control_characters() {
+    let t = tempfile::tempdir().unwrap();
+    let scene = t.path().join("s.shoal");
+    std::fs::write(&scene, "param k = 0.1 /m\n".to_string() + &slab_with_a("k")).unwrap();
+    for emit in ["slurm", "k8s"] {
+        let out = t.path().join("x\ntouch pwned");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .args([
+                "sweep",
+                scene.to_str().unwrap(),
+                "--vary",
+                "k=0.1,0.2 /m",
+                "-o",
+            ])
+            .arg(&out)
+            .args(["--emit", emit])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{emit}");
+        assert!(o.stdout.is_empty(), "{emit}: a job was written");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("control character"));
+    }
+}

@@ -96,7 +96,18 @@ impl Knob {
             }
         })
     }
-    /// The knob's name in the CSV.
+
+    /// The largest value a setting may take: counts as `--photons` and
+    /// `--map-photons` allow, other knobs generously above any useful one.
+    pub fn limit(self) -> f64 {
+        match self {
+            Knob::Photons => 1e10,
+            Knob::Paths => 1e9,
+            _ => 1e6,
+        }
+    }
+
+    /// The knob's name in the CSV, tables and plots.
     pub fn name(self) -> &'static str {
         match self {
             Knob::Photons => "photons",
@@ -136,6 +147,13 @@ pub fn parse_sweep(s: &str) -> Result<Sweep, String> {
         .collect::<Result<Vec<_>, _>>()?;
     if values.is_empty() {
         return Err(format!("--sweep {s}: no values"));
+    }
+    let limit = knob.limit();
+    if let Some(v) = values.iter().find(|v| **v > limit) {
+        return Err(format!(
+            "--sweep {s}: {v} is more than the {limit:e} a `{}` setting may be (counts from input are bounded before anything is allocated)",
+            knob.name()
+        ));
     }
     Ok(Sweep { knob, values })
 }
@@ -656,6 +674,14 @@ mod tests {
                 .contains("not a non-negative")
         );
         assert!(parse_sweep("step").is_err());
+        // Counts are bounded before anything is allocated (1e30 aborted).
+        assert!(
+            parse_sweep("photons=1e30")
+                .unwrap_err()
+                .contains("more than")
+        );
+        assert!(parse_sweep("paths=1e30").is_err());
+        assert!(parse_sweep("photons=1e10").is_ok());
     }
 
     #[test]

@@ -46,6 +46,17 @@ pub fn sweep(
         } else {
             opts.out.to_string_lossy().into_owned()
         };
+        // A line break in a path or value would end the job's command line
+        // and run the rest as a command of its own (or break the YAML).
+        if let Some(bad) = std::iter::once(&out)
+            .chain(&args)
+            .find(|a| a.chars().any(char::is_control))
+        {
+            eprintln!(
+                "error: cannot write a batch job with {bad:?}: it holds a control character (a line break, tab or escape) that the job's shell or YAML would not read as text; rename the path or rewrite the value"
+            );
+            return 1;
+        }
         let text = match s {
             Scheduler::Slurm => {
                 let wd = crate::experiment::sweep::absolute(std::path::Path::new("."));

@@ -1220,7 +1220,9 @@ impl<'a, 'r> Lower<'a, 'r> {
                         None => Some([200.0, 200.0]),
                     };
                     let grid = match f.get("grid") {
-                        Some(x) => self.pair_counts(&x, "grid"),
+                        Some(x) => self
+                            .pair_counts(&x, "grid")
+                            .and_then(|g| self.wave_grid_in_range(g, x.value_span).then_some(g)),
                         None => Some([256, 256]),
                     };
                     let seed = match f.get("seed") {
@@ -1514,6 +1516,50 @@ impl<'a, 'r> Lower<'a, 'r> {
         })
     }
 
+    /// Whether every coordinate of `v` (m) lies within
+    /// [`crate::scene::asc::MAX_COORDINATE_M`] of the origin: beyond, f64
+    /// positions lose the millimetres a ray step needs (at 1e17 m one ulp
+    /// is 16 m) and radiances come out wrong, not refused.
+    fn in_world(&mut self, v: &[f64], span: Span, what: &str) -> bool {
+        use crate::scene::asc::MAX_COORDINATE_M;
+        let ok = v.iter().all(|x| x.abs() <= MAX_COORDINATE_M);
+        if !ok {
+            self.err(
+                Diagnostic::error(
+                    "shoal::range::value",
+                    format!("{what} lies beyond {MAX_COORDINATE_M:e} m from the origin, where positions lose the precision rays need"),
+                    span,
+                    "too far out",
+                )
+                .with_help("put the scene's origin near what it shows (a local east/north frame, in metres)"),
+            );
+        }
+        ok
+    }
+
+    /// Whether a wave grid can be synthesised: at least 2 points per axis,
+    /// at most `MAX_GRID_POINTS` in all (checked here, not at render).
+    fn wave_grid_in_range(&mut self, g: [u32; 2], span: Span) -> bool {
+        use crate::optics::waves::synthesis::MAX_GRID_POINTS;
+        let points = g[0] as u64 * g[1] as u64;
+        let ok = g[0] >= 2 && g[1] >= 2 && points <= MAX_GRID_POINTS as u64;
+        if !ok {
+            self.err(
+                Diagnostic::error(
+                    "shoal::range::value",
+                    format!(
+                        "a wave grid of {} × {} points: it needs 2 to {MAX_GRID_POINTS} points in all, at least 2 per axis",
+                        g[0], g[1]
+                    ),
+                    span,
+                    "out of range",
+                )
+                .with_help("e.g. `grid = 256 x 256` (4096 x 4096 at most)"),
+            );
+        }
+        ok
+    }
+
     /// The optional `position`, `scale` and `rotate` of a `mesh(..)`.
     fn placement(&mut self, r: &Record) -> Option<ir::Placement> {
         let mut f = Fields::new(r.clone(), "a mesh");
@@ -1720,8 +1766,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         if rec.kind_name() == "camera" {
             let mut f = Fields::new(rec, "a camera");
             let schema = ["position", "look_at", "up", "fov", "resolution"];
-            let pos = self.vector(&mut f, "position", 3, Dim::LENGTH);
-            let look = self.vector(&mut f, "look_at", 3, Dim::LENGTH);
+            let span_of = |n: &str| f.rec.fields.get(n).map_or(b.keyword_span, |d| d.value_span);
+            let (pos_span, look_span) = (span_of("position"), span_of("look_at"));
+            let pos = self
+                .vector(&mut f, "position", 3, Dim::LENGTH)
+                .filter(|v| self.in_world(v, pos_span, "a camera's `position`"));
+            let look = self
+                .vector(&mut f, "look_at", 3, Dim::LENGTH)
+                .filter(|v| self.in_world(v, look_span, "a camera's `look_at`"));
             let up_given = f.rec.fields.contains_key("up");
             let up = if up_given {
                 self.vector(&mut f, "up", 3, Dim::NONE)
@@ -1812,7 +1864,13 @@ impl<'a, 'r> Lower<'a, 'r> {
         let mut f = Fields::new(rec, "a radiometer");
         let schema = ["at", "depths", "measure", "footprint", "view"];
         let at = if f.rec.fields.contains_key("at") {
+            let span = f
+                .rec
+                .fields
+                .get("at")
+                .map_or(b.keyword_span, |d| d.value_span);
             self.vector(&mut f, "at", 2, Dim::LENGTH)
+                .filter(|v| self.in_world(v, span, "a radiometer's `at`"))
         } else {
             Some(vec![0.0, 0.0])
         };

@@ -309,7 +309,10 @@ pub fn march_lu(
     let reps = reps.max(2);
     let nb = scene.bands.len();
     let varies = !scene.objects.is_empty()
-        || scene.bottom.as_ref().is_some_and(|b| b.bathymetry.is_some());
+        || scene
+            .bottom
+            .as_ref()
+            .is_some_and(|b| b.bathymetry.is_some());
     let footprint = scene.sensors.iter().find_map(|s| match s {
         ir::Sensor::Radiometer {
             name, footprint_m, ..
@@ -324,7 +327,10 @@ pub fn march_lu(
         m.area_side / 2.0
     };
     let over = if varies {
-        format!("its {} m footprint (the scene varies across the water)", 2.0 * half)
+        format!(
+            "its {} m footprint (the scene varies across the water)",
+            2.0 * half
+        )
     } else {
         "the propagation area (the scene is horizontally homogeneous)".to_string()
     };
