@@ -352,6 +352,29 @@ fn compile(file: &std::path::Path, sets: &Sets) -> Result<shoal::Compiled, ExitC
     Ok(c)
 }
 
+/// Each value of the scene's `sweep` block compiled on its own, as `shoal
+/// sweep` does before it runs anything: a scene that checks clean sweeps.
+fn check_sweep_block(
+    file: &std::path::Path,
+    sets: &Sets,
+    c: &shoal::Compiled,
+) -> Result<(), String> {
+    let Some(scene) = &c.scene else {
+        return Ok(());
+    };
+    let axes: Vec<shoal::experiment::vary::Axis> = scene
+        .sweep
+        .iter()
+        .map(|a| shoal::experiment::vary::Axis {
+            name: a.param.clone(),
+            values: a.values.clone(),
+            origin: "the scene's sweep block".into(),
+        })
+        .collect();
+    let overrides = parse_sets(sets).unwrap_or_default();
+    shoal::experiment::sweep::check_values(file, &overrides, &sets.allow_path, &axes)
+}
+
 fn run(cli: Cli) -> ExitCode {
     match cli.cmd {
         Cmd::Check { files, sets } => {
@@ -363,6 +386,11 @@ fn run(cli: Cli) -> ExitCode {
             for f in &files {
                 match compile(f, &sets) {
                     Ok(c) => {
+                        if let Err(text) = check_sweep_block(f, &sets, &c) {
+                            eprint!("{text}");
+                            bad = true;
+                            continue;
+                        }
                         let warns = c.diagnostics.len();
                         eprintln!(
                             "{}: ok{}",

@@ -1086,7 +1086,7 @@ fn have(tool: &str, probe: &[&str], require: &str) -> bool {
             "{require} is set but `{tool}` does not answer"
         );
         eprintln!(
-            "skipped: `{tool}` is not installed or does not answer here (tools/slurm_single_node.sh starts Slurm; `pip install kubernetes-validate` validates manifests; .ci/run does both)"
+            "skipped: `{tool}` is not installed or does not answer here (tools/slurm_single_node.sh starts Slurm; `pip install kubernetes-validate` validates manifests (python3 -m kubernetes_validate); .ci/run does both)"
         );
     }
     ok
@@ -1205,15 +1205,13 @@ fn slurm_runs_the_emitted_array_and_merge_like_a_local_sweep() {
 }
 
 /// The emitted Kubernetes Indexed Job is valid against the Kubernetes API
-/// schema (strict: no unknown fields), checked offline by
-/// `kubernetes-validate`. Skipped where it is not installed.
+/// schema (strict: no unknown fields), checked offline by the
+/// `kubernetes-validate` package. Skipped where it is not installed.
 #[test]
 fn the_kubernetes_job_passes_the_api_schema() {
-    if !have(
-        "kubernetes-validate",
-        &["--version"],
-        "SHOAL_REQUIRE_K8S_VALIDATE",
-    ) {
+    let validator = ["-m", "kubernetes_validate"];
+    let probe = [&validator[..], &["--version"]].concat();
+    if !have("python3", &probe, "SHOAL_REQUIRE_K8S_VALIDATE") {
         return;
     }
     let t = tempfile::tempdir().unwrap();
@@ -1224,7 +1222,8 @@ fn the_kubernetes_job_passes_the_api_schema() {
     ));
     let manifest = t.path().join("job.yaml");
     std::fs::write(&manifest, &o.stdout).unwrap();
-    let v = Command::new("kubernetes-validate")
+    let v = Command::new("python3")
+        .args(validator)
         .arg("--strict")
         .arg(&manifest)
         .output()
@@ -1234,7 +1233,8 @@ fn the_kubernetes_job_passes_the_api_schema() {
     // And the validator does catch a broken manifest.
     let broken = String::from_utf8_lossy(&o.stdout).replace("completions: 3", "completions: three");
     std::fs::write(&manifest, broken).unwrap();
-    let v = Command::new("kubernetes-validate")
+    let v = Command::new("python3")
+        .args(validator)
         .arg("--strict")
         .arg(&manifest)
         .output()

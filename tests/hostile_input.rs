@@ -489,3 +489,71 @@ fn batch_jobs_refuse_control_characters() {
         assert!(String::from_utf8_lossy(&o.stderr).contains("control character"));
     }
 }
+
+/// Values that were accepted and quietly did something odd: a negative or
+/// huge sun half angle, grid cells so fine that a render hangs, a sweep
+/// block value `shoal check` passed but `shoal sweep` refused.
+#[test]
+fn odd_values_found_late_are_refused_up_front() {
+    for half in ["-1 deg", "90 deg"] {
+        let text = slab_with_a("0.1 /m").replace(
+            "sun { zenith = 20 deg",
+            &format!("sun {{ half_angle = {half} zenith = 20 deg"),
+        );
+        refused_with(&text, "shoal::range::value");
+    }
+    let t = tempfile::tempdir().unwrap();
+    let grid = "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1e-6\n1 2\n1 2\n";
+    std::fs::write(t.path().join("fine.asc"), grid).unwrap();
+    let c = compile_in(
+        t.path(),
+        &(slab_with_a("0.1 /m")
+            + "bottom { depth = bathymetry(\"fine.asc\") reflectance = 0.1 }\n"),
+    );
+    assert!(
+        c.render_diagnostics().contains("finer than"),
+        "{}",
+        c.render_diagnostics()
+    );
+    let scene = t.path().join("sweep.shoal");
+    let text =
+        "param k = 0.1 /m\n".to_string() + &slab_with_a("k") + "sweep { k = [0.1 /m, -1 /m] }\n";
+    std::fs::write(&scene, text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("check")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("value 2 of 2"));
+}
+
+/// Water that scatters thousands of times per history does not fill
+/// memory with its photon map: the map's histories are cut so it stores
+/// at most about 10× its size (10 000 histories stored 3.4 GB before).
+#[test]
+fn a_map_in_very_turbid_water_stays_near_its_size() {
+    let text = slab_with_a("0.1 /m")
+        .replace("b = 0.1 /m", "b = 1000 /m")
+        .replace("measure = [Ed]", "measure = [Ed, Lu]")
+        + "render { photons = 500 quality = draft seed = 1 }\n";
+    let c = compile(&text);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let opts = shoal::render::RenderOptions {
+        stored_photons: Some(5000),
+        lu_marches: Some(2),
+        ..Default::default()
+    };
+    let out = shoal::render::render(&c.scene.unwrap(), &opts).unwrap();
+    assert!(
+        out.photons_stored <= 20 * 5000,
+        "{} photons stored for a map of 5000",
+        out.photons_stored
+    );
+    assert!(out.photons_stored > 0);
+}

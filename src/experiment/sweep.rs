@@ -204,45 +204,10 @@ pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<Sweep
     ));
     // 1. Each value on its own (the others at their defaults): a bad value
     //    is reported once, not once per combination.
-    let mut errors = String::new();
-    let mut n_bad = 0;
-    for a in &axes {
-        for (i, v) in a.values.iter().enumerate() {
-            let mut ov = opts.sets.clone();
-            ov.push((a.name.clone(), v.clone()));
-            let c = crate::compile_file_allowing(&opts.file, &ov, &opts.allow);
-            if c.diagnostics
-                .iter()
-                .any(|d| d.code == "shoal::override::unknown")
-            {
-                n_bad += 1;
-                errors.push_str(&format!(
-                    "error: {}: not a param of the scene:\n{}",
-                    a.origin,
-                    render_diags(&c)
-                ));
-                break;
-            }
-            if c.has_errors() {
-                n_bad += 1;
-                errors.push_str(&format!(
-                    "error: {}: value {} of {} (`{v}`) is rejected:\n{}",
-                    a.origin,
-                    i + 1,
-                    a.values.len(),
-                    render_diags(&c)
-                ));
-            }
-        }
-    }
-    if n_bad > 0 {
-        errors.push_str(&format!(
-            "error: {n_bad} bad sweep value(s); nothing was run\n"
-        ));
-        return Err(SweepError::User(errors));
-    }
+    check_values(&opts.file, &opts.sets, &opts.allow, &axes).map_err(SweepError::User)?;
     // 2. Every combination (first axis slowest).
     let mut runs = Vec::with_capacity(total);
+    let mut errors = String::new();
     let mut n_bad = 0;
     for index in 0..total {
         let mut rest = index;
@@ -295,6 +260,56 @@ pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<Sweep
         runs,
         sweep_hash: sha256_hex(key.to_string().as_bytes()),
     })
+}
+
+/// Compiles the scene with each value of each axis on its own (the other
+/// params at their defaults, `sets` applied): the diagnostics of every
+/// value that does not compile, or Ok. `shoal check` runs it on a scene's
+/// `sweep` block, `shoal sweep` before it compiles the combinations.
+pub fn check_values(
+    file: &Path,
+    sets: &[(String, String)],
+    allow: &[PathBuf],
+    axes: &[Axis],
+) -> Result<(), String> {
+    let mut errors = String::new();
+    let mut n_bad = 0;
+    for a in axes {
+        for (i, v) in a.values.iter().enumerate() {
+            let mut ov = sets.to_vec();
+            ov.push((a.name.clone(), v.clone()));
+            let c = crate::compile_file_allowing(file, &ov, allow);
+            if c.diagnostics
+                .iter()
+                .any(|d| d.code == "shoal::override::unknown")
+            {
+                n_bad += 1;
+                errors.push_str(&format!(
+                    "error: {}: not a param of the scene:\n{}",
+                    a.origin,
+                    render_diags(&c)
+                ));
+                break;
+            }
+            if c.has_errors() {
+                n_bad += 1;
+                errors.push_str(&format!(
+                    "error: {}: value {} of {} (`{v}`) is rejected:\n{}",
+                    a.origin,
+                    i + 1,
+                    a.values.len(),
+                    render_diags(&c)
+                ));
+            }
+        }
+    }
+    if n_bad > 0 {
+        errors.push_str(&format!(
+            "error: {n_bad} bad sweep value(s); nothing was run\n"
+        ));
+        return Err(errors);
+    }
+    Ok(())
 }
 
 /// The content hash a run's outputs depend on: Shoal and stdlib version,

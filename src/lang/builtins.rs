@@ -913,6 +913,10 @@ fn f_ff(_: &mut Evaluator, b: Bound) -> R<Value> {
     Ok(Value::Phase(ir::Phase::FournierForand { bb_ratio: r }))
 }
 
+/// The angle a phase table must reach, degrees: the backward part of a
+/// phase function (backscattering, bb) is not extrapolated.
+pub const BACKWARD_TABLE_DEG: f64 = 179.0;
+
 /// `tabulated_phase(table.column)`: a phase function from a table of angle.
 fn f_tabulated(_: &mut Evaluator, b: Bound) -> R<Value> {
     let (v, s) = b.req("table").clone();
@@ -957,6 +961,19 @@ fn f_tabulated(_: &mut Evaluator, b: Bound) -> R<Value> {
     }
     let angles_deg: Vec<f64> = t.x.iter().map(|a| a * deg).collect();
     let values = t.columns[col].2.clone();
+    // Near 0° a forward peak extrapolates (as ψ^-2, integrably); the back
+    // of the function has no such law, so the table must reach it.
+    let last = angles_deg.last().copied().unwrap_or(0.0);
+    if last < BACKWARD_TABLE_DEG {
+        return Err(Diagnostic::error(
+            "shoal::range::value",
+            format!("the phase table stops at {last}°: between there and 180° the phase function is unknown"),
+            s,
+            "this table",
+        )
+        .with_help(format!("give rows up to 180° (at least {BACKWARD_TABLE_DEG}°); Shoal does not extrapolate the backward part"))
+        .into());
+    }
     // The renderer's own constructor is the domain: angles in [0°, 180°],
     // not all zero, an integrable forward extrapolation. Checked here so a
     // scene that checks clean renders.

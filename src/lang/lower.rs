@@ -956,7 +956,24 @@ impl<'a, 'r> Lower<'a, 'r> {
                 Dim::ANGLE,
                 "(the disk's angular radius)",
             )
-            .map(|x| x.0 * DEG);
+            .and_then(|(x, s)| {
+                let deg = x * DEG;
+                // The sun's disk is ~0.27°; 10° is far past any halo model.
+                if (0.0..=10.0).contains(&deg) {
+                    Some(deg)
+                } else {
+                    self.err(
+                        Diagnostic::error(
+                            "shoal::range::value",
+                            format!("the sun's half angle must be in [0°, 10°], found {deg}°"),
+                            s,
+                            "out of range",
+                        )
+                        .with_help("the solar disk's angular radius is about 0.27°"),
+                    );
+                    None
+                }
+            });
         let span = b.keyword_span;
         self.finish(f, &schema);
         let irradiance = irradiance?;

@@ -385,7 +385,12 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     if needs_map || needs_surface {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
         map_shots = if needs_map {
-            ((preset_stored as f64 / per_shot).ceil() as u64).clamp(10_000, 50_000_000)
+            // At least 10 000 histories, unless that many would store more
+            // than 10× the map's size: in water that scatters a million
+            // times per metre each history stores thousands (10 000 of them
+            // filled 3.4 GB from 5000 pass-1 photons).
+            let floor = ((10.0 * preset_stored as f64 / per_shot).ceil() as u64).clamp(1, 10_000);
+            ((preset_stored as f64 / per_shot).ceil() as u64).clamp(floor, 50_000_000)
         } else {
             preset_shots
         };

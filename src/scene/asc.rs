@@ -35,6 +35,11 @@ fn err(line: usize, message: impl Into<String>) -> AscError {
     }
 }
 
+/// The finest cell a grid may have, m. Rays step through the floor in
+/// half-cell strides, so the cost of a crossing grows as 1/cell: 1 µm cells
+/// hung a render of 100 photons.
+pub const MIN_CELL_M: f64 = 0.01;
+
 /// The farthest a grid may reach from the origin, m.
 pub const MAX_COORDINATE_M: f64 = 1e8;
 
@@ -102,6 +107,20 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
             0,
             format!("cell size must be positive, found {dx} × {dy}"),
         ));
+    }
+    if dx.min(dy) < MIN_CELL_M {
+        return Err(AscError {
+            help: Some(
+                "resample the grid to cells of 1 cm or more (e.g. gdalwarp -tr 0.01 0.01)".into(),
+            ),
+            ..err(
+                0,
+                format!(
+                    "cells of {} m are finer than the {MIN_CELL_M} m Shoal accepts",
+                    dx.min(dy)
+                ),
+            )
+        });
     }
     let corner = |c: &str| -> Result<f64, AscError> {
         let d = if c == "x" { dx } else { dy };

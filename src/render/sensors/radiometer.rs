@@ -281,7 +281,10 @@ impl RadiometerResult {
 /// Rust's `1.23e0`; the shortest text that reads back as the same `f64`.
 pub fn csv_number(x: f64) -> String {
     let a = x.abs();
-    if x == 0.0 || (1e-4..1e6).contains(&a) || !x.is_finite() {
+    if x == 0.0 {
+        // Also −0, which a sum of nothing can leave behind.
+        "0".to_string()
+    } else if (1e-4..1e6).contains(&a) || !x.is_finite() {
         format!("{x}")
     } else {
         format!("{x:e}")
