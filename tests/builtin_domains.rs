@@ -47,9 +47,10 @@ fn scene(d: &Domain, value: &str) -> String {
         "ephemeris" => (
             phase,
             format!(
-                "position = ephemeris(2024-06-01T16:00Z, lat = {}, lon = {})",
+                "position = ephemeris(2024-06-01T16:00Z, lat = {}, lon = {}, elevation = {})",
                 arg("lat", "36.8 deg"),
-                arg("lon", "-76.0 deg")
+                arg("lon", "-76.0 deg"),
+                arg("elevation", "10 m")
             ),
             surface,
             n,

@@ -491,8 +491,9 @@ fn batch_jobs_refuse_control_characters() {
 }
 
 /// Values that were accepted and quietly did something odd: a negative or
-/// huge sun half angle, grid cells so fine that a render hangs, a sweep
-/// block value `shoal check` passed but `shoal sweep` refused.
+/// huge sun half angle, an import of no file, a camera under the floor,
+/// grid cells so fine that a render hangs, a sweep block value `shoal
+/// check` passed but `shoal sweep` refused.
 #[test]
 fn odd_values_found_late_are_refused_up_front() {
     for half in ["-1 deg", "90 deg"] {
@@ -502,6 +503,23 @@ fn odd_values_found_late_are_refused_up_front() {
         );
         refused_with(&text, "shoal::range::value");
     }
+    // An import with no file name was dropped without a word.
+    for path in ["", "."] {
+        let text = format!("import \"{path}\"\n") + &slab_with_a("0.1 /m");
+        refused_with(&text, "shoal::import::not_shoal");
+    }
+    // A camera under the floor is warned about, as a radiometer is.
+    let under = slab_with_a("0.1 /m")
+        + "bottom { depth = 5 m reflectance = 0.1 }\n\
+           sensor c = camera { position = (0 m, 0 m, -40 m) look_at = (0 m, 1 m, -40 m) fov = 20 deg resolution = 4 x 4 }\n";
+    let c = compile(&under);
+    assert!(
+        c.diagnostics
+            .iter()
+            .any(|d| d.code == "shoal::camera::below_floor"),
+        "{}",
+        c.render_diagnostics()
+    );
     let t = tempfile::tempdir().unwrap();
     let grid = "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1e-6\n1 2\n1 2\n";
     std::fs::write(t.path().join("fine.asc"), grid).unwrap();

@@ -835,6 +835,14 @@ pub const DOMAINS: &[Domain] = &[
         "deg",
     ),
     dom(
+        "ephemeris",
+        "elevation",
+        "elevation above sea level (m; from below the Dead Sea shore to above Everest)",
+        (-500.0, 9000.0),
+        true,
+        "m",
+    ),
+    dom(
         "jonswap",
         "wind",
         "wind speed (m/s)",
@@ -1037,6 +1045,10 @@ fn f_ephemeris(_: &mut Evaluator, b: Bound) -> R<Value> {
     let deg = 180.0 / std::f64::consts::PI;
     in_domain("ephemeris", "lat", lat * deg, b.req("lat").1)?;
     in_domain("ephemeris", "lon", lon * deg, b.req("lon").1)?;
+    if b.get("elevation").is_some() {
+        let e = b.num("elevation", Dim::LENGTH, None)?;
+        in_domain("ephemeris", "elevation", e, b.req("elevation").1)?;
+    }
     Ok(pass_through("ephemeris", b))
 }
 

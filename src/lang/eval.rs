@@ -381,12 +381,16 @@ impl<'r> Evaluator<'r> {
                     let name = match (alias, target) {
                         (Some(a), _) => Some(a.clone()),
                         (None, ImportTarget::Std(path)) => path.last().cloned(),
-                        (None, ImportTarget::File(p, s)) => {
-                            Path::new(p).file_stem().map(|st| Ident {
-                                name: st.to_string_lossy().replace(['-', ' ', '.'], "_"),
-                                span: *s,
-                            })
-                        }
+                        // A path with no file name (`""`, `"."`) still gets
+                        // a (unusable) name, so it is loaded and refused
+                        // like any other bad import rather than dropped.
+                        (None, ImportTarget::File(p, s)) => Some(Ident {
+                            name: Path::new(p).file_stem().map_or_else(
+                                || format!("<import {p:?}>"),
+                                |st| st.to_string_lossy().replace(['-', ' ', '.'], "_"),
+                            ),
+                            span: *s,
+                        }),
                     };
                     name.map(|n| {
                         (

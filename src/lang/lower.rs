@@ -1832,6 +1832,26 @@ impl<'a, 'r> Lower<'a, 'r> {
                 ));
                 return None;
             }
+            if let Some(bot) = bottom {
+                let floor = bot
+                    .bathymetry
+                    .as_ref()
+                    .map_or(bot.depth_m, |g| g.depth_at(pos[0], pos[1]));
+                if -pos[2] > floor + 1e-9 {
+                    self.ev.diags.push(
+                        Diagnostic::warning(
+                            "shoal::camera::below_floor",
+                            format!(
+                                "the camera is {} m deep, below the sea floor ({floor:.3} m deep there): its view starts inside the floor",
+                                -pos[2]
+                            ),
+                            pos_span,
+                            "below the floor",
+                        )
+                        .with_help(format!("put the camera within 0 m .. {floor:.3} m of depth")),
+                    );
+                }
+            }
             let dir: Vec<f64> = (0..3).map(|i| look[i] - pos[i]).collect();
             let mut up = up;
             let vertical = dir[0] == 0.0 && dir[1] == 0.0;
