@@ -460,8 +460,12 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
             }
         }
     }
-    if !scene.sensors.is_empty() {
-        covers.push("the sensors' footprints");
+    if scene
+        .sensors
+        .iter()
+        .any(|s| matches!(s, ir::Sensor::Radiometer { .. }))
+    {
+        covers.push("the radiometers' footprints");
     }
     if scene.render.area == ir::AreaCover::CameraViews && cameras.side() > 0.0 {
         scene_box.grow(cameras.lo, 0.0);
