@@ -362,15 +362,7 @@ fn check_sweep_block(
     let Some(scene) = &c.scene else {
         return Ok(());
     };
-    let axes: Vec<shoal::experiment::vary::Axis> = scene
-        .sweep
-        .iter()
-        .map(|a| shoal::experiment::vary::Axis {
-            name: a.param.clone(),
-            values: a.values.clone(),
-            origin: "the scene's sweep block".into(),
-        })
-        .collect();
+    let axes = shoal::experiment::sweep::block_axes(scene);
     let overrides = parse_sets(sets).unwrap_or_default();
     shoal::experiment::sweep::check_values(file, &overrides, &sets.allow_path, &axes)
 }
@@ -985,13 +977,14 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
     );
 }
 
-/// Renders and writes every output, then prints the warnings and the passes.
 /// Progress bars on stderr unless `quiet` or stderr is not a terminal.
 fn progress_bars(quiet: bool) -> Option<shoal::render::control::ProgressSink> {
     shoal::output::progress::Bars::for_stderr(quiet)
         .map(|b| shoal::render::control::ProgressSink(std::sync::Arc::new(b)))
 }
 
+/// Renders and writes every output, then prints the warnings and (unless
+/// `quiet`) the passes.
 fn render_to(
     scene: &shoal::scene::ir::Scene,
     files: &[(String, String)],

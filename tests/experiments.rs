@@ -89,6 +89,23 @@ fn csv_without_time(p: &Path) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Two sweep folders hold the same table (but for `time_s`) and
+/// byte-identical radiometer files in every run folder.
+fn assert_same_sweep(a: &Path, b: &Path) {
+    assert_eq!(
+        csv_without_time(&a.join("runs.csv")),
+        csv_without_time(&b.join("runs.csv"))
+    );
+    for r in json(&a.join("runs.json"))["rows"].as_array().unwrap() {
+        let d = r["dir"].as_str().unwrap();
+        assert_eq!(
+            std::fs::read(a.join(d).join("profile.json")).unwrap(),
+            std::fs::read(b.join(d).join("profile.json")).unwrap(),
+            "{d}"
+        );
+    }
+}
+
 fn statuses(dir: &Path) -> Vec<String> {
     json(&dir.join("runs.json"))["rows"]
         .as_array()
@@ -386,18 +403,7 @@ fn shards_and_merge_equal_the_single_machine_sweep() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("run(s) 1, 2"), "{}", stderr(&o));
     ok(&["merge", sm]);
-    assert_eq!(
-        csv_without_time(&many.join("runs.csv")),
-        csv_without_time(&one.join("runs.csv"))
-    );
-    // And the run folders' radiometer files are byte-identical.
-    for r in json(&one.join("runs.json"))["rows"].as_array().unwrap() {
-        let d = r["dir"].as_str().unwrap();
-        assert_eq!(
-            std::fs::read(one.join(d).join("profile.json")).unwrap(),
-            std::fs::read(many.join(d).join("profile.json")).unwrap()
-        );
-    }
+    assert_same_sweep(&one, &many);
     // Manifests of a different sweep do not merge.
     let other = t.path().join("other");
     ok(&[
@@ -1190,18 +1196,7 @@ fn slurm_runs_the_emitted_array_and_merge_like_a_local_sweep() {
     for s in tasks.iter().chain(&slurm_states(&merge)) {
         assert_eq!(s, "JobState=COMPLETED ExitCode=0:0", "array {tasks:?}");
     }
-    assert_eq!(
-        csv_without_time(&cluster.join("runs.csv")),
-        csv_without_time(&local.join("runs.csv"))
-    );
-    for r in json(&local.join("runs.json"))["rows"].as_array().unwrap() {
-        let d = r["dir"].as_str().unwrap();
-        assert_eq!(
-            std::fs::read(local.join(d).join("profile.json")).unwrap(),
-            std::fs::read(cluster.join(d).join("profile.json")).unwrap(),
-            "{d}"
-        );
-    }
+    assert_same_sweep(&local, &cluster);
 }
 
 /// The emitted Kubernetes Indexed Job is valid against the Kubernetes API

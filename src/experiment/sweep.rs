@@ -147,20 +147,7 @@ pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<Sweep
     if base.has_errors() {
         return Err(SweepError::User(render_diags(&base)));
     }
-    let block: Vec<Axis> = base
-        .scene
-        .as_ref()
-        .map(|s| {
-            s.sweep
-                .iter()
-                .map(|a| Axis {
-                    name: a.param.clone(),
-                    values: a.values.clone(),
-                    origin: "the scene's sweep block".into(),
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+    let block = base.scene.as_ref().map(block_axes).unwrap_or_default();
     let axes = merge_axes(&block, &opts.vary).map_err(SweepError::User)?;
     if axes.is_empty() {
         return Err(SweepError::User(
@@ -260,6 +247,19 @@ pub fn plan(opts: &SweepOptions, progress: &mut dyn FnMut(&str)) -> Result<Sweep
         runs,
         sweep_hash: sha256_hex(key.to_string().as_bytes()),
     })
+}
+
+/// The axes of the scene's own `sweep { … }` block.
+pub fn block_axes(scene: &ir::Scene) -> Vec<Axis> {
+    scene
+        .sweep
+        .iter()
+        .map(|a| Axis {
+            name: a.param.clone(),
+            values: a.values.clone(),
+            origin: "the scene's sweep block".into(),
+        })
+        .collect()
 }
 
 /// Compiles the scene with each value of each axis on its own (the other

@@ -244,8 +244,8 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
 /// of a scene that varies across the water: there it sees the area's light
 /// field repeated, not the light of the place it looks at.
 fn warn_views_beyond_area(cx: &mut Lower, scene: &ir::Scene, spans: &[Span]) {
-    for (i, beyond) in crate::scene::plan::camera_views_beyond_area(scene) {
-        let area = crate::scene::plan::plan(scene).propagation_area.side_m;
+    let (area, cameras) = crate::scene::plan::camera_views_beyond_area(scene);
+    for (i, beyond) in cameras {
         cx.ev.diags.push(
             Diagnostic::warning(
                 "shoal::camera::beyond_area",
@@ -1642,17 +1642,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         span: Span,
         placement: &ir::Placement,
     ) -> Option<(String, ir::MeshBytes)> {
-        use crate::render::geometry::mesh::{Mesh, MeshError};
-        let read_files = std::cell::RefCell::new(Vec::new());
+        use crate::render::geometry::mesh::{Mesh, MeshError, recording};
         let ev = &*self.ev;
-        let read = |p: &std::path::Path| {
-            let b = ev.read_bytes(p)?;
-            read_files.borrow_mut().push((p.to_path_buf(), b.clone()));
-            Ok(b)
-        };
-        let err = match Mesh::scan_with(full, &placement.into(), &read) {
+        let (scanned, files) = recording(&|p| ev.read_bytes(p), |read| {
+            Mesh::scan_with(full, &placement.into(), read)
+        });
+        let err = match scanned {
             Ok(_) => {
-                let bytes = ir::MeshBytes(std::sync::Arc::new(read_files.into_inner()));
+                let bytes = ir::MeshBytes(std::sync::Arc::new(files));
                 return Some((bytes.sha256(), bytes));
             }
             Err(e) => e,

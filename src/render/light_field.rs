@@ -240,27 +240,25 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         expected_upwelling: settings.expected_upwelling,
     };
     let ctl = opts.control();
+    // One traced pass, shown as a progress stage of its photons.
+    let trace = |what: &str, set: &photon_pass::PassOneSettings| {
+        ctl.stage(what, set.photons, || {
+            photon_pass::trace_cancellable(scene, &lights, &column, set, ctl)
+        })
+    };
     let measured = measured_quantities(scene);
     let mut target_report = None;
     let p1 = match fixed_photons {
         Some(n) => {
             set.photons = n;
             timer
-                .time("pass1", || {
-                    ctl.stage("pass 1", set.photons, || {
-                        photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
-                    })
-                })
+                .time("pass1", || trace("pass 1", &set))
                 .ok_or(CANCELLED)?
         }
         None if measured.is_empty() => {
             set.photons = preset_shots;
             timer
-                .time("pass1", || {
-                    ctl.stage("pass 1", set.photons, || {
-                        photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
-                    })
-                })
+                .time("pass1", || trace("pass 1", &set))
                 .ok_or(CANCELLED)?
         }
         None => {
@@ -278,11 +276,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             };
             set.photons = target::PILOT_PHOTONS;
             let mut pilot = timer
-                .time("pass1", || {
-                    ctl.stage("pass 1", set.photons, || {
-                        photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
-                    })
-                })
+                .time("pass1", || trace("pass 1", &set))
                 .ok_or(CANCELLED)?;
             // Light asked for deep down: splitting at depth planes, and the
             // pilot again with it.
@@ -296,11 +290,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
                 if imp.worth_it() {
                     set.importance = Some(imp);
                     pilot = timer
-                        .time("pass1", || {
-                            ctl.stage("pass 1", set.photons, || {
-                                photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
-                            })
-                        })
+                        .time("pass1", || trace("pass 1", &set))
                         .ok_or(CANCELLED)?;
                 }
             }
@@ -316,11 +306,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             } else {
                 set.photons = n;
                 timer
-                    .time("pass1", || {
-                        ctl.stage("pass 1", set.photons, || {
-                            photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
-                        })
-                    })
+                    .time("pass1", || trace("pass 1", &set))
                     .ok_or(CANCELLED)?
             };
             let missed = target::missed_values(
@@ -406,11 +392,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         set.area_side = area.side_m;
         set.area_center = area.center_m;
         let pass = timer
-            .time("photon_pass", || {
-                ctl.stage("photon map pass", set.photons, || {
-                    photon_pass::trace_cancellable(scene, &lights, &column, &set, ctl)
-                })
-            })
+            .time("photon_pass", || trace("photon map pass", &set))
             .ok_or(CANCELLED)?;
         if opts.cancelled() {
             return Err(CANCELLED.into());

@@ -520,18 +520,19 @@ impl Bounds {
 }
 
 /// The cameras that see the water beyond the propagation area of a scene
-/// that varies across the water: (index in `scene.sensors`, how far
-/// beyond, m). More than 1 % of the area's side counts; underwater cameras
-/// are judged by the 20 m around them and the point they look at.
-pub fn camera_views_beyond_area(scene: &ir::Scene) -> Vec<(usize, f64)> {
+/// that varies across the water: the area's side, m, and per such camera
+/// (index in `scene.sensors`, how far beyond, m). More than 1 % of the
+/// area's side counts; underwater cameras are judged by the 20 m around
+/// them and the point they look at.
+pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
+    let area = propagation_area(scene);
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
     if scene.objects.is_empty() && grid.is_none() {
-        return Vec::new();
+        return (area.side_m, Vec::new());
     }
-    let area = propagation_area(scene);
     let h = 0.5 * area.side_m;
     let c = area.center_m;
-    scene
+    let beyond = scene
         .sensors
         .iter()
         .enumerate()
@@ -542,7 +543,8 @@ pub fn camera_views_beyond_area(scene: &ir::Scene) -> Vec<(usize, f64)> {
                 .fold(0.0f64, f64::max);
             (beyond > 0.01 * area.side_m).then_some((i, beyond))
         })
-        .collect()
+        .collect();
+    (area.side_m, beyond)
 }
 
 /// Absorption lengths of margin around the radiometers' footprints in

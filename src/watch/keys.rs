@@ -124,11 +124,7 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
         "radiometer_views",
         hash_of(&crate::render::radiometer_views(scene)),
     );
-    let varies = !scene.objects.is_empty()
-        || scene
-            .bottom
-            .as_ref()
-            .is_some_and(|b| b.bathymetry.is_some());
+    let varies = crate::render::inhomogeneous(scene);
     parts.insert("plan", hash_of(&plan_key(&plan, varies)));
     let light = sha256_hex(serde_json::to_string(&parts).unwrap_or_default().as_bytes());
     let sensors = scene

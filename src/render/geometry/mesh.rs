@@ -144,6 +144,23 @@ pub enum MeshError {
 /// system for [`Mesh::load`], the host's resolver for the compiler.
 pub type ReadBytes<'a> = dyn Fn(&Path) -> Result<Vec<u8>, String> + 'a;
 
+/// Runs `f` with a reader that passes `read` through and keeps every file
+/// it returned, in order: what a mesh was built from, for the scene graph
+/// to carry and hash (`ir::MeshBytes`).
+pub fn recording<T>(
+    read: &ReadBytes,
+    f: impl FnOnce(&ReadBytes) -> T,
+) -> (T, Vec<(PathBuf, Vec<u8>)>) {
+    let files = std::cell::RefCell::new(Vec::new());
+    let keep = |p: &Path| {
+        let b = read(p)?;
+        files.borrow_mut().push((p.to_path_buf(), b.clone()));
+        Ok(b)
+    };
+    let out = f(&keep);
+    (out, files.into_inner())
+}
+
 /// A triangle mesh in scene coordinates with its BVH.
 #[derive(Clone)]
 pub struct Mesh {

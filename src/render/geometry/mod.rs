@@ -75,14 +75,12 @@ fn load_object(o: &crate::scene::ir::Object) -> Result<Mesh, String> {
         };
         return Mesh::load_with(path, &placement, &read).map_err(|e| e.to_string());
     }
-    let read_files = std::cell::RefCell::new(Vec::new());
-    let read = |p: &Path| {
-        let b = crate::files::read_bytes(p, crate::files::MAX_INPUT_BYTES)?;
-        read_files.borrow_mut().push((p.to_path_buf(), b.clone()));
-        Ok(b)
-    };
-    let mesh = Mesh::load_with(path, &placement, &read).map_err(|e| e.to_string())?;
-    let now = crate::scene::ir::MeshBytes(std::sync::Arc::new(read_files.into_inner())).sha256();
+    let (mesh, files) = mesh::recording(
+        &|p| crate::files::read_bytes(p, crate::files::MAX_INPUT_BYTES),
+        |read| Mesh::load_with(path, &placement, read),
+    );
+    let mesh = mesh.map_err(|e| e.to_string())?;
+    let now = crate::scene::ir::MeshBytes(std::sync::Arc::new(files)).sha256();
     if !o.mesh_sha256.is_empty() && now != o.mesh_sha256 {
         return Err(format!(
             "{} changed since the scene was compiled (SHA-256 {} then, {now} now): compile the scene again",

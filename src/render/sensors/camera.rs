@@ -63,8 +63,7 @@ pub fn render_camera_cancellable(
 pub fn rows_to_render(sensor: &ir::Sensor, tile: Option<(usize, usize)>) -> u64 {
     match sensor {
         ir::Sensor::Camera { resolution, .. } => {
-            let h = resolution[1] as usize;
-            let (y0, y1) = tile.map_or((0, h), |(k, n)| tile_rows(h, k, n));
+            let (y0, y1) = rows_of(resolution[1] as usize, tile);
             (y1 - y0) as u64
         }
         ir::Sensor::Radiometer { .. } => 0,
@@ -79,6 +78,12 @@ pub fn tile_rows(height: usize, k: usize, n: usize) -> (usize, usize) {
     let y0 = k * q + k.min(r);
     let y1 = y0 + q + usize::from(k < r);
     (y0.min(height), y1.min(height))
+}
+
+/// The rows `[y0, y1)` rendered of an image `height` rows high: all of
+/// them, or tile `(k, n)`'s.
+fn rows_of(height: usize, tile: Option<(usize, usize)>) -> (usize, usize) {
+    tile.map_or((0, height), |(k, n)| tile_rows(height, k, n))
 }
 
 /// Renders one camera, or only the rows of tile `(k, n)` (see [`tile_rows`]):
@@ -113,7 +118,7 @@ pub fn render_camera_tile(
     let cam_up = right.cross(fwd);
     let tan_half = (fov_deg.to_radians() / 2.0).tan();
     let aspect = h as f64 / w as f64;
-    let (y0, y1) = tile.map_or((0, h), |(k, n)| tile_rows(h, k, n));
+    let (y0, y1) = rows_of(h, tile);
     // Above waves, what the surface reflects (sky, glint) varies within a
     // pixel with the facets it covers, and costs little next to a march:
     // it gets SURFACE_SAMPLES more rays of its own.

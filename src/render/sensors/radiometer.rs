@@ -311,11 +311,7 @@ pub fn march_lu(
     use glam::DVec3;
     let reps = reps.max(2);
     let nb = scene.bands.len();
-    let varies = !scene.objects.is_empty()
-        || scene
-            .bottom
-            .as_ref()
-            .is_some_and(|b| b.bathymetry.is_some());
+    let varies = crate::render::inhomogeneous(scene);
     let footprint = scene.sensors.iter().find_map(|s| match s {
         ir::Sensor::Radiometer {
             name, footprint_m, ..
