@@ -118,6 +118,45 @@ fn a_flat_grid_matches_a_flat_bottom() {
     }
 }
 
+/// A flat floor beside an object: no plane tallies its light (the object
+/// shades it), so the march takes it from the floor's photons. Away from the
+/// plate the marched Lu must match the flat floor's with no object, whose
+/// floor light is the exact plane tally; under the plate it must be dark.
+/// (The floor was black to the march beside any object: Lu_march read
+/// 0.0097 against 0.053 at 2 m.) Measured: within 1.5 % at each depth; the
+/// band is 4σ + 3 % (the march's own bias over a bright floor is ~1–2 %).
+#[test]
+fn a_flat_floor_beside_an_object_is_lit_for_the_march() {
+    let dir = tempfile::tempdir().unwrap();
+    write_plate(dir.path());
+    let head = WATER.replace("SUNZ", "30 deg");
+    let body = "medium m { base = water.slab(a = 0.2 /m, b = 0.3 /m, phase = hg(0.8)) }\n\
+        bottom { depth = 3 m reflectance = 0.5 }\n\
+        sensor p = radiometer { at = (0 m, 0 m) footprint = 10 m depths = [0 m, 1 m, 2 m] measure = [Ed, Lu] }\n";
+    let alone = compile_in(dir.path(), &format!("{head}{body}"));
+    let beside = compile_in(
+        dir.path(),
+        &format!(
+            "{head}{body}object plate = mesh(\"plate.glb\", material = lambertian(0), position = (70 m, 0 m, 0 m))\n\
+             sensor shade = radiometer {{ at = (70 m, 0 m) footprint = 10 m depths = [2 m] measure = [Lu] }}\n"
+        ),
+    );
+    let a = run(&alone, 100_000);
+    let b = run(&beside, 100_000);
+    for d in 0..3 {
+        let (va, ea) = get(&a, "p", "Lu_march", d);
+        let (vb, eb) = get(&b, "p", "Lu_march", d);
+        let sigma = (ea * ea + eb * eb).sqrt();
+        assert!(
+            (va - vb).abs() < 4.0 * sigma + 0.03 * va,
+            "Lu_march[{d}]: alone {va} ± {ea}, beside the plate {vb} ± {eb}"
+        );
+    }
+    let (open, _) = get(&b, "p", "Lu_march", 2);
+    let (shade, _) = get(&b, "shade", "Lu_march", 0);
+    assert!(shade < 0.3 * open, "under the plate {shade}, open {open}");
+}
+
 /// Twice 2 E₃(x) = 2 ∫₀¹ μ e^{−x/μ} dμ: the fraction of a Lambertian
 /// bottom's exitance that crosses a plane x optical depths above it.
 fn two_e3(x: f64) -> f64 {

@@ -739,8 +739,22 @@ impl<'a> Marcher<'a> {
                         .as_ref()
                         .is_some_and(|b| depth >= b.0 - 1e-9)
                 {
-                    // Lambertian bottom: L = ρ E_d / π.
-                    if let Some((_, refl)) = &self.column.bottom {
+                    // Lambertian bottom: L = ρ E_d / π. Beside objects the
+                    // flat floor's light varies (their shadows) and no plane
+                    // tallies it: it comes from the floor's photons, as a
+                    // shaped floor's does.
+                    if self.floor_map.is_some() {
+                        let h = crate::render::geometry::Hit {
+                            t: 0.0,
+                            normal: DVec3::Z,
+                            solid: crate::render::geometry::SolidId::Bottom,
+                        };
+                        let mut l = vec![0.0; nb];
+                        self.solid_radiance(pos, &h, rng, &mut l);
+                        for b in 0..nb {
+                            radiance[b] += trans[b] * l[b];
+                        }
+                    } else if let Some((_, refl)) = &self.column.bottom {
                         for b in 0..nb {
                             radiance[b] +=
                                 trans[b] * refl[b] * self.bottom_ed[b] / std::f64::consts::PI;

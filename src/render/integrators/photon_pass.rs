@@ -77,8 +77,10 @@ pub struct PassOneSettings {
     pub seed: u64,
     pub planes: Planes,
     pub store_photons: bool,
-    /// Store arrivals on a shaped floor and on objects (for their
-    /// irradiance in pass 2).
+    /// Store arrivals on the floor (flat or shaped) and on objects, for
+    /// their irradiance in pass 2. Only where the floor's light varies
+    /// across it: a shaped floor, or any floor beside objects (which shade
+    /// it); a flat floor alone gets the exact plane tally instead.
     pub store_surface: bool,
     /// Side of the square propagation area, m (periodic in x and y).
     pub area_side: f64,
@@ -854,8 +856,7 @@ impl Walk<'_> {
                             nee_rng,
                         );
                     }
-                    if set.store_surface && (col.solids.floor.is_some() || solid != SolidId::Bottom)
-                    {
+                    if set.store_surface {
                         let p = StoredPhoton::new(
                             pos + origin,
                             origin,
