@@ -575,3 +575,29 @@ fn a_map_in_very_turbid_water_stays_near_its_size() {
     );
     assert!(out.photons_stored > 0);
 }
+
+/// A radiometer's depths are tally planes that every collision adds to, so
+/// their number is bounded before anything runs: listed or as a range, one
+/// past the limit is refused with the limit named; the limit itself compiles.
+#[test]
+fn a_radiometer_has_a_stated_limit_on_its_depths() {
+    use shoal::lang::lower::MAX_RADIOMETER_DEPTHS as MAX;
+    let with = |depths: String| {
+        slab_with_a("0.1 /m").replace("depths = [0 m, 1 m]", &format!("depths = {depths}"))
+    };
+    let list = |n: usize| {
+        let d: Vec<String> = (0..n).map(|i| format!("{} mm", i)).collect();
+        format!("[{}]", d.join(", "))
+    };
+    let range = |n: usize| format!("0 mm .. {} mm step 1 mm", n - 1);
+    for over in [with(list(MAX + 1)), with(range(MAX + 1))] {
+        let c = compile(&over);
+        let says = format!("more than {MAX} depths");
+        assert!(has_error(&c, "shoal::range::value", &says), "{}", c.render_diagnostics());
+    }
+    for at in [with(list(MAX)), with(range(MAX))] {
+        let c = compile(&at);
+        assert!(!c.has_errors(), "{}", c.render_diagnostics());
+        assert_eq!(c.scene.unwrap().sensors.len(), 1);
+    }
+}

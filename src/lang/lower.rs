@@ -41,6 +41,12 @@ const GAUSS_LEGENDRE_3: [(f64, f64); 3] = [
 
 /// (name, a, b, phase) of the base water or one constituent.
 type Parts = (String, Option<RecField>, Option<RecField>, Option<RecField>);
+/// The most depths one radiometer may ask for. Pass 1 adds each
+/// collision's expected crossings and nadir radiance to every plane above
+/// it, so its cost grows with the planes: 1000 depths over 10 m of water
+/// take about a minute on 2 cores.
+pub const MAX_RADIOMETER_DEPTHS: usize = 2000;
+
 /// A profile cut's worst error bound (optical depths) and whether the cap
 /// on sub-slabs was hit.
 type CutQuality = (f64, bool);
@@ -2017,6 +2023,20 @@ impl<'a, 'r> Lower<'a, 'r> {
         })
     }
 
+    fn too_many_depths(&mut self, span: Span) {
+        self.err(
+            Diagnostic::error(
+                "shoal::range::value",
+                format!("more than {MAX_RADIOMETER_DEPTHS} depths in one radiometer"),
+                span,
+                "too many",
+            )
+            .with_help(
+                "space the depths wider: every depth is a tally plane that each photon's collisions add to, so pass 1 slows with their number",
+            ),
+        );
+    }
+
     fn depth_list(&mut self, d: &RecField) -> Option<Vec<f64>> {
         let mut out = Vec::new();
         match &d.value {
@@ -2026,13 +2046,8 @@ impl<'a, 'r> Lower<'a, 'r> {
                 step: Some(st),
                 dim,
             } if *dim == Dim::LENGTH => {
-                let Some(points) = range_points(*start, *end, *st, 100_000) else {
-                    self.err(Diagnostic::error(
-                        "shoal::range::value",
-                        "more than 100 000 depths",
-                        d.value_span,
-                        "too many",
-                    ));
+                let Some(points) = range_points(*start, *end, *st, MAX_RADIOMETER_DEPTHS) else {
+                    self.too_many_depths(d.value_span);
                     return None;
                 };
                 out.extend(points);
@@ -2058,6 +2073,10 @@ impl<'a, 'r> Lower<'a, 'r> {
                 self.type_err(d, "depths", "depths (a list or a range with `step`, in m)");
                 return None;
             }
+        }
+        if out.len() > MAX_RADIOMETER_DEPTHS {
+            self.too_many_depths(d.value_span);
+            return None;
         }
         if out.is_empty() {
             self.err(Diagnostic::error(

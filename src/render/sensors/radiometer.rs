@@ -293,6 +293,19 @@ pub fn csv_number(x: f64) -> String {
 
 /// Marches averaged per radiometer depth for Lu.
 pub const LU_MARCHES: usize = 256;
+/// Marches for a whole radiometer profile: past 64 depths each gets fewer
+/// than [`LU_MARCHES`] (a 1000-depth profile took minutes at 256 each).
+pub const LU_MARCH_BUDGET: usize = 64 * LU_MARCHES;
+/// The fewest marches a depth gets, however long the profile.
+pub const LU_MARCHES_MIN: usize = 16;
+
+/// The mean of `xs` and its standard error (from their spread).
+fn mean_and_stderr(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n;
+    (mean, var.sqrt())
+}
 
 /// Replaces the cone estimate of Lu by the ray-marched radiance (pass 2):
 /// at each depth, the radiance arriving from below along the nadir, and just
@@ -309,7 +322,9 @@ pub fn march_lu(
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) {
     use glam::DVec3;
-    let reps = reps.max(2);
+    // A long profile shares a budget of marches: its depths are close, so
+    // fewer marches each still give a smooth, honestly-errored profile.
+    let reps = reps.min((LU_MARCH_BUDGET / r.depths_m.len().max(1)).max(LU_MARCHES_MIN)).max(2);
     let nb = scene.bands.len();
     let varies = crate::render::inhomogeneous(scene);
     let footprint = scene.sensors.iter().find_map(|s| match s {
@@ -333,43 +348,47 @@ pub fn march_lu(
     } else {
         "the propagation area (the scene is horizontally homogeneous)".to_string()
     };
-    let mut vals = Vec::new();
-    let mut errs = Vec::new();
-    for (i, d) in r.depths_m.iter().enumerate() {
-        if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
-            // The caller sees the flag and discards the result.
-            return;
-        }
-        // Where the scene is horizontally homogeneous the radiance at the
-        // radiometer equals that anywhere at its depth: march at many
-        // positions spread over the propagation area. Each draws on different
-        // photons, so the spread of the results is an honest standard error
-        // (one position alone would reuse the same few photons every time).
-        // Where it varies across the water, over the footprint the
-        // radiometer's other values average: not over a harbour of depths.
-        let mut acc = vec![Vec::new(); nb];
-        for k in 0..reps {
-            let mut rng =
-                crate::render::rng::Rng::new(seed ^ 0x1u64.rotate_left(40), (i * reps + k) as u64);
-            let x = at[0] + (rng.next_f64() - 0.5) * 2.0 * half;
-            let y = at[1] + (rng.next_f64() - 0.5) * 2.0 * half;
-            let res = m.march(DVec3::new(x, y, -d.max(1e-9)), -DVec3::Z, &mut rng);
-            for b in 0..nb {
-                acc[b].push(res.radiance[b]);
+    // Depths march in parallel, each from its own random streams, so the
+    // result does not depend on the thread count.
+    use rayon::prelude::*;
+    let stopped = || cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
+    let per_depth: Vec<Option<(Vec<f64>, Vec<f64>)>> = r
+        .depths_m
+        .par_iter()
+        .enumerate()
+        .map(|(i, d)| {
+            if stopped() {
+                return None;
             }
-        }
-        let mut v = Vec::with_capacity(nb);
-        let mut e = Vec::with_capacity(nb);
-        for b in 0..nb {
-            let n = acc[b].len() as f64;
-            let mean = acc[b].iter().sum::<f64>() / n;
-            let var = acc[b].iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n;
-            v.push(mean);
-            e.push(var.sqrt());
-        }
-        vals.push(v);
-        errs.push(e);
+            // Where the scene is horizontally homogeneous the radiance at the
+            // radiometer equals that anywhere at its depth: march at many
+            // positions spread over the propagation area. Each draws on
+            // different photons, so the spread of the results is an honest
+            // standard error (one position alone would reuse the same few
+            // photons every time). Where it varies across the water, over
+            // the footprint the radiometer's other values average: not over
+            // a harbour of depths.
+            let mut acc = vec![Vec::with_capacity(reps); nb];
+            for k in 0..reps {
+                let mut rng = crate::render::rng::Rng::new(
+                    seed ^ 0x1u64.rotate_left(40),
+                    (i * reps + k) as u64,
+                );
+                let x = at[0] + (rng.next_f64() - 0.5) * 2.0 * half;
+                let y = at[1] + (rng.next_f64() - 0.5) * 2.0 * half;
+                let res = m.march(DVec3::new(x, y, -d.max(1e-9)), -DVec3::Z, &mut rng);
+                for b in 0..nb {
+                    acc[b].push(res.radiance[b]);
+                }
+            }
+            Some(acc.iter().map(|a| mean_and_stderr(a)).unzip())
+        })
+        .collect();
+    if stopped() || per_depth.iter().any(Option::is_none) {
+        // The caller sees the flag and discards the result.
+        return;
     }
+    let (vals, errs): (Vec<Vec<f64>>, Vec<Vec<f64>>) = per_depth.into_iter().flatten().unzip();
     // The plane-crossing cone estimate stays as `Lu`: it is exact Monte
     // Carlo (cone-averaged) and, in forward-peaked water, far less noisy than
     // the photon-map march, whose nadir in-scatter is dominated by rare
