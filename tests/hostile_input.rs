@@ -461,6 +461,30 @@ fn out_of_range_positions_and_wave_grids_are_refused_at_compile() {
             format!("{base}surface {{ waves = pierson_moskowitz(wind = 5 m/s) grid = {grid} }}\n");
         refused_with(&waves, "shoal::range::value");
     }
+    // A mesh placed (or scaled) out there would reach the BVH as infinities.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/lang_examples/pier.glb"),
+        dir.path().join("pier.glb"),
+    )
+    .unwrap();
+    let mesh = |how: &str| {
+        format!("{base}object pier = mesh(\"pier.glb\", material = lambertian(0.2), {how})\n")
+    };
+    for (how, says) in [
+        ("position = (1e300 m, 0 m, 0 m)", "as placed lies beyond"),
+        ("position = (9e7 m, 0 m, 0 m), scale = 1e6", "as placed lies beyond"),
+        ("scale = 1e300", "`scale` must lie in"),
+    ] {
+        let c = compile_in(dir.path(), &mesh(how));
+        assert!(
+            has_error(&c, "shoal::range::value", says),
+            "{how}: {}",
+            c.render_diagnostics()
+        );
+    }
+    let c = compile_in(dir.path(), &mesh("position = (1000 m, 0 m, 0 m)"));
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
 }
 
 /// A line break in a path or value never reaches an emitted batch job,

@@ -47,6 +47,10 @@ type Parts = (String, Option<RecField>, Option<RecField>, Option<RecField>);
 /// take about a minute on 2 cores.
 pub const MAX_RADIOMETER_DEPTHS: usize = 2000;
 
+/// The range of a mesh's `scale`: micrometres to megametres per file unit.
+/// Beyond it triangle areas overflow (1e300 made every face "degenerate").
+pub const MESH_SCALE: (f64, f64) = (1e-6, 1e6);
+
 /// A profile cut's worst error bound (optical depths) and whether the cap
 /// on sub-slabs was hit.
 type CutQuality = (f64, bool);
@@ -1608,11 +1612,14 @@ impl<'a, 'r> Lower<'a, 'r> {
         };
         self.finish(f, &schema);
         let (position, (scale, scale_span), (rotate, rotate_span)) = (position?, scale?, rotate?);
-        if !(scale > 0.0 && scale.is_finite()) {
+        if !(MESH_SCALE.0..=MESH_SCALE.1).contains(&scale) {
             self.err(
                 Diagnostic::error(
                     "shoal::range::value",
-                    format!("a mesh's `scale` must be > 0, found {scale}"),
+                    format!(
+                        "a mesh's `scale` must lie in {:e} .. {:e}, found {scale}",
+                        MESH_SCALE.0, MESH_SCALE.1
+                    ),
                     scale_span.unwrap_or(r.span),
                     "not a positive factor",
                 )
@@ -1654,7 +1661,16 @@ impl<'a, 'r> Lower<'a, 'r> {
             Mesh::scan_with(full, &placement.into(), read)
         });
         let err = match scanned {
-            Ok(_) => {
+            Ok(summary) => {
+                // Vertices or a position far out (1e300 m) would reach the
+                // renderer as infinities in the BVH: refused here, as a
+                // sensor that far out is.
+                let (lo, hi) = summary.bounds;
+                let corners = [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z];
+                let what = format!("mesh `{path}` as placed");
+                if summary.triangles > 0 && !self.in_world(&corners, span, &what) {
+                    return None;
+                }
                 let bytes = ir::MeshBytes(std::sync::Arc::new(files));
                 return Some((bytes.sha256(), bytes));
             }

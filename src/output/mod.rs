@@ -6,6 +6,7 @@ pub mod destination;
 pub mod envi;
 pub mod exr;
 pub mod image;
+pub mod json;
 pub mod plot;
 pub mod preview;
 pub mod progress;

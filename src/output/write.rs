@@ -32,7 +32,7 @@ pub fn write_outputs(
 ) -> Result<(), String> {
     let mut set = OutputSet::begin(out)?;
     for r in &result.radiometers {
-        let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+        let json = crate::output::json::pretty(r)?;
         set.write(&format!("{}.json", r.sensor), json.as_bytes())?;
         set.write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
     }
@@ -112,7 +112,7 @@ impl<'a> OutputSet<'a> {
         if let serde_json::Value::Object(m) = &mut report {
             m.insert("outputs".into(), self.hashes.into());
         }
-        let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+        let json = crate::output::json::pretty(&report)?;
         let p = self.out.join(REPORT);
         write_atomic_bytes(&p, json.as_bytes())
             .map_err(|e| format!("cannot write {}: {e}", p.display()))

@@ -49,6 +49,8 @@ pub const MAX_CELLS: usize = 4_000_000;
 /// Parses an ESRI ASCII grid of sea-floor depths. `file` is recorded in the
 /// result. Every cell must hold water: depth > 0 after the sign convention.
 pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscError> {
+    // Editors on Windows save a byte-order mark before `ncols`.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().peekable();
     let mut header = std::collections::BTreeMap::new();
     while let Some((i, l)) = lines.peek() {
@@ -86,6 +88,13 @@ pub fn parse(file: &str, text: &str, values: Values) -> Result<Bathymetry, AscEr
                 header[k].1,
                 format!("`{k}` must be a whole number ≥ 1, found {v}"),
             ));
+        }
+        if v > MAX_CELLS as f64 {
+            return Err(AscError {
+                line: header[k].1,
+                message: format!("`{k}` is {v}, more than the {MAX_CELLS} cells Shoal accepts"),
+                help: Some("resample the grid coarser, e.g. `gdal_translate -tr 5 5 ...`".into()),
+            });
         }
         Ok(v as usize)
     };
@@ -246,6 +255,18 @@ mod tests {
         // Beyond the grid the edge continues.
         assert_eq!(b.depth_at(-100.0, -100.0), 4.0);
         assert_eq!(b.extent_m(), ([-3.0, 0.0], [3.0, 4.0]));
+    }
+
+    /// A byte-order mark is read past; a count too large for memory names
+    /// its header line and the number as written, not a saturated integer.
+    #[test]
+    fn a_byte_order_mark_is_skipped_and_huge_counts_are_named() {
+        let bom = format!("\u{feff}{GRID}");
+        assert_eq!(parse("g", &bom, Values::Depth).unwrap().size, [3, 2]);
+        let huge = GRID.replace("ncols 3", "ncols 99999999999999999999");
+        let e = parse("g", &huge, Values::Depth).unwrap_err();
+        assert_eq!(e.line, 1);
+        assert!(e.message.contains("`ncols` is 100000000000000000000"), "{}", e.message);
     }
 
     #[test]
