@@ -473,7 +473,10 @@ fn out_of_range_positions_and_wave_grids_are_refused_at_compile() {
     };
     for (how, says) in [
         ("position = (1e300 m, 0 m, 0 m)", "as placed lies beyond"),
-        ("position = (9e7 m, 0 m, 0 m), scale = 1e6", "as placed lies beyond"),
+        (
+            "position = (9e7 m, 0 m, 0 m), scale = 1e6",
+            "as placed lies beyond",
+        ),
         ("scale = 1e300", "`scale` must lie in"),
     ] {
         let c = compile_in(dir.path(), &mesh(how));
@@ -617,7 +620,11 @@ fn a_radiometer_has_a_stated_limit_on_its_depths() {
     for over in [with(list(MAX + 1)), with(range(MAX + 1))] {
         let c = compile(&over);
         let says = format!("more than {MAX} depths");
-        assert!(has_error(&c, "shoal::range::value", &says), "{}", c.render_diagnostics());
+        assert!(
+            has_error(&c, "shoal::range::value", &says),
+            "{}",
+            c.render_diagnostics()
+        );
     }
     for at in [with(list(MAX)), with(range(MAX))] {
         let c = compile(&at);

@@ -46,7 +46,15 @@ struct Watch {
 
 impl Watch {
     fn start(text: &str, extra: &[&str]) -> Watch {
+        Watch::start_with(text, extra, &[])
+    }
+
+    /// [`Watch::start`] with more files beside the scene: (name, source path).
+    fn start_with(text: &str, extra: &[&str], files: &[(&str, &Path)]) -> Watch {
         let dir = tempfile::tempdir().unwrap();
+        for (name, from) in files {
+            std::fs::copy(from, dir.path().join(name)).unwrap();
+        }
         std::fs::write(dir.path().join("lib.shoal"), LIB).unwrap();
         std::fs::write(dir.path().join("scene.shoal"), text).unwrap();
         let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
@@ -193,6 +201,63 @@ fn a_sensor_edit_reuses_the_photon_map_and_renders_only_that_sensor() {
     assert_eq!(read(w.path("out/p.json")), profile);
     w.wait_log("sensors changed: c");
     w.wait_log("pass 1 + photon map reused from memory");
+    w.stop();
+}
+
+/// An edit of what only pass 1 tallies (a radiometer's place or depths)
+/// re-runs pass 1 and keeps the photon map. Beside an object the camera
+/// reads only the map, so its image is kept too; in open water it also
+/// reads pass 1 (the flat bottom's irradiance), so it is re-marched.
+#[test]
+fn a_radiometer_edit_re_runs_pass_1_and_keeps_the_photon_map() {
+    let pier = Path::new(env!("CARGO_MANIFEST_DIR")).join("lang_examples/pier.glb");
+    let with_pier = |at: &str| {
+        scene("0.2 /m", "40 deg", "5000")
+            .replace(
+                "sensor p = radiometer { depths",
+                &format!("sensor p = radiometer {{ at = {at} footprint = 5 m depths"),
+            )
+            .replace(
+                "render {",
+                "object pier = mesh(\"pier.glb\", material = lambertian(0.2))\nrender {",
+            )
+    };
+    let mut w = Watch::start_with(&with_pier("(5 m, 5 m)"), &[], &[("pier.glb", &pier)]);
+    w.finished(1);
+    let profile = read(w.path("out/p.json"));
+    let image = read(w.path("out/c.exr"));
+    save(&w.path("scene.shoal"), &with_pier("(-5 m, -5 m)"));
+    let r = w.finished(2);
+    assert_eq!(r["watch"]["light_reused"], false, "{r:#}");
+    assert_eq!(r["watch"]["photon_map_reused"], true, "{r:#}");
+    assert_eq!(pass(&r, "sun_photons")["ran"], true);
+    for name in ["volume_photon_map", "surface_photon_map"] {
+        let p = pass(&r, name);
+        assert_eq!(
+            (&p["reused"], &p["ran"]),
+            (&Value::Bool(true), &Value::Bool(false)),
+            "{name}: {p}"
+        );
+    }
+    assert_eq!(r["watch"]["sensors_rendered"], serde_json::json!(["p"]));
+    assert_ne!(read(w.path("out/p.json")), profile);
+    assert_eq!(read(w.path("out/c.exr")), image);
+    w.wait_log("photon map reused from memory");
+    w.stop();
+
+    let mut w = Watch::start(&scene("0.2 /m", "40 deg", "5000"), &[]);
+    w.finished(1);
+    let deeper = scene("0.2 /m", "40 deg", "5000").replace("[1 m, 2 m]", "[1 m, 3 m]");
+    save(&w.path("scene.shoal"), &deeper);
+    let r = w.finished(2);
+    assert_eq!(r["watch"]["photon_map_reused"], true, "{r:#}");
+    assert_eq!(pass(&r, "volume_photon_map")["reused"], true);
+    assert_eq!(
+        r["watch"]["sensors_rendered"],
+        serde_json::json!(["c", "p"])
+    );
+    let p: Value = serde_json::from_slice(&read(w.path("out/p.json"))).unwrap();
+    assert_eq!(p["depths_m"], serde_json::json!([1.0, 3.0]));
     w.stop();
 }
 

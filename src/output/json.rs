@@ -34,7 +34,9 @@ fn without_negative_zero(json: &str) -> String {
         } else if c == b'-' {
             let end = b[i + 1..]
                 .iter()
-                .position(|c| !(c.is_ascii_digit() || matches!(c, b'.' | b'e' | b'E' | b'+' | b'-')))
+                .position(|c| {
+                    !(c.is_ascii_digit() || matches!(c, b'.' | b'e' | b'E' | b'+' | b'-'))
+                })
                 .map_or(b.len(), |k| i + 1 + k);
             let token = &json[i..end];
             if token.parse::<f64>().is_ok_and(|x| x == 0.0) {

@@ -10,6 +10,7 @@ use super::{
 };
 use crate::scene::ir;
 use crate::scene::plan::{Pass, Plan, PropagationArea};
+use std::sync::Arc;
 
 /// Pass 1 and the photon map: everything the sensors read from, computed
 /// once per medium/lights/surface/bottom and reusable by any number of
@@ -26,10 +27,12 @@ pub struct LightField {
     pub p1: photon_pass::PassOne,
     /// Downwelling irradiance on the bottom per band, W m⁻² nm⁻¹.
     pub bottom_ed: Vec<f64>,
-    pub map: Option<photon_map::PhotonMap>,
+    /// Shared (`Arc`) with a light field re-tallied from this one (see
+    /// [`trace_light_reusing`]), as are the floor map and the beam index.
+    pub map: Option<Arc<photon_map::PhotonMap>>,
     /// Photons arriving on a shaped floor (their direction is its normal),
     /// whose density is the floor's irradiance in pass 2.
-    pub surface_map: Option<floor_light::FloorLight>,
+    pub surface_map: Option<Arc<floor_light::FloorLight>>,
     /// The photons the map was built from, in storing order, when
     /// [`RenderOptions::keep_photons`] asked for them (else empty).
     pub stored: Vec<photon::StoredPhoton>,
@@ -50,7 +53,10 @@ pub struct LightField {
     pub max_radius_m: f64,
     /// The volume photons indexed for the cameras' beam radiance estimate
     /// (when the scene has cameras and the march's `beam_k` is not 0).
-    pub beams: Option<beams::BeamIndex>,
+    pub beams: Option<Arc<beams::BeamIndex>>,
+    /// Whether the photon map (with the floor map and beam index) came from
+    /// an earlier light field rather than from a photon pass of this one.
+    pub maps_reused: bool,
 }
 
 /// The beam index over the map's photons, when the plan runs cameras and
@@ -192,6 +198,20 @@ fn footprint_window(
 /// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
 /// and the photon map.
 pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField, String> {
+    trace_light_reusing(scene, opts, None)
+}
+
+/// [`trace_light`], with the photon map, floor map and beam index taken from
+/// `maps` when given: pass 1 (the radiometers' tallies) alone runs. For an
+/// edit that changes only what pass 1 tallies (a radiometer's depths, view
+/// or footprint) while the map's inputs stay as they were (watch's
+/// `maps` key). The map was sized from the earlier pass 1's statistics, so
+/// the result is statistically, not bit-for-bit, that of a fresh render.
+pub fn trace_light_reusing(
+    scene: &ir::Scene,
+    opts: &RenderOptions,
+    maps: Option<&LightField>,
+) -> Result<LightField, String> {
     let settings = settings::Settings::resolve(scene, opts);
     let (quality, seed) = (settings.quality, settings.seed);
     let (preset_shots, preset_stored) = (settings.preset_photons, settings.stored_photons);
@@ -368,7 +388,13 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
     let mut max_radius_m = march::MarchSettings::default().max_radius;
     let mut kept = Vec::new();
     let mut beam_idx = None;
-    if needs_map || needs_surface {
+    if let Some(old) = maps.filter(|_| needs_map || needs_surface) {
+        map = old.map.clone();
+        surface_map = old.surface_map.clone();
+        beam_idx = old.beams.clone();
+        map_shots = old.map_shots;
+        max_radius_m = old.max_radius_m;
+    } else if needs_map || needs_surface {
         let per_shot = (p1.budget.scattered as f64 / p1.budget.shot.max(1) as f64).max(1e-3);
         map_shots = if needs_map {
             // At least 10 000 histories, unless that many would store more
@@ -415,18 +441,18 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
             let floor = settings.march.max_radius;
             let k = settings.beam_k;
             beam_idx = timer.time("beam_build", || {
-                beam_index(&plan, &pass.stored, &built, k, floor)
+                beam_index(&plan, &pass.stored, &built, k, floor).map(Arc::new)
             });
-            map = Some(built);
+            map = Some(Arc::new(built));
         }
         if needs_surface {
-            surface_map = Some(
+            surface_map = Some(Arc::new(
                 timer
                     .time("map_build", || {
                         floor_light::FloorLight::build(&pass.surface, origin, nb)
                     })
                     .map_err(|e| e.to_string())?,
-            );
+            ));
         }
         if opts.keep_photons && needs_map {
             kept = pass.stored;
@@ -453,6 +479,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
         target: target_report,
         max_radius_m,
         beams: beam_idx,
+        maps_reused: maps.is_some() && (needs_map || needs_surface),
     })
 }
 

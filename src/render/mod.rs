@@ -26,7 +26,9 @@ pub mod water_leaving;
 use integrators::{march, path};
 use sensors::{camera, radiometer};
 
-pub use light_field::{LightField, beam_index, radiometer_views, search_radius_for, trace_light};
+pub use light_field::{
+    LightField, beam_index, radiometer_views, search_radius_for, trace_light, trace_light_reusing,
+};
 
 use crate::scene::ir;
 use crate::scene::plan::{Pass, Plan};
@@ -218,7 +220,7 @@ pub fn sense(
             area,
             settings,
         );
-        m.floor_map = lf.surface_map.as_ref();
+        m.floor_map = lf.surface_map.as_deref();
         m.sun = sun_beam.as_ref();
         m
     };

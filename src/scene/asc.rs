@@ -266,7 +266,11 @@ mod tests {
         let huge = GRID.replace("ncols 3", "ncols 99999999999999999999");
         let e = parse("g", &huge, Values::Depth).unwrap_err();
         assert_eq!(e.line, 1);
-        assert!(e.message.contains("`ncols` is 100000000000000000000"), "{}", e.message);
+        assert!(
+            e.message.contains("`ncols` is 100000000000000000000"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]

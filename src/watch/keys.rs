@@ -14,10 +14,16 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SceneKeys {
     /// Per light input (`bands`, `sun`, `sky`, `surface`, `medium`, `bottom`,
-    /// `objects`, `render`, `tally_depths`, `plan`), its hash.
+    /// `objects`, `render`, `tally_depths`, `radiometer_views`,
+    /// `tally_windows`, `plan`), its hash.
     pub light_parts: BTreeMap<&'static str, String>,
-    /// One hash of all light inputs: the photon map's cache key.
+    /// One hash of all light inputs: the light field's cache key.
     pub light: String,
+    /// One hash of what the photon map (and floor map, beam index) depends
+    /// on: the light inputs less what only pass 1 tallies (radiometer
+    /// depths, views and the radiometers' own square). Where it matches and
+    /// `light` does not, pass 1 alone runs again.
+    pub maps: String,
     /// Per sensor name, the hash of its definition.
     pub sensors: BTreeMap<String, String>,
 }
@@ -81,6 +87,27 @@ fn tally_depths(scene: &ir::Scene) -> Vec<f64> {
     d
 }
 
+/// Where the radiometers' tallies are windowed: in a scene that varies
+/// across the water each radiometer's planes count only its footprint
+/// square, so its place and footprint are what pass 1 tallies (moving one
+/// reused the old square's values before this was keyed). Elsewhere the
+/// planes span the area and the place does not matter.
+fn tally_windows(scene: &ir::Scene, varies: bool) -> Vec<([f64; 2], Option<f64>)> {
+    if !varies {
+        return Vec::new();
+    }
+    scene
+        .sensors
+        .iter()
+        .filter_map(|s| match s {
+            ir::Sensor::Radiometer {
+                at_m, footprint_m, ..
+            } => Some((*at_m, *footprint_m)),
+            _ => None,
+        })
+        .collect()
+}
+
 /// What of the plan the light field depends on: which passes are enabled
 /// (a camera added to a radiometer-only scene needs a photon map) and the
 /// propagation area (its centre only where the scene varies across the
@@ -92,6 +119,22 @@ fn plan_key(plan: &Plan, varies: bool) -> Value {
         .iter()
         .map(|p| (p.name.name(), p.enabled))
         .collect();
+    let mut key = maps_plan_key(plan, varies);
+    key["passes"] = serde_json::json!(flags);
+    // Where the radiometers' own pass 1 shoots (it moves with them).
+    key["radiometer_area"] = serde_json::to_value(&plan.radiometer_area).unwrap_or(Value::Null);
+    key
+}
+
+/// What of the plan the photon map depends on: [`plan_key`] without the
+/// radiometers' pass and square.
+fn maps_plan_key(plan: &Plan, varies: bool) -> Value {
+    let flags: Vec<(&str, bool)> = plan
+        .passes
+        .iter()
+        .filter(|p| p.name != crate::scene::plan::Pass::Radiometers)
+        .map(|p| (p.name.name(), p.enabled))
+        .collect();
     let a = &plan.propagation_area;
     serde_json::json!({
         "passes": flags,
@@ -99,8 +142,6 @@ fn plan_key(plan: &Plan, varies: bool) -> Value {
         "area_side_m": a.side_m,
         "periodic": a.periodic,
         "center_m": if varies { serde_json::json!(a.center_m) } else { Value::Null },
-        // Where the radiometers' own pass 1 shoots (it moves with them).
-        "radiometer_area": serde_json::to_value(&plan.radiometer_area).unwrap_or(Value::Null),
     })
 }
 
@@ -125,8 +166,19 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
         hash_of(&crate::render::radiometer_views(scene)),
     );
     let varies = crate::render::inhomogeneous(scene);
+    parts.insert("tally_windows", hash_of(&tally_windows(scene, varies)));
     parts.insert("plan", hash_of(&plan_key(&plan, varies)));
     let light = sha256_hex(serde_json::to_string(&parts).unwrap_or_default().as_bytes());
+    let mut map_parts = parts.clone();
+    map_parts.remove("tally_depths");
+    map_parts.remove("radiometer_views");
+    map_parts.remove("tally_windows");
+    map_parts.insert("plan", hash_of(&maps_plan_key(&plan, varies)));
+    let maps = sha256_hex(
+        serde_json::to_string(&map_parts)
+            .unwrap_or_default()
+            .as_bytes(),
+    );
     let sensors = scene
         .sensors
         .iter()
@@ -135,6 +187,7 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     SceneKeys {
         light_parts: parts,
         light,
+        maps,
         sensors,
     }
 }

@@ -92,7 +92,11 @@ pub struct WatchOptions {
 /// The light field kept in memory.
 struct Cached {
     light_key: String,
+    maps_key: String,
     stage: usize,
+    /// The stage the photon map was built at (earlier than `stage`'s pass
+    /// 1 when it was kept through a re-tally).
+    maps_stage: usize,
     lf: Arc<LightField>,
 }
 
@@ -121,6 +125,9 @@ pub struct StageSummary {
     pub stage: &'static str,
     /// Whether pass 1 and the photon map came from memory.
     pub light_reused: bool,
+    /// Whether pass 1 ran but the photon map came from memory (only what
+    /// pass 1 tallies changed).
+    pub maps_reused: bool,
     pub sensors_rendered: Vec<String>,
     /// Seconds: pass 1 (tallies), photon pass + map build, sensing, writing.
     pub times: BTreeMap<String, f64>,
@@ -193,7 +200,9 @@ impl Session {
                 .map(|s| s.name().to_string())
                 .filter(|n| {
                     !self.done.get(n).is_some_and(|d| {
-                        d.sensor_key == k.sensors[n] && d.light_key == k.light && d.stage >= si
+                        d.sensor_key == k.sensors[n]
+                            && d.light_key == *sensor_light(scene, &k, n)
+                            && d.stage >= si
                     })
                 })
                 .collect();
@@ -239,17 +248,34 @@ impl Session {
             .filter(|c| c.light_key == k.light && c.stage >= si)
             .map(|c| c.lf.clone());
         let light_reused = reuse.is_some();
+        // Only what pass 1 tallies changed (a radiometer moved, or its
+        // depths or view): pass 1 runs, the photon map is kept.
+        let maps_from = self
+            .cache
+            .as_ref()
+            .filter(|c| c.maps_key == k.maps && c.maps_stage >= si)
+            .map(|c| (c.lf.clone(), c.maps_stage));
         let lf = match reuse {
             Some(lf) => lf,
             None => {
-                let lf = Arc::new(render::trace_light(scene, &opts)?);
+                let lf = Arc::new(render::trace_light_reusing(
+                    scene,
+                    &opts,
+                    maps_from.as_ref().map(|m| &*m.0),
+                )?);
+                let maps_stage = match &maps_from {
+                    Some((_, st)) if lf.maps_reused => *st,
+                    _ => si,
+                };
                 for (n, t) in &lf.times {
                     times.insert(n.to_string(), *t);
                 }
                 // Kept as soon as it exists: a cancelled sensing still leaves it.
                 self.cache = Some(Cached {
                     light_key: k.light.clone(),
+                    maps_key: k.maps.clone(),
                     stage: si,
+                    maps_stage,
                     lf: lf.clone(),
                 });
                 lf
@@ -282,7 +308,7 @@ impl Session {
                 }
             }
         }
-        mark_passes(&mut out.passes, light_reused, scene, wanted);
+        mark_passes(&mut out.passes, light_reused, lf.maps_reused, scene, wanted);
         if cancel.load(std::sync::atomic::Ordering::Relaxed) {
             return Err(render::CANCELLED.into());
         }
@@ -299,6 +325,7 @@ impl Session {
             "stage_index": si,
             "final": si + 1 == stages_len(scene, &self.opts),
             "light_reused": light_reused,
+            "photon_map_reused": light_reused || lf.maps_reused,
             "sensors_rendered": wanted,
             "sensors_kept": kept,
             "camera_downscale": st.downscale,
@@ -317,7 +344,7 @@ impl Session {
                 n.clone(),
                 Done {
                     sensor_key: k.sensors[n].clone(),
-                    light_key: k.light.clone(),
+                    light_key: sensor_light(scene, k, n).clone(),
                     stage: si,
                 },
             );
@@ -325,6 +352,7 @@ impl Session {
         Ok(StageSummary {
             stage: st.name,
             light_reused,
+            maps_reused: !light_reused && lf.maps_reused,
             sensors_rendered: wanted.iter().cloned().collect(),
             times,
             since_save_s: t_save.elapsed().as_secs_f64(),
@@ -359,12 +387,38 @@ pub const LIGHT_PASSES: [Pass; 6] = [
     Pass::BoundaryMap,
 ];
 
+/// The key of the light a sensor's outputs were rendered from. A camera in
+/// a scene that varies across the water reads only the photon map (the
+/// floor's light is the floor map's, no plane tallies it), so a radiometer
+/// edit that re-runs pass 1 leaves its image as it is; elsewhere a camera
+/// also sees the flat bottom's tallied irradiance, and a radiometer is pass 1.
+fn sensor_light<'k>(scene: &ir::Scene, k: &'k SceneKeys, name: &str) -> &'k String {
+    let camera = scene
+        .sensors
+        .iter()
+        .any(|s| s.name() == name && matches!(s, ir::Sensor::Camera { .. }));
+    if camera && render::inhomogeneous(scene) {
+        &k.maps
+    } else {
+        &k.light
+    }
+}
+
+/// The passes of the photon map (kept when only pass 1's tallies change).
+const MAP_PASSES: [Pass; 3] = [
+    Pass::VolumePhotonMap,
+    Pass::BoundaryMap,
+    Pass::SurfacePhotonMap,
+];
+
 /// Marks in the pass records what came from memory: the light passes when
-/// the light field was reused, and sensor passes none of whose sensors was
-/// rendered this time (their outputs on disk are kept).
+/// the light field was reused (the map's passes when only the map was),
+/// and sensor passes none of whose sensors was rendered this time (their
+/// outputs on disk are kept).
 fn mark_passes(
     passes: &mut [PassRecord],
     light_reused: bool,
+    maps_reused: bool,
     scene: &ir::Scene,
     wanted: &BTreeSet<String>,
 ) {
@@ -377,7 +431,9 @@ fn mark_passes(
     for p in passes.iter_mut().filter(|p| p.enabled && p.ran) {
         let name = p.name.as_str();
         let is = |pass: Pass| name == pass.name();
-        let reused = if LIGHT_PASSES.iter().any(|l| is(*l)) {
+        let reused = if MAP_PASSES.iter().any(|l| is(*l)) && maps_reused {
+            true
+        } else if LIGHT_PASSES.iter().any(|l| is(*l)) {
             light_reused
         } else if is(Pass::CameraMarch) {
             !any(true)
@@ -425,6 +481,8 @@ pub fn format_stage(s: &StageSummary) -> String {
     let t = |k: &str| s.times.get(k).copied().unwrap_or(0.0);
     let light = if s.light_reused {
         "pass 1 + photon map reused from memory".to_string()
+    } else if s.maps_reused {
+        format!("pass 1 {:.2} s, photon map reused from memory", t("pass1"))
     } else {
         format!(
             "pass 1 {:.2} s, photon pass {:.2} s, map build {:.2} s",

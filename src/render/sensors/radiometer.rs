@@ -324,7 +324,9 @@ pub fn march_lu(
     use glam::DVec3;
     // A long profile shares a budget of marches: its depths are close, so
     // fewer marches each still give a smooth, honestly-errored profile.
-    let reps = reps.min((LU_MARCH_BUDGET / r.depths_m.len().max(1)).max(LU_MARCHES_MIN)).max(2);
+    let reps = reps
+        .min((LU_MARCH_BUDGET / r.depths_m.len().max(1)).max(LU_MARCHES_MIN))
+        .max(2);
     let nb = scene.bands.len();
     let varies = crate::render::inhomogeneous(scene);
     let footprint = scene.sensors.iter().find_map(|s| match s {
