@@ -138,3 +138,108 @@ fn a_nadir_camera_without_up_is_north_up() {
             .any(|d| d.code == "shoal::camera::north_up")
     );
 }
+
+/// The ENVI header of a nadir camera maps its pixels onto the sea surface:
+/// a sunlit plate 30 m square, east and north of the camera, lights exactly
+/// the pixels whose centres `map info` puts over it (dark, clear water
+/// around it: a pure absorber, no sky). Pixels whose centre lies within
+/// 1.75 m of its edge are not judged: half a 2.5 m pixel overlaps it, and
+/// its top is 1.2 m up (1.2 % parallax from 100 m, 0.3 m at the edge). A
+/// tilted camera gets no `map info`; every image names its default bands
+/// and its ignore value.
+#[test]
+fn a_nadir_camera_has_map_info_that_puts_the_plate_where_it_is() {
+    use shoal::render::geometry::glb_writer::{GltfBuilder, NodeTransform, TRIANGLES, box_mesh};
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = GltfBuilder::new();
+    let (p, i) = box_mesh([-15.0, 1.0, -15.0], [15.0, 1.2, 15.0]);
+    let m = b.mesh("plate", &p, Some(&i), TRIANGLES);
+    let n = b.node("plate", Some(m), NodeTransform::Identity, vec![]);
+    b.root(n);
+    std::fs::write(dir.path().join("plate.glb"), b.to_glb()).unwrap();
+    let (cx, cy, plate) = (30.0, 10.0, [40.0, 20.0]);
+    let scene = |look: &str| {
+        format!(
+            "import std.water\nbands [450 nm, 550 nm, 650 nm]\n\
+             sun {{ zenith = 20 deg irradiance = 1 W/m^2/nm }}\n\
+             medium m {{ base = water.slab(a = 0.5 /m, b = 0 /m) }}\n\
+             object plate = mesh(\"plate.glb\", material = lambertian(0.8), position = ({} m, {} m, 0 m))\n\
+             sensor c = camera {{ position = ({cx} m, {cy} m, 100 m) look_at = {look} up = (0, 1, 0) fov = 43.6028 deg resolution = 32 x 32 }}\n\
+             render {{ photons = 20000 quality = draft seed = 1 }}\n",
+            plate[0], plate[1]
+        )
+    };
+    let run = |text: String, out: &str| {
+        let path = dir.path().join("s.shoal");
+        std::fs::write(&path, text).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(dir.path().join(out).join("c.hdr")).unwrap()
+    };
+    let hdr = run(scene(&format!("({cx} m, {cy} m, 0 m)")), "nadir");
+    let field = |key: &str| -> String {
+        let at = hdr
+            .find(&format!("{key} = {{"))
+            .unwrap_or_else(|| panic!("no {key}:\n{hdr}"));
+        let rest = &hdr[at + key.len() + 4..];
+        rest[..rest.find('}').unwrap()].to_string()
+    };
+    assert_eq!(field("default bands"), "3, 2, 1");
+    assert!(hdr.contains("data ignore value = -9999"), "{hdr}");
+    let info: Vec<String> = field("map info")
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let num = |k: usize| info[k].parse::<f64>().unwrap();
+    let (x0, y0, px, py) = (num(3), num(4), num(5), num(6));
+    assert!(
+        (px - 2.5).abs() < 1e-3 && (py - 2.5).abs() < 1e-3,
+        "{info:?}"
+    );
+    // Band 2 (550 nm) of the BSQ float32 data.
+    let img = std::fs::read(dir.path().join("nadir/c.img")).unwrap();
+    let at = |x: usize, y: usize| {
+        let k = (32 * 32 + y * 32 + x) * 4;
+        f32::from_le_bytes(img[k..k + 4].try_into().unwrap())
+    };
+    let mask: String = (0..32)
+        .map(|y| {
+            (0..32)
+                .map(|x| if at(x, y) > 0.1 { '#' } else { '.' })
+                .collect::<String>()
+                + "\n"
+        })
+        .collect();
+    let (mut lit, mut dark) = (0, 0);
+    for y in 0..32 {
+        for x in 0..32 {
+            let e = x0 + (x as f64 + 0.5) * px;
+            let n = y0 - (y as f64 + 0.5) * py;
+            let inside = ((e - plate[0]).abs() - 15.0).max((n - plate[1]).abs() - 15.0);
+            if inside.abs() < 1.75 {
+                continue;
+            }
+            let v = at(x, y);
+            if inside < 0.0 {
+                assert!(
+                    v > 0.1,
+                    "pixel ({x}, {y}) at ({e}, {n}) on the plate reads {v}:\n{mask}"
+                );
+                lit += 1;
+            } else {
+                assert!(
+                    v < 0.01,
+                    "pixel ({x}, {y}) at ({e}, {n}) off the plate reads {v}:\n{mask}"
+                );
+                dark += 1;
+            }
+        }
+    }
+    assert!(lit >= 100 && dark > 300, "{lit} lit, {dark} dark");
+    let tilted = run(scene(&format!("({} m, {cy} m, 0 m)", cx + 20.0)), "tilted");
+    assert!(!tilted.contains("map info"), "{tilted}");
+}

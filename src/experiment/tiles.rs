@@ -26,6 +26,9 @@ pub struct TileCamera {
     pub y0: usize,
     pub y1: usize,
     pub file: String,
+    /// The full image's ENVI `map info` (a nadir camera, north up).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map_info: Option<crate::output::envi::MapInfo>,
 }
 
 /// `tile.json`.
@@ -123,6 +126,7 @@ pub fn write_tile(
             y0,
             y1,
             file,
+            map_info: crate::output::write::nadir_map_info(scene, name),
         });
     }
     let meta = TileMeta {
@@ -272,7 +276,7 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
         }
         let (planar, centers, widths, _) = full.ok_or("empty image")?;
         let si = SpectralImage::new(w, h, centers, widths, planar).map_err(|e| format!("{e:?}"))?;
-        crate::output::write::write_spectral(out, &cam.name, &si)?;
+        crate::output::write::write_spectral(out, &cam.name, &si, cam.map_info.as_ref())?;
         for ext in crate::output::write::CAMERA_FILES {
             set.record(&format!("{}.{ext}", cam.name))?;
         }

@@ -1621,7 +1621,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                         MESH_SCALE.0, MESH_SCALE.1
                     ),
                     scale_span.unwrap_or(r.span),
-                    "not a positive factor",
+                    "out of range",
                 )
                 .with_help(
                     "`scale` is a dimensionless factor on the file's metres, e.g. `scale = 0.5`",

@@ -1,17 +1,32 @@
-//! Multi-channel spectral OpenEXR output.
+//! Multi-channel spectral OpenEXR output, in the spectral OpenEXR layout.
 //!
 //! Why EXR: it is the lingua franca of HDR imagery (Python's OpenEXR, Nuke,
 //! oiiotool read it) and holds any number of named f32 channels losslessly.
-//! One channel per band, named by wavelength with zero padding
-//! (`L_0440.0nm`, see [`band_names`]) because
-//! EXR stores channels sorted by name: the padding makes name order
-//! wavelength order. The band grid is also written as custom text
-//! attributes on the layer (`wavelengths_nm`, `bandwidths_nm`, comma
-//! separated, `%.6g`-like shortest round-trip decimal), plus `units`, so a
-//! reader need not parse channel names. Compression: ZIP16, lossless.
+//! Why this layout (Fichet, Pacanowski and Wilkie 2021, "An OpenEXR Layout
+//! for Spectral Images", JCGT 10(3)): spectral viewers and renderers (the
+//! spectral-exr tools, ART, pbrt-v4's spectral film, colour-science) find
+//! the bands by it, rather than by a private convention:
+//! - one channel per band named `S0.<λ>nm`, the wavelength with six
+//!   decimals and a comma for the decimal point (a dot separates layers in
+//!   EXR): `S0.550,000000nm`. `S0` is the first Stokes component: the
+//!   radiance is unpolarised;
+//! - the attributes `spectralLayoutVersion` = `1.0` and `emissiveUnits` =
+//!   `W.m^-2.sr^-1` (the layout's spelling; the samples are per nm of
+//!   wavelength, as `units` says);
+//! - `R`, `G`, `B`: linear sRGB (Rec. 709 primaries) from the CIE 1931
+//!   colour matching functions integrated over each band, equal-energy
+//!   white, so an ordinary EXR viewer shows the image (a single band is
+//!   grey: its radiance in each channel).
+//!
+//! The band grid is also written as custom text attributes
+//! (`wavelengths_nm`, `bandwidths_nm`, comma separated, shortest round-trip
+//! decimal) plus `units`, so a reader need not parse channel names and the
+//! widths survive. Compression: ZIP16, lossless.
 
 use super::atomic::write_atomic_bytes;
 use super::image::{ImageError, SpectralImage, band_names};
+use super::preview::display_rgb;
+use crate::output::cie::WhiteBalance;
 use exr::prelude::{
     AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Image, Layer, LayerAttributes,
     ReadChannels, ReadLayers, SmallVec, Text, WritableImage, read,
@@ -45,6 +60,16 @@ pub const ATTR_WAVELENGTHS: &str = "wavelengths_nm";
 pub const ATTR_BANDWIDTHS: &str = "bandwidths_nm";
 /// Attribute holding the unit of the samples.
 pub const ATTR_UNITS: &str = "units";
+/// The spectral layout's version attribute and the version written.
+pub const ATTR_LAYOUT: (&str, &str) = ("spectralLayoutVersion", "1.0");
+/// The spectral layout's unit attribute for emissive (radiance) images.
+pub const ATTR_EMISSIVE_UNITS: (&str, &str) = ("emissiveUnits", "W.m^-2.sr^-1");
+
+/// The spectral layout's channel name for band centre `nm`:
+/// `S0.550,000000nm`.
+pub fn spectral_channel(nm: f64) -> String {
+    format!("S0.{}nm", format!("{nm:.6}").replace('.', ","))
+}
 
 fn text(s: &str) -> Result<Text, ExrError> {
     Text::new_or_none(s).ok_or_else(|| ExrError::BadText(s.to_string()))
@@ -64,18 +89,27 @@ pub fn encode_exr(
     layer_name: &str,
     units: &str,
 ) -> Result<Vec<u8>, ExrError> {
-    let names = band_names(image.center_nm());
-    let channels: Vec<AnyChannel<FlatSamples>> = names
+    let mut channels: Vec<AnyChannel<FlatSamples>> = image
+        .center_nm()
         .iter()
         .enumerate()
-        .map(|(b, name)| {
+        .map(|(b, &nm)| {
             Ok(AnyChannel::new(
-                text(name)?,
+                text(&spectral_channel(nm))?,
                 FlatSamples::F32(image.band(b).to_vec()),
             ))
         })
         .collect::<Result<_, ExrError>>()?;
+    let rgb =
+        display_rgb(image, &WhiteBalance::EqualEnergy).map_err(|e| ExrError::Exr(e.to_string()))?;
+    for (k, name) in ["R", "G", "B"].iter().enumerate() {
+        let v: Vec<f32> = rgb.iter().map(|p| p[k] as f32).collect();
+        channels.push(AnyChannel::new(text(name)?, FlatSamples::F32(v)));
+    }
     let mut attrs = LayerAttributes::named(text(layer_name)?);
+    for (k, v) in [ATTR_LAYOUT, ATTR_EMISSIVE_UNITS] {
+        attrs.other.insert(text(k)?, AttributeValue::Text(text(v)?));
+    }
     attrs.other.insert(
         text(ATTR_WAVELENGTHS)?,
         AttributeValue::Text(text(&join(image.center_nm()))?),
@@ -205,14 +239,19 @@ pub fn read_exr(path: &Path) -> Result<(SpectralImage, String), ExrError> {
     let widths = parse(get(ATTR_BANDWIDTHS)?)?;
     let units = get(ATTR_UNITS).unwrap_or_default();
     let (w, h) = (layer.size.width(), layer.size.height());
-    let names = band_names(&centers);
+    // Files before the spectral layout named bands `L_0440.0nm`.
+    let old_names = band_names(&centers);
     let mut data = Vec::with_capacity(w * h * centers.len());
-    for name in &names {
+    for (b, &nm) in centers.iter().enumerate() {
+        let name = spectral_channel(nm);
         let ch = layer
             .channel_data
             .list
             .iter()
-            .find(|c| c.name.to_string() == *name)
+            .find(|c| {
+                let c = c.name.to_string();
+                c == name || c == old_names[b]
+            })
             .ok_or_else(|| ExrError::Format(format!("missing channel {name}")))?;
         data.extend(ch.sample_data.values_as_f32());
     }
@@ -284,9 +323,17 @@ mod tests {
             .collect();
         assert_eq!(
             names,
-            ["L_0445.0nm", "L_0550.0nm", "L_0905.5nm", "L_1020.0nm"]
+            [
+                "B",
+                "G",
+                "R",
+                "S0.1020,000000nm",
+                "S0.445,000000nm",
+                "S0.550,000000nm",
+                "S0.905,500000nm"
+            ]
         );
-        let c = &layer.channel_data.list[2];
+        let c = &layer.channel_data.list[6];
         let v: Vec<f32> = c.sample_data.values_as_f32().collect();
         assert_eq!(
             v[w + 4],
@@ -306,9 +353,71 @@ mod tests {
                 .as_deref(),
             Some("radiance")
         );
+        for (k, v) in [ATTR_LAYOUT, ATTR_EMISSIVE_UNITS] {
+            match layer.attributes.other.get(&Text::from(k)) {
+                Some(AttributeValue::Text(t)) => assert_eq!(t.to_string(), v),
+                other => panic!("{k}: {other:?}"),
+            }
+        }
         let (back, units) = read_exr(&p).unwrap();
         assert_eq!(back, im);
         assert_eq!(units, "W m^-2 sr^-1 nm^-1");
+    }
+
+    /// The RGB channels: a flat spectrum over the visible range is neutral
+    /// (R = G = B to 0.3 %: the bands stop at 780 nm, the white point does
+    /// not; equal-energy white) with Y = the CIE ȳ integral times the
+    /// radiance; a single band is grey; light only at 620 nm is red.
+    #[test]
+    fn rgb_channels_are_linear_srgb_of_the_spectrum() {
+        let rgb_of = |centers: Vec<f64>, widths: Vec<f64>, v: Vec<f32>| {
+            let mut im = SpectralImage::zeros(1, 1, centers, widths).unwrap();
+            for (b, x) in v.iter().enumerate() {
+                im.set(0, 0, b, *x);
+            }
+            let dir = tempfile::tempdir().unwrap();
+            let p = dir.path().join("c.exr");
+            write_exr(&p, &im, "radiance", "u").unwrap();
+            let raw = read()
+                .no_deep_data()
+                .largest_resolution_level()
+                .all_channels()
+                .all_layers()
+                .all_attributes()
+                .from_file(&p)
+                .unwrap();
+            let get = |n: &str| {
+                let c = raw.layer_data[0]
+                    .channel_data
+                    .list
+                    .iter()
+                    .find(|c| c.name.to_string() == n)
+                    .unwrap();
+                c.sample_data.values_as_f32().next().unwrap() as f64
+            };
+            [get("R"), get("G"), get("B")]
+        };
+        let centers: Vec<f64> = (0..40).map(|i| 385.0 + 10.0 * i as f64).collect();
+        let flat = rgb_of(centers.clone(), vec![10.0; 40], vec![0.5; 40]);
+        assert!((flat[0] - flat[1]).abs() < 3e-3 * flat[1], "{flat:?}");
+        assert!((flat[2] - flat[1]).abs() < 3e-3 * flat[1], "{flat:?}");
+        let y_bar = crate::output::cie::cmf_integral(380.0, 780.0)[1];
+        assert!(
+            (flat[1] / (0.5 * y_bar) - 1.0).abs() < 0.01,
+            "{flat:?} vs {}",
+            0.5 * y_bar
+        );
+        let one = rgb_of(vec![550.0], vec![10.0], vec![2.0]);
+        assert!(
+            one[0] > 0.0
+                && (one[0] - one[1]).abs() < 1e-6 * one[1]
+                && (one[2] - one[1]).abs() < 1e-6 * one[1],
+            "{one:?}"
+        );
+        let mut red = vec![0.0f32; 40];
+        red[(620 - 385) / 10] = 1.0;
+        let r = rgb_of(centers, vec![10.0; 40], red);
+        assert!(r[0] > 5.0 * r[1].abs() && r[0] > 5.0 * r[2].abs(), "{r:?}");
     }
 
     #[test]

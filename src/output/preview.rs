@@ -166,9 +166,13 @@ pub fn exposure_scale(rgb: &[[f64; 3]], exposure: Exposure) -> f64 {
     }
 }
 
-/// Converts a spectral image to 8-bit sRGB.
-pub fn to_srgb8(image: &SpectralImage, opts: &PreviewOptions) -> Result<Srgb8, PreviewError> {
-    let lin = if image.bands() == 1 {
+/// Linear sRGB for display: [`linear_rgb`], except that a single band is
+/// grey (its value in each channel) rather than that wavelength's hue.
+pub fn display_rgb(
+    image: &SpectralImage,
+    wb: &WhiteBalance,
+) -> Result<Vec<[f64; 3]>, PreviewError> {
+    Ok(if image.bands() == 1 {
         image
             .band(0)
             .iter()
@@ -182,8 +186,13 @@ pub fn to_srgb8(image: &SpectralImage, opts: &PreviewOptions) -> Result<Srgb8, P
             })
             .collect()
     } else {
-        linear_rgb(image, &opts.white_balance)?
-    };
+        linear_rgb(image, wb)?
+    })
+}
+
+/// Converts a spectral image to 8-bit sRGB.
+pub fn to_srgb8(image: &SpectralImage, opts: &PreviewOptions) -> Result<Srgb8, PreviewError> {
+    let lin = display_rgb(image, &opts.white_balance)?;
     let scale = exposure_scale(&lin, opts.exposure);
     let mut rgb = Vec::with_capacity(lin.len() * 3);
     for c in &lin {

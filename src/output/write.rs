@@ -147,7 +147,40 @@ pub fn write_camera(
     scene: &ir::Scene,
 ) -> Result<(), String> {
     let si = camera_spectral_image(name, img, scene, 0)?;
-    write_spectral(out, name, &si)
+    write_spectral(out, name, &si, nadir_map_info(scene, name).as_ref())
+}
+
+/// Where a camera's image lies on the sea surface, when it is an exact
+/// linear map of it: a pinhole above the water looking straight down with
+/// north up (image right = east) sees the plane z = 0 through a similarity.
+/// Otherwise (tilted, turned, under water) None.
+pub fn nadir_map_info(scene: &ir::Scene, name: &str) -> Option<crate::output::envi::MapInfo> {
+    let ir::Sensor::Camera {
+        position_m,
+        look_at_m,
+        up,
+        fov_deg,
+        resolution,
+        ..
+    } = scene.sensors.iter().find(|s| s.name() == name)?
+    else {
+        return None;
+    };
+    use glam::DVec3;
+    let eye = DVec3::from_array(*position_m);
+    let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
+    let right = fwd.cross(DVec3::from_array(*up)).normalize();
+    let close = |a: DVec3, b: DVec3| (a - b).length() < 1e-9;
+    if eye.z <= 0.0 || !close(fwd, -DVec3::Z) || !close(right, DVec3::X) {
+        return None;
+    }
+    let (w, h) = (resolution[0] as f64, resolution[1] as f64);
+    let half = eye.z * (fov_deg.to_radians() / 2.0).tan();
+    let pixel = 2.0 * half / w;
+    Some(crate::output::envi::MapInfo {
+        upper_left_m: [eye.x - half, eye.y + half * h / w],
+        pixel_m: [pixel, pixel],
+    })
 }
 
 /// Writes a spectral radiance image as `NAME.exr`, `NAME.hdr` + `NAME.img`
@@ -156,6 +189,7 @@ pub fn write_spectral(
     out: &Path,
     name: &str,
     si: &crate::output::image::SpectralImage,
+    map: Option<&crate::output::envi::MapInfo>,
 ) -> Result<(), String> {
     use crate::output::{envi, exr, preview};
     let units = "W m^-2 sr^-1 nm^-1";
@@ -165,6 +199,7 @@ pub fn write_spectral(
         &out.join(name),
         si,
         &format!("Shoal camera {name}, spectral radiance {units}"),
+        map,
     )
     .map_err(|e| e.to_string())?;
     preview::write_preview_png(
