@@ -143,6 +143,9 @@ enum Cmd {
         /// No progress bars and no summary of passes (warnings and errors still print)
         #[arg(short, long)]
         quiet: bool,
+        /// Progress and the result as JSON lines on stdout (docs/experiments.md); no bars
+        #[arg(long)]
+        json: bool,
     },
     /// Trace pass 1 and the photon map once and save them (for --photon-map)
     Photons {
@@ -435,13 +438,24 @@ fn run(cli: Cli) -> ExitCode {
             photon_map,
             tiles,
             quiet,
+            json,
         } => {
+            let quiet = quiet || json;
             if let Err(code) = init_threads(threads) {
                 return code;
             }
             let c = match compile(&file, &sets) {
                 Ok(c) => c,
-                Err(code) => return code,
+                Err(code) => {
+                    if json {
+                        shoal::output::progress::json_line(&serde_json::json!({
+                            "event": "error",
+                            "message": "the scene does not compile (the diagnostics are on stderr)",
+                            "exit_code": 1,
+                        }));
+                    }
+                    return code;
+                }
             };
             if let Err(e) = shoal::output::destination::check_out_dir(&out) {
                 eprintln!("error: {e}");
@@ -467,7 +481,13 @@ fn run(cli: Cli) -> ExitCode {
                 target_error,
                 splitting: Some(splitting == Switch::On),
                 expected_upwelling: Some(matches!(upwelling, UpwellingArg::Expected)),
-                progress: progress_bars(quiet),
+                progress: if json {
+                    Some(shoal::render::control::ProgressSink(std::sync::Arc::new(
+                        shoal::output::progress::JsonLines::new(),
+                    )))
+                } else {
+                    progress_bars(quiet)
+                },
                 ..Default::default()
             };
             if photon_map.is_some() || tiles.is_some() {
@@ -491,7 +511,11 @@ fn run(cli: Cli) -> ExitCode {
                     &out,
                 ));
             }
-            match render_to(scene, &c.files, &opts, &out, quiet) {
+            let done = render_to(scene, &c.files, &opts, &out, quiet);
+            if json {
+                json_result(&done, &out);
+            }
+            match done {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -975,6 +999,23 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
         "photon map, 1 M photons: build {:.2} s, {:.0} k-NN (k = 50) estimates/s and {:.0} two-step spectral estimates/s per thread, {:.1} bytes/photon",
         q.build_s, q.queries_per_s, q.spectral_queries_per_s, q.bytes_per_photon
     );
+}
+
+/// The last JSON line of `render --json`: the run report as written, or
+/// the error (exit 2).
+fn json_result(done: &Result<(), String>, out: &std::path::Path) {
+    use shoal::output::progress::json_line;
+    let line = match done {
+        Ok(()) => {
+            let report = std::fs::read_to_string(out.join("report.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .unwrap_or(serde_json::Value::Null);
+            serde_json::json!({"event": "result", "out": out.display().to_string(), "report": report})
+        }
+        Err(e) => serde_json::json!({"event": "error", "message": e, "exit_code": 2}),
+    };
+    json_line(&line);
 }
 
 /// Progress bars on stderr unless `quiet` or stderr is not a terminal.

@@ -243,3 +243,97 @@ fn a_nadir_camera_has_map_info_that_puts_the_plate_where_it_is() {
     let tilted = run(scene(&format!("({} m, {cy} m, 0 m)", cx + 20.0)), "tilted");
     assert!(!tilted.contains("map info"), "{tilted}");
 }
+
+/// nLw = Rrs·F0 with F0 the band mean of the stdlib's extraterrestrial
+/// spectrum: F0 is what a sun given that spectrum gets for the same bands,
+/// lies near the known 1.8–1.9 W m⁻² nm⁻¹ at 550 nm, and is absent for a
+/// band beyond the table (1100 nm), where nLw is then not given.
+#[test]
+fn nlw_is_rrs_times_the_band_mean_solar_irradiance() {
+    let text = SLAB
+        .replace("A", "0.1 /m")
+        .replace(
+            "irradiance = 1 W/m^2/nm",
+            "irradiance = std.solar.extraterrestrial",
+        )
+        .replace("import std.water", "import std.water\nimport std.solar");
+    let c = compile(&text);
+    assert!(!c.has_errors(), "{}", c.render_diagnostics());
+    let scene = c.scene.unwrap();
+    let sun = scene.sun.as_ref().unwrap();
+    for (b, f0) in scene.bands.solar_f0.iter().enumerate() {
+        let f0 = f0.expect("F0 inside 300–1000 nm");
+        assert!(
+            (f0 / sun.irradiance[b] - 1.0).abs() < 1e-12,
+            "{f0} vs {}",
+            sun.irradiance[b]
+        );
+    }
+    let f550 = scene.bands.solar_f0[1].unwrap();
+    assert!((1.8..1.95).contains(&f550), "F0(550 nm) = {f550}");
+    let out = shoal::render::render(&scene, &Default::default()).unwrap();
+    let a = &out.radiometers[0].above_surface;
+    for (b, f0) in scene.bands.solar_f0.iter().enumerate() {
+        let want = a["Rrs"][b] * f0.unwrap();
+        assert!(a["Rrs"][b] > 0.0 && (a["nLw"][b] / want - 1.0).abs() < 1e-12);
+    }
+    let far = compile(
+        &SLAB
+            .replace("A", "0.1 /m")
+            .replace("[450 nm, 550 nm]", "1100 nm"),
+    );
+    let scene = far.scene.unwrap();
+    assert_eq!(scene.bands.solar_f0, [None]);
+    let out = shoal::render::render(&scene, &Default::default()).unwrap();
+    assert!(!out.radiometers[0].above_surface.contains_key("nLw"));
+}
+
+/// `render --json` writes only JSON lines on stdout: a `begin` for pass 1,
+/// `end`s, and last the `result` with the run report (its outputs listed);
+/// a scene that does not compile ends with an `error` line and exit 1.
+#[test]
+fn render_json_streams_progress_and_the_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.shoal");
+    std::fs::write(&path, SLAB.replace("A", "0.1 /m")).unwrap();
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+            .args(["render", path.to_str().unwrap(), "--json", "-o"])
+            .arg(dir.path().join("out"))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<serde_json::Value> = String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
+        .collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["event"] == "begin" && l["stage"] == "pass 1"),
+        "{lines:?}"
+    );
+    assert!(lines.iter().any(|l| l["event"] == "end"));
+    let last = lines.last().unwrap();
+    assert_eq!(last["event"], "result", "{last}");
+    assert!(
+        last["report"]["outputs"]
+            .as_object()
+            .unwrap()
+            .contains_key("p.json"),
+        "{last}"
+    );
+    std::fs::write(&path, "bands 550 nm\nsun { zenith = oops }\n").unwrap();
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(
+        (last["event"].as_str(), last["exit_code"].as_i64()),
+        (Some("error"), Some(1))
+    );
+}

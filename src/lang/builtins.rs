@@ -1384,6 +1384,7 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("Eou", "quantity"),
     ("Lu", "quantity"),
     ("Rrs", "quantity"),
+    ("nLw", "quantity"),
     ("R", "quantity"),
     ("rrs", "quantity"),
     ("mu_d", "quantity"),

@@ -684,6 +684,19 @@ impl<'r> Evaluator<'r> {
     }
 
     /// Evaluates a global of a module by name (memoised).
+    /// The value of `name` in the stdlib module `key` (loaded if need be),
+    /// or None where it fails or is missing, with nothing said: for values
+    /// the compiler attaches by itself (the solar spectrum behind nLw).
+    pub fn std_value(&mut self, key: &str, name: &str, span: Span) -> Option<Value> {
+        let said = self.diags.clone();
+        let v = self
+            .std_module(key, span)
+            .ok()
+            .and_then(|m| self.global(m, name, span).ok().flatten());
+        self.diags = said;
+        v
+    }
+
     pub fn global(&mut self, module: usize, name: &str, use_span: Span) -> R<Option<Value>> {
         let Some(g) = self.modules[module].globals.get_mut(name) else {
             return Ok(None);

@@ -51,6 +51,20 @@ pub const MAX_RADIOMETER_DEPTHS: usize = 2000;
 /// Beyond it triangle areas overflow (1e300 made every face "degenerate").
 pub const MESH_SCALE: (f64, f64) = (1e-6, 1e6);
 
+/// A table column of wavelength as a formula of λ (linear interpolation).
+fn column_field(t: &std::sync::Arc<Table>, i: usize, dim: Dim, span: Span) -> Field {
+    let t = t.clone();
+    Field {
+        dim,
+        uses_lambda: true,
+        uses_z: false,
+        f: std::sync::Arc::new(move |l, _| {
+            super::builtins::interp(&t, i, l, span).map_err(Box::new)
+        }),
+        cost: 1,
+    }
+}
+
 /// A profile cut's worst error bound (optical depths) and whether the cap
 /// on sub-slabs was hit.
 type CutQuality = (f64, bool);
@@ -614,17 +628,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                 f.clone()
             }
             Value::Column(t, i) if t.columns[*i].1 == dim && t.x_dim == Dim::LENGTH => {
-                let t = t.clone();
-                let i = *i;
-                Field {
-                    dim,
-                    uses_lambda: true,
-                    uses_z: false,
-                    f: std::sync::Arc::new(move |l, _| {
-                        super::builtins::interp(&t, i, l, span).map_err(Box::new)
-                    }),
-                    cost: 1,
-                }
+                column_field(t, *i, dim, span)
             }
             other => {
                 let found = other.num_dim().map_or(other.type_name(), |d| d.to_string());
@@ -855,11 +859,43 @@ impl<'a, 'r> Lower<'a, 'r> {
                 })
                 .collect(),
         };
-        Some(ir::Bands {
+        let mut bands = ir::Bands {
             center_nm: nm,
             width_nm: widths,
             sampling,
-        })
+            solar_f0: Vec::new(),
+        };
+        bands.solar_f0 = self.solar_f0(&bands, b.keyword_span);
+        Some(bands)
+    }
+
+    /// The mean extraterrestrial solar irradiance over each band (for nLw),
+    /// from the stdlib's table; None for a band not wholly inside it. The
+    /// compiler attaches it by itself, so nothing is said when it fails.
+    fn solar_f0(&mut self, bands: &ir::Bands, span: Span) -> Vec<Option<f64>> {
+        let Some(Value::Column(t, i)) = self.ev.std_value("std.solar", "extraterrestrial", span)
+        else {
+            return vec![None; bands.len()];
+        };
+        let (lo, hi) = (t.x.first().copied(), t.x.last().copied());
+        let field = column_field(&t, i, Dim::spectral_irradiance(), span);
+        bands
+            .center_nm
+            .iter()
+            .zip(&bands.width_nm)
+            .map(|(&c, &w)| {
+                let nm = |x: f64| x * 1e-9;
+                let inside = lo.is_some_and(|lo| nm(c - w / 2.0) >= lo - 1e-15)
+                    && hi.is_some_and(|hi| nm(c + w / 2.0) <= hi + 1e-15);
+                if !inside {
+                    return None;
+                }
+                band_value(&field, c, w, bands.sampling, 0.0)
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .map(|x| x / 1e9)
+            })
+            .collect()
     }
 
     /// The optional `{ width = .., sampling = mean | centre }` after a band grid.

@@ -73,3 +73,82 @@ impl Progress for Bars {
 pub fn colour() -> bool {
     std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
 }
+
+/// Progress as JSON lines on stdout (`--json`), for a program driving Shoal:
+/// `{"event":"begin","stage":"pass 1","total":N}`, then
+/// `{"event":"progress","stage":…,"done":n,"total":N}` at most every
+/// [`JSON_EVERY`], then `{"event":"end","stage":…,"done":n}`. The command
+/// ends the stream with its own `result` or `error` line.
+pub struct JsonLines {
+    state: Mutex<JsonState>,
+}
+
+/// The least time between two `progress` lines.
+pub const JSON_EVERY: std::time::Duration = std::time::Duration::from_millis(200);
+
+struct JsonState {
+    stage: String,
+    total: u64,
+    done: u64,
+    last: std::time::Instant,
+}
+
+impl JsonLines {
+    pub fn new() -> JsonLines {
+        JsonLines {
+            state: Mutex::new(JsonState {
+                stage: String::new(),
+                total: 0,
+                done: 0,
+                last: std::time::Instant::now(),
+            }),
+        }
+    }
+}
+
+impl Default for JsonLines {
+    fn default() -> Self {
+        JsonLines::new()
+    }
+}
+
+/// Writes one JSON value as a line on stdout, flushed (a reader acts on it
+/// at once).
+pub fn json_line(v: &serde_json::Value) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{v}");
+    let _ = out.flush();
+}
+
+impl Progress for JsonLines {
+    fn begin(&self, what: &str, total: u64) {
+        if let Ok(mut s) = self.state.lock() {
+            *s = JsonState {
+                stage: what.to_string(),
+                total,
+                done: 0,
+                last: std::time::Instant::now(),
+            };
+            json_line(&serde_json::json!({"event": "begin", "stage": what, "total": total}));
+        }
+    }
+
+    fn advance(&self, n: u64) {
+        if let Ok(mut s) = self.state.lock() {
+            s.done += n;
+            if s.last.elapsed() >= JSON_EVERY {
+                s.last = std::time::Instant::now();
+                json_line(&serde_json::json!({
+                    "event": "progress", "stage": s.stage, "done": s.done, "total": s.total
+                }));
+            }
+        }
+    }
+
+    fn end(&self) {
+        if let Ok(s) = self.state.lock() {
+            json_line(&serde_json::json!({"event": "end", "stage": s.stage, "done": s.done}));
+        }
+    }
+}

@@ -276,7 +276,7 @@ pub fn sense(
                 if opts.cancelled() {
                     return Err(CANCELLED.into());
                 }
-                crate::render::sensors::products::add_products(&mut r);
+                crate::render::sensors::products::add_products(&mut r, &scene.bands.solar_f0);
                 radiometers.push(r);
             }
         }

@@ -71,6 +71,11 @@ pub struct Bands {
     /// How spectra became one value per band.
     #[serde(default)]
     pub sampling: BandSampling,
+    /// Per band, the mean extraterrestrial solar irradiance at 1 AU
+    /// (Thuillier et al. 2003, `std.solar.extraterrestrial`), W m⁻² nm⁻¹,
+    /// for nLw = Rrs·F0; None for a band outside the table's 300–1000 nm.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub solar_f0: Vec<Option<f64>>,
 }
 
 /// How a spectrum gives one value per band (docs/language.md, `bands`).
@@ -497,6 +502,7 @@ impl Quantity {
 /// then measures those. The one list for the language and the renderer.
 pub const PRODUCTS: &[(&str, &[Quantity])] = &[
     ("Rrs", &[]),
+    ("nLw", &[]),
     ("R", &[Quantity::Ed, Quantity::Eu]),
     ("rrs", &[Quantity::Ed, Quantity::Lu]),
     ("mu_d", &[Quantity::Ed, Quantity::Eod]),

@@ -82,9 +82,11 @@ pub fn products(r: &RadiometerResult) -> Vec<Product> {
     out
 }
 
-/// Adds the products to `r.products` (and Rrs to the above-surface values),
-/// with units and definitions.
-pub fn add_products(r: &mut RadiometerResult) {
+/// Adds the products to `r.products` (and Rrs, nLw to the above-surface
+/// values), with units and definitions. `solar_f0` is the band-mean
+/// extraterrestrial irradiance ([`crate::scene::ir::Bands::solar_f0`]): nLw
+/// is given when every band has one.
+pub fn add_products(r: &mut RadiometerResult, solar_f0: &[Option<f64>]) {
     for (name, (v, e), unit, def) in products(r) {
         r.products.insert(name.to_string(), v);
         r.products_stderr.insert(name.to_string(), e);
@@ -104,6 +106,17 @@ pub fn add_products(r: &mut RadiometerResult) {
     }
     let rrs: Vec<f64> = lw.iter().zip(ed).map(|(l, e)| l / e).collect();
     let err: Vec<f64> = lw_err.iter().zip(ed).map(|(l, e)| l / e).collect();
+    let f0: Option<Vec<f64>> = solar_f0.iter().copied().collect();
+    if let Some(f0) = f0.filter(|f| f.len() == rrs.len()) {
+        let scale = |v: &[f64]| v.iter().zip(&f0).map(|(x, f)| x * f).collect::<Vec<f64>>();
+        r.above_surface.insert("nLw".into(), scale(&rrs));
+        r.above_surface_stderr.insert("nLw".into(), scale(&err));
+        r.units.insert("nLw".into(), "W m^-2 sr^-1 nm^-1".into());
+        r.methods.insert(
+            "above_surface.nLw".into(),
+            "normalised water-leaving radiance Rrs·F0, F0 the band-mean extraterrestrial solar irradiance at 1 AU (Thuillier et al. 2003): the Lw of the sun at the zenith at the mean Earth–Sun distance with no atmosphere; no bidirectional (f/Q) correction".into(),
+        );
+    }
     r.above_surface.insert("Rrs".into(), rrs);
     r.above_surface_stderr.insert("Rrs".into(), err);
     r.units.insert("Rrs".into(), "sr^-1".into());
@@ -230,14 +243,14 @@ mod tests {
             r.above_surface.insert("Ed".into(), vec![1.0]);
             r.above_surface.insert("Lw".into(), vec![0.01]);
             r.above_surface_stderr.insert("Lw".into(), vec![0.0]);
-            add_products(&mut r);
+            add_products(&mut r, &[Some(1.9)]);
             let present = r.products.contains_key(*name) || r.above_surface.contains_key(*name);
             assert!(present, "{name} from {needs:?}");
             if !needs.is_empty() {
                 let mut without = result(z.clone(), vec![1.0, 0.5], vec![0.1, 0.05]);
                 without.quantities.clear();
                 without.stderr.clear();
-                add_products(&mut without);
+                add_products(&mut without, &[]);
                 assert!(
                     !without.products.contains_key(*name),
                     "{name} without inputs"
@@ -255,7 +268,7 @@ mod tests {
         let ed: Vec<f64> = z.iter().map(|z| (-0.2 * z).exp()).collect();
         let eu: Vec<f64> = z.iter().map(|z| 0.02 * (-0.25 * z).exp()).collect();
         let mut r = result(z.clone(), ed.clone(), eu);
-        add_products(&mut r);
+        add_products(&mut r, &[]);
         for i in 0..z.len() {
             let kd = r.products["Kd"][i][0].unwrap();
             assert!((kd - 0.2).abs() < 1e-12, "{kd}");
@@ -273,7 +286,7 @@ mod tests {
         let se = r.products_stderr["Kd_layer"][2][0].unwrap();
         assert!((se - 0.01 * 2f64.sqrt() / 2.0).abs() < 1e-12);
         let mut dark = result(vec![0.0, 1.0], vec![0.0, 0.0], vec![0.0, 0.0]);
-        add_products(&mut dark);
+        add_products(&mut dark, &[]);
         assert_eq!(dark.products["R"][0][0], None);
         assert_eq!(dark.products["Kd"][1][0], None);
         // Below the floor the light is 0: the depth above it takes the
@@ -281,7 +294,7 @@ mod tests {
         let z: Vec<f64> = vec![0.0, 2.0, 4.0, 6.0];
         let ed: Vec<f64> = vec![1.0, (-0.4f64).exp(), (-0.8f64).exp(), 0.0];
         let mut floor = result(z, ed.clone(), ed);
-        add_products(&mut floor);
+        add_products(&mut floor, &[]);
         assert!((floor.products["Kd"][2][0].unwrap() - 0.2).abs() < 1e-12);
         assert_eq!(floor.products["Kd"][3][0], None);
     }
