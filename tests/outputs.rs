@@ -337,3 +337,255 @@ fn render_json_streams_progress_and_the_result() {
         (Some("error"), Some(1))
     );
 }
+
+/// A spectral response: each sensor band's weights over the simulated bands
+/// sum to 1, so a flat spectrum reads its flat value in every sensor band
+/// (Ed just above the surface is E cos θs in every simulated band here);
+/// a Gaussian on a fine grid has its centre as its mean wavelength; curves
+/// from a table keep the columns' names; a camera writes its sensor bands
+/// as `NAME.response.*` with those names in the ENVI header.
+#[test]
+fn a_flat_spectrum_through_any_response_reads_flat() {
+    let head = "import std.water\nbands 400 nm .. 700 nm step 2 nm\n\
+        sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
+        medium m { base = water.slab(a = 0.1 /m, b = 0.2 /m) }\n\
+        table srf(wavelength: nm) -> (blue: 1, red: 1) { 400 0 0  440 1 0  480 0 0  600 0 0  640 0 2  680 0 0  699 0 0 }\n";
+    let responses = [
+        "gaussian { centres = [443 nm, 490 nm, 560 nm, 665 nm] fwhm = [20 nm, 65 nm, 35 nm, 30 nm] }",
+        "gaussian { centres = [450 nm, 451 nm] fwhm = 3 nm }",
+        "[srf.blue, srf.red]",
+    ];
+    for resp in responses {
+        let text = format!(
+            "{head}sensor p = radiometer {{ depths = [0 m, 2 m] measure = [Ed, Rrs] response = {resp} }}\n\
+             render {{ photons = 20000 quality = draft seed = 1 }}\n"
+        );
+        let c = compile(&text);
+        assert!(!c.has_errors(), "{resp}: {}", c.render_diagnostics());
+        let scene = c.scene.unwrap();
+        let r = scene.sensors[0].response().unwrap().clone();
+        for b in &r.bands {
+            let sum: f64 = b.weights.iter().sum();
+            assert!(
+                (sum - 1.0).abs() < 1e-12,
+                "{resp}: {} sums to {sum}",
+                b.name
+            );
+        }
+        let out = shoal::render::render(&scene, &Default::default()).unwrap();
+        let sb = out.radiometers[0].sensor_bands.as_ref().unwrap();
+        let flat = 30f64.to_radians().cos();
+        for (k, ed) in sb.above_surface["Ed"].iter().enumerate() {
+            assert!((ed / flat - 1.0).abs() < 1e-12, "{resp}: band {k} Ed {ed}");
+        }
+        assert_eq!(sb.quantities["Ed"].len(), 2);
+        assert!(sb.above_surface["Rrs"].iter().all(|x| *x > 0.0));
+    }
+    let c = compile(&format!(
+        "{head}sensor p = radiometer {{ depths = [0 m] response = {} }}\n",
+        responses[0]
+    ));
+    let scene = c.scene.unwrap();
+    let r = scene.sensors[0].response().unwrap();
+    assert_eq!(r.bands[2].name, "560nm");
+    assert!(
+        (r.bands[2].center_nm - 560.0).abs() < 0.05,
+        "{}",
+        r.bands[2].center_nm
+    );
+    assert_eq!(r.bands[1].width_nm, 65.0);
+    let c = compile(&format!(
+        "{head}sensor p = radiometer {{ depths = [0 m] response = [srf.blue, srf.red] }}\n"
+    ));
+    let r = c.scene.unwrap().sensors[0].response().unwrap().clone();
+    assert_eq!(
+        (r.bands[0].name.as_str(), r.bands[1].name.as_str()),
+        ("blue", "red")
+    );
+    assert!(
+        (r.bands[0].center_nm - 440.0).abs() < 0.5 && (r.bands[1].center_nm - 640.0).abs() < 0.5
+    );
+    // A triangle 80 nm wide at the base has an equivalent width of 40 nm.
+    assert!(
+        (r.bands[0].width_nm - 40.0).abs() < 1.0,
+        "{}",
+        r.bands[0].width_nm
+    );
+}
+
+#[test]
+fn response_mistakes_are_diagnostics() {
+    let head = "import std.water\nbands 400 nm .. 700 nm step 10 nm\n\
+        sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
+        medium m { base = water.slab(a = 0.1 /m, b = 0.2 /m) }\n";
+    for (resp, says) in [
+        (
+            "gaussian { centres = [900 nm] fwhm = 10 nm }",
+            "does not overlap the simulated bands",
+        ),
+        (
+            "gaussian { centres = [443 nm, 560 nm] fwhm = [10 nm, 20 nm, 30 nm] }",
+            "2 centres but 3 widths",
+        ),
+        (
+            "gaussian { centres = [443 nm] }",
+            "needs `centres` and `fwhm`",
+        ),
+        (
+            "gaussian { centres = [443 nm] fwhm = 2 m/s }",
+            "are wavelengths",
+        ),
+        ("42", "`response` is `gaussian { .. }` or a list"),
+        ("[1 m]", "a response curve is a spectrum"),
+    ] {
+        let c = compile(&format!(
+            "{head}sensor p = radiometer {{ depths = [0 m] response = {resp} }}\n"
+        ));
+        assert!(
+            c.diagnostics
+                .iter()
+                .any(|d| d.is_error() && d.message.contains(says)),
+            "{resp}: {}",
+            c.render_diagnostics()
+        );
+    }
+}
+
+#[test]
+fn a_camera_with_a_response_writes_its_sensor_bands() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.shoal");
+    let text = "import std.water\nbands 400 nm .. 700 nm step 10 nm\n\
+        sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
+        medium m { base = water.slab(a = 0.1 /m, b = 0.2 /m) }\n\
+        sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 4 x 4 \
+          response = gaussian { centres = [490 nm, 560 nm, 665 nm] fwhm = 30 nm } }\n\
+        render { photons = 20000 quality = draft seed = 1 }\n";
+    std::fs::write(&path, text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let hdr = std::fs::read_to_string(dir.path().join("out/c.response.hdr")).unwrap();
+    assert!(hdr.contains("bands = 3"), "{hdr}");
+    assert!(hdr.contains("band names = {490nm, 560nm, 665nm}"), "{hdr}");
+    let img = std::fs::read(dir.path().join("out/c.response.img")).unwrap();
+    assert_eq!(img.len(), 4 * 4 * 3 * 4);
+    let (back, _) = shoal::output::exr::read_exr(&dir.path().join("out/c.response.exr")).unwrap();
+    assert_eq!(back.bands(), 3);
+    let full = shoal::output::exr::read_exr(&dir.path().join("out/c.exr"))
+        .unwrap()
+        .0;
+    // The 560 nm band (FWHM 30 nm) is a weighted mean of the simulated
+    // bands around it: within their range over 520–600 nm.
+    let near: Vec<f32> = (12..=20).map(|b| full.band(b)[5]).collect();
+    let lo = near.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = near.iter().copied().fold(0.0, f32::max);
+    let v = back.band(1)[5];
+    assert!(v > 0.0 && v >= lo && v <= hi, "{v} outside [{lo}, {hi}]");
+    let report = std::fs::read_to_string(dir.path().join("out/report.json")).unwrap();
+    assert!(report.contains("c.response.exr"), "{report}");
+}
+
+/// Radiometer and camera NetCDF files read back (with the crate's own
+/// reader) as what the JSON and the EXR hold, with CF attributes; where
+/// Python's xarray is installed it opens them too (CI installs it and sets
+/// SHOAL_REQUIRE_XARRAY, so there the check cannot be skipped).
+#[test]
+fn netcdf_files_round_trip_and_open_in_xarray() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.shoal");
+    let cam = "sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 5 x 3 }\n";
+    std::fs::write(&path, SLAB.replace("A", "0.1 /m") + cam).unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("p.json")).unwrap()).unwrap();
+    let mut nc = netcdf3::FileReader::open(out.join("p.nc")).unwrap();
+    {
+        let ds = nc.data_set();
+        assert_eq!(
+            ds.get_global_attr_as_string("Conventions").as_deref(),
+            Some("CF-1.8")
+        );
+        assert_eq!(
+            (ds.dim_size("depth"), ds.dim_size("wavelength")),
+            (Some(2), Some(2))
+        );
+        assert_eq!(
+            ds.get_var_attr_as_string("Ed", "units").as_deref(),
+            Some("W m-2 nm-1")
+        );
+        assert_eq!(
+            ds.get_var_attr_as_string("depth", "positive").as_deref(),
+            Some("down")
+        );
+    }
+    let ed = nc.read_var("Ed").unwrap().get_f64_into().unwrap();
+    let want: Vec<f64> = json["quantities"]["Ed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|row| row.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+        .collect();
+    // serde_json reads decimals to within an ulp, not exactly.
+    assert_eq!(ed.len(), want.len());
+    for (a, b) in ed.iter().zip(&want) {
+        assert!((a - b).abs() <= 1e-15 * b.abs(), "{a} vs {b}");
+    }
+    let rrs = nc
+        .read_var("Rrs_above_surface")
+        .unwrap()
+        .get_f64_into()
+        .unwrap();
+    let want_rrs = json["above_surface"]["Rrs"][1].as_f64().unwrap();
+    assert!((rrs[1] - want_rrs).abs() <= 1e-15 * want_rrs);
+    let mut cnc = netcdf3::FileReader::open(out.join("c.nc")).unwrap();
+    let rad = cnc.read_var("radiance").unwrap().get_f32_into().unwrap();
+    let (img, _) = shoal::output::exr::read_exr(&out.join("c.exr")).unwrap();
+    assert_eq!(rad, img.data());
+    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
+    assert!(
+        report.contains("\"p.nc\"") && report.contains("\"c.nc\""),
+        "{report}"
+    );
+
+    let script = format!(
+        "import xarray as xr\nd = xr.open_dataset({:?})\nprint(float(d.Ed.isel(depth=1, wavelength=0)), d.Ed.attrs['units'])\nc = xr.open_dataset({:?})\nprint(c.radiance.shape)\n",
+        out.join("p.nc").display().to_string(),
+        out.join("c.nc").display().to_string()
+    );
+    let py = std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output();
+    let required = std::env::var_os("SHOAL_REQUIRE_XARRAY").is_some();
+    match py {
+        Ok(o) if o.status.success() => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            let mut lines = text.lines();
+            let first = lines.next().unwrap();
+            let v: f64 = first.split_whitespace().next().unwrap().parse().unwrap();
+            assert!((v - want[2]).abs() <= 1e-12 * want[2], "{text}");
+            assert!(first.ends_with("W m-2 nm-1"), "{text}");
+            assert_eq!(lines.next(), Some("(2, 3, 5)"), "{text}");
+        }
+        other => {
+            let why = match other {
+                Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
+                Err(e) => e.to_string(),
+            };
+            assert!(!required, "xarray is required here but failed: {why}");
+            eprintln!(
+                "skipped: xarray check (python3 with xarray not available: {})",
+                why.lines().last().unwrap_or("")
+            );
+        }
+    }
+}

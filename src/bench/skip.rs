@@ -86,6 +86,7 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
                     footprint_m: None,
                     view_deg: None,
                     measure: vec![ir::Quantity::Ed, ir::Quantity::Eu],
+                    response: None,
                     src: Default::default(),
                 });
                 rows.push(row(

@@ -80,7 +80,24 @@ pub fn sweep(
             .map(|(k, n)| format!("; shard {k}/{n} runs those with index mod {n} = {k}"))
             .unwrap_or_default()
     );
-    match crate::experiment::sweep::execute(&plan, opts, &mut |l| eprintln!("{l}")) {
+    let mine = plan
+        .runs
+        .iter()
+        .filter(|r| crate::experiment::shard::in_shard(r.index, opts.shard))
+        .count();
+    let bar = crate::output::progress::runs_bar(mine as u64);
+    let mut log = |l: &str| match &bar {
+        Some(b) => {
+            b.println(l);
+            b.inc(1);
+        }
+        None => eprintln!("{l}"),
+    };
+    let done = crate::experiment::sweep::execute(&plan, opts, &mut log);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match done {
         Ok(m) => {
             let (j, c) = crate::experiment::manifest::manifest_names(m.shard);
             let failed = m.rows.iter().filter(|r| r.status == "failed").count();

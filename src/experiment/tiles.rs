@@ -29,6 +29,9 @@ pub struct TileCamera {
     /// The full image's ENVI `map info` (a nadir camera, north up).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map_info: Option<crate::output::envi::MapInfo>,
+    /// The camera's spectral response, for its per-band images.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub response: Option<ir::Response>,
 }
 
 /// `tile.json`.
@@ -127,6 +130,11 @@ pub fn write_tile(
             y1,
             file,
             map_info: crate::output::write::nadir_map_info(scene, name),
+            response: scene
+                .sensors
+                .iter()
+                .find(|s| s.name() == name)
+                .and_then(|s| s.response().cloned()),
         });
     }
     let meta = TileMeta {
@@ -276,9 +284,15 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
         }
         let (planar, centers, widths, _) = full.ok_or("empty image")?;
         let si = SpectralImage::new(w, h, centers, widths, planar).map_err(|e| format!("{e:?}"))?;
-        crate::output::write::write_spectral(out, &cam.name, &si, cam.map_info.as_ref())?;
-        for ext in crate::output::write::CAMERA_FILES {
-            set.record(&format!("{}.{ext}", cam.name))?;
+        let files = crate::output::write::write_camera_files(
+            out,
+            &cam.name,
+            &si,
+            cam.map_info.as_ref(),
+            cam.response.as_ref(),
+        )?;
+        for file in files {
+            set.record(&file)?;
         }
         done.push(cam.name.clone());
     }

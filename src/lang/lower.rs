@@ -51,6 +51,47 @@ pub const MAX_RADIOMETER_DEPTHS: usize = 2000;
 /// Beyond it triangle areas overflow (1e300 made every face "degenerate").
 pub const MESH_SCALE: (f64, f64) = (1e-6, 1e6);
 
+/// One band's response curve.
+enum Curve {
+    /// Unit peak at `centre_nm`, full width at half maximum `fwhm_nm`.
+    Gaussian { centre_nm: f64, fwhm_nm: f64 },
+    /// A spectrum (table column or formula of λ).
+    Spectrum(Field),
+}
+
+impl Curve {
+    /// ∫ R dλ over the band of centre `c` and width `w` (nm): a Gaussian's
+    /// exactly however coarse the bands, a spectrum's as its band mean × w.
+    fn band_integral(
+        &self,
+        c: f64,
+        w: f64,
+        sampling: ir::BandSampling,
+    ) -> Result<f64, Box<Diagnostic>> {
+        match self {
+            Curve::Gaussian { centre_nm, fwhm_nm } => Ok(gaussian_integral(
+                *centre_nm,
+                *fwhm_nm,
+                c - w / 2.0,
+                c + w / 2.0,
+            )),
+            Curve::Spectrum(f) => band_value(f, c, w, sampling, 0.0).map(|m| m * w),
+        }
+    }
+}
+
+/// The most bands a sensor's response may have.
+pub const MAX_SENSOR_BANDS: usize = 1024;
+
+/// ∫ from `lo` to `hi` (nm) of a unit-peak Gaussian of centre `mu` and full
+/// width at half maximum `fwhm` (nm), by the error function.
+fn gaussian_integral(mu: f64, fwhm: f64, lo: f64, hi: f64) -> f64 {
+    use crate::optics::special::erf;
+    let sigma = fwhm / (2.0 * (2.0 * std::f64::consts::LN_2).sqrt());
+    let s = sigma * std::f64::consts::SQRT_2;
+    0.5 * sigma * (2.0 * std::f64::consts::PI).sqrt() * (erf((hi - mu) / s) - erf((lo - mu) / s))
+}
+
 /// A table column of wavelength as a formula of λ (linear interpolation).
 fn column_field(t: &std::sync::Arc<Table>, i: usize, dim: Dim, span: Span) -> Field {
     let t = t.clone();
@@ -162,7 +203,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     let mut sensors = Vec::new();
     let mut sensor_spans = Vec::new();
     for b in blocks.iter().filter(|b| b.kind == BlockKind::Sensor) {
-        if let Some(s) = cx.sensor(b, bottom.as_ref()) {
+        if let Some(s) = cx.sensor(b, bottom.as_ref(), &bands) {
             sensors.push(s);
             sensor_spans.push(b.keyword_span);
         }
@@ -1794,7 +1835,12 @@ impl<'a, 'r> Lower<'a, 'r> {
         None
     }
 
-    fn sensor(&mut self, b: &Block, bottom: Option<&ir::Bottom>) -> Option<ir::Sensor> {
+    fn sensor(
+        &mut self,
+        b: &Block,
+        bottom: Option<&ir::Bottom>,
+        bands: &ir::Bands,
+    ) -> Option<ir::Sensor> {
         let name = b.name.as_ref()?.name.clone();
         let e = b.value.as_ref()?;
         let v = match self.ev.eval(e, &self.env.clone()) {
@@ -1837,7 +1883,8 @@ impl<'a, 'r> Lower<'a, 'r> {
         let src = self.src(b.span);
         if rec.kind_name() == "camera" {
             let mut f = Fields::new(rec, "a camera");
-            let schema = ["position", "look_at", "up", "fov", "resolution"];
+            let schema = ["position", "look_at", "up", "fov", "resolution", "response"];
+            let response = self.response(&mut f, bands);
             let span_of = |n: &str| f.rec.fields.get(n).map_or(b.keyword_span, |d| d.value_span);
             let (pos_span, look_span) = (span_of("position"), span_of("look_at"));
             let pos = self
@@ -1950,11 +1997,13 @@ impl<'a, 'r> Lower<'a, 'r> {
                 up: [up[0], up[1], up[2]],
                 fov_deg: fov * DEG,
                 resolution: res?,
+                response: response?,
                 src,
             });
         }
         let mut f = Fields::new(rec, "a radiometer");
-        let schema = ["at", "depths", "measure", "footprint", "view"];
+        let schema = ["at", "depths", "measure", "footprint", "view", "response"];
+        let response = self.response(&mut f, bands);
         let at = if f.rec.fields.contains_key("at") {
             let span = f
                 .rec
@@ -2071,8 +2120,240 @@ impl<'a, 'r> Lower<'a, 'r> {
             measure: measure?,
             footprint_m: footprint,
             view_deg: view,
+            response: response?,
             src,
         })
+    }
+
+    /// A sensor's optional `response`: `gaussian { centres = [..], fwhm = [..] }`
+    /// (one FWHM or one per band) or a list of response curves (spectra:
+    /// table columns, formulas of λ), each normalised over the simulation
+    /// bands. Some(None) when absent; None after a diagnostic.
+    fn response(&mut self, f: &mut Fields, bands: &ir::Bands) -> Option<Option<ir::Response>> {
+        if !f.rec.fields.contains_key("response") {
+            return Some(None);
+        }
+        let field = f.get("response")?;
+        let span = field.value_span;
+        let help = "e.g. `response = gaussian { centres = [443 nm, 560 nm] fwhm = [20 nm, 35 nm] }` or `response = [t.blue, t.green]` (response curves)";
+        let (source, curves): (&str, Vec<(String, Curve)>) = match &field.value {
+            Value::Record(r) if r.kind_name() == "gaussian" => {
+                ("gaussian", self.gaussian_curves(r, span, help)?)
+            }
+            Value::List(items) => {
+                let mut out = Vec::new();
+                for (k, (v, s)) in items.iter().enumerate() {
+                    let name = match v {
+                        Value::Column(t, i) => t.columns[*i].0.clone(),
+                        _ => format!("band{}", k + 1),
+                    };
+                    let spectrum = match v {
+                        Value::Column(t, i) if t.x_dim == Dim::LENGTH => {
+                            column_field(t, *i, t.columns[*i].1, *s)
+                        }
+                        Value::Field(fl) if fl.uses_lambda && !fl.uses_z => fl.clone(),
+                        other => {
+                            self.err(
+                                Diagnostic::error(
+                                    "shoal::type::mismatch",
+                                    format!("a response curve is a spectrum (a formula of λ or a table column), found {}", other.type_name()),
+                                    *s,
+                                    "not a spectrum",
+                                )
+                                .with_help(help),
+                            );
+                            return None;
+                        }
+                    };
+                    out.push((name, Curve::Spectrum(spectrum)));
+                }
+                ("curves", out)
+            }
+            other => {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::type::mismatch",
+                        format!("`response` is `gaussian {{ .. }}` or a list of response curves, found {}", other.type_name()),
+                        span,
+                        "not a response",
+                    )
+                    .with_help(help),
+                );
+                return None;
+            }
+        };
+        if curves.is_empty() || curves.len() > MAX_SENSOR_BANDS {
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!(
+                    "a response has 1 to {MAX_SENSOR_BANDS} bands, found {}",
+                    curves.len()
+                ),
+                span,
+                "band count",
+            ));
+            return None;
+        }
+        let mut out = Vec::with_capacity(curves.len());
+        for (name, curve) in curves {
+            let fwhm = match &curve {
+                Curve::Gaussian { fwhm_nm, .. } => Some(*fwhm_nm),
+                Curve::Spectrum(_) => None,
+            };
+            let mut weights = Vec::with_capacity(bands.len());
+            for (&c, &w) in bands.center_nm.iter().zip(&bands.width_nm) {
+                match curve.band_integral(c, w, bands.sampling) {
+                    Ok(x) if x.is_finite() && x >= 0.0 => weights.push(x),
+                    // Outside a curve's table it does not respond.
+                    Err(_) => weights.push(0.0),
+                    _ => {
+                        self.err(Diagnostic::error(
+                            "shoal::range::value",
+                            format!("response band `{name}` is negative or not finite at {c} nm"),
+                            span,
+                            "not a response",
+                        ));
+                        return None;
+                    }
+                }
+            }
+            let total: f64 = weights.iter().sum();
+            if !(total > 0.0) {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::range::value",
+                        format!("response band `{name}` does not overlap the simulated bands ({:.1}–{:.1} nm)",
+                            bands.center_nm[0] - bands.width_nm[0] / 2.0,
+                            bands.center_nm[bands.len() - 1] + bands.width_nm[bands.len() - 1] / 2.0),
+                        span,
+                        "outside the bands",
+                    )
+                    .with_help("simulate the sensor's range: the `bands` line sets it"),
+                );
+                return None;
+            }
+            weights.iter_mut().for_each(|x| *x /= total);
+            let center_nm = weights
+                .iter()
+                .zip(&bands.center_nm)
+                .map(|(w, c)| w * c)
+                .sum();
+            let peak = bands
+                .center_nm
+                .iter()
+                .zip(&bands.width_nm)
+                .zip(&weights)
+                .map(|((_, w), x)| x / w)
+                .fold(0.0, f64::max);
+            let width_nm = fwhm.unwrap_or(1.0 / peak);
+            out.push(ir::SensorBand {
+                name,
+                center_nm,
+                width_nm,
+                weights,
+            });
+        }
+        Some(Some(ir::Response {
+            source: source.to_string(),
+            bands: out,
+        }))
+    }
+
+    /// The bands of `gaussian { centres = [..], fwhm = [..] }`: (name,
+    /// FWHM, curve) per centre; one FWHM serves every centre.
+    fn gaussian_curves(
+        &mut self,
+        r: &Record,
+        span: Span,
+        help: &str,
+    ) -> Option<Vec<(String, Curve)>> {
+        let mut g = Fields::new(r.clone(), "a gaussian response");
+        let centres = g
+            .get("centres")
+            .and_then(|c| self.length_list(&c, "centres"));
+        let fwhm = g.get("fwhm").and_then(|c| self.length_list(&c, "fwhm"));
+        self.finish(g, &["centres", "fwhm"]);
+        let (Some(centres), Some(fwhm)) = (centres, fwhm) else {
+            if !r.fields.contains_key("centres") || !r.fields.contains_key("fwhm") {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::field::missing",
+                        "a gaussian response needs `centres` and `fwhm`",
+                        span,
+                        "incomplete",
+                    )
+                    .with_help(help),
+                );
+            }
+            return None;
+        };
+        if fwhm.len() != 1 && fwhm.len() != centres.len() {
+            self.err(Diagnostic::error(
+                "shoal::range::value",
+                format!(
+                    "{} centres but {} widths: give one `fwhm` for all, or one per centre",
+                    centres.len(),
+                    fwhm.len()
+                ),
+                span,
+                "counts differ",
+            ));
+            return None;
+        }
+        let mut out = Vec::new();
+        for (k, &c) in centres.iter().enumerate() {
+            let w = if fwhm.len() == 1 { fwhm[0] } else { fwhm[k] };
+            if !(c > 0.0 && w > 0.0 && c.is_finite() && w.is_finite()) {
+                self.err(Diagnostic::error(
+                    "shoal::range::value",
+                    format!(
+                        "a gaussian band needs a centre and a FWHM > 0, found {} nm and {} nm",
+                        c * 1e9,
+                        w * 1e9
+                    ),
+                    span,
+                    "not a band",
+                ));
+                return None;
+            }
+            let (c_nm, w_nm) = (c * 1e9, w * 1e9);
+            let name = format!("{}nm", (c_nm * 1e6).round() / 1e6);
+            out.push((
+                name,
+                Curve::Gaussian {
+                    centre_nm: c_nm,
+                    fwhm_nm: w_nm,
+                },
+            ));
+        }
+        Some(out)
+    }
+
+    /// A list of lengths (`[443 nm, 490 nm]`, or one length), in m.
+    fn length_list(&mut self, v: &RecField, what: &str) -> Option<Vec<f64>> {
+        let items: Vec<(Value, Span)> = match &v.value {
+            Value::List(xs) => xs.clone(),
+            one => vec![(one.clone(), v.value_span)],
+        };
+        let mut out = Vec::with_capacity(items.len());
+        for (x, s) in items {
+            match x {
+                Value::Num(n, d) if d == Dim::LENGTH => out.push(n),
+                other => {
+                    self.err(Diagnostic::error(
+                        "shoal::unit::mismatch",
+                        format!(
+                            "`{what}` are wavelengths, found {}",
+                            other.num_dim().map_or(other.type_name(), |d| d.to_string())
+                        ),
+                        s,
+                        "not a length",
+                    ));
+                    return None;
+                }
+            }
+        }
+        Some(out)
     }
 
     fn too_many_depths(&mut self, span: Span) {

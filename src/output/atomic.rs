@@ -47,6 +47,35 @@ where
     result
 }
 
+/// [`write_atomic`] for a writer that wants a path of its own (a library
+/// that opens the file itself): `write` fills the temporary file at the path
+/// it is given, which then replaces `path`.
+pub fn write_atomic_via<F>(path: &Path, write: F) -> io::Result<()>
+where
+    F: FnOnce(&Path) -> io::Result<()>,
+{
+    let dir = crate::files::folder_of(path);
+    let name = path.file_name().ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("not a file path: {}", path.display()),
+        )
+    })?;
+    let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
+    drop(file);
+    let result = (|| {
+        write(&tmp)?;
+        File::open(&tmp)?.sync_all()?;
+        fs::rename(&tmp, path)?;
+        sync_dir(&dir);
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// [`write_atomic`] for a byte slice already in memory.
 pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_atomic(path, |w| w.write_all(bytes))

@@ -61,7 +61,12 @@ pub fn default_bands(center_nm: &[f64]) -> Vec<usize> {
 
 /// The header text for `image`. Braces in `description` are replaced by
 /// parentheses (ENVI uses braces as delimiters).
-pub fn envi_header(image: &SpectralImage, description: &str, map: Option<&MapInfo>) -> String {
+pub fn envi_header(
+    image: &SpectralImage,
+    description: &str,
+    map: Option<&MapInfo>,
+    names: Option<&[String]>,
+) -> String {
     let desc: String = description
         .chars()
         .map(|c| match c {
@@ -77,7 +82,14 @@ pub fn envi_header(image: &SpectralImage, description: &str, map: Option<&MapInf
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let names = band_names(image.center_nm()).join(", ");
+    let names = match names {
+        Some(n) => n
+            .iter()
+            .map(|s| s.replace([',', '{', '}'], " "))
+            .collect::<Vec<_>>()
+            .join(", "),
+        None => band_names(image.center_nm()).join(", "),
+    };
     let defaults: Vec<String> = default_bands(image.center_nm())
         .iter()
         .map(|b| b.to_string())
@@ -122,6 +134,17 @@ pub fn write_envi(
     description: &str,
     map: Option<&MapInfo>,
 ) -> io::Result<()> {
+    write_envi_named(base, image, description, map, None)
+}
+
+/// [`write_envi`] with band names of the caller's (a sensor's bands).
+pub fn write_envi_named(
+    base: &Path,
+    image: &SpectralImage,
+    description: &str,
+    map: Option<&MapInfo>,
+    names: Option<&[String]>,
+) -> io::Result<()> {
     let (hdr, img) = envi_paths(base);
     write_atomic(&img, |w| {
         // BSQ is exactly our in-memory layout; write in chunks.
@@ -135,7 +158,7 @@ pub fn write_envi(
         }
         Ok(())
     })?;
-    let header = envi_header(image, description, map);
+    let header = envi_header(image, description, map, names);
     write_atomic(&hdr, |w| w.write_all(header.as_bytes()))
 }
 

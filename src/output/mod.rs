@@ -7,6 +7,7 @@ pub mod envi;
 pub mod exr;
 pub mod image;
 pub mod json;
+pub mod netcdf;
 pub mod plot;
 pub mod preview;
 pub mod progress;

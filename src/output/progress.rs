@@ -68,6 +68,16 @@ impl Progress for Bars {
     }
 }
 
+/// A bar of sweep runs done out of `total`, with an ETA, on stderr where it
+/// is a terminal (the per-run lines are printed above it).
+pub fn runs_bar(total: u64) -> Option<ProgressBar> {
+    std::io::stderr().is_terminal().then(|| {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4))
+            .with_style(Bars::style(total))
+            .with_prefix("sweep runs")
+    })
+}
+
 /// Whether output may be coloured: stderr is a terminal and `NO_COLOR` is
 /// unset or empty (<https://no-color.org>).
 pub fn colour() -> bool {

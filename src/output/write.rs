@@ -35,11 +35,13 @@ pub fn write_outputs(
         let json = crate::output::json::pretty(r)?;
         set.write(&format!("{}.json", r.sensor), json.as_bytes())?;
         set.write(&format!("{}.csv", r.sensor), r.to_csv().as_bytes())?;
+        let nc = format!("{}.nc", r.sensor);
+        crate::output::netcdf::write_radiometer(&out.join(&nc), r, &scene.bands.width_nm)?;
+        set.record(&nc)?;
     }
     for (name, img) in &result.cameras {
-        write_camera(out, name, img, scene)?;
-        for ext in CAMERA_FILES {
-            set.record(&format!("{name}.{ext}"))?;
+        for file in write_camera(out, name, img, scene)? {
+            set.record(&file)?;
         }
         test_pause();
     }
@@ -125,7 +127,7 @@ impl<'a> OutputSet<'a> {
 pub const REPORT: &str = "report.json";
 
 /// What a camera writes, by extension.
-pub const CAMERA_FILES: [&str; 4] = ["exr", "hdr", "img", "png"];
+pub const CAMERA_FILES: [&str; 5] = ["exr", "hdr", "img", "png", "nc"];
 
 /// Test hook: `SHOAL_WRITE_PAUSE_MS` sleeps after each output file, so the
 /// interrupted-write test can kill a run between two files on purpose.
@@ -138,16 +140,80 @@ fn test_pause() {
     }
 }
 
-/// Writes a camera as EXR, ENVI and an sRGB PNG preview, after checking every
-/// sample (see [`camera_spectral_image`]).
+/// Writes a camera as EXR, ENVI and an sRGB PNG preview (and its sensor
+/// bands, see [`write_camera_files`]), after checking every sample (see
+/// [`camera_spectral_image`]); returns the names of the files written.
 pub fn write_camera(
     out: &Path,
     name: &str,
     img: &CameraImage,
     scene: &ir::Scene,
-) -> Result<(), String> {
+) -> Result<Vec<String>, String> {
     let si = camera_spectral_image(name, img, scene, 0)?;
-    write_spectral(out, name, &si, nadir_map_info(scene, name).as_ref())
+    let response = scene
+        .sensors
+        .iter()
+        .find(|s| s.name() == name)
+        .and_then(|s| s.response());
+    write_camera_files(
+        out,
+        name,
+        &si,
+        nadir_map_info(scene, name).as_ref(),
+        response,
+    )
+}
+
+/// Writes a camera's files ([`write_spectral`]) and, with a spectral
+/// `response`, its image per sensor band as `NAME.response.exr` and
+/// `NAME.response.hdr` + `.img` (ENVI band names = the sensor's band
+/// names); returns the names of the files written.
+pub fn write_camera_files(
+    out: &Path,
+    name: &str,
+    si: &crate::output::image::SpectralImage,
+    map: Option<&crate::output::envi::MapInfo>,
+    response: Option<&ir::Response>,
+) -> Result<Vec<String>, String> {
+    write_spectral(out, name, si, map)?;
+    crate::output::netcdf::write_camera(&out.join(format!("{name}.nc")), name, si, map)?;
+    let mut files: Vec<String> = CAMERA_FILES.iter().map(|e| format!("{name}.{e}")).collect();
+    let Some(resp) = response else {
+        return Ok(files);
+    };
+    use crate::output::image::SpectralImage;
+    let (w, h) = (si.width(), si.height());
+    let ns = resp.bands.len();
+    let mut planar = vec![0f32; w * h * ns];
+    for (s, band) in resp.bands.iter().enumerate() {
+        for (b, wt) in band.weights.iter().enumerate().filter(|(_, wt)| **wt > 0.0) {
+            for (o, v) in planar[s * w * h..(s + 1) * w * h]
+                .iter_mut()
+                .zip(si.band(b))
+            {
+                *o += (*wt * *v as f64) as f32;
+            }
+        }
+    }
+    let centers = resp.bands.iter().map(|b| b.center_nm).collect();
+    let widths = resp.bands.iter().map(|b| b.width_nm).collect();
+    let img = SpectralImage::new(w, h, centers, widths, planar).map_err(|e| format!("{e:?}"))?;
+    let units = "W m^-2 sr^-1 nm^-1";
+    let base = format!("{name}.response");
+    crate::output::exr::write_exr(&out.join(format!("{base}.exr")), &img, "radiance", units)
+        .map_err(|e| format!("{e:?}"))?;
+    let names: Vec<String> = resp.bands.iter().map(|b| b.name.clone()).collect();
+    // `NAME.response.img` as the base: ENVI's paths replace its extension.
+    crate::output::envi::write_envi_named(
+        &out.join(format!("{base}.img")),
+        &img,
+        &format!("Shoal camera {name} per band of its spectral response, radiance {units}"),
+        map,
+        Some(&names),
+    )
+    .map_err(|e| e.to_string())?;
+    files.extend(["exr", "hdr", "img"].iter().map(|e| format!("{base}.{e}")));
+    Ok(files)
 }
 
 /// Where a camera's image lies on the sea surface, when it is an exact

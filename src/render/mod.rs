@@ -277,6 +277,16 @@ pub fn sense(
                     return Err(CANCELLED.into());
                 }
                 crate::render::sensors::products::add_products(&mut r, &scene.bands.solar_f0);
+                if let Some(resp) = s.response() {
+                    r.sensor_bands = Some(crate::render::sensors::response::sensor_bands(
+                        resp,
+                        &r.quantities,
+                        &r.stderr,
+                        &r.above_surface,
+                        &r.above_surface_stderr,
+                        &scene.bands.solar_f0,
+                    ));
+                }
                 radiometers.push(r);
             }
         }

@@ -513,6 +513,55 @@ pub const PRODUCTS: &[(&str, &[Quantity])] = &[
     ("KLu", &[Quantity::Lu]),
 ];
 
+/// A sensor's spectral response: its own bands, each a normalised weighting
+/// of the simulation bands (weights sum to 1, so a flat spectrum reads its
+/// flat value in every sensor band).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Response {
+    /// How the curves were given (`gaussian` or `curves`), for the report.
+    pub source: String,
+    pub bands: Vec<SensorBand>,
+}
+
+/// One band of a sensor's response.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorBand {
+    pub name: String,
+    /// Response-weighted mean wavelength over the simulation bands, nm.
+    pub center_nm: f64,
+    /// The width given (FWHM of a Gaussian), or a curve's equivalent width
+    /// ∫R dλ / max R, nm.
+    pub width_nm: f64,
+    /// Per simulation band, ∫ R dλ over the band / ∫ R dλ over all bands.
+    pub weights: Vec<f64>,
+}
+
+impl Response {
+    /// `values` (one per simulation band) as one value per sensor band.
+    pub fn apply(&self, values: &[f64]) -> Vec<f64> {
+        self.bands
+            .iter()
+            .map(|s| s.weights.iter().zip(values).map(|(w, v)| w * v).sum())
+            .collect()
+    }
+
+    /// Standard errors of [`Response::apply`]: the bands' errors are
+    /// independent (each photon carries one band), so they add in quadrature.
+    pub fn apply_stderr(&self, errors: &[f64]) -> Vec<f64> {
+        self.bands
+            .iter()
+            .map(|s| {
+                s.weights
+                    .iter()
+                    .zip(errors)
+                    .map(|(w, e)| (w * e).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect()
+    }
+}
+
 /// A sensor.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -527,6 +576,9 @@ pub enum Sensor {
         fov_deg: f64,
         /// Width, height in pixels.
         resolution: [u32; 2],
+        /// Images per sensor band as well (`NAME.response.*`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        response: Option<Response>,
         src: SrcRef,
     },
     /// A profiling radiometer at a horizontal position.
@@ -545,8 +597,22 @@ pub enum Sensor {
         /// the sensor, azimuth clockwise from north; None = the nadir view.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         view_deg: Option<[f64; 2]>,
+        /// Every quantity per sensor band as well (`sensor_bands` in the JSON).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        response: Option<Response>,
         src: SrcRef,
     },
+}
+
+impl Sensor {
+    /// The sensor's spectral response, if it has one.
+    pub fn response(&self) -> Option<&Response> {
+        match self {
+            Sensor::Camera { response, .. } | Sensor::Radiometer { response, .. } => {
+                response.as_ref()
+            }
+        }
+    }
 }
 
 impl Sensor {

@@ -5,4 +5,5 @@
 pub mod camera;
 pub mod products;
 pub mod radiometer;
+pub mod response;
 pub mod sky_reflection;

@@ -220,6 +220,7 @@ mod tests {
             view_deg: [0.0, 0.0],
             units: BTreeMap::new(),
             methods: BTreeMap::new(),
+            sensor_bands: None,
         }
     }
 

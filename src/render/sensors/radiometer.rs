@@ -41,6 +41,9 @@ pub struct RadiometerResult {
     pub units: BTreeMap<String, String>,
     /// How each quantity was estimated.
     pub methods: BTreeMap<String, String>,
+    /// Every value per band of the sensor's spectral `response`, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_bands: Option<crate::render::sensors::response::SensorBands>,
 }
 
 impl RadiometerResult {
@@ -208,6 +211,7 @@ pub fn assemble(
         view_deg: view,
         units,
         methods,
+        sensor_bands: None,
     })
 }
 
