@@ -589,3 +589,91 @@ fn netcdf_files_round_trip_and_open_in_xarray() {
         }
     }
 }
+
+/// The detector model: photoelectrons N = L Δλ A Ω t QE λ/(hc) at the
+/// image centre (a hand calculation for 1 W m⁻² sr⁻¹ nm⁻¹ at 500 nm), the
+/// cos³ fall-off off axis, SNR = N/√(N + σ²) with its shot- and
+/// read-noise limits; a camera with a `detector` writes `NAME.snr.*`.
+#[test]
+fn detector_noise_follows_the_photon_count() {
+    use shoal::output::image::SpectralImage;
+    use shoal::output::noise::{electrons, snr};
+    use shoal::scene::ir::Detector;
+    let mut si = SpectralImage::zeros(101, 101, vec![500.0], vec![10.0]).unwrap();
+    for y in 0..101 {
+        for x in 0..101 {
+            si.set(x, y, 0, 1.0);
+        }
+    }
+    let det = Detector {
+        aperture_m: 0.01,
+        exposure_s: 1e-3,
+        qe: vec![0.5],
+        read_noise_e: 20.0,
+    };
+    let fov: f64 = 20.0;
+    let n = electrons(&si, &det, fov);
+    // By hand: photons per joule at 500 nm, pupil area, pixel solid angle.
+    let per_joule = 500e-9 / (6.62607015e-34 * 2.99792458e8);
+    let pixel = 2.0 * (fov.to_radians() / 2.0).tan() / 101.0;
+    let want = 1.0
+        * 10.0
+        * (std::f64::consts::PI * 0.01f64.powi(2) / 4.0)
+        * pixel
+        * pixel
+        * 1e-3
+        * 0.5
+        * per_joule;
+    let centre = n[50 * 101 + 50];
+    assert!((centre / want - 1.0).abs() < 1e-9, "{centre} vs {want}");
+    // A corner pixel sees less: cos³ of its off-axis angle.
+    let t = (fov.to_radians() / 2.0).tan() * (100.0 / 101.0);
+    let cos = 1.0 / (1.0 + 2.0 * t * t).sqrt();
+    assert!(
+        (n[0] / centre - cos.powi(3)).abs() < 1e-9,
+        "{} vs {}",
+        n[0] / centre,
+        cos.powi(3)
+    );
+    // Limits: shot-noise bound √N, read-noise bound N/σ.
+    assert!((snr(1e8, 20.0) / 1e4 - 1.0).abs() < 1e-5);
+    assert!((snr(2.0, 1000.0) - 2.0 / 1000.0).abs() < 1e-8);
+    assert_eq!(snr(0.0, 5.0), 0.0);
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.shoal");
+    let cam = "sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 4 x 4 \
+        detector = detector { aperture = 2 cm exposure = 5 ms qe = 0.6 read_noise = 12 } }\n";
+    std::fs::write(&path, SLAB.replace("A", "0.1 /m") + cam).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/c.snr.json")).unwrap())
+            .unwrap();
+    let bands = s["bands"].as_array().unwrap();
+    assert_eq!(bands.len(), 2);
+    for b in bands {
+        let (e, q) = (
+            b["median_electrons"].as_f64().unwrap(),
+            b["median_snr"].as_f64().unwrap(),
+        );
+        assert!(
+            e > 0.0 && (q - e / (e + 144.0).sqrt()).abs() < 1e-9 * q,
+            "{b}"
+        );
+    }
+    assert!(dir.path().join("out/c.snr.hdr").exists() && dir.path().join("out/c.snr.img").exists());
+    let bad = SLAB.replace("A", "0.1 /m") + &cam.replace("qe = 0.6", "qe = 1.5");
+    let c = compile(&bad);
+    assert!(
+        c.diagnostics
+            .iter()
+            .any(|d| d.is_error() && d.message.contains("quantum efficiency")),
+        "{}",
+        c.render_diagnostics()
+    );
+}

@@ -32,6 +32,9 @@ pub struct TileCamera {
     /// The camera's spectral response, for its per-band images.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub response: Option<ir::Response>,
+    /// The camera's detector and field of view, for its SNR.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector: Option<(ir::Detector, f64)>,
 }
 
 /// `tile.json`.
@@ -135,6 +138,7 @@ pub fn write_tile(
                 .iter()
                 .find(|s| s.name() == name)
                 .and_then(|s| s.response().cloned()),
+            detector: crate::output::write::camera_detector(scene, name),
         });
     }
     let meta = TileMeta {
@@ -290,6 +294,7 @@ pub fn merge_tiles(dirs: &[PathBuf], out: &Path) -> Result<String, String> {
             &si,
             cam.map_info.as_ref(),
             cam.response.as_ref(),
+            cam.detector.as_ref().map(|(d, f)| (d, *f)),
         )?;
         for file in files {
             set.record(&file)?;

@@ -1883,8 +1883,17 @@ impl<'a, 'r> Lower<'a, 'r> {
         let src = self.src(b.span);
         if rec.kind_name() == "camera" {
             let mut f = Fields::new(rec, "a camera");
-            let schema = ["position", "look_at", "up", "fov", "resolution", "response"];
+            let schema = [
+                "position",
+                "look_at",
+                "up",
+                "fov",
+                "resolution",
+                "response",
+                "detector",
+            ];
             let response = self.response(&mut f, bands);
+            let detector = self.detector(&mut f, bands);
             let span_of = |n: &str| f.rec.fields.get(n).map_or(b.keyword_span, |d| d.value_span);
             let (pos_span, look_span) = (span_of("position"), span_of("look_at"));
             let pos = self
@@ -1998,6 +2007,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                 fov_deg: fov * DEG,
                 resolution: res?,
                 response: response?,
+                detector: detector?,
                 src,
             });
         }
@@ -2256,6 +2266,97 @@ impl<'a, 'r> Lower<'a, 'r> {
         Some(Some(ir::Response {
             source: source.to_string(),
             bands: out,
+        }))
+    }
+
+    /// A camera's optional `detector { aperture, exposure, qe, read_noise }`
+    /// (qe a number or a spectrum in [0, 1]; read noise in electrons rms).
+    /// Some(None) when absent; None after a diagnostic.
+    fn detector(&mut self, f: &mut Fields, bands: &ir::Bands) -> Option<Option<ir::Detector>> {
+        if !f.rec.fields.contains_key("detector") {
+            return Some(None);
+        }
+        let field = f.get("detector")?;
+        let help = "e.g. `detector = detector { aperture = 5 cm exposure = 10 ms qe = 0.6 read_noise = 10 }`";
+        let Value::Record(r) = &field.value else {
+            self.err(
+                Diagnostic::error(
+                    "shoal::type::mismatch",
+                    format!(
+                        "`detector` is `detector {{ .. }}`, found {}",
+                        field.value.type_name()
+                    ),
+                    field.value_span,
+                    "not a detector",
+                )
+                .with_help(help),
+            );
+            return None;
+        };
+        let mut d = Fields::new(r.clone(), "a detector");
+        for (n, hint) in [
+            (
+                "aperture",
+                "the entrance pupil's diameter, e.g. `aperture = 5 cm`",
+            ),
+            ("exposure", "the integration time, e.g. `exposure = 10 ms`"),
+            ("qe", "the quantum efficiency, e.g. `qe = 0.6`"),
+            ("read_noise", "electrons rms, e.g. `read_noise = 10`"),
+        ] {
+            if !d.rec.fields.contains_key(n) {
+                self.missing(&d, n, hint);
+            }
+        }
+        let aperture = self.quantity(
+            &mut d,
+            "aperture",
+            Dim::LENGTH,
+            "(the entrance pupil's diameter)",
+        );
+        let exposure = self.quantity(&mut d, "exposure", Dim::TIME, "(the integration time)");
+        let read = self.quantity(&mut d, "read_noise", Dim::NONE, "(electrons rms)");
+        let qe = d.get("qe").and_then(|q| {
+            self.spectrum_of(&q.value, q.value_span, "qe", Dim::NONE, 1.0, bands)
+                .map(|v| (v, q.value_span))
+        });
+        self.finish(d, &["aperture", "exposure", "qe", "read_noise"]);
+        let ((aperture, asp), (exposure, esp), (read, rsp), (qe, qsp)) =
+            (aperture?, exposure?, read?, qe?);
+        for (ok, what, span) in [
+            (
+                aperture > 0.0 && aperture.is_finite(),
+                "the aperture must be > 0",
+                asp,
+            ),
+            (
+                exposure > 0.0 && exposure.is_finite(),
+                "the exposure must be > 0",
+                esp,
+            ),
+            (
+                read >= 0.0 && read.is_finite(),
+                "the read noise must be ≥ 0",
+                rsp,
+            ),
+        ] {
+            if !ok {
+                self.err(Diagnostic::error(
+                    "shoal::range::value",
+                    what,
+                    span,
+                    "out of range",
+                ));
+                return None;
+            }
+        }
+        if !self.in_range(&qe, 0.0, 1.0, "the quantum efficiency", bands, qsp) {
+            return None;
+        }
+        Some(Some(ir::Detector {
+            aperture_m: aperture,
+            exposure_s: exposure,
+            qe,
+            read_noise_e: read,
         }))
     }
 

@@ -8,6 +8,7 @@ pub mod exr;
 pub mod image;
 pub mod json;
 pub mod netcdf;
+pub mod noise;
 pub mod plot;
 pub mod preview;
 pub mod progress;

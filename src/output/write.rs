@@ -150,18 +150,31 @@ pub fn write_camera(
     scene: &ir::Scene,
 ) -> Result<Vec<String>, String> {
     let si = camera_spectral_image(name, img, scene, 0)?;
-    let response = scene
-        .sensors
-        .iter()
-        .find(|s| s.name() == name)
-        .and_then(|s| s.response());
+    let camera = scene.sensors.iter().find(|s| s.name() == name);
+    let response = camera.and_then(|s| s.response());
+    let det = camera_detector(scene, name);
+    let map = nadir_map_info(scene, name);
     write_camera_files(
         out,
         name,
         &si,
-        nadir_map_info(scene, name).as_ref(),
+        map.as_ref(),
         response,
+        det.as_ref().map(|(d, f)| (d, *f)),
     )
+}
+
+/// A camera's detector and horizontal field of view, if it has one.
+pub fn camera_detector(scene: &ir::Scene, name: &str) -> Option<(ir::Detector, f64)> {
+    scene.sensors.iter().find_map(|s| match s {
+        ir::Sensor::Camera {
+            name: n,
+            detector: Some(d),
+            fov_deg,
+            ..
+        } if n == name => Some((d.clone(), *fov_deg)),
+        _ => None,
+    })
 }
 
 /// Writes a camera's files ([`write_spectral`]) and, with a spectral
@@ -174,10 +187,33 @@ pub fn write_camera_files(
     si: &crate::output::image::SpectralImage,
     map: Option<&crate::output::envi::MapInfo>,
     response: Option<&ir::Response>,
+    detector: Option<(&ir::Detector, f64)>,
 ) -> Result<Vec<String>, String> {
     write_spectral(out, name, si, map)?;
     crate::output::netcdf::write_camera(&out.join(format!("{name}.nc")), name, si, map)?;
     let mut files: Vec<String> = CAMERA_FILES.iter().map(|e| format!("{name}.{e}")).collect();
+    if let Some((det, fov)) = detector {
+        use crate::output::noise;
+        let snr = noise::snr_image(si, det, fov);
+        crate::output::envi::write_envi(
+            &out.join(format!("{name}.snr.img")),
+            &snr,
+            &format!("Shoal camera {name}, signal-to-noise ratio per pixel and band (shot and read noise)"),
+            map,
+        )
+        .map_err(|e| e.to_string())?;
+        let summary = crate::output::json::pretty(&noise::summary(si, det, fov))?;
+        crate::output::atomic::write_atomic_bytes(
+            &out.join(format!("{name}.snr.json")),
+            summary.as_bytes(),
+        )
+        .map_err(|e| e.to_string())?;
+        files.extend(
+            ["snr.hdr", "snr.img", "snr.json"]
+                .iter()
+                .map(|e| format!("{name}.{e}")),
+        );
+    }
     let Some(resp) = response else {
         return Ok(files);
     };

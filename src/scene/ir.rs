@@ -513,6 +513,19 @@ pub const PRODUCTS: &[(&str, &[Quantity])] = &[
     ("KLu", &[Quantity::Lu]),
 ];
 
+/// A camera's detector, for its noise (output::noise).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Detector {
+    /// Entrance pupil diameter, m.
+    pub aperture_m: f64,
+    /// Exposure (integration) time, s.
+    pub exposure_s: f64,
+    /// Quantum efficiency per band, in [0, 1].
+    pub qe: Vec<f64>,
+    /// Read noise, electrons rms.
+    pub read_noise_e: f64,
+}
+
 /// A sensor's spectral response: its own bands, each a normalised weighting
 /// of the simulation bands (weights sum to 1, so a flat spectrum reads its
 /// flat value in every sensor band).
@@ -579,6 +592,9 @@ pub enum Sensor {
         /// Images per sensor band as well (`NAME.response.*`).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         response: Option<Response>,
+        /// Photoelectrons and SNR per pixel and band (`NAME.snr.*`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        detector: Option<Detector>,
         src: SrcRef,
     },
     /// A profiling radiometer at a horizontal position.
