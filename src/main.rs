@@ -502,18 +502,27 @@ fn run(cli: Cli) -> ExitCode {
                         return ExitCode::from(1);
                     }
                 };
-                return ExitCode::from(shoal::experiment::cli::render_with_map(
+                let code = shoal::experiment::cli::render_with_map(
                     scene,
                     &c.files,
                     &opts,
                     photon_map.as_deref(),
                     tile,
                     &out,
-                ));
+                );
+                if json {
+                    let done = if code == 0 {
+                        Ok(())
+                    } else {
+                        Err("the render failed (the message is on stderr)".to_string())
+                    };
+                    json_result(&done, &out, code);
+                }
+                return ExitCode::from(code);
             }
             let done = render_to(scene, &c.files, &opts, &out, quiet);
             if json {
-                json_result(&done, &out);
+                json_result(&done, &out, 2);
             }
             match done {
                 Ok(()) => ExitCode::SUCCESS,
@@ -1002,8 +1011,8 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
 }
 
 /// The last JSON line of `render --json`: the run report as written, or
-/// the error (exit 2).
-fn json_result(done: &Result<(), String>, out: &std::path::Path) {
+/// the error with the exit code `failed` the command ends with.
+fn json_result(done: &Result<(), String>, out: &std::path::Path, failed: u8) {
     use shoal::output::progress::json_line;
     let line = match done {
         Ok(()) => {
@@ -1013,7 +1022,7 @@ fn json_result(done: &Result<(), String>, out: &std::path::Path) {
                 .unwrap_or(serde_json::Value::Null);
             serde_json::json!({"event": "result", "out": out.display().to_string(), "report": report})
         }
-        Err(e) => serde_json::json!({"event": "error", "message": e, "exit_code": 2}),
+        Err(e) => serde_json::json!({"event": "error", "message": e, "exit_code": failed}),
     };
     json_line(&line);
 }

@@ -6,6 +6,19 @@ fn compile(text: &str) -> shoal::Compiled {
     shoal::compile_source("t.shoal", text, None, &shoal::NoFiles, &[])
 }
 
+/// Writes `text` to `dir/s.shoal` and renders it with the CLI into `out`
+/// (quietly), which must succeed.
+fn render_cli(dir: &std::path::Path, text: &str, out: &std::path::Path) {
+    let path = dir.join("s.shoal");
+    std::fs::write(&path, text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 const SLAB: &str = "import std.water\nbands [450 nm, 550 nm]\n\
     sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
     medium m { base = water.slab(a = A, b = 0.2 /m) }\n\
@@ -170,14 +183,7 @@ fn a_nadir_camera_has_map_info_that_puts_the_plate_where_it_is() {
         )
     };
     let run = |text: String, out: &str| {
-        let path = dir.path().join("s.shoal");
-        std::fs::write(&path, text).unwrap();
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
-            .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
-            .arg(dir.path().join(out))
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        render_cli(dir.path(), &text, &dir.path().join(out));
         std::fs::read_to_string(dir.path().join(out).join("c.hdr")).unwrap()
     };
     let hdr = run(scene(&format!("({cx} m, {cy} m, 0 m)")), "nadir");
@@ -454,20 +460,13 @@ fn response_mistakes_are_diagnostics() {
 #[test]
 fn a_camera_with_a_response_writes_its_sensor_bands() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("s.shoal");
     let text = "import std.water\nbands 400 nm .. 700 nm step 10 nm\n\
         sun { zenith = 30 deg irradiance = 1 W/m^2/nm }\n\
         medium m { base = water.slab(a = 0.1 /m, b = 0.2 /m) }\n\
         sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 4 x 4 \
           response = gaussian { centres = [490 nm, 560 nm, 665 nm] fwhm = 30 nm } }\n\
         render { photons = 20000 quality = draft seed = 1 }\n";
-    std::fs::write(&path, text).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
-        .arg(dir.path().join("out"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    render_cli(dir.path(), text, &dir.path().join("out"));
     let hdr = std::fs::read_to_string(dir.path().join("out/c.response.hdr")).unwrap();
     assert!(hdr.contains("bands = 3"), "{hdr}");
     assert!(hdr.contains("band names = {490nm, 560nm, 665nm}"), "{hdr}");
@@ -496,16 +495,9 @@ fn a_camera_with_a_response_writes_its_sensor_bands() {
 #[test]
 fn netcdf_files_round_trip_and_open_in_xarray() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("s.shoal");
     let cam = "sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 5 x 3 }\n";
-    std::fs::write(&path, SLAB.replace("A", "0.1 /m") + cam).unwrap();
     let out = dir.path().join("out");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    render_cli(dir.path(), &(SLAB.replace("A", "0.1 /m") + cam), &out);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("p.json")).unwrap()).unwrap();
     let mut nc = netcdf3::FileReader::open(out.join("p.nc")).unwrap();
@@ -641,16 +633,13 @@ fn detector_noise_follows_the_photon_count() {
     assert_eq!(snr(0.0, 5.0), 0.0);
 
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("s.shoal");
     let cam = "sensor c = camera { position = (0 m, 0 m, -1 m) look_at = (0 m, 0 m, -5 m) up = (0, 1, 0) fov = 30 deg resolution = 4 x 4 \
         detector = detector { aperture = 2 cm exposure = 5 ms qe = 0.6 read_noise = 12 } }\n";
-    std::fs::write(&path, SLAB.replace("A", "0.1 /m") + cam).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .args(["render", path.to_str().unwrap(), "--quiet", "-o"])
-        .arg(dir.path().join("out"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    render_cli(
+        dir.path(),
+        &(SLAB.replace("A", "0.1 /m") + cam),
+        &dir.path().join("out"),
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/c.snr.json")).unwrap())
             .unwrap();

@@ -23,14 +23,7 @@ pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
-    let dir = crate::files::folder_of(path);
-    let name = path.file_name().ok_or_else(|| {
-        io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("not a file path: {}", path.display()),
-        )
-    })?;
-    let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
+    let (dir, tmp, file) = temp_beside(path)?;
     let result = (|| {
         let mut w = BufWriter::new(file);
         write(&mut w)?;
@@ -54,14 +47,7 @@ pub fn write_atomic_via<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&Path) -> io::Result<()>,
 {
-    let dir = crate::files::folder_of(path);
-    let name = path.file_name().ok_or_else(|| {
-        io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("not a file path: {}", path.display()),
-        )
-    })?;
-    let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
+    let (dir, tmp, file) = temp_beside(path)?;
     drop(file);
     let result = (|| {
         write(&tmp)?;
@@ -79,6 +65,19 @@ where
 /// [`write_atomic`] for a byte slice already in memory.
 pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_atomic(path, |w| w.write_all(bytes))
+}
+
+/// The folder of `path` and a new temporary file in it (see [`create_temp`]).
+fn temp_beside(path: &Path) -> io::Result<(PathBuf, PathBuf, File)> {
+    let dir = crate::files::folder_of(path);
+    let name = path.file_name().ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("not a file path: {}", path.display()),
+        )
+    })?;
+    let (tmp, file) = create_temp(&dir, &name.to_string_lossy())?;
+    Ok((dir, tmp, file))
 }
 
 fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, File)> {
