@@ -57,7 +57,7 @@ fn chains_deeper_than_the_limit_are_refused_not_overflowed() {
         assert!(
             c.diagnostics
                 .iter()
-                .any(|d| d.is_error() && d.code.starts_with("shoal::syntax::")),
+                .any(|d| d.is_error() && d.code == "shoal::syntax::too_deep"),
             "{what}: {}",
             c.render_diagnostics()
         );

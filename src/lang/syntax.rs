@@ -178,6 +178,41 @@ fn check_nesting(text: &str, file: FileId) -> Result<(), Diagnostic> {
     }
 }
 
+/// [`shift_expr`] for a block body (`detector { .. }` in an override).
+fn shift_body(b: &mut Body, o: usize) {
+    let sh = |s: &mut Span| {
+        s.start = s.start.saturating_sub(o);
+        s.end = s.end.saturating_sub(o);
+    };
+    sh(&mut b.span);
+    for st in &mut b.stmts {
+        match st {
+            Stmt::Field {
+                path,
+                vars,
+                value,
+                span,
+            } => {
+                path.iter_mut()
+                    .chain(vars.iter_mut())
+                    .for_each(|i| sh(&mut i.span));
+                shift_expr(value, o);
+                sh(span);
+            }
+            Stmt::Constituent { name, value, span } => {
+                sh(&mut name.span);
+                shift_expr(value, o);
+                sh(span);
+            }
+            Stmt::Layer { range, body, span } => {
+                shift_expr(range, o);
+                shift_body(body, o);
+                sh(span);
+            }
+        }
+    }
+}
+
 fn shift_expr(e: &mut Expr, offset: usize) {
     fn sh(s: &mut Span, o: usize) {
         s.start = s.start.saturating_sub(o);
@@ -226,7 +261,7 @@ fn shift_expr(e: &mut Expr, offset: usize) {
         }
         ExprKind::TypedRecord { kind, body } => {
             sh(&mut kind.span, offset);
-            sh(&mut body.span, offset);
+            shift_body(body, offset);
         }
         ExprKind::Range { start, end, step } => {
             shift_expr(start, offset);
@@ -253,8 +288,42 @@ const BLOCK_WORDS: [&str; 15] = [
     "bottom", "object", "sensor", "render",
 ];
 
+/// How deeply formulas and brackets nest just before byte `pos`: each
+/// open bracket is a level and so is each `=>` (a formula's body nests
+/// inside it) until its bracket closes or, outside brackets, a new line
+/// begins. Only for naming a failed parse: the parser's own recursion gives
+/// out on formulas nested some 13 000 deep ("unexpected `x`"), long after
+/// [`MAX_DEPTH`].
+fn nesting_before(text: &str, pos: usize) -> usize {
+    let mut arrows = vec![0usize];
+    let b = text.as_bytes();
+    for (i, c) in b[..pos.min(b.len())].iter().enumerate() {
+        match c {
+            b'(' | b'[' | b'{' => arrows.push(0),
+            b')' | b']' | b'}' if arrows.len() > 1 => {
+                arrows.pop();
+            }
+            b'\n' if arrows.len() == 1 => arrows[0] = 0,
+            b'>' if i > 0 && b[i - 1] == b'=' => {
+                if let Some(a) = arrows.last_mut() {
+                    *a += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    arrows.len() - 1 + arrows.iter().sum::<usize>()
+}
+
 /// Turns a pest error into a diagnostic a scientist can act on.
 fn syntax_error(e: pest::error::Error<Rule>, text: &str, file: FileId) -> Diagnostic {
+    let pos = match e.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    if nesting_before(text, pos) > MAX_DEPTH {
+        return too_deep_error(Span::new(file, pos, (pos + 1).min(text.len())));
+    }
     let pos = match e.location {
         pest::error::InputLocation::Pos(p) => p,
         pest::error::InputLocation::Span((s, _)) => s,
