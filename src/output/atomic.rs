@@ -23,21 +23,11 @@ pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
-    let (dir, tmp, file) = temp_beside(path)?;
-    let result = (|| {
+    replace_with_temp(path, |_, file| {
         let mut w = BufWriter::new(file);
         write(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        drop(file);
-        fs::rename(&tmp, path)?;
-        sync_dir(&dir);
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()
+    })
 }
 
 /// [`write_atomic`] for a writer that wants a path of its own (a library
@@ -47,11 +37,23 @@ pub fn write_atomic_via<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&Path) -> io::Result<()>,
 {
+    replace_with_temp(path, |tmp, file| {
+        drop(file);
+        write(tmp)?;
+        File::open(tmp)?.sync_all()
+    })
+}
+
+/// Creates a temporary file beside `path`, lets `fill` write and sync it
+/// (given its path and the open file), then renames it over `path`; on any
+/// failure the temporary file is removed and `path` is left as it was.
+fn replace_with_temp<F>(path: &Path, fill: F) -> io::Result<()>
+where
+    F: FnOnce(&Path, File) -> io::Result<()>,
+{
     let (dir, tmp, file) = temp_beside(path)?;
-    drop(file);
     let result = (|| {
-        write(&tmp)?;
-        File::open(&tmp)?.sync_all()?;
+        fill(&tmp, file)?;
         fs::rename(&tmp, path)?;
         sync_dir(&dir);
         Ok(())

@@ -205,17 +205,22 @@ pub fn write_exr(
     Ok(())
 }
 
-/// Reads a spectral EXR written by [`write_exr`] back: the first layer's
-/// band grid from its attributes, channels looked up by name.
-pub fn read_exr(path: &Path) -> Result<(SpectralImage, String), ExrError> {
-    let img = read()
+/// Every layer and channel of an EXR file, at full resolution.
+fn read_flat(path: &Path) -> Result<exr::image::FlatImage, ExrError> {
+    read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .all_layers()
         .all_attributes()
         .from_file(path)
-        .map_err(|e| ExrError::Exr(e.to_string()))?;
+        .map_err(|e| ExrError::Exr(e.to_string()))
+}
+
+/// Reads a spectral EXR written by [`write_exr`] back: the first layer's
+/// band grid from its attributes, channels looked up by name.
+pub fn read_exr(path: &Path) -> Result<(SpectralImage, String), ExrError> {
+    let img = read_flat(path)?;
     let layer = img
         .layer_data
         .first()
@@ -306,14 +311,7 @@ mod tests {
         }
         write_exr(&p, &im, "radiance", "W m^-2 sr^-1 nm^-1").unwrap();
         // Independent read with the raw exr API: channel names, order, values.
-        let raw = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .all_layers()
-            .all_attributes()
-            .from_file(&p)
-            .unwrap();
+        let raw = read_flat(&p).unwrap();
         let layer = &raw.layer_data[0];
         let names: Vec<String> = layer
             .channel_data
@@ -378,14 +376,7 @@ mod tests {
             let dir = tempfile::tempdir().unwrap();
             let p = dir.path().join("c.exr");
             write_exr(&p, &im, "radiance", "u").unwrap();
-            let raw = read()
-                .no_deep_data()
-                .largest_resolution_level()
-                .all_channels()
-                .all_layers()
-                .all_attributes()
-                .from_file(&p)
-                .unwrap();
+            let raw = read_flat(&p).unwrap();
             let get = |n: &str| {
                 let c = raw.layer_data[0]
                     .channel_data

@@ -24,6 +24,8 @@ pub fn electrons(si: &SpectralImage, det: &Detector, fov_deg: f64) -> Vec<f64> {
     let (w, h) = (si.width(), si.height());
     let tan_half = (fov_deg.to_radians() / 2.0).tan();
     let step = 2.0 * tan_half / w as f64;
+    let plane =
+        |x: f64, y: f64| crate::render::sensors::camera::pinhole_plane(x, y, w, h, tan_half);
     let area = std::f64::consts::PI * det.aperture_m * det.aperture_m / 4.0;
     let mut out = Vec::with_capacity(w * h * si.bands());
     for b in 0..si.bands() {
@@ -31,9 +33,7 @@ pub fn electrons(si: &SpectralImage, det: &Detector, fov_deg: f64) -> Vec<f64> {
         let per_joule = nm * 1e-9 / (PLANCK * LIGHT);
         let k = si.width_nm()[b] * area * det.exposure_s * det.qe[b] * per_joule;
         for (p, l) in si.band(b).iter().enumerate() {
-            let (x, y) = ((p % w) as f64 + 0.5, (p / w) as f64 + 0.5);
-            let u = (x / w as f64 * 2.0 - 1.0) * tan_half;
-            let v = (1.0 - y / h as f64 * 2.0) * tan_half * h as f64 / w as f64;
+            let (u, v) = plane((p % w) as f64 + 0.5, (p / w) as f64 + 0.5);
             let cos = 1.0 / (1.0 + u * u + v * v).sqrt();
             out.push(*l as f64 * k * step * step * cos.powi(3));
         }

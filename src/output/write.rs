@@ -257,30 +257,18 @@ pub fn write_camera_files(
 /// north up (image right = east) sees the plane z = 0 through a similarity.
 /// Otherwise (tilted, turned, under water) None.
 pub fn nadir_map_info(scene: &ir::Scene, name: &str) -> Option<crate::output::envi::MapInfo> {
-    let ir::Sensor::Camera {
-        position_m,
-        look_at_m,
-        up,
-        fov_deg,
-        resolution,
-        ..
-    } = scene.sensors.iter().find(|s| s.name() == name)?
-    else {
-        return None;
-    };
     use glam::DVec3;
-    let eye = DVec3::from_array(*position_m);
-    let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
-    let right = fwd.cross(DVec3::from_array(*up)).normalize();
+    let camera = scene.sensors.iter().find(|s| s.name() == name)?;
+    let f = crate::render::sensors::camera::Frame::of(camera)?;
     let close = |a: DVec3, b: DVec3| (a - b).length() < 1e-9;
-    if eye.z <= 0.0 || !close(fwd, -DVec3::Z) || !close(right, DVec3::X) {
+    if f.eye.z <= 0.0 || !close(f.fwd, -DVec3::Z) || !close(f.right, DVec3::X) {
         return None;
     }
-    let (w, h) = (resolution[0] as f64, resolution[1] as f64);
-    let half = eye.z * (fov_deg.to_radians() / 2.0).tan();
-    let pixel = 2.0 * half / w;
+    // The image's corner on the plane z = 0, eye.z below the eye.
+    let (u, v) = f.plane(0.0, 0.0);
+    let pixel = f.eye.z * 2.0 * f.tan_half / f.width as f64;
     Some(crate::output::envi::MapInfo {
-        upper_left_m: [eye.x - half, eye.y + half * h / w],
+        upper_left_m: [f.eye.x + f.eye.z * u, f.eye.y + f.eye.z * v],
         pixel_m: [pixel, pixel],
     })
 }

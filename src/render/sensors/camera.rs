@@ -99,25 +99,10 @@ pub fn render_camera_tile(
     tile: Option<(usize, usize)>,
     ctl: Control,
 ) -> Option<CameraImage> {
-    let ir::Sensor::Camera {
-        position_m,
-        look_at_m,
-        up,
-        fov_deg,
-        resolution,
-        ..
-    } = sensor
-    else {
-        return None;
-    };
-    let (w, h) = (resolution[0] as usize, resolution[1] as usize);
+    let frame = Frame::of(sensor)?;
+    let (w, h) = (frame.width, frame.height);
     let nb = marcher.column().n.len();
-    let eye = DVec3::from_array(*position_m);
-    let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
-    let right = fwd.cross(DVec3::from_array(*up)).normalize();
-    let cam_up = right.cross(fwd);
-    let tan_half = (fov_deg.to_radians() / 2.0).tan();
-    let aspect = h as f64 / w as f64;
+    let eye = frame.eye;
     let (y0, y1) = rows_of(h, tile);
     // Above waves, what the surface reflects (sky, glint) varies within a
     // pixel with the facets it covers, and costs little next to a march:
@@ -139,11 +124,7 @@ pub fn render_camera_tile(
                 }
                 px.iter_mut().for_each(|v| *v = 0.0);
                 let mut rng = Rng::new(seed ^ 0xCA3E_7A00, (y * w + x) as u64);
-                let ray = |jx: f64, jy: f64| {
-                    let u = ((x as f64 + jx) / w as f64 * 2.0 - 1.0) * tan_half;
-                    let v = (1.0 - (y as f64 + jy) / h as f64 * 2.0) * tan_half * aspect;
-                    (fwd + right * u + cam_up * v).normalize()
-                };
+                let ray = |jx: f64, jy: f64| frame.ray(x as f64 + jx, y as f64 + jy);
                 let all = samples as f64 + extra as f64;
                 let weights = (1.0 / all, 1.0 / samples as f64);
                 for _ in 0..samples {
@@ -180,6 +161,73 @@ pub fn render_camera_tile(
 /// on harbor.shoal (96², 550 nm): the reflected sky and glint had 24 %
 /// per-pixel noise with 2 rays a pixel.
 pub const SURFACE_SAMPLES: u32 = 16;
+
+/// A pinhole camera's frame: where it is, its axes and its image plane.
+/// The one definition of which direction a pixel sees, shared by the
+/// renderer, the ENVI map of a nadir view and a detector's pixel solid
+/// angle, so they cannot disagree.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub eye: DVec3,
+    /// The view direction, and the image's right and up on the sky.
+    pub fwd: DVec3,
+    pub right: DVec3,
+    pub up: DVec3,
+    /// tan of half the horizontal field of view.
+    pub tan_half: f64,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Frame {
+    /// The frame of a camera sensor (None for a radiometer).
+    pub fn of(sensor: &ir::Sensor) -> Option<Frame> {
+        let ir::Sensor::Camera {
+            position_m,
+            look_at_m,
+            up,
+            fov_deg,
+            resolution,
+            ..
+        } = sensor
+        else {
+            return None;
+        };
+        let eye = DVec3::from_array(*position_m);
+        let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
+        let right = fwd.cross(DVec3::from_array(*up)).normalize();
+        Some(Frame {
+            eye,
+            fwd,
+            right,
+            up: right.cross(fwd),
+            tan_half: (fov_deg.to_radians() / 2.0).tan(),
+            width: resolution[0] as usize,
+            height: resolution[1] as usize,
+        })
+    }
+
+    /// Image-plane coordinates (u right, v up, at unit distance along the
+    /// view) of the image point `x`, `y` pixels from the top-left corner.
+    pub fn plane(&self, x: f64, y: f64) -> (f64, f64) {
+        pinhole_plane(x, y, self.width, self.height, self.tan_half)
+    }
+
+    /// The unit direction the image point `x`, `y` sees.
+    pub fn ray(&self, x: f64, y: f64) -> DVec3 {
+        let (u, v) = self.plane(x, y);
+        (self.fwd + self.right * u + self.up * v).normalize()
+    }
+}
+
+/// [`Frame::plane`] for a `w` × `h` image whose horizontal half-width at
+/// unit distance is `tan_half` (square pixels).
+pub fn pinhole_plane(x: f64, y: f64, w: usize, h: usize, tan_half: f64) -> (f64, f64) {
+    let aspect = h as f64 / w as f64;
+    let u = (x / w as f64 * 2.0 - 1.0) * tan_half;
+    let v = (1.0 - y / h as f64 * 2.0) * tan_half * aspect;
+    (u, v)
+}
 
 /// Adds the radiance seen from `eye` along `dir` to `out`, what the surface
 /// reflects (and the sky) × `weights.0`, the rest (the water, objects) ×
