@@ -198,7 +198,8 @@ fn values_inside_every_domain_render_and_values_outside_are_errors() {
 struct StdUse {
     module: &'static str,
     func: &'static str,
-    /// `constituent`, `sky`, `bottom` or `base`: where the call goes.
+    /// `constituent`, `sky`, `bottom`, `base`, `lamp_spectrum` (a lamp's
+    /// intensity times it) or `lamp_beam`: where the call goes.
     place: &'static str,
     args: &'static [(&'static str, &'static str)],
 }
@@ -275,6 +276,24 @@ const STD_USES: &[StdUse] = &[
         func: "sand_like",
         place: "bottom",
         args: &[("r550", "0.3"), ("slope", "0.0005 /nm")],
+    },
+    StdUse {
+        module: "std.lamps",
+        func: "blackbody",
+        place: "lamp_spectrum",
+        args: &[("T", "3000 K")],
+    },
+    StdUse {
+        module: "std.lamps",
+        func: "spot",
+        place: "lamp_beam",
+        args: &[("cone", "20 deg"), ("falloff", "5 deg")],
+    },
+    StdUse {
+        module: "std.lamps",
+        func: "tabulated",
+        place: "lamp_beam",
+        args: &[("angle", "[0 deg, 30 deg]"), ("relative", "[1, 0]")],
     },
     StdUse {
         module: "std.water",
@@ -358,10 +377,18 @@ fn std_scene(u: &StdUse, param: &str, value: &str) -> String {
         "constituent" => extra = format!("constituent c = {call}"),
         "sky" => sky = format!("sky {{ radiance = {call} }}"),
         "bottom" => bottom = format!("bottom {{ depth = 4 m reflectance = {call} }}"),
+        "lamp_spectrum" => {
+            sky = format!("lamp l {{ position = (0 m, 0 m, -1 m) intensity = 1 W/sr/nm * {call} }}")
+        }
+        "lamp_beam" => {
+            sky = format!(
+                "lamp l {{ position = (0 m, 0 m, -1 m) beam = {call} intensity = 1 W/sr/nm }}"
+            )
+        }
         _ => base = call,
     }
     format!(
-        "import std.water\nimport std.particles\nimport std.sky\nimport std.bottoms\n\
+        "import std.water\nimport std.particles\nimport std.sky\nimport std.bottoms\nimport std.lamps\n\
          table dist(zenith: deg) -> (r: 1) {{\n 0 1\n 90 0.4\n}}\n\
          bands [450 nm, 550 nm, 650 nm]\n\
          sun {{ zenith = 30 deg irradiance = 1 W/m^2/nm }}\n{sky}\n\

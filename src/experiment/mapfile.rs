@@ -433,6 +433,12 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         stored: Vec::new(),
         surface: Vec::new(),
         importance: None,
+        // Pass 1 tallies over the radiometers' square where there is one.
+        area_side: plan
+            .radiometer_area
+            .as_ref()
+            .unwrap_or(&plan.propagation_area)
+            .side_m,
     };
     let mut warnings = h.warnings.clone();
     warnings.push(format!("pass 1 and the photon map were loaded from {name}"));

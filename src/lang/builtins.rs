@@ -1111,6 +1111,18 @@ fn f_bathymetry(_: &mut Evaluator, b: Bound) -> R<Value> {
     Ok(pass_through("bathymetry", b))
 }
 
+fn f_spot_beam(_: &mut Evaluator, b: Bound) -> R<Value> {
+    b.num("cone", Dim::ANGLE, None)?;
+    if b.get("falloff").is_some() {
+        b.num("falloff", Dim::ANGLE, None)?;
+    }
+    Ok(pass_through("spot_beam", b))
+}
+
+fn f_tabulated_beam(_: &mut Evaluator, b: Bound) -> R<Value> {
+    Ok(pass_through("tabulated_beam", b))
+}
+
 fn sky_model(kind: &'static str, b: Bound) -> Value {
     let span = b.span;
     let (v, s) = b.req("radiance").clone();
@@ -1335,6 +1347,18 @@ pub static BUILTINS: &[Builtin] = &[
         ],
         "a glTF/GLB mesh object (position, uniform scale, turn about the vertical)",
         f_mesh
+    ),
+    builtin!(
+        "spot_beam",
+        [Param("cone", true), Param("falloff", false)],
+        "a lamp's beam: full out to `cone` from the axis, then smoothly to zero over `falloff`",
+        f_spot_beam
+    ),
+    builtin!(
+        "tabulated_beam",
+        [Param("angle", true), Param("relative", true)],
+        "a lamp's measured beam: relative intensity against the angle from the axis",
+        f_tabulated_beam
     ),
     builtin!(
         "uniform_sky",

@@ -24,9 +24,17 @@ pub struct Excerpt {
 
 /// Cuts `text` down to what labels at `spans` (byte ranges) need.
 pub fn excerpt(text: &str, spans: &[(usize, usize)]) -> Excerpt {
+    // On character boundaries (a label's end inside a `λ` would split it).
+    let floor = |p: usize| {
+        let mut p = p.min(text.len());
+        while !text.is_char_boundary(p) {
+            p -= 1;
+        }
+        p
+    };
     let ends: Vec<usize> = spans
         .iter()
-        .flat_map(|&(a, b)| [a.min(text.len()), b.min(text.len())])
+        .flat_map(|&(a, b)| [floor(a), floor(b)])
         .collect();
     let label_lines: Vec<usize> = ends
         .iter()

@@ -15,6 +15,8 @@ use super::value::*;
 use crate::scene::ir;
 use std::collections::{BTreeMap, BTreeSet};
 
+mod lamp;
+
 pub(super) const NM: f64 = 1e-9;
 
 /// The error bound of one homogeneous sub-slab of a depth profile: the
@@ -219,6 +221,12 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
             objects.push(o);
         }
     }
+    let mut lamps = Vec::new();
+    for b in blocks.iter().filter(|b| b.kind == BlockKind::Lamp) {
+        if let Some(l) = cx.lamp(b, &bands, &sensors) {
+            lamps.push(l);
+        }
+    }
     let render = cx.render(first(BlockKind::Render));
     for (lo, hi, model, span) in std::mem::take(&mut cx.ev.wavelength_fits) {
         let outside: Vec<String> = bands
@@ -266,12 +274,12 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
                 .with_help("moon position and phase exist in the optics library (optics::moon); lunar irradiance needs data Shoal does not ship yet"),
         );
     }
-    if sun.is_none() && sky.is_none() && !cx.ev.diags.has_errors() {
+    if sun.is_none() && sky.is_none() && lamps.is_empty() && !cx.ev.diags.has_errors() {
         let span = blocks.first().map_or(Span::default(), |b| b.keyword_span);
         cx.ev.diags.push(
             Diagnostic::warning(
                 "shoal::scene::no_light",
-                "the scene has neither `sun` nor `sky`: everything will be dark",
+                "the scene has no `sun`, `sky` or `lamp`: everything will be dark",
                 span,
                 "no light source",
             )
@@ -292,6 +300,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         medium: medium?.0,
         bottom,
         objects,
+        lamps,
         sensors,
         render: render?,
         params,
@@ -411,7 +420,7 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
         if let Some((first, prev)) = names.insert(folded, (n.name.clone(), n.span)) {
             let message = if first == n.name {
-                format!("two sensors or objects are named `{first}`")
+                format!("two sensors, objects or lamps are named `{first}`")
             } else {
                 format!("`{first}` and `{}` differ only in case", n.name)
             };
@@ -430,7 +439,10 @@ impl<'a, 'r> Lower<'a, 'r> {
         let mut seen: BTreeMap<BlockKind, Span> = BTreeMap::new();
         let mut names = BTreeMap::new();
         for b in blocks {
-            if matches!(b.kind, BlockKind::Sensor | BlockKind::Object) {
+            if matches!(
+                b.kind,
+                BlockKind::Sensor | BlockKind::Object | BlockKind::Lamp
+            ) {
                 if let Some(n) = &b.name {
                     self.check_output_name(b.kind, n, &mut names);
                 }

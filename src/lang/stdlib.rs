@@ -13,6 +13,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ("std.sky", include_str!("../../stdlib/sky.shoal")),
     ("std.bottoms", include_str!("../../stdlib/bottoms.shoal")),
     ("std.sensors", include_str!("../../stdlib/sensors.shoal")),
+    ("std.lamps", include_str!("../../stdlib/lamps.shoal")),
     (
         "std.data.pope_fry_1997",
         include_str!("../../stdlib/data/pope_fry_1997.shoal"),

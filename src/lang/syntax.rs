@@ -56,9 +56,20 @@ pub fn parse_module(text: &str, file: FileId) -> Result<Module, Diagnostic> {
         .map(|p| b.item(p))
         .collect();
     if let Some(at) = refuse_too_deep(&mut items) {
-        return Err(too_deep_error(Span::new(file, at, at + 1)));
+        return Err(too_deep_error(one_char(text, file, at)));
     }
     Ok(Module { items })
+}
+
+/// The span of the character at byte `pos` (empty at the end): a label one
+/// byte wide would end inside a `λ`.
+fn one_char(text: &str, file: FileId, pos: usize) -> Span {
+    let mut p = pos.min(text.len());
+    while !text.is_char_boundary(p) {
+        p -= 1;
+    }
+    let len = text[p..].chars().next().map_or(0, char::len_utf8);
+    Span::new(file, p, p + len)
 }
 
 /// Where the items nest past [`MAX_DEPTH`] (a byte offset), with their
@@ -147,8 +158,11 @@ pub fn parse_expr(text: &str, file: FileId) -> Result<Expr, Diagnostic> {
         .map(|p| b.item(p))
         .collect();
     if let Some(at) = refuse_too_deep(&mut items) {
-        let p = at.saturating_sub(offset).min(text.len());
-        return Err(too_deep_error(Span::new(file, p, (p + 1).min(text.len()))));
+        return Err(too_deep_error(one_char(
+            text,
+            file,
+            at.saturating_sub(offset),
+        )));
     }
     match items.pop() {
         Some(Item::Param { mut value, .. }) if items.is_empty() => {
@@ -283,9 +297,9 @@ fn shift_expr(e: &mut Expr, offset: usize) {
     }
 }
 
-const BLOCK_WORDS: [&str; 15] = [
+const BLOCK_WORDS: [&str; 16] = [
     "import", "param", "let", "fn", "table", "bands", "sun", "moon", "sky", "surface", "medium",
-    "bottom", "object", "sensor", "render",
+    "bottom", "object", "lamp", "sensor", "render",
 ];
 
 /// How deeply formulas and brackets nest just before byte `pos`: each
@@ -322,7 +336,7 @@ fn syntax_error(e: pest::error::Error<Rule>, text: &str, file: FileId) -> Diagno
         pest::error::InputLocation::Span((s, _)) => s,
     };
     if nesting_before(text, pos) > MAX_DEPTH {
-        return too_deep_error(Span::new(file, pos, (pos + 1).min(text.len())));
+        return too_deep_error(one_char(text, file, pos));
     }
     let pos = match e.location {
         pest::error::InputLocation::Pos(p) => p,
@@ -521,7 +535,7 @@ fn describe_rule(r: Rule) -> Option<&'static str> {
         | Rule::kw_surface
         | Rule::kw_medium
         | Rule::kw_bottom => "a block keyword",
-        Rule::kw_object | Rule::kw_sensor | Rule::kw_render => "a block keyword",
+        Rule::kw_object | Rule::kw_lamp | Rule::kw_sensor | Rule::kw_render => "a block keyword",
         Rule::EOI => "the end of the file",
         Rule::table_cell => "a number",
         Rule::table_col => "a column `name: unit`",
@@ -655,6 +669,7 @@ impl Builder {
                     Rule::medium_item => BlockKind::Medium,
                     Rule::bottom_item => BlockKind::Bottom,
                     Rule::object_item => BlockKind::Object,
+                    Rule::lamp_item => BlockKind::Lamp,
                     Rule::sensor_item => BlockKind::Sensor,
                     Rule::sweep_item => BlockKind::Sweep,
                     _ => BlockKind::Render,

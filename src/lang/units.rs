@@ -133,6 +133,8 @@ fn named_dim(d: Dim) -> Option<&'static str> {
         [-1, 1, -3, 0, 0] => "W/m^2/m (spectral irradiance)",
         [-1, 1, -3, 0, -2] => "W/m^2/sr/m (spectral radiance)",
         [0, 1, -3, 0, -2] => "W/m^2/sr",
+        [1, 1, -3, 0, 0] => "W/m (spectral power, e.g. W/nm)",
+        [1, 1, -3, 0, -2] => "W/sr/m (spectral intensity, e.g. W/sr/nm)",
         [0, 0, 0, 0, 2] => "sr",
         [0, 0, 0, 0, -2] => "1/sr",
         [0, 0, 0, 0, 1] => "an angle (deg or rad)",

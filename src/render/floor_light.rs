@@ -52,12 +52,9 @@ impl FloorLight {
         nb: usize,
     ) -> Result<Self, PhotonMapError> {
         let all = FloorEstimate::build(photons, origin, nb)?;
-        let diffuse = if photons.iter().any(StoredPhoton::is_direct_sun) {
-            let rest: Vec<StoredPhoton> = photons
-                .iter()
-                .filter(|p| !p.is_direct_sun())
-                .copied()
-                .collect();
+        let diffuse = if photons.iter().any(StoredPhoton::is_direct) {
+            let rest: Vec<StoredPhoton> =
+                photons.iter().filter(|p| !p.is_direct()).copied().collect();
             Some(FloorEstimate::build(&rest, origin, nb)?)
         } else {
             None

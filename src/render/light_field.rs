@@ -375,7 +375,9 @@ pub fn trace_light_reusing(
         Some(b) if depths.contains(&b.depth_m) => {
             let p = depths.partition_point(|x| *x < b.depth_m);
             (0..nb)
-                .map(|k| lights.per_nm(k) * p1.tally.sum[0][p][k] / p1.budget.shot as f64)
+                .map(|k| {
+                    lights.per_nm(k, p1.area_side) * p1.tally.sum[0][p][k] / p1.budget.shot as f64
+                })
                 .collect()
         }
         _ => vec![0.0; nb],
@@ -492,7 +494,7 @@ fn needs_splitting(pilot: &photon_pass::PassOne, asked: &[usize], lights: &light
     };
     let n = pilot.budget.shot.max(1) as f64;
     let t = &pilot.tally;
-    let ed_above = lights.ed_above();
+    let ed_above = lights.reference_irradiance(pilot.area_side);
     (0..ed_above.len()).any(|b| {
         ed_above[b] > 0.0
             && (t.sum[0][deep][b] + t.sum[1][deep][b]) / n < importance::WORTH_SPLITTING

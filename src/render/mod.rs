@@ -155,10 +155,11 @@ pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, S
 
 pub use settings::INHOMOGENEOUS_MAP_FACTOR;
 
-/// Whether the light field varies across the water (a shaped floor or
-/// objects), so radiometers must tally over their own footprints.
+/// Whether the light field varies across the water (a shaped floor,
+/// objects or lamps), so radiometers must tally over their own footprints.
 pub fn inhomogeneous(scene: &ir::Scene) -> bool {
     !scene.objects.is_empty()
+        || !scene.lamps.is_empty()
         || scene
             .bottom
             .as_ref()
@@ -211,6 +212,7 @@ pub fn sense(
         .lights
         .sun()
         .and_then(|s| lights::sun::SunBeam::new(s, column));
+    let lamps: Vec<lights::lamp::Lamp> = lf.lights.lamps().cloned().collect();
     let make = |settings: march::MarchSettings| {
         let mut m = march::Marcher::new(
             column,
@@ -222,6 +224,7 @@ pub fn sense(
         );
         m.floor_map = lf.surface_map.as_deref();
         m.sun = sun_beam.as_ref();
+        m.lamps = &lamps;
         m
     };
     // Radiometers' Lu marches use delta-M (see MarchSettings::peak_deflection).
@@ -369,9 +372,11 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
             let ran = p.enabled;
             let time_s = match p.name {
                 _ if !ran => 0.0,
-                Pass::SunPhotons | Pass::SkyPhotons | Pass::Bottom | Pass::Objects => {
-                    t("pass1") + t("photon_pass")
-                }
+                Pass::SunPhotons
+                | Pass::SkyPhotons
+                | Pass::LampPhotons
+                | Pass::Bottom
+                | Pass::Objects => t("pass1") + t("photon_pass"),
                 Pass::Radiometers => t("radiometer_march"),
                 Pass::VolumePhotonMap if map_built => t("photon_pass") + t("map_build"),
                 Pass::CameraMarch => t("camera_march") + t("beam_build"),

@@ -106,8 +106,10 @@ fn pack(u: u16, v: u16) -> u32 {
     ((u as u32) << 16) | v as u32
 }
 
-/// The bit of [`StoredPhoton::order`] marking a photon straight from the sun.
-pub const DIRECT_SUN: u16 = 0x8000;
+/// The bit of [`StoredPhoton::order`] marking a photon straight from a
+/// light whose direct light the march adds by next-event estimation (the
+/// sun; a lamp under water, or one above it on objects in the air).
+pub const DIRECT: u16 = 0x8000;
 /// The bits of [`StoredPhoton::order`] holding the scattering order.
 pub const ORDER_MASK: u16 = 0x7FFF;
 
@@ -125,10 +127,10 @@ pub struct StoredPhoton {
     pub band: u16,
     /// Number of scattering events up to this record (1 = single
     /// scattering) in the low 15 bits, saturating; 0 when not tracked. The
-    /// top bit ([`DIRECT_SUN`]) marks a photon that came straight from the
-    /// sun's disk (no scattering, bottom or object on the way): its
-    /// contribution is the sun's single scattering, which a march can add
-    /// exactly by next-event estimation instead.
+    /// top bit ([`DIRECT`]) marks a photon that came straight from such a
+    /// light (no scattering, bottom or object on the way): its contribution
+    /// is that light's single scattering, which a march can add exactly by
+    /// next-event estimation instead.
     pub order: u16,
 }
 
@@ -147,15 +149,15 @@ impl StoredPhoton {
     }
 
     /// The same record with its scattering order set (saturating at
-    /// 15 bits; the direct-sun mark is kept).
+    /// 15 bits; the direct mark is kept).
     pub fn with_order(mut self, order: u16) -> Self {
-        self.order = (self.order & DIRECT_SUN) | order.min(ORDER_MASK);
+        self.order = (self.order & DIRECT) | order.min(ORDER_MASK);
         self
     }
 
-    /// The same record marked as arrived straight from the sun.
-    pub fn with_direct_sun(mut self) -> Self {
-        self.order |= DIRECT_SUN;
+    /// The same record marked as arrived straight from a light (see [`DIRECT`]).
+    pub fn with_direct(mut self) -> Self {
+        self.order |= DIRECT;
         self
     }
 
@@ -164,9 +166,9 @@ impl StoredPhoton {
         self.order & ORDER_MASK
     }
 
-    /// True for a photon that arrived straight from the sun's disk.
-    pub fn is_direct_sun(&self) -> bool {
-        self.order & DIRECT_SUN != 0
+    /// True for a photon that arrived straight from a light (see [`DIRECT`]).
+    pub fn is_direct(&self) -> bool {
+        self.order & DIRECT != 0
     }
 
     /// Position relative to the local origin, as `f64`.

@@ -116,7 +116,7 @@ impl Settings {
         // The scene's camera cone, unless the caller set the march settings.
         let march = opts
             .march
-            .unwrap_or_else(|| march::MarchSettings::default().with_scene_cone(scene));
+            .unwrap_or_else(|| march::MarchSettings::default().for_scene(scene));
         // A caller who set the march settings chose the camera's k too;
         // otherwise where the map is thin the camera gathers more photons.
         let (beam_k, camera_k) = match &opts.march {

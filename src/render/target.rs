@@ -178,7 +178,9 @@ fn value_errors<'a>(
     measured: &'a [ir::Quantity],
     lights: &'a crate::render::lights::Lights,
 ) -> impl Iterator<Item = ValueError> + 'a {
-    let ed_above = lights.ed_above();
+    // Shared by the nested closures of the returned iterator.
+    let ed_above: std::rc::Rc<[f64]> = lights.reference_irradiance(p1.area_side).into();
+    let side = p1.area_side;
     let deep = p1.importance.is_some();
     let n = p1.budget.shot.max(1) as f64;
     let t = &p1.tally;
@@ -187,16 +189,19 @@ fn value_errors<'a>(
         .enumerate()
         .filter(|(_, q)| measured.contains(q))
         .flat_map(move |(q, quantity)| {
+            let ed_above = ed_above.clone();
             planes
                 .iter()
                 .filter(move |p| **p < t.sum[q].len())
                 .flat_map(move |&p| {
+                    let ed_above = ed_above.clone();
+                    let lit = ed_above.clone();
                     (0..t.sum[q][p].len())
-                        .filter(|b| ed_above[*b] > 0.0)
+                        .filter(move |b| lit[*b] > 0.0)
                         .map(move |b| {
                             let mean = t.sum[q][p][b] / n;
-                            let ed = lights.per_nm(b) * t.sum[0][p][b] / n;
-                            let value = lights.per_nm(b) * mean;
+                            let ed = lights.per_nm(b, side) * t.sum[0][p][b] / n;
+                            let value = lights.per_nm(b, side) * mean;
                             let as_irradiance = if *quantity == ir::Quantity::Lu {
                                 std::f64::consts::PI * value
                             } else {

@@ -41,6 +41,9 @@ pub struct Scene {
     pub medium: Medium,
     pub bottom: Option<Bottom>,
     pub objects: Vec<Object>,
+    /// Artificial lights: torches, floodlights, an ROV's lamps.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lamps: Vec<Lamp>,
     pub sensors: Vec<Sensor>,
     pub render: RenderSettings,
     /// Effective value of every `param`, printed back as Shoal text.
@@ -429,6 +432,122 @@ impl std::fmt::Debug for MeshBytes {
         f.debug_list()
             .entries(self.0.iter().map(|(p, b)| (p, b.len())))
             .finish()
+    }
+}
+
+/// An artificial light: a small glowing sphere (a diver's torch, a
+/// floodlight, an ROV's lamp) whose intensity varies with the angle from
+/// its aim.
+///
+/// Why a sphere and not a point: a camera can see it, and next-event
+/// estimation of its light at a point closer than the radius (inside the
+/// lamp, where there is no water) adds nothing, which bounds the
+/// estimate's variance. Beyond the radius a Lambertian sphere's
+/// irradiance is exactly that of a point at its centre.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Lamp {
+    pub name: String,
+    /// Centre, world frame, m (z < 0 under water).
+    pub position_m: [f64; 3],
+    /// Unit vector along the beam's axis.
+    pub aim: [f64; 3],
+    /// Radius of the glowing sphere, m.
+    pub radius_m: f64,
+    pub beam: Beam,
+    /// Spectral intensity along the axis, W sr⁻¹ nm⁻¹, per band.
+    pub intensity: Vec<f64>,
+    /// The camera it rides on (`on = "diver"`), for the report.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub on: Option<String>,
+    pub src: SrcRef,
+}
+
+/// A lamp's intensity relative to its axis, against the angle θ from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Beam {
+    /// The same in every direction.
+    Isotropic,
+    /// Full out to `cone_deg`, then falling smoothly (smoothstep in θ) to
+    /// zero at `cone_deg + falloff_deg`.
+    Spot { cone_deg: f64, falloff_deg: f64 },
+    /// Measured: linear between the points, zero beyond the last angle.
+    Tabulated {
+        angle_deg: Vec<f64>,
+        relative: Vec<f64>,
+    },
+}
+
+impl Beam {
+    /// Intensity relative to the axis at angle `theta_deg` from it.
+    pub fn relative(&self, theta_deg: f64) -> f64 {
+        match self {
+            Beam::Isotropic => 1.0,
+            Beam::Spot {
+                cone_deg,
+                falloff_deg,
+            } => {
+                if theta_deg <= *cone_deg {
+                    1.0
+                } else if theta_deg >= cone_deg + falloff_deg || *falloff_deg <= 0.0 {
+                    0.0
+                } else {
+                    let x = 1.0 - (theta_deg - cone_deg) / falloff_deg;
+                    x * x * (3.0 - 2.0 * x)
+                }
+            }
+            Beam::Tabulated {
+                angle_deg,
+                relative,
+            } => {
+                let n = angle_deg.len();
+                if n == 0 || theta_deg > angle_deg[n - 1] {
+                    return 0.0;
+                }
+                let k = angle_deg.partition_point(|a| *a < theta_deg);
+                if k == 0 {
+                    return relative[0];
+                }
+                let (a0, a1) = (angle_deg[k - 1], angle_deg[k]);
+                let t = if a1 > a0 {
+                    (theta_deg - a0) / (a1 - a0)
+                } else {
+                    1.0
+                };
+                relative[k - 1] + t * (relative[k] - relative[k - 1])
+            }
+        }
+    }
+
+    /// The widest angle with light, degrees.
+    pub fn extent_deg(&self) -> f64 {
+        match self {
+            Beam::Isotropic => 180.0,
+            Beam::Spot {
+                cone_deg,
+                falloff_deg,
+            } => (cone_deg + falloff_deg).min(180.0),
+            Beam::Tabulated { angle_deg, .. } => angle_deg.last().copied().unwrap_or(0.0),
+        }
+    }
+
+    /// ∫ relative(θ) dΩ over the sphere, sr: the lamp's power over its
+    /// axial intensity (4π for an isotropic lamp), by Simpson's rule on
+    /// 4096 intervals: within ~1e-6 of the integral even where a table's
+    /// kinks fall between nodes, far below any Monte Carlo error.
+    pub fn solid_angle(&self) -> f64 {
+        if let Beam::Isotropic = self {
+            return 4.0 * std::f64::consts::PI;
+        }
+        let top = self.extent_deg().to_radians();
+        let n = 4096;
+        let h = top / n as f64;
+        let f = |t: f64| self.relative(t.to_degrees()) * t.sin();
+        let mut s = f(0.0) + f(top);
+        for i in 1..n {
+            s += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        std::f64::consts::TAU * s * h / 3.0
     }
 }
 

@@ -13,6 +13,7 @@ use serde::Serialize;
 pub enum Pass {
     SunPhotons,
     SkyPhotons,
+    LampPhotons,
     WaveSurface,
     VolumePhotonMap,
     BoundaryMap,
@@ -34,6 +35,7 @@ impl Pass {
         match self {
             Pass::SunPhotons => "sun_photons",
             Pass::SkyPhotons => "sky_photons",
+            Pass::LampPhotons => "lamp_photons",
             Pass::WaveSurface => "wave_surface",
             Pass::VolumePhotonMap => "volume_photon_map",
             Pass::BoundaryMap => "boundary_map",
@@ -151,6 +153,8 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         },
     ));
 
+    passes.push(lamp_pass(scene));
+
     // Surface.
     let waves = scene.surface.heightfield.is_some();
     passes.push(pass(
@@ -249,15 +253,18 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .as_ref()
         .is_some_and(|b| b.bathymetry.is_some());
     let objects = !scene.objects.is_empty();
+    let lamps = !scene.lamps.is_empty();
     // Radiometers' Lu is marched through the map too, and sees the floor.
     let marches = cameras || (lu_asked && needs_map);
-    let surface_map = marches && !reference && ((bottom_lit && shaped) || objects);
+    let surface_map = marches && !reference && ((bottom_lit && (shaped || lamps)) || objects);
     passes.push(pass(
         Pass::SurfacePhotonMap,
         surface_map,
-        if surface_map {
+        if surface_map && lamps && !shaped && !objects {
+            "a camera or a radiometer's marched Lu sees the floor under lamps: its irradiance varies across it, estimated from the density of photons arriving there (the lamps' direct light by next-event estimation)"
+        } else if surface_map {
             "a camera or a radiometer's marched Lu sees a shaped sea floor or objects: their irradiance varies across them, estimated from the density of photons arriving there"
-        } else if !shaped && !objects {
+        } else if !shaped && !objects && !lamps {
             "flat floor and no objects: the floor's irradiance is the exact plane tally at its depth"
         } else if !marches || reference {
             "no photon-map camera or marched Lu looks at the floor or objects"
@@ -346,6 +353,52 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     }
 }
 
+/// The lamps' pass: each lamp, where it is and how its light reaches what
+/// the sensors see.
+fn lamp_pass(scene: &ir::Scene) -> PlannedPass {
+    let lit: Vec<&ir::Lamp> = scene
+        .lamps
+        .iter()
+        .filter(|l| l.intensity.iter().any(|i| *i > 0.0))
+        .collect();
+    if lit.is_empty() {
+        return pass(
+            Pass::LampPhotons,
+            false,
+            if scene.lamps.is_empty() {
+                "the scene has no lamp"
+            } else {
+                "every lamp's intensity is zero in every band"
+            },
+        );
+    }
+    let each: Vec<String> = lit
+        .iter()
+        .map(|l| {
+            if l.position_m[2] < 0.0 {
+                format!(
+                    "`{}` under water (its direct light in the water by next-event estimation)",
+                    l.name
+                )
+            } else {
+                format!(
+                    "`{}` above the water (its direct light on objects by next-event estimation; through the surface by photons)",
+                    l.name
+                )
+            }
+        })
+        .collect();
+    pass(
+        Pass::LampPhotons,
+        true,
+        format!(
+            "{} lamp(s) shine: {}; photons leave each in proportion to its power",
+            lit.len(),
+            each.join(", ")
+        ),
+    )
+}
+
 /// Optical depth c·z from the surface to `depth` in one band.
 pub fn optical_depth(scene: &ir::Scene, depth: f64, band: usize) -> f64 {
     let mut tau = 0.0;
@@ -413,7 +466,7 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
         })
         .collect();
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
-    let homogeneous = scene.objects.is_empty() && grid.is_none();
+    let homogeneous = scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty();
     if homogeneous {
         let center = if pts.is_empty() {
             [0.0, 0.0]
@@ -444,6 +497,14 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
     }
     if !scene.objects.is_empty() {
         covers.push("30 m around each object");
+    }
+    let lamp_margin = lamp_margin_m(scene);
+    for l in &scene.lamps {
+        scene_box.grow([l.position_m[0], l.position_m[1]], lamp_margin);
+    }
+    let lamp_cover = format!("{lamp_margin:.0} m around each lamp");
+    if !scene.lamps.is_empty() {
+        covers.push(&lamp_cover);
     }
     let mut cameras = Bounds::EMPTY;
     for s in &scene.sensors {
@@ -482,6 +543,8 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
             "{} make(s) the light field vary across the water: a {side:.0} m square covering {}",
             if grid.is_some() {
                 "the bathymetry"
+            } else if scene.objects.is_empty() {
+                "lamps"
             } else {
                 "objects"
             },
@@ -527,7 +590,7 @@ impl Bounds {
 pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
     let area = propagation_area(scene);
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
-    if scene.objects.is_empty() && grid.is_none() {
+    if scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty() {
         return (area.side_m, Vec::new());
     }
     let h = 0.5 * area.side_m;
@@ -545,6 +608,26 @@ pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
         })
         .collect();
     (area.side_m, beyond)
+}
+
+/// Margin of the propagation area around each lamp, m: 3 absorption
+/// lengths of the least absorbing band and slab (the lamp's light,
+/// scattered or not, fades at least as e^{−a r}), plus the lamp's height
+/// above the water for one in the air, within 10–200 m. The square wraps,
+/// so a lamp's periodic image is at least twice this away.
+pub fn lamp_margin_m(scene: &ir::Scene) -> f64 {
+    let a_min = scene
+        .medium
+        .slabs
+        .iter()
+        .flat_map(|s| s.a.iter().copied())
+        .fold(f64::INFINITY, f64::min);
+    let height = scene
+        .lamps
+        .iter()
+        .map(|l| l.position_m[2].max(0.0))
+        .fold(0.0, f64::max);
+    (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6) + height).clamp(10.0, 200.0)
 }
 
 /// Absorption lengths of margin around the radiometers' footprints in
@@ -565,7 +648,7 @@ pub const RADIOMETER_MARGIN_ABSORPTION_LENGTHS: f64 = 3.0;
 /// the sky are traced in world coordinates).
 fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
-    if scene.objects.is_empty() && grid.is_none() {
+    if scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty() {
         return wave_period_area(scene);
     }
     let a_min = scene
@@ -586,6 +669,17 @@ fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
             for k in 0..2 {
                 lo[k] = lo[k].min(at_m[k] - r);
                 hi[k] = hi[k].max(at_m[k] + r);
+            }
+        }
+    }
+    // The lamps shine from inside the square (it wraps: outside it a lamp
+    // would light the footprints from where it is not).
+    if lo[0].is_finite() {
+        let m = lamp_margin_m(scene);
+        for l in &scene.lamps {
+            for k in 0..2 {
+                lo[k] = lo[k].min(l.position_m[k] - m);
+                hi[k] = hi[k].max(l.position_m[k] + m);
             }
         }
     }

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SceneKeys {
     /// Per light input (`bands`, `sun`, `sky`, `surface`, `medium`, `bottom`,
-    /// `objects`, `render`, `tally_depths`, `radiometer_views`,
+    /// `objects`, `lamps`, `render`, `tally_depths`, `radiometer_views`,
     /// `tally_windows`, `plan`), its hash.
     pub light_parts: BTreeMap<&'static str, String>,
     /// One hash of all light inputs: the light field's cache key.
@@ -158,6 +158,7 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     // An object's `mesh_sha256` is the hash of the bytes this compile read:
     // an edit of the mesh file (watched) changes it.
     parts.insert("objects", hash_of(&scene.objects));
+    parts.insert("lamps", hash_of(&scene.lamps));
     parts.insert("render", hash_of(&scene.render));
     parts.insert("tally_depths", hash_of(&tally_depths(scene)));
     // Pass 1 estimates Lw toward each radiometer's view.

@@ -236,7 +236,7 @@ impl Session {
             seed: self.opts.seed,
             quality: Some(st.quality),
             // The preview's own march keeps the scene's camera cone.
-            march: st.march.map(|m| m.with_scene_cone(scene)),
+            march: st.march.map(|m| m.for_scene(scene)),
             stored_photons: st.stored_photons,
             lu_marches: st.lu_marches,
             cancel: Some(cancel.clone()),

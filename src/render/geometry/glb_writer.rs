@@ -311,6 +311,19 @@ pub fn harbour_pier() -> GltfBuilder {
     b
 }
 
+/// The survey target of `lang_examples/target.glb` (diver_torch.shoal): a
+/// panel 1 m square and 10 cm thick lying on its origin, glTF y up, so
+/// `position =` in the scene puts its underside's centre there. One closed
+/// box, 12 triangles.
+pub fn survey_target() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let (p, i) = box_mesh([-0.5, 0.0, -0.5], [0.5, 0.1, 0.5]);
+    let panel = b.mesh("panel", &p, Some(&i), TRIANGLES);
+    let root = b.node("target", Some(panel), NodeTransform::Identity, vec![]);
+    b.root(root);
+    b
+}
+
 /// The broken meshes `tests/diagnostics/meshes/` holds for the golden
 /// diagnostics: `(file name, bytes)`.
 pub fn diagnostic_fixtures() -> Vec<(&'static str, Vec<u8>)> {
@@ -422,6 +435,11 @@ mod tests {
             pier == harbour_pier().to_glb(),
             "lang_examples/pier.glb is stale"
         );
+        let target = std::fs::read(repo("lang_examples/target.glb")).unwrap();
+        assert!(
+            target == survey_target().to_glb(),
+            "lang_examples/target.glb is stale"
+        );
         for (name, bytes) in diagnostic_fixtures() {
             let p = repo(&format!("tests/diagnostics/meshes/{name}"));
             assert!(
@@ -436,6 +454,7 @@ mod tests {
     #[ignore = "writes the committed example meshes"]
     fn write_example_meshes() {
         std::fs::write(repo("lang_examples/pier.glb"), harbour_pier().to_glb()).unwrap();
+        std::fs::write(repo("lang_examples/target.glb"), survey_target().to_glb()).unwrap();
         let dir = repo("tests/diagnostics/meshes");
         std::fs::create_dir_all(&dir).unwrap();
         for (name, bytes) in diagnostic_fixtures() {

@@ -15,6 +15,7 @@
 use super::peak::PEAK_ROULETTE;
 pub use super::peak::Peak;
 use crate::render::boundary::effective_volume;
+use crate::render::lights::lamp::Lamp;
 use crate::render::medium::Column;
 use crate::render::phase_table::SmoothedMixture;
 use crate::render::photon::StoredPhoton;
@@ -145,13 +146,25 @@ impl MarchSettings {
     }
 
     /// These settings with the scene's camera cone (`render {
-    /// camera_truncation = … }`) where the scene names one.
-    pub fn with_scene_cone(self, scene: &crate::scene::ir::Scene) -> MarchSettings {
+    /// camera_truncation = … }`) where the scene names one, and without
+    /// deflection in the forward peak where a lamp shines in the water.
+    ///
+    /// Why: a lamp's light fills a narrow beam, and a ray deflected out of
+    /// it loses the beam's next-event estimate (one deflected into it gains
+    /// it), so the walk's exactness costs grain: in the diver's-torch
+    /// example 6.3 % of the pixels were specks (under half or over twice
+    /// their neighbours' median), 0.2 % with delta-M at the radiometers'
+    /// 20°. Against the reference tracer (tests/lamps.rs, HG 0.8) delta-M's
+    /// image means were +4.7 ± 3.1 % and −2.4 ± 3.4 % with 2–4× less noise
+    /// than deflection's (+4.4 ± 4.2 %, −1.4 ± 4.6 %): no bias resolved.
+    pub fn for_scene(self, scene: &crate::scene::ir::Scene) -> MarchSettings {
+        let lamp_in_water = scene.lamps.iter().any(|l| l.position_m[2] < 0.0);
         MarchSettings {
             camera_truncation_deg: scene
                 .render
                 .camera_truncation_deg
                 .unwrap_or(self.camera_truncation_deg),
+            peak_deflection: self.peak_deflection && !lamp_in_water,
             ..self
         }
     }
@@ -215,6 +228,10 @@ pub struct Marcher<'a> {
     /// The sun's beam for next-event estimation of its single scattering
     /// and of its light on solids (sun up); see [`MarchSettings::sun_next_event`].
     pub sun: Option<&'a crate::render::lights::sun::SunBeam>,
+    /// The scene's lamps: next-event estimation of their single scattering
+    /// (a lamp in the water) and of their light on solids, and their
+    /// spheres where a ray meets them.
+    pub lamps: &'a [Lamp],
     /// The photons indexed for the beam radiance estimate (set by
     /// [`Marcher::with_beams`]): when set, the march gathers the
     /// in-scattered light along the whole ray from it instead of a point
@@ -394,6 +411,7 @@ impl<'a> Marcher<'a> {
             truncation,
             floor_map: None,
             sun: None,
+            lamps: &[],
             beams: None,
             capped_tables: Vec::new(),
             peaks,
@@ -438,11 +456,19 @@ impl<'a> Marcher<'a> {
     }
 
     /// Photons the in-scatter estimate does not count: above `max_order`,
-    /// or straight from the sun when its single scattering comes by
-    /// next-event estimation (`sun_nee`).
-    fn left_out(&self, p: &StoredPhoton, sun_nee: bool) -> bool {
-        p.scatter_order() > self.settings.max_order.unwrap_or(u16::MAX)
-            || (sun_nee && p.is_direct_sun())
+    /// or straight from a light whose single scattering comes by
+    /// next-event estimation (`nee`, see [`Marcher::direct_by_next_event`]).
+    fn left_out(&self, p: &StoredPhoton, nee: bool) -> bool {
+        p.scatter_order() > self.settings.max_order.unwrap_or(u16::MAX) || (nee && p.is_direct())
+    }
+
+    /// Whether the direct light of the sun and the lamps comes by
+    /// next-event estimation, so the photons marked direct must not count
+    /// (the sun's beam and every lamp's light are added wherever such
+    /// photons could be: a lamp in the water in the water, a lamp in the
+    /// air on objects in the air).
+    pub fn direct_by_next_event(&self) -> bool {
+        self.settings.sun_next_event && (self.sun.is_some() || !self.lamps.is_empty())
     }
 
     /// [`photon_weight`](Self::photon_weight) from the tabulated capped
@@ -494,7 +520,7 @@ impl<'a> Marcher<'a> {
         use crate::render::integrators::beams::kernel::{epanechnikov_2d, water_mass};
         let nb = radiance.len();
         let w_out = -dir;
-        let sun_nee = self.sun.is_some() && self.settings.sun_next_event;
+        let sun_nee = self.direct_by_next_event();
         // Bins: each stretch cut into pieces of ≤ BEAM_BIN_TAU in its most
         // attenuating band.
         let mut bin_t0 = Vec::new();
@@ -584,9 +610,10 @@ impl<'a> Marcher<'a> {
 
     /// Radiance leaving a solid (floor or object) at `p`: Lambertian,
     /// ρ E / π, with E from the photons that arrived on faces turned the
-    /// same way there. With the sun by next-event estimation its beam is
-    /// added exactly (refracted and shaded, or in the air shaded by
-    /// objects) and the photons that came straight from it are left out.
+    /// same way there. With the sun and lamps by next-event estimation
+    /// their light is added exactly (the sun's refracted and shaded, or in
+    /// the air shaded by objects; each lamp's attenuated and shaded) and
+    /// the photons that came straight from them are left out.
     pub fn solid_radiance(
         &self,
         p: DVec3,
@@ -605,14 +632,80 @@ impl<'a> Marcher<'a> {
             s.k * FLOOR_K_FACTOR,
             s.max_radius,
             self.widths_nm,
-            sun.is_some(),
+            self.direct_by_next_event(),
             out,
         );
         if let Some(sun) = sun {
             sun.add_irradiance_on(self.column, p, h.normal, rng, out);
         }
+        if s.sun_next_event {
+            self.add_lamps_on(p, h.normal, out);
+        }
         for (b, v) in out.iter_mut().enumerate() {
             *v *= self.column.solids.reflectance(h.solid, bottom, b) / std::f64::consts::PI;
+        }
+    }
+
+    /// Adds every lamp's direct irradiance on a face at `p` with outward
+    /// `normal` (W m⁻² nm⁻¹ per band) to `out`.
+    fn add_lamps_on(&self, p: DVec3, normal: DVec3, out: &mut [f64]) {
+        let mut e = vec![0.0; out.len()];
+        let from = p + normal * 1e-6;
+        for lamp in self.lamps {
+            if let Some((travel, _)) = lamp.light_at(self.column, from, &mut e) {
+                let cos = (-travel.dot(normal)).max(0.0);
+                for (o, e) in out.iter_mut().zip(&e) {
+                    *o += e * cos;
+                }
+            }
+        }
+    }
+
+    /// Adds the single scattering of a lamp in the water along the segment
+    /// from `pos` along `dir` of length `len` (one slab: extinction `c` as
+    /// the march applies it, scattering `scatter`, phase functions `mix`),
+    /// weighted by `trans` at its start, to `radiance`. One point per
+    /// segment, drawn equiangularly about the lamp (density ∝ 1/r², Kulla &
+    /// Fajardo 2012, "Importance sampling techniques for path tracing in
+    /// participating media"): the 1/r² of a lamp beside the camera then
+    /// cancels in the weight, where a point drawn by attenuation would give
+    /// a ray passing close to it an unbounded variance.
+    #[allow(clippy::too_many_arguments)]
+    fn lamp_in_scatter(
+        &self,
+        lamp: &Lamp,
+        (pos, dir, len): (DVec3, DVec3, f64),
+        (c, scatter, mix): (&[f64], &[f64], &crate::optics::phase::PhaseMixture),
+        trans: &[f64],
+        rng: &mut Rng,
+        radiance: &mut [f64],
+    ) {
+        // Only where the beam reaches (a ray grazing a narrow spot would
+        // otherwise draw most points in the dark).
+        let Some((t0, t1)) = lamp.beam_interval(pos, dir, len) else {
+            return;
+        };
+        let to = lamp.position - pos;
+        let delta = to.dot(dir);
+        let h = (to - dir * delta).length().max(1e-9 * (1.0 + delta.abs()));
+        let (a, b) = (((t0 - delta) / h).atan(), ((t1 - delta) / h).atan());
+        if !(b > a) {
+            return;
+        }
+        let theta = a + rng.next_f64() * (b - a);
+        let t = (delta + h * theta.tan()).clamp(t0, t1);
+        let x = t - delta;
+        let pdf = h / ((b - a) * (h * h + x * x));
+        let mut e = vec![0.0; radiance.len()];
+        let Some((travel, sigma)) = lamp.light_at(self.column, pos + dir * t, &mut e) else {
+            return;
+        };
+        let cos = travel.dot(-dir);
+        for (band, r) in radiance.iter_mut().enumerate() {
+            if e[band] > 0.0 && scatter[band] > 0.0 {
+                let beta = crate::render::lights::sun::SunBeam::phase(mix, band, cos, sigma);
+                *r += trans[band] * (-c[band] * t).exp() * scatter[band] * beta * e[band] / pdf;
+            }
         }
     }
 
@@ -666,7 +759,7 @@ impl<'a> Marcher<'a> {
             .and_then(|s| s.travel_in_water())
             .map(|t| -t);
         loop {
-            let leg = self.march_leg(pos, dir, &mut trans, &mut radiance, rng);
+            let leg = self.march_leg(pos, dir, !deflected, &mut trans, &mut radiance, rng);
             match leg {
                 Leg::Deflect(at, slab) => {
                     let (Some(peak), Some(t)) = (self.peaks.get(slab), self.truncation.get(slab))
@@ -714,12 +807,15 @@ impl<'a> Marcher<'a> {
 
     /// One straight leg of [`march`](Self::march) from `origin` along `dir`:
     /// adds its in-scattered light and what it ends on (floor, bottom,
-    /// object) to `radiance`, weighted by `trans` at each point, and leaves
-    /// `trans` at the leg's end.
+    /// object; a lamp's sphere, seen only by a leg `direct` from the eye, as
+    /// every scattered view has the lamp's light by next-event estimation)
+    /// to `radiance`, weighted by `trans` at each point, and leaves `trans`
+    /// at the leg's end.
     fn march_leg(
         &self,
         origin: DVec3,
         dir: DVec3,
+        direct: bool,
         trans: &mut [f64],
         radiance: &mut [f64],
         rng: &mut Rng,
@@ -810,6 +906,16 @@ impl<'a> Marcher<'a> {
                 hits = true;
                 floor_hit = Some(h);
             }
+            // So may a lamp in the water.
+            let mut lamp_hit = None;
+            for lamp in self.lamps.iter().filter(|l| l.in_water()) {
+                if let Some(t) = lamp.hit(pos, dir, step) {
+                    step = t;
+                    hits = true;
+                    floor_hit = None;
+                    lamp_hit = Some(lamp);
+                }
+            }
             if !step.is_finite() || step <= 0.0 {
                 if floor_hit.is_none() {
                     break;
@@ -825,6 +931,7 @@ impl<'a> Marcher<'a> {
                     step = at;
                     hits = false;
                     floor_hit = None;
+                    lamp_hit = None;
                     deflect = true;
                 }
             }
@@ -859,7 +966,8 @@ impl<'a> Marcher<'a> {
                         4.0 / 3.0 * std::f64::consts::PI * r * r * r
                     }
                 };
-                let weight = |p: &StoredPhoton| self.photon_weight(i, p, w_out, sun.is_some());
+                let nee = self.direct_by_next_event();
+                let weight = |p: &StoredPhoton| self.photon_weight(i, p, w_out, nee);
                 let found = self.map.estimate_spectral(q, &query, weight, vol, &mut est);
                 min_step = 0.5 * found.core.radius;
             }
@@ -882,6 +990,14 @@ impl<'a> Marcher<'a> {
                     }
                 }
             }
+            if s.sun_next_event {
+                let scatter: Vec<f64> = c_full.iter().zip(albedo).map(|(c, a)| c * a).collect();
+                for lamp in self.lamps.iter().filter(|l| l.in_water()) {
+                    let seg = (pos, dir, step);
+                    let medium = (&c[..], &scatter[..], mix);
+                    self.lamp_in_scatter(lamp, seg, medium, trans, rng, radiance);
+                }
+            }
             for b in 0..nb {
                 // ∫ S(t) e^{−c t} dt over the segment ≈ S(t*) e^{−c t*}/pdf(t*).
                 let seg = if pdf > 0.0 {
@@ -898,6 +1014,16 @@ impl<'a> Marcher<'a> {
             travelled += step;
             if deflect {
                 end = Leg::Deflect(pos, i);
+                break;
+            }
+            if let Some(lamp) = lamp_hit {
+                if direct {
+                    let mut l = vec![0.0; nb];
+                    lamp.add_radiance(dir, 1.0, &mut l);
+                    for b in 0..nb {
+                        radiance[b] += trans[b] * l[b];
+                    }
+                }
                 break;
             }
             if let Some(h) = floor_hit {

@@ -23,6 +23,7 @@
 use crate::optics::phase::scatter_direction;
 use crate::render::integrators::march::{InWaterRadiance, RayResult};
 use crate::render::lights::Lights;
+use crate::render::lights::lamp::Lamp;
 use crate::render::lights::sun::SunBeam;
 use crate::render::medium::{Column, Slab};
 use crate::render::rng::Rng;
@@ -42,6 +43,9 @@ pub struct PathTracer<'a> {
     lights: Lights,
     /// Next-event estimation of the sun (sun up).
     sun: Option<SunBeam>,
+    /// The lamps in the water: next-event estimation at every vertex, and
+    /// their spheres where a path meets them.
+    lamps: Vec<Lamp>,
 }
 
 /// Where a free flight ended.
@@ -52,6 +56,8 @@ enum Flight {
     Bottom(DVec3, DVec3, crate::render::geometry::SolidId),
     /// Reached the surface from below at this position.
     Surface(DVec3),
+    /// Met a lamp's sphere (it absorbs): the lamp.
+    Lamp(usize),
     /// Left through an unbounded column, or flew horizontally forever.
     Lost,
 }
@@ -61,10 +67,12 @@ impl<'a> PathTracer<'a> {
     pub fn new(scene: &'a ir::Scene, column: &'a Column) -> PathTracer<'a> {
         let lights = Lights::new(scene);
         let sun = lights.sun().and_then(|s| SunBeam::new(s, column));
+        let lamps = lights.lamps().filter(|l| l.in_water()).cloned().collect();
         PathTracer {
             column,
             lights,
             sun,
+            lamps,
         }
     }
 
@@ -87,6 +95,16 @@ impl<'a> PathTracer<'a> {
         for _ in 0..MAX_EVENTS {
             match self.fly(pos, dir, band, rng) {
                 Flight::Lost => break,
+                Flight::Lamp(k) => {
+                    // Seen straight or through specular bounces only: every
+                    // scattered path has the lamp by next-event estimation.
+                    if specular {
+                        let mut v = vec![0.0; self.column.n.len()];
+                        self.lamps[k].add_radiance(dir, 1.0, &mut v);
+                        l += w * v[band];
+                    }
+                    break;
+                }
                 Flight::Collision(p, i) => {
                     pos = p;
                     let Slab {
@@ -94,6 +112,9 @@ impl<'a> PathTracer<'a> {
                     } = &col.slabs[i];
                     let albedo = albedo[band];
                     if let Some((travel, e, sigma)) = self.sun_at(pos, band, rng) {
+                        l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
+                    }
+                    for (travel, e, sigma) in self.lamps_at(pos, band) {
                         l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
                     }
                     if rng.next_f64() >= albedo {
@@ -109,6 +130,9 @@ impl<'a> PathTracer<'a> {
                     let rho = col.solids.reflectance(solid, bottom, band);
                     if let Some((travel, e, _)) = self.sun_at(pos, band, rng) {
                         // The beam's irradiance on the (possibly sloping) floor.
+                        l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
+                    }
+                    for (travel, e, _) in self.lamps_at(pos, band) {
                         l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
                     }
                     if rng.next_f64() >= rho {
@@ -161,8 +185,49 @@ impl<'a> PathTracer<'a> {
             .band(self.column, band)
     }
 
+    /// Each lamp's direct light at `pos` in `band`: its direction of
+    /// travel, the irradiance normal to it and the sphere's angular radius.
+    fn lamps_at(&self, pos: DVec3, band: usize) -> Vec<(DVec3, f64, f64)> {
+        let mut e = vec![0.0; self.column.n.len()];
+        self.lamps
+            .iter()
+            .filter_map(|l| {
+                let (travel, sigma) = l.light_at(self.column, pos, &mut e)?;
+                Some((travel, e[band], sigma))
+            })
+            .collect()
+    }
+
+    /// The first lamp sphere a flight from `pos` along `dir` meets within
+    /// `reach`: (distance, lamp).
+    fn lamp_hit(&self, pos: DVec3, dir: DVec3, reach: f64) -> Option<(f64, usize)> {
+        self.lamps
+            .iter()
+            .enumerate()
+            .filter_map(|(k, l)| l.hit(pos, dir, reach).map(|t| (t, k)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
     /// Samples a free flight from `pos` along `dir` through the slabs.
-    fn fly(&self, mut pos: DVec3, dir: DVec3, band: usize, rng: &mut Rng) -> Flight {
+    fn fly(&self, pos: DVec3, dir: DVec3, band: usize, rng: &mut Rng) -> Flight {
+        let flight = self.fly_water(pos, dir, band, rng);
+        if self.lamps.is_empty() {
+            return flight;
+        }
+        let end = match &flight {
+            Flight::Collision(p, _) | Flight::Bottom(p, ..) | Flight::Surface(p) => {
+                (*p - pos).length()
+            }
+            Flight::Lamp(_) | Flight::Lost => f64::INFINITY,
+        };
+        match self.lamp_hit(pos, dir, end) {
+            Some((_, k)) => Flight::Lamp(k),
+            None => flight,
+        }
+    }
+
+    /// [`PathTracer::fly`] through the water alone.
+    fn fly_water(&self, mut pos: DVec3, dir: DVec3, band: usize, rng: &mut Rng) -> Flight {
         let col = self.column;
         let mu = -dir.z; // positive downward
         let mut depth = -pos.z;

@@ -33,7 +33,7 @@ use crate::render::control::Control;
 use crate::render::geometry::SolidId;
 use crate::render::importance::{self, DepthImportance};
 use crate::render::integrators::march::Truncation;
-use crate::render::lights::Lights;
+use crate::render::lights::{Emitted, Emitter, Lights};
 use crate::render::medium::optical_depth;
 use crate::render::medium::{Column, Slab};
 use crate::render::photon::StoredPhoton;
@@ -68,6 +68,9 @@ pub struct PassOne {
     pub surface: Vec<StoredPhoton>,
     /// The depth splitting the photons ran with, if any.
     pub importance: Option<DepthImportance>,
+    /// Side of the square the photons were shot over, m (tallies per unit
+    /// area scale with it: [`Lights::per_nm`]).
+    pub area_side: f64,
 }
 
 /// What pass 1 must do.
@@ -169,6 +172,7 @@ pub fn trace_cancellable(
                 .collect()
         })
         .collect();
+    let emitter = lights.emitter(set.area_side);
     let lw = WaterLeaving::new(column, &set.views);
     let rows = 1 + lw.len();
     // Expected upwelling crossings: planes without windows, nothing in the
@@ -205,6 +209,15 @@ pub fn trace_cancellable(
             plane_tau: &full_plane_tau,
             slab_top_tau: &slab_top_tau,
         }),
+        lamps: lights
+            .lamps()
+            .filter(|l| l.in_water())
+            .map(|l| {
+                let (half, c) = (set.area_side / 2.0, set.area_center);
+                let p = l.position - DVec3::new(c[0], c[1], 0.0);
+                (DVec3::new(wrap(p.x, half), wrap(p.y, half), p.z), l.radius)
+            })
+            .collect(),
     };
     let chunks = set.photons.div_ceil(CHUNK);
     let results: Vec<ChunkResult> = (0..chunks)
@@ -232,7 +245,7 @@ pub fn trace_cancellable(
                 // come from a stream of their own (the photon's is unchanged).
                 let mut nee_rng = Rng::new(set.seed ^ 0x4C57_5EED_0000_0001, i);
                 let band = trace_one(
-                    lights,
+                    &emitter,
                     column,
                     set,
                     &lu,
@@ -287,6 +300,7 @@ pub fn trace_cancellable(
         stored,
         surface,
         importance: set.importance.clone(),
+        area_side: set.area_side,
     })
 }
 
@@ -469,6 +483,26 @@ struct Estimators<'a> {
     lw: &'a WaterLeaving,
     /// The expected-value estimator of Eu and Eou, where it applies.
     up: Option<ExpectedUp<'a>>,
+    /// The lamps in the water, area-relative (wrapped) centres and radii.
+    lamps: Vec<(DVec3, f64)>,
+}
+
+impl Estimators<'_> {
+    /// Where a flight from area-relative `pos` along `dir` meets a lamp's
+    /// body within `reach`, if it does.
+    fn lamp_hit(&self, pos: DVec3, dir: DVec3, reach: f64) -> Option<f64> {
+        self.lamps
+            .iter()
+            .filter_map(|&(c, r)| {
+                let oc = pos - c;
+                let b = oc.dot(dir);
+                let q = oc.length_squared() - r * r;
+                let disc = b * b - q;
+                let t = -b - disc.max(0.0).sqrt();
+                (q > 0.0 && disc >= 0.0 && t > 0.0 && t <= reach).then_some(t)
+            })
+            .min_by(f64::total_cmp)
+    }
 }
 
 /// What the expected upwelling crossings need: the tables, and per band the
@@ -512,7 +546,7 @@ fn cross_planes(
 
 #[allow(clippy::too_many_arguments)]
 fn trace_one(
-    lights: &Lights,
+    emitter: &Emitter,
     col: &Column,
     set: &PassOneSettings,
     est: &Estimators,
@@ -521,82 +555,55 @@ fn trace_one(
     budget: &mut Budget,
     (stored, stack): (&mut [Vec<StoredPhoton>; 2], &mut Vec<InWater>),
 ) -> Option<usize> {
-    let emitted = lights.emit(rng)?;
-    let (mut dir, band) = (emitted.dir, emitted.band);
-    // Straight from the sun's disk until something scatters or reflects it.
-    let mut direct_sun = emitted.from_sun;
-    let planes = &set.planes;
-    let n = col.n[band];
+    let emitted = emitter.emit(rng)?;
+    let band = emitted.band;
     let half = set.area_side / 2.0;
     // Positions are kept relative to the area's centre (so scenes far from
     // the world origin keep their precision) and wrapped periodically.
     let origin = DVec3::new(set.area_center[0], set.area_center[1], 0.0);
-    let mut pos = DVec3::new(
-        (rng.next_f64() - 0.5) * set.area_side,
-        (rng.next_f64() - 0.5) * set.area_side,
-        0.0,
-    );
-    let flux = lights.photon_power(set.photons, set.area_side);
-    // Objects above the water first (a pier's deck shades the water).
-    if col.solids.top_z > 0.0 {
-        let leg = (pos, dir, band, direct_sun);
-        match air_leg(col, set, origin, leg, flux, rng, budget, stored) {
-            Some((p, d)) => {
-                pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), 0.0);
-                // Reflected by an object: no longer the sun's direct beam.
-                direct_sun &= d == dir;
-                dir = d;
+    let flux = emitter.photon_power(set.photons);
+    let start = match emitted.at {
+        None => enter_water(emitted, col, set, origin, flux, rng, pt, budget, stored),
+        Some(at) => {
+            let p = at - origin;
+            let pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), p.z);
+            if pos.z < 0.0 {
+                // A lamp under water: the walk starts on the lamp's surface,
+                // straight from it (its direct light comes by next-event
+                // estimation).
+                let pos = pos + emitted.dir * emitted.radius;
+                Some(InWater {
+                    pos,
+                    dir: emitted.dir,
+                    depth: -pos.z,
+                    weight: 1.0,
+                    order: 0,
+                    direct: true,
+                    from_collision: false,
+                })
+            } else {
+                lamp_into_water(
+                    emitted, pos, col, set, origin, flux, rng, pt, budget, stored,
+                )
             }
-            None => return Some(band),
         }
-    }
-    // Air → water.
-    budget.interactions += 1;
-    let c = col
-        .surface
-        .cross(pos.x + origin.x, pos.y + origin.y, dir, n, rng.next_2d());
-    let weight = c.weight;
-    if weight <= 0.0 {
-        budget.masked += 1;
-        return Some(band);
-    }
-    if rng.next_f64() < c.reflectance {
-        if c.reflected.is_none() {
-            budget.masked += 1;
-            return Some(band);
-        }
-        budget.escaped_up += 1;
-        pt.above[0] += weight;
-        return Some(band);
-    }
-    let Some(down) = c.transmitted else {
-        budget.masked += 1;
+    };
+    let Some(start) = start else {
         return Some(band);
     };
-    dir = down;
-    // Entering water at depth 0 counts as a downward crossing of a plane at 0.
-    pt.cross_surface(planes, -dir.z, weight, pos);
     let walk = Walk {
         col,
         set,
         est,
         band,
-        n,
+        n: col.n[band],
         half,
         origin,
         flux,
     };
     let mut copies_left = importance::MAX_COPIES;
     stack.clear();
-    stack.push(InWater {
-        pos,
-        dir,
-        depth: 0.0,
-        weight,
-        order: 0,
-        direct_sun,
-        from_collision: false,
-    });
+    stack.push(start);
     while let Some(photon) = stack.pop() {
         walk.run(
             photon,
@@ -610,6 +617,139 @@ fn trace_one(
     Some(band)
 }
 
+/// A sun or sky photon from its entry point on the surface, drawn uniform
+/// over the area: past the objects above the water and through the
+/// surface. None when it does not enter the water (absorbed by an object,
+/// reflected to the sky, masked).
+#[allow(clippy::too_many_arguments)]
+fn enter_water(
+    emitted: Emitted,
+    col: &Column,
+    set: &PassOneSettings,
+    origin: DVec3,
+    flux: f64,
+    rng: &mut Rng,
+    pt: &mut PhotonTally,
+    budget: &mut Budget,
+    stored: &mut [Vec<StoredPhoton>; 2],
+) -> Option<InWater> {
+    let mut dir = emitted.dir;
+    let band = emitted.band;
+    // Straight from the sun's disk until something scatters or reflects it.
+    let mut direct = emitted.from_sun;
+    let half = set.area_side / 2.0;
+    let mut pos = DVec3::new(
+        (rng.next_f64() - 0.5) * set.area_side,
+        (rng.next_f64() - 0.5) * set.area_side,
+        0.0,
+    );
+    // Objects above the water first (a pier's deck shades the water).
+    if col.solids.top_z > 0.0 {
+        let leg = (pos, dir, band, direct);
+        let (p, d) = air_leg(col, set, origin, leg, None, flux, rng, budget, stored)?;
+        pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), 0.0);
+        // Reflected by an object: no longer the sun's direct beam.
+        direct &= d == dir;
+        dir = d;
+    }
+    cross_into_water(col, set, pos, dir, band, direct, rng, pt, budget)
+}
+
+/// A photon of a lamp above the water, from the lamp at area-relative
+/// `pos`: past the objects (stored on them straight from the lamp, whose
+/// light on objects in the air comes by next-event estimation) and through
+/// the surface. In the water it is no longer direct: the lamp's refracted
+/// light comes from the photons alone.
+#[allow(clippy::too_many_arguments)]
+fn lamp_into_water(
+    emitted: Emitted,
+    pos: DVec3,
+    col: &Column,
+    set: &PassOneSettings,
+    origin: DVec3,
+    flux: f64,
+    rng: &mut Rng,
+    pt: &mut PhotonTally,
+    budget: &mut Budget,
+    stored: &mut [Vec<StoredPhoton>; 2],
+) -> Option<InWater> {
+    let (mut dir, band) = (emitted.dir, emitted.band);
+    let half = set.area_side / 2.0;
+    let at;
+    if col.solids.top_z > 0.0 {
+        let surface = if dir.z < 0.0 {
+            pos + dir * (pos.z / -dir.z)
+        } else {
+            pos
+        };
+        let leg = (surface, dir, band, true);
+        let (p, d) = air_leg(col, set, origin, leg, Some(pos), flux, rng, budget, stored)?;
+        at = p;
+        dir = d;
+    } else if dir.z >= 0.0 {
+        budget.escaped_up += 1;
+        return None;
+    } else {
+        at = pos + dir * (pos.z / -dir.z);
+    }
+    let at = DVec3::new(wrap(at.x, half), wrap(at.y, half), 0.0);
+    cross_into_water(col, set, at, dir, band, false, rng, pt, budget)
+}
+
+/// Air → water at area-relative `pos` on the mean surface: Fresnel
+/// reflection back to the sky, or the refracted photon's walk start.
+#[allow(clippy::too_many_arguments)]
+fn cross_into_water(
+    col: &Column,
+    set: &PassOneSettings,
+    pos: DVec3,
+    dir: DVec3,
+    band: usize,
+    direct: bool,
+    rng: &mut Rng,
+    pt: &mut PhotonTally,
+    budget: &mut Budget,
+) -> Option<InWater> {
+    let origin = DVec3::new(set.area_center[0], set.area_center[1], 0.0);
+    budget.interactions += 1;
+    let c = col.surface.cross(
+        pos.x + origin.x,
+        pos.y + origin.y,
+        dir,
+        col.n[band],
+        rng.next_2d(),
+    );
+    let weight = c.weight;
+    if weight <= 0.0 {
+        budget.masked += 1;
+        return None;
+    }
+    if rng.next_f64() < c.reflectance {
+        if c.reflected.is_none() {
+            budget.masked += 1;
+            return None;
+        }
+        budget.escaped_up += 1;
+        pt.above[0] += weight;
+        return None;
+    }
+    let Some(down) = c.transmitted else {
+        budget.masked += 1;
+        return None;
+    };
+    // Entering water at depth 0 counts as a downward crossing of a plane at 0.
+    pt.cross_surface(&set.planes, -down.z, weight, pos);
+    Some(InWater {
+        pos,
+        dir: down,
+        depth: 0.0,
+        weight,
+        order: 0,
+        direct,
+        from_collision: false,
+    })
+}
+
 /// A photon in the water where its walk starts: just entered, or a copy
 /// split off where it crossed an importance plane going down.
 struct InWater {
@@ -620,8 +760,9 @@ struct InWater {
     weight: f64,
     /// Scattering events so far.
     order: u16,
-    /// Straight from the sun's disk.
-    direct_sun: bool,
+    /// Straight from a light whose direct light next-event estimation
+    /// adds (see [`crate::render::photon::DIRECT`]).
+    direct: bool,
     /// Its flight started at a collision (see `PhotonTally::skip_up`).
     from_collision: bool,
 }
@@ -680,7 +821,7 @@ impl Walk<'_> {
             mut depth,
             mut weight,
             mut order,
-            mut direct_sun,
+            mut direct,
             mut from_collision,
         } = photon;
         let (plane_tau, trunc) = (est.plane_tau, est.trunc);
@@ -741,6 +882,21 @@ impl Walk<'_> {
                 } else {
                     f64::INFINITY
                 };
+                // A lamp's body absorbs what comes back to it (its light
+                // leaves from its surface; the cameras and the reference
+                // tracer see it opaque).
+                if !est.lamps.is_empty() {
+                    let leg = if tau < tau_to_bound {
+                        tau / c
+                    } else {
+                        dist_to_bound
+                    };
+                    if let Some(t) = est.lamp_hit(pos, dir, leg) {
+                        cross_planes(planes, depth, depth + t * mu, mu, weight, pos, dir, pt);
+                        budget.absorbed_objects += 1;
+                        return;
+                    }
+                }
                 // A shaped floor or an object may cut this leg short.
                 if !col.solids.is_empty() {
                     let leg = if tau < tau_to_bound {
@@ -788,7 +944,7 @@ impl Walk<'_> {
                             depth,
                             weight,
                             order,
-                            direct_sun,
+                            direct,
                             from_collision,
                         });
                     } else if !going_down {
@@ -864,7 +1020,7 @@ impl Walk<'_> {
                             flux * weight,
                             band as u16,
                         );
-                        stored[1].push(if direct_sun { p.with_direct_sun() } else { p });
+                        stored[1].push(if direct { p.with_direct() } else { p });
                     }
                     if rng.next_f64() >= rho {
                         if solid == SolidId::Bottom {
@@ -875,7 +1031,7 @@ impl Walk<'_> {
                         return;
                     }
                     dir = sample_cosine_hemisphere(floor_normal, rng.next_2d());
-                    direct_sun = false;
+                    direct = false;
                     // The floor's flights are counted, the nudge's crossing too.
                     from_collision = false;
                     pt.skip_up = false;
@@ -979,9 +1135,9 @@ impl Walk<'_> {
                             band as u16,
                         )
                         .with_order(order);
-                        stored[0].push(if direct_sun { p.with_direct_sun() } else { p });
+                        stored[0].push(if direct { p.with_direct() } else { p });
                     }
-                    direct_sun = false;
+                    direct = false;
                     from_collision = true;
                     dir = scatter(mix, band, dir, rng);
                 }
@@ -991,27 +1147,35 @@ impl Walk<'_> {
 }
 
 /// Bounces on objects above the water, for a photon from the sky along
-/// `dir` that would reach the mean surface at area-relative `at` (`from_sun`
-/// when it comes straight from the sun's disk): where it meets the water (world position on z = 0, direction), or None when an
-/// object absorbed it or it went back to the sky. Arrivals on objects are
-/// stored for their irradiance in pass 2.
+/// `dir` that would reach the mean surface at area-relative `at`, or from a
+/// lamp at area-relative `start` (`direct` when it comes straight from the
+/// sun's disk or a lamp): where it meets the water (area-relative position
+/// on z = 0, direction), or None when an object absorbed it or it went
+/// back to the sky. Arrivals on objects are stored for their irradiance in
+/// pass 2.
 #[allow(clippy::too_many_arguments)]
 fn air_leg(
     col: &Column,
     set: &PassOneSettings,
     origin: DVec3,
-    (at, mut dir, band, from_sun): (DVec3, DVec3, usize, bool),
+    (at, mut dir, band, direct): (DVec3, DVec3, usize, bool),
+    start: Option<DVec3>,
     flux: f64,
     rng: &mut Rng,
     budget: &mut Budget,
     stored: &mut [Vec<StoredPhoton>; 2],
 ) -> Option<(DVec3, DVec3)> {
     let solids = &col.solids;
-    // Start just above the highest object, on the line to the surface point.
     let down = (-dir.z).max(1e-12);
-    let lift = (solids.top_z + 1e-3) / down;
-    let mut from = at + origin - dir * lift;
-    let mut reach = lift;
+    let (mut from, mut reach) = match start {
+        // From the lamp to the water, or far enough to leave every object.
+        Some(p) => (p + origin, if dir.z < 0.0 { p.z / down } else { 1e5 }),
+        None => {
+            // Just above the highest object, on the line to the surface point.
+            let lift = (solids.top_z + 1e-3) / down;
+            (at + origin - dir * lift, lift)
+        }
+    };
     for bounce in 0..16 {
         let Some(h) = solids.object_hit(from, dir, reach) else {
             if dir.z >= 0.0 {
@@ -1024,8 +1188,11 @@ fn air_leg(
         let p = from + dir * h.t;
         if set.store_surface {
             let s = StoredPhoton::new(p, origin, h.normal, flux, band as u16);
-            let direct = from_sun && bounce == 0;
-            stored[1].push(if direct { s.with_direct_sun() } else { s });
+            stored[1].push(if direct && bounce == 0 {
+                s.with_direct()
+            } else {
+                s
+            });
         }
         if rng.next_f64() >= solids.reflectance(h.solid, &[], band) {
             budget.absorbed_objects += 1;

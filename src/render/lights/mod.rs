@@ -15,11 +15,18 @@
 //!    beam below the surface, flat or wavy, [`sun::SunBeam`]); a light without it (the
 //!    sky) is found by the paths and photons that meet it;
 //! 3. **radiance** along a ray that meets it;
-//! 4. **power** — its horizontal irradiance above the surface per band.
+//! 4. **power** — its horizontal irradiance above the surface per band
+//!    (sun, sky), or its spectral power in W/nm (a lamp).
+//!
+//! A lamp is a point-like source in the scene, not a flux through the
+//! surface: over a propagation area of side L the sun and sky send
+//! E·L² watts, a lamp its power whatever L is, so how photons are shared
+//! between them depends on the area ([`Lights::emitter`]).
 //!
 //! [`Lights`] holds the scene's lights and owns the normalisation from
-//! photon counts to W ([`Lights::photon_power`], [`Lights::per_nm`]).
+//! photon counts to W ([`Emitter::photon_power`], [`Lights::per_nm`]).
 
+pub mod lamp;
 pub mod sky;
 pub mod sun;
 
@@ -42,47 +49,63 @@ pub enum Light {
     Sun(sun::Sun),
     /// The sky dome, as quads for emission and a model for radiance.
     Sky(sky::Sky),
+    /// A lamp in the scene (its power is in W per nm, not per m²).
+    Lamp(lamp::Lamp),
 }
 
 impl Light {
     /// Number of emitting elements (pass 1 picks among all lights' elements).
     pub fn elements(&self) -> usize {
         match self {
-            Light::Sun(_) => 1,
+            Light::Sun(_) | Light::Lamp(_) => 1,
             Light::Sky(s) => s.quads.len(),
         }
     }
 
-    /// Flux of element `e` through a horizontal unit area, per band, W m⁻² nm⁻¹.
+    /// Flux of element `e` per band: through a horizontal unit area,
+    /// W m⁻² nm⁻¹, for the sun and sky; a lamp's power, W nm⁻¹.
     pub fn element_flux(&self, e: usize) -> Vec<f64> {
         match self {
             Light::Sun(s) => s.horizontal_irradiance(),
             Light::Sky(s) => s.quad_irradiance(e),
+            Light::Lamp(l) => l.power.clone(),
         }
     }
 
-    /// A direction of travel for a photon of element `e`, from two uniforms.
-    pub fn sample_emission(&self, e: usize, u: [f64; 2]) -> DVec3 {
+    /// A direction of travel for a photon of element `e`: from two
+    /// uniforms for the sun and sky, by rejection for a lamp's beam.
+    pub fn sample_emission(&self, e: usize, rng: &mut Rng) -> DVec3 {
         match self {
-            Light::Sun(s) => s.sample_emission(u),
-            Light::Sky(s) => s.sample_emission(e, u),
+            Light::Sun(s) => s.sample_emission(rng.next_2d()),
+            Light::Sky(s) => s.sample_emission(e, rng.next_2d()),
+            Light::Lamp(l) => l.sample_emission(rng),
         }
+    }
+
+    /// Whether its flux is per unit area of the water (sun, sky) rather
+    /// than a power (a lamp).
+    pub fn is_area_light(&self) -> bool {
+        !matches!(self, Light::Lamp(_))
     }
 
     /// Adds `weight ×` the radiance seen looking along `dir` (toward the
-    /// light, dir.z > 0) to `out`.
+    /// light, dir.z > 0) to `out`; a lamp is seen where a ray meets it
+    /// ([`lamp::Lamp::hit`]), not by direction alone.
     pub fn add_radiance(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
         match self {
             Light::Sun(s) => s.add_radiance(dir, weight, out),
             Light::Sky(s) => s.add_radiance(dir, weight, out),
+            Light::Lamp(_) => {}
         }
     }
 
-    /// Horizontal irradiance just above the surface, per band, W m⁻² nm⁻¹.
+    /// Per band: horizontal irradiance just above the surface, W m⁻² nm⁻¹
+    /// (sun, sky), or spectral power, W nm⁻¹ (a lamp).
     pub fn power(&self) -> Vec<f64> {
         match self {
             Light::Sun(s) => s.horizontal_irradiance(),
             Light::Sky(s) => s.horizontal_irradiance(),
+            Light::Lamp(l) => l.power.clone(),
         }
     }
 }
@@ -96,19 +119,31 @@ pub struct Emitted {
     /// Straight from the sun's disk (its single scattering may come by
     /// next-event estimation instead).
     pub from_sun: bool,
+    /// Where it starts, world frame, for a lamp's photon; None for the sun
+    /// and sky (they start on the surface, uniform over the area).
+    pub at: Option<DVec3>,
+    /// The lamp's radius (its photons leave from its surface), m; 0 for
+    /// the sun and sky.
+    pub radius: f64,
 }
 
-/// The lights of a scene and the photon generator over all of them.
+/// The lights of a scene.
 pub struct Lights {
-    /// In emission order: the sun, then the sky.
+    /// In emission order: the sun, the sky, then the lamps.
     pub lights: Vec<Light>,
     /// Per emitting element with flux: (light index, element index).
     elements: Vec<(usize, usize)>,
     /// Band pickers per element (alias tables over band flux × width).
     band_pick: Vec<AliasTable>,
+    /// Per element, its flux summed over bands × widths: W m⁻² for the sun
+    /// and sky, W for a lamp.
+    weights: Vec<f64>,
+    /// The element picker of a scene without lamps (whatever the area).
     elem_pick: Option<AliasTable>,
-    /// Total horizontal flux density, W m⁻², summed over bands.
+    /// Total horizontal flux density of the sun and sky, W m⁻², summed over bands.
     total_flux: f64,
+    /// Total power of the lamps, W, summed over bands.
+    lamp_power: f64,
     /// Band widths, nm.
     widths_nm: Vec<f64>,
     /// Horizontal downwelling spectral irradiance just above the surface per
@@ -128,13 +163,16 @@ impl Lights {
         if let Some(s) = sky::Sky::new(scene) {
             lights.push(Light::Sky(s));
         }
+        lights.extend(scene.lamps.iter().map(|l| Light::Lamp(lamp::Lamp::new(l))));
         let mut ed_above = vec![0.0; nb];
         let (mut elements, mut band_pick, mut weights) = (Vec::new(), Vec::new(), Vec::new());
         for (li, light) in lights.iter().enumerate() {
             for e in 0..light.elements() {
                 let f = light.element_flux(e);
-                for b in 0..nb {
-                    ed_above[b] += f[b];
+                if light.is_area_light() {
+                    for b in 0..nb {
+                        ed_above[b] += f[b];
+                    }
                 }
                 let w: Vec<f64> = f.iter().zip(widths).map(|(x, w)| x * w).collect();
                 let total: f64 = w.iter().sum();
@@ -145,12 +183,27 @@ impl Lights {
                 }
             }
         }
+        let is_lamp = |&(li, _): &(usize, usize)| !lights[li].is_area_light();
+        let area_flux = elements
+            .iter()
+            .zip(&weights)
+            .filter(|(e, _)| !is_lamp(e))
+            .map(|(_, w)| w)
+            .sum();
+        let lamp_power = elements
+            .iter()
+            .zip(&weights)
+            .filter(|(e, _)| is_lamp(e))
+            .map(|(_, w)| w)
+            .sum();
         Lights {
+            elem_pick: AliasTable::new(&weights).ok(),
             lights,
             elements,
             band_pick,
-            elem_pick: AliasTable::new(&weights).ok(),
-            total_flux: weights.iter().sum(),
+            weights,
+            total_flux: area_flux,
+            lamp_power,
             widths_nm: widths.clone(),
             ed_above,
         }
@@ -161,32 +214,94 @@ impl Lights {
         self.elem_pick.is_none()
     }
 
-    /// Samples a photon's direction, band and origin light. Four uniforms,
-    /// in this order: element, band, direction (2).
-    pub fn emit(&self, rng: &mut Rng) -> Option<Emitted> {
-        let pick = self.elem_pick.as_ref()?;
-        let (k, _) = pick.sample(rng.next_f64());
-        let (band, _) = self.band_pick[k].sample(rng.next_f64());
-        let (li, e) = self.elements[k];
-        let light = &self.lights[li];
-        let dir = light.sample_emission(e, rng.next_2d());
-        Some(Emitted {
-            dir: dir.normalize(),
-            band,
-            from_sun: matches!(light, Light::Sun(_)),
-        })
+    /// Whether the scene has lamps.
+    pub fn has_lamps(&self) -> bool {
+        self.lamps().next().is_some()
     }
 
-    /// Power carried by each of `shots` photons shot over a square of side
-    /// `side_m`, W (summed over bands).
-    pub fn photon_power(&self, shots: u64, side_m: f64) -> f64 {
-        (self.total_flux / shots as f64) * side_m * side_m
+    /// The photon generator over a propagation area of side `side_m`: the
+    /// sun and sky send E·side² watts through it, the lamps their power.
+    pub fn emitter(&self, side_m: f64) -> Emitter<'_> {
+        let pick = if self.lamp_power > 0.0 {
+            let area = side_m * side_m;
+            let w: Vec<f64> = self
+                .elements
+                .iter()
+                .zip(&self.weights)
+                .map(|(&(li, _), w)| {
+                    if self.lights[li].is_area_light() {
+                        w * area
+                    } else {
+                        *w
+                    }
+                })
+                .collect();
+            AliasTable::new(&w).ok()
+        } else {
+            self.elem_pick.clone()
+        };
+        Emitter {
+            lights: self,
+            pick,
+            side_m,
+        }
     }
 
     /// Spectral irradiance of a unit tally weight per photon shot per unit
-    /// area in `band`, W m⁻² nm⁻¹: multiply by Σ weight / shots.
-    pub fn per_nm(&self, band: usize) -> f64 {
-        self.total_flux / self.widths_nm[band]
+    /// area in `band`, over an area of side `side_m`, W m⁻² nm⁻¹: multiply
+    /// by Σ weight / shots.
+    pub fn per_nm(&self, band: usize, side_m: f64) -> f64 {
+        if self.lamp_power > 0.0 {
+            (self.total_flux + self.lamp_power / (side_m * side_m)) / self.widths_nm[band]
+        } else {
+            self.total_flux / self.widths_nm[band]
+        }
+    }
+
+    /// Everything the lights send over an area of side `side_m`, W.
+    fn total_power(&self, side_m: f64) -> f64 {
+        self.total_flux * side_m * side_m + self.lamp_power
+    }
+
+    /// Per band, the light reaching the water per unit area over an area of
+    /// side `side_m`, W m⁻² nm⁻¹: Ed(0⁺) of the sun and sky plus the lamps'
+    /// power spread over the area. The scale against which a tally is
+    /// faint; without lamps exactly [`Lights::ed_above`].
+    pub fn reference_irradiance(&self, side_m: f64) -> Vec<f64> {
+        let mut e = self.ed_above.clone();
+        for l in self.lamps() {
+            for (e, p) in e.iter_mut().zip(&l.power) {
+                *e += p / (side_m * side_m);
+            }
+        }
+        e
+    }
+
+    /// The lamps.
+    pub fn lamps(&self) -> impl Iterator<Item = &lamp::Lamp> {
+        self.lights.iter().filter_map(|l| match l {
+            Light::Lamp(l) => Some(l),
+            _ => None,
+        })
+    }
+
+    /// Downwelling irradiance just above the surface at (x, y), per band,
+    /// W m⁻² nm⁻¹: the sun and sky's exact Ed(0⁺) plus the direct light of
+    /// every lamp above the water (unshaded).
+    pub fn ed_above_at(&self, at: [f64; 2]) -> Vec<f64> {
+        let mut e = self.ed_above.clone();
+        for l in self.lamps().filter(|l| !l.in_water()) {
+            let d = DVec3::new(at[0], at[1], 0.0) - l.position;
+            let r = d.length();
+            if r <= l.radius || d.z >= 0.0 {
+                continue;
+            }
+            let g = l.relative(d / r) * (-d.z / r) / (r * r);
+            for (e, i) in e.iter_mut().zip(&l.intensity) {
+                *e += i * g;
+            }
+        }
+        e
     }
 
     /// Horizontal downwelling irradiance just above the surface per band,
@@ -241,6 +356,48 @@ impl Lights {
     }
 }
 
+/// The photon generator of one pass, over its propagation area.
+pub struct Emitter<'a> {
+    lights: &'a Lights,
+    pick: Option<AliasTable>,
+    side_m: f64,
+}
+
+impl Emitter<'_> {
+    /// Samples a photon's direction, band and origin light. Uniforms in
+    /// this order: element, band, direction (two for the sun and sky).
+    pub fn emit(&self, rng: &mut Rng) -> Option<Emitted> {
+        let l = self.lights;
+        let (k, _) = self.pick.as_ref()?.sample(rng.next_f64());
+        let (band, _) = l.band_pick[k].sample(rng.next_f64());
+        let (li, e) = l.elements[k];
+        let light = &l.lights[li];
+        let dir = light.sample_emission(e, rng);
+        Some(Emitted {
+            dir: dir.normalize(),
+            band,
+            from_sun: matches!(light, Light::Sun(_)),
+            at: match light {
+                Light::Lamp(lamp) => Some(lamp.position),
+                _ => None,
+            },
+            radius: match light {
+                Light::Lamp(lamp) => lamp.radius,
+                _ => 0.0,
+            },
+        })
+    }
+
+    /// Power carried by each of `shots` photons, W (summed over bands).
+    pub fn photon_power(&self, shots: u64) -> f64 {
+        if self.lights.lamp_power > 0.0 {
+            self.lights.total_power(self.side_m) / shots as f64
+        } else {
+            (self.lights.total_flux / shots as f64) * self.side_m * self.side_m
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -261,6 +418,7 @@ mod tests {
              sensor p = radiometer { depths = [1 m] }\n",
         );
         let lights = Lights::new(&s);
+        let emitter = lights.emitter(10.0);
         let widths = &s.bands.width_nm;
         let powers: Vec<Vec<f64>> = lights.lights.iter().map(Light::power).collect();
         for b in 0..widths.len() {
@@ -273,7 +431,7 @@ mod tests {
         let mut from_sun = 0;
         let mut band_count = vec![0usize; widths.len()];
         for i in 0..n {
-            let e = lights.emit(&mut Rng::new(3, i)).unwrap();
+            let e = emitter.emit(&mut Rng::new(3, i)).unwrap();
             from_sun += e.from_sun as usize;
             band_count[e.band] += 1;
         }
@@ -298,7 +456,7 @@ mod tests {
         // One photon's power is the whole flux over the photons shot.
         let side = 10.0;
         assert!(
-            (lights.photon_power(n, side) * n as f64 - total * side * side).abs()
+            (emitter.photon_power(n) * n as f64 - total * side * side).abs()
                 < 1e-9 * total * side * side
         );
     }

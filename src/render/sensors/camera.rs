@@ -250,11 +250,24 @@ fn trace_view(
         } else {
             f64::INFINITY
         };
-        // An object above the water in front of the surface (a pier).
+        // An object above the water in front of the surface (a pier), or a
+        // lamp in the air (its glowing sphere).
         let solids = &m.column().solids;
-        if solids.top_z > 0.0
-            && let Some(h) = solids.object_hit(eye, dir, t.min(1e6))
+        let object = (solids.top_z > 0.0)
+            .then(|| solids.object_hit(eye, dir, t.min(1e6)))
+            .flatten();
+        let reach = object.as_ref().map_or(t.min(1e6), |h| h.t);
+        if let Some(lamp) = lights
+            .lamps()
+            .filter(|l| !l.in_water())
+            .filter_map(|l| l.hit(eye, dir, reach).map(|t| (t, l)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, l)| l)
         {
+            lamp.add_radiance(dir, weight_surface, out);
+            return;
+        }
+        if let Some(h) = object {
             if weight <= 0.0 {
                 return;
             }

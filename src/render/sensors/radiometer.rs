@@ -96,7 +96,7 @@ pub fn assemble(
     };
     let nb = scene.bands.len();
     let n = p1.budget.shot as f64;
-    let scale: Vec<f64> = (0..nb).map(|b| lights.per_nm(b)).collect();
+    let scale: Vec<f64> = (0..nb).map(|b| lights.per_nm(b, p1.area_side)).collect();
     let mut quantities = BTreeMap::new();
     let mut stderr = BTreeMap::new();
     for q in measure {
@@ -119,7 +119,7 @@ pub fn assemble(
     }
     let mut above = BTreeMap::new();
     let mut above_err = BTreeMap::new();
-    above.insert("Ed".to_string(), lights.ed_above().to_vec());
+    above.insert("Ed".to_string(), lights.ed_above_at(*at_m));
     above_err.insert("Ed".to_string(), vec![0.0; nb]);
     let view = view_deg.unwrap_or([0.0, 0.0]);
     let row = crate::render::light_field::radiometer_view_row(scene, sensor)

@@ -1,0 +1,378 @@
+//! A lamp: a small glowing sphere with a beam pattern about its aim, above
+//! or under the water (a diver's torch, an ROV's lamps, a floodlight).
+//!
+//! Emission: photons leave its surface (radially, from the centre), directions uniform in solid angle
+//! within the beam's extent and kept with probability I(θ)/I(0)
+//! (rejection), so every photon carries the same power and their
+//! directions follow the intensity exactly.
+//!
+//! Next-event estimation (under water, for a lamp in the water; in the air
+//! on objects, for a lamp in the air): the irradiance normal to the lamp's
+//! light at a point is I(θ) e^{−τ} / r², τ the optical depth along the
+//! straight line from the sphere's surface, zero inside the sphere (no
+//! water there; its body absorbs light that comes back to it) and where the
+//! floor or an object is in the way. A lamp above the water lights the
+//! water through the surface; that refracted light comes from the photons
+//! alone.
+//!
+//! Radiance: a ray that meets the sphere sees I(θ)/(πR²), the radiance of
+//! a disk of the sphere's radius sending the lamp's intensity toward it.
+
+use crate::render::medium::{Column, optical_depth};
+use crate::render::rng::Rng;
+use crate::render::sampling::disk::sample_cone;
+use crate::scene::ir;
+use glam::DVec3;
+
+/// Draws of the rejection sampler before a photon goes along the axis
+/// (never reached for a beam whose pattern is ≥ 1e-3 of its peak on
+/// average over its extent; a guard, not a tuning knob).
+const MAX_REJECTIONS: usize = 10_000;
+
+/// One lamp, ready to render.
+#[derive(Clone, Debug)]
+pub struct Lamp {
+    pub name: String,
+    /// Centre, world frame, m.
+    pub position: DVec3,
+    /// Unit vector along the beam's axis.
+    pub aim: DVec3,
+    /// Radius of the glowing sphere, m.
+    pub radius: f64,
+    pub beam: ir::Beam,
+    /// Spectral intensity along the axis per band, W sr⁻¹ nm⁻¹.
+    pub intensity: Vec<f64>,
+    /// Spectral power over all directions per band, W nm⁻¹.
+    pub power: Vec<f64>,
+    /// The beam's widest angle from the axis, radians.
+    extent: f64,
+    /// The pattern's largest value (1 on the axis for spots; a table's max).
+    peak: f64,
+}
+
+impl Lamp {
+    /// The scene's lamp.
+    pub fn new(l: &ir::Lamp) -> Lamp {
+        let omega = l.beam.solid_angle();
+        let peak = match &l.beam {
+            ir::Beam::Tabulated { relative, .. } => relative.iter().cloned().fold(0.0, f64::max),
+            _ => 1.0,
+        };
+        Lamp {
+            name: l.name.clone(),
+            position: DVec3::from_array(l.position_m),
+            aim: DVec3::from_array(l.aim).normalize(),
+            radius: l.radius_m,
+            beam: l.beam.clone(),
+            intensity: l.intensity.clone(),
+            power: l.intensity.iter().map(|i| i * omega).collect(),
+            extent: l.beam.extent_deg().to_radians(),
+            peak,
+        }
+    }
+
+    /// Whether the lamp is under the water.
+    pub fn in_water(&self) -> bool {
+        self.position.z < 0.0
+    }
+
+    /// Intensity toward unit direction `travel` (away from the lamp)
+    /// relative to the axis.
+    pub fn relative(&self, travel: DVec3) -> f64 {
+        if let ir::Beam::Isotropic = self.beam {
+            return 1.0;
+        }
+        let theta = travel.dot(self.aim).clamp(-1.0, 1.0).acos();
+        self.beam.relative(theta.to_degrees())
+    }
+
+    /// A photon's direction of travel: uniform within the beam's extent,
+    /// kept with probability I(θ)/max I.
+    pub fn sample_emission(&self, rng: &mut Rng) -> DVec3 {
+        for _ in 0..MAX_REJECTIONS {
+            let d = sample_cone(self.aim, self.extent, rng.next_2d());
+            if let ir::Beam::Isotropic = self.beam {
+                return d;
+            }
+            if rng.next_f64() * self.peak < self.relative(d) {
+                return d;
+            }
+        }
+        self.aim
+    }
+
+    /// Where a ray from `origin` along unit `dir` first meets the sphere
+    /// within `t_max` (None from inside it).
+    pub fn hit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<f64> {
+        let oc = origin - self.position;
+        let b = oc.dot(dir);
+        let c = oc.length_squared() - self.radius * self.radius;
+        if c <= 0.0 {
+            return None;
+        }
+        let disc = b * b - c;
+        if disc < 0.0 {
+            return None;
+        }
+        let t = -b - disc.sqrt();
+        (t > 0.0 && t <= t_max).then_some(t)
+    }
+
+    /// The part `[t0, t1]` of the segment from `pos` along unit `dir` of
+    /// length `len` that lies inside the beam (where its light can be),
+    /// None when none does. The whole segment for a beam wider than 90°.
+    pub fn beam_interval(&self, pos: DVec3, dir: DVec3, len: f64) -> Option<(f64, f64)> {
+        if self.extent >= std::f64::consts::FRAC_PI_2 {
+            return Some((0.0, len));
+        }
+        let o = pos - self.position;
+        let v = self.aim;
+        let cos2 = self.extent.cos().powi(2);
+        let (ov, dv) = (o.dot(v), dir.dot(v));
+        // Inside: along the axis (g > 0) and within the half angle (f ≥ 0).
+        let f = |t: f64| (ov + t * dv).powi(2) - cos2 * (o + dir * t).length_squared();
+        let g = |t: f64| ov + t * dv;
+        let (a, b, c) = (
+            dv * dv - cos2,
+            2.0 * (ov * dv - cos2 * o.dot(dir)),
+            ov * ov - cos2 * o.length_squared(),
+        );
+        let mut cuts = vec![0.0, len];
+        if dv != 0.0 {
+            cuts.push(-ov / dv);
+        }
+        if a.abs() > 1e-300 {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                let q = -0.5 * (b + b.signum() * disc.sqrt());
+                cuts.push(q / a);
+                if q != 0.0 {
+                    cuts.push(c / q);
+                }
+            }
+        } else if b != 0.0 {
+            cuts.push(-c / b);
+        }
+        cuts.retain(|t| (0.0..=len).contains(t));
+        cuts.sort_by(f64::total_cmp);
+        // The cone is convex, so the inside pieces form one interval.
+        let mut span: Option<(f64, f64)> = None;
+        for w in cuts.windows(2) {
+            let m = 0.5 * (w[0] + w[1]);
+            if w[1] > w[0] && g(m) > 0.0 && f(m) >= 0.0 {
+                span = Some(span.map_or((w[0], w[1]), |(s, _)| (s, w[1])));
+            }
+        }
+        span
+    }
+
+    /// Adds `weight ×` the radiance of the sphere seen by a ray along `dir`
+    /// (the light travels along −dir) to `out`.
+    pub fn add_radiance(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
+        let area = std::f64::consts::PI * self.radius * self.radius;
+        let w = weight * self.relative(-dir) / area;
+        if w > 0.0 {
+            for (o, i) in out.iter_mut().zip(&self.intensity) {
+                *o += w * i;
+            }
+        }
+    }
+
+    /// The lamp's direct light at `p` for next-event estimation: its unit
+    /// direction of travel there, the sphere's angular radius seen from
+    /// `p`, and per band the irradiance on a plane normal to that direction
+    /// (W m⁻² nm⁻¹) written to `out`. None (and `out` untouched) where `p`
+    /// is inside the sphere, on the other side of the surface, or shaded by
+    /// the floor or an object.
+    pub fn light_at(&self, column: &Column, p: DVec3, out: &mut [f64]) -> Option<(DVec3, f64)> {
+        if (p.z < 0.0) != self.in_water() {
+            return None;
+        }
+        let d = p - self.position;
+        let r = d.length();
+        if !(r > self.radius) {
+            return None;
+        }
+        let travel = d / r;
+        let rel = self.relative(travel);
+        if rel <= 0.0 {
+            return None;
+        }
+        let solids = &column.solids;
+        let reach = r - self.radius;
+        let shaded = if self.in_water() {
+            solids.hit(p, -travel, reach).is_some()
+        } else {
+            solids.object_hit(p, -travel, reach).is_some()
+        };
+        if shaded {
+            return None;
+        }
+        let g = rel / (r * r);
+        // Through the water from the sphere's surface.
+        let start = self.position + travel * self.radius;
+        for (b, o) in out.iter_mut().enumerate() {
+            let tau = if self.in_water() {
+                segment_optical_depth(column, -start.z, -p.z, reach, b)
+            } else {
+                0.0
+            };
+            *o = self.intensity[b] * g * (-tau).exp();
+        }
+        Some((travel, (self.radius / r).min(1.0).asin()))
+    }
+}
+
+/// Optical depth in `band` along a straight segment of length `len` between
+/// depths `d0` and `d1` in the water.
+pub fn segment_optical_depth(col: &Column, d0: f64, d1: f64, len: f64, band: usize) -> f64 {
+    let dz = (d1 - d0).abs();
+    if dz > 1e-9 * len.max(1e-9) {
+        (optical_depth(col, d1, band) - optical_depth(col, d0, band)).abs() * len / dz
+    } else {
+        let s = &col.slabs[col.slab_index(d0.max(0.0), true)];
+        s.c[band] * len
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lamp(beam: ir::Beam) -> Lamp {
+        Lamp::new(&ir::Lamp {
+            name: "l".into(),
+            position_m: [0.0, 0.0, -5.0],
+            aim: [0.0, 1.0, 0.0],
+            radius_m: 0.05,
+            beam,
+            intensity: vec![2.0],
+            on: None,
+            src: ir::SrcRef::default(),
+        })
+    }
+
+    /// Emitted directions follow I(θ): the fraction within 10° of a spot of
+    /// 15° + 10° falloff equals ∫₀^10° I dΩ / ∫ I dΩ (quadrature), within
+    /// four binomial standard errors. A sampler that ignored the falloff
+    /// (uniform to 25°) gives 0.16 against the true 0.25.
+    #[test]
+    fn emission_follows_the_beam_pattern() {
+        let beam = ir::Beam::Spot {
+            cone_deg: 15.0,
+            falloff_deg: 10.0,
+        };
+        let l = lamp(beam.clone());
+        let inner = ir::Beam::Spot {
+            cone_deg: 10.0,
+            falloff_deg: 0.0,
+        }
+        .solid_angle();
+        let expect = inner / beam.solid_angle();
+        let n = 100_000;
+        let mut rng = Rng::new(7, 0);
+        let cos10 = 10f64.to_radians().cos();
+        let within = (0..n)
+            .filter(|_| l.sample_emission(&mut rng).dot(l.aim) > cos10)
+            .count() as f64
+            / n as f64;
+        let sigma = (expect * (1.0 - expect) / n as f64).sqrt();
+        assert!(
+            (within - expect).abs() < 4.0 * sigma,
+            "{within} vs {expect}"
+        );
+        assert!(
+            l.power[0] > 0.0 && (l.power[0] / l.intensity[0] - beam.solid_angle()).abs() < 1e-12
+        );
+    }
+
+    /// The beam's solid angle against closed forms: 4π isotropic, a sharp
+    /// cone 2π(1 − cos α), a linear table's by exact integration.
+    #[test]
+    fn beam_solid_angles() {
+        use std::f64::consts::PI;
+        assert_eq!(ir::Beam::Isotropic.solid_angle(), 4.0 * PI);
+        let a = 30f64.to_radians();
+        let cone = ir::Beam::Spot {
+            cone_deg: 30.0,
+            falloff_deg: 0.0,
+        };
+        assert!((cone.solid_angle() - 2.0 * PI * (1.0 - a.cos())).abs() < 1e-6);
+        // relative = 1 − θ/θ₁ on [0, θ₁]: 2π ∫ (1 − θ/θ₁) sin θ dθ = 2π (1 − sin θ₁/θ₁).
+        let t1 = 60f64.to_radians();
+        let tab = ir::Beam::Tabulated {
+            angle_deg: vec![0.0, 60.0],
+            relative: vec![1.0, 0.0],
+        };
+        let exact = 2.0 * PI * (1.0 - t1.sin() / t1);
+        assert!((tab.solid_angle() - exact).abs() < 1e-8 * exact);
+    }
+
+    /// The beam's interval along a segment: a ray along the axis from
+    /// behind the lamp enters at the apex; a ray across the cone 2 m ahead
+    /// crosses it over 2·2·tan 20°; one beside the cone misses it.
+    #[test]
+    fn segments_find_the_beam() {
+        let l = lamp(ir::Beam::Spot {
+            cone_deg: 15.0,
+            falloff_deg: 5.0,
+        });
+        let (t0, t1) = l
+            .beam_interval(DVec3::new(0.0, -1.0, -5.0), DVec3::Y, 3.0)
+            .unwrap();
+        assert!(
+            (t0 - 1.0).abs() < 1e-9 && (t1 - 3.0).abs() < 1e-12,
+            "{t0} {t1}"
+        );
+        let (t0, t1) = l
+            .beam_interval(DVec3::new(-3.0, 2.0, -5.0), DVec3::X, 6.0)
+            .unwrap();
+        let half = 2.0 * 20f64.to_radians().tan();
+        assert!((t0 - (3.0 - half)).abs() < 1e-9 && (t1 - (3.0 + half)).abs() < 1e-9);
+        assert!(
+            l.beam_interval(DVec3::new(-3.0, 2.0, -4.0), DVec3::X, 6.0)
+                .is_none()
+        );
+        // Random segments: the interval holds every point inside the beam
+        // and none outside (checked on 200 points each).
+        let mut rng = Rng::new(11, 0);
+        for _ in 0..2000 {
+            let p = DVec3::new(
+                rng.next_f64() * 6.0 - 3.0,
+                rng.next_f64() * 6.0 - 2.0,
+                rng.next_f64() * 4.0 - 7.0,
+            );
+            let d = sample_cone(DVec3::Y, 3.0, rng.next_2d());
+            let len = 5.0 * rng.next_f64();
+            let span = l.beam_interval(p, d, len);
+            for k in 0..200 {
+                let t = len * (k as f64 + 0.5) / 200.0;
+                let v = p + d * t - l.position;
+                let inside = v.normalize().dot(l.aim) > 20f64.to_radians().cos();
+                let within = span.is_some_and(|(a, b)| t >= a - 1e-9 && t <= b + 1e-9);
+                assert!(
+                    !inside || within,
+                    "{p} {d} {len}: t = {t} inside, span {span:?}"
+                );
+            }
+        }
+        // Wider than 90°: the whole segment.
+        let wide = lamp(ir::Beam::Isotropic);
+        assert_eq!(
+            wide.beam_interval(DVec3::ZERO, DVec3::X, 2.0),
+            Some((0.0, 2.0))
+        );
+    }
+
+    /// A ray aimed at the centre meets the sphere at distance − radius; one
+    /// passing wide of it does not; from inside there is no hit.
+    #[test]
+    fn rays_meet_the_sphere() {
+        let l = lamp(ir::Beam::Isotropic);
+        let t = l.hit(DVec3::new(0.0, -3.0, -5.0), DVec3::Y, 10.0).unwrap();
+        assert!((t - 2.95).abs() < 1e-12);
+        assert!(l.hit(DVec3::new(0.0, -3.0, -4.9), DVec3::Y, 10.0).is_none());
+        assert!(l.hit(DVec3::new(0.0, 0.0, -5.01), DVec3::Y, 10.0).is_none());
+        assert!(l.hit(DVec3::new(0.0, -3.0, -5.0), DVec3::Y, 2.0).is_none());
+    }
+}

@@ -1,0 +1,223 @@
+//! Lamps against closed forms and the reference path tracer: a radiometer
+//! under a spot lamp in a pure absorber (the photon count → W normalisation
+//! of a point source), the single-scattering backscatter a camera beside a
+//! narrow beam sees (next-event estimation against quadrature of the
+//! single-scattering integral), and a torch-lit turbid scene with a floor
+//! against `integrator = path`. Fixed seeds; tolerances from the
+//! estimators' standard errors.
+
+mod common;
+
+use common::{paired_mean, seed_mean};
+use glam::DVec3;
+use shoal::render::integrators::march::MarchSettings;
+use shoal::render::sensors::camera::Frame;
+use shoal::render::{RenderOptions, render};
+use shoal::scene::ir::{self, Integrator, Scene};
+
+fn compile(text: &str) -> Scene {
+    let c = shoal::compile_source("lamp_test.shoal", text, None, &shoal::NoFiles, &[]);
+    assert!(
+        c.diagnostics.iter().all(|d| !d.is_error()),
+        "{:?}",
+        c.diagnostics
+    );
+    c.scene.unwrap()
+}
+
+/// A spot lamp 2 m deep aiming straight down in water that only absorbs:
+/// Ed averaged over a 1 m footprint at 4 m and 6 m is (1/A)∬ I h
+/// e^{−a(r − R)}/r³ dA (h the height above the plane, r the distance, the
+/// light leaving the lamp's surface at its radius R = 5 cm), by quadrature. The
+/// spot's 30° cone covers the footprint, so nothing goes up to the surface
+/// and nothing comes back: this is all the light there is. A photon power
+/// that spread the lamp over the propagation area, or missed the cone's
+/// solid angle, moves Ed by the area ratio or 4π/Ω.
+#[test]
+fn a_radiometer_under_a_lamp_reads_the_inverse_square_law() {
+    let s = compile(
+        "import std.water\nimport std.lamps\nbands [500 nm]\n\
+         medium m { base = water.slab(a = 0.2 /m, b = 0 /m) }\n\
+         lamp spot { position = (0 m, 0 m, -2 m) aim = (0, 0, -1)\n\
+           beam = lamps.spot(cone = 30 deg) intensity = 0.5 W/sr/nm }\n\
+         sensor p = radiometer { at = (0 m, 0 m) depths = [4 m, 6 m] footprint = 1 m measure = [Ed, Eu] }\n",
+    );
+    let out = render(
+        &s,
+        &RenderOptions {
+            photons: Some(400_000),
+            seed: Some(3),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    let r = &out.radiometers[0];
+    let (ed, se) = (&r.quantities["Ed"], &r.stderr["Ed"]);
+    for (k, depth) in [4.0, 6.0].iter().enumerate() {
+        let h = depth - 2.0;
+        let n = 400;
+        let mut sum = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let x = -0.5 + (i as f64 + 0.5) / n as f64;
+                let y = -0.5 + (j as f64 + 0.5) / n as f64;
+                let r = (x * x + y * y + h * h).sqrt();
+                sum += 0.5 * h * (-0.2 * (r - 0.05)).exp() / r.powi(3);
+            }
+        }
+        let want = sum / (n * n) as f64;
+        let (got, err) = (ed[k][0], se[k][0]);
+        eprintln!("Ed({depth} m) = {got:.5e} ± {err:.1e}, quadrature {want:.5e}");
+        assert!(err < 0.01 * want, "too noisy: {err} of {want}");
+        assert!(
+            (got - want).abs() < 4.0 * err,
+            "Ed({depth} m) {got} vs {want} ± {err}"
+        );
+        assert_eq!(r.quantities["Eu"][k][0], 0.0, "nothing comes back up");
+    }
+}
+
+/// The camera's single scattering of a narrow beam beside it, against the
+/// single-scattering integral L = ∫ e^{−ct} b β̃ I(θ) e^{−c(r − R)}/r² dt along
+/// each pixel's rays (isotropic scattering, so nothing is truncated),
+/// averaged over each pixel by 6 × 6 rays. The march's in-scatter comes
+/// from next-event estimation alone (`max_order = 0` leaves every photon
+/// out). The image's total must agree within 4 standard errors (from the
+/// pixels' spread), known to better than 1 %.
+#[test]
+fn a_camera_beside_a_narrow_beam_sees_its_single_scattering() {
+    let s = compile(
+        "import std.water\nimport std.lamps\nbands [500 nm]\n\
+         medium m { base = water.slab(a = 0.1 /m, b = 0.4 /m, phase = isotropic) }\n\
+         lamp beam { position = (0 m, 0 m, -20 m) aim = (0, 1, 0)\n\
+           beam = lamps.spot(cone = 6 deg, falloff = 6 deg) intensity = 1 W/sr/nm }\n\
+         sensor eye = camera { position = (0.3 m, 0 m, -20 m) look_at = (0 m, 6 m, -20 m)\n\
+           up = (0, 0, 1) fov = 12 deg resolution = 12 x 12 }\n",
+    );
+    let opts = RenderOptions {
+        photons: Some(20_000),
+        stored_photons: Some(20_000),
+        seed: Some(5),
+        quality: Some(ir::Quality::Final),
+        march: Some(MarchSettings {
+            max_order: Some(0),
+            truncation_deg: 0.0,
+            camera_truncation_deg: 0.0,
+            ..MarchSettings::default()
+        }),
+        ..RenderOptions::default()
+    };
+    let img = render(&s, &opts).unwrap().cameras.remove(0).1;
+    let frame = Frame::of(&s.sensors[0]).unwrap();
+    let lamp = &s.lamps[0];
+    let (pos, aim) = (
+        DVec3::from_array(lamp.position_m),
+        DVec3::from_array(lamp.aim),
+    );
+    let (c, b) = (0.5, 0.4);
+    let beta = 1.0 / (4.0 * std::f64::consts::PI);
+    let single = |d: DVec3| {
+        // Simpson over 0..80 m (e^{−40} beyond).
+        let n = 8000;
+        let h = 80.0 / n as f64;
+        let f = |t: f64| {
+            let q = frame.eye + d * t;
+            let v = q - pos;
+            let r = v.length();
+            let theta = (v.dot(aim) / r).clamp(-1.0, 1.0).acos().to_degrees();
+            let to_lamp = (-c * (r - lamp.radius_m)).exp();
+            (-c * t).exp() * b * beta * lamp.beam.relative(theta) * to_lamp / (r * r)
+        };
+        let mut sum = f(0.0) + f(80.0);
+        for i in 1..n {
+            sum += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        sum * h / 3.0
+    };
+    let mut pixels = Vec::new();
+    for y in 0..12 {
+        for x in 0..12 {
+            let mut want = 0.0;
+            for sy in 0..6 {
+                for sx in 0..6 {
+                    let d = frame.ray(
+                        x as f64 + (sx as f64 + 0.5) / 6.0,
+                        y as f64 + (sy as f64 + 0.5) / 6.0,
+                    );
+                    want += single(d) / 36.0;
+                }
+            }
+            let got = img.data[(y * 12 + x) * img.bands];
+            pixels.push((got, want));
+        }
+    }
+    // The image's total: a pixel's few jittered rays sample its footprint,
+    // which across the beam's edge varies by orders of magnitude, so pixels
+    // are compared in sum (each pixel's error is independent of the others').
+    let n = pixels.len() as f64;
+    let total: f64 = pixels.iter().map(|p| p.1).sum();
+    let diff: Vec<f64> = pixels.iter().map(|(g, w)| g - w).collect();
+    let mean = diff.iter().sum::<f64>() / n;
+    let var = diff.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    let (rel, se) = (mean * n / total, (var * n).sqrt() / total);
+    eprintln!(
+        "march − integral: {:.3} % ± {:.3} % of the image's total",
+        100.0 * rel,
+        100.0 * se
+    );
+    assert!(se < 0.01, "too noisy to test: ± {se}");
+    assert!(rel.abs() < 4.0 * se, "{rel} ± {se}");
+}
+
+/// A diver's view of a torch-lit turbid scene (HG 0.8, b = 1 /m, floor at
+/// 5 m): the photon-map camera (single scattering and the floor's direct
+/// light by next-event estimation, the rest from the photons) against the
+/// reference path tracer, which adds the lamp at every vertex.
+#[test]
+fn a_torch_lit_view_is_unbiased_against_the_path_tracer() {
+    let s = compile(
+        "import std.water\nimport std.lamps\nbands [450 nm, 550 nm]\n\
+         medium m { base = water.slab(a = 0.2 /m, b = 1 /m, phase = hg(0.8)) }\n\
+         bottom { depth = 5 m reflectance = 0.3 }\n\
+         sensor diver = camera { position = (0 m, 0 m, -2 m) look_at = (0 m, 3 m, -4 m)\n\
+           up = (0, 0, 1) fov = 50 deg resolution = 8 x 8 }\n\
+         lamp torch { on = \"diver\" offset = (0.6 m, 0 m, 0 m) radius = 0.25 m\n\
+           beam = lamps.spot(cone = 20 deg, falloff = 10 deg) intensity = 1 W/sr/nm }\n",
+    );
+    let mut reference = s.clone();
+    reference.render.integrator = Integrator::Path;
+    let (want, se) = paired_mean(
+        &reference,
+        &RenderOptions {
+            reference_spp: Some(4096),
+            ..RenderOptions::default()
+        },
+    );
+    let (got, got_se) = seed_mean(
+        &s,
+        &RenderOptions {
+            photons: Some(200_000),
+            quality: Some(ir::Quality::Standard),
+            ..RenderOptions::default()
+        },
+        4,
+    );
+    eprintln!("path {want:?} ± {se:?}\nphoton map {got:?} ± {got_se:?}");
+    for b in 0..2 {
+        // A lamp beside the view makes the reference's next-event
+        // estimates heavy-tailed: ±3 % costs it 10 s.
+        assert!(
+            se[b] < 0.04 * want[b],
+            "reference too noisy: {} ± {}",
+            want[b],
+            se[b]
+        );
+        let tol = 3.0 * se[b].hypot(got_se[b]) + 0.02 * want[b];
+        assert!(
+            (got[b] - want[b]).abs() < tol,
+            "band {b}: photon map {} vs path {} (tolerance {tol})",
+            got[b],
+            want[b]
+        );
+    }
+}
