@@ -221,3 +221,99 @@ fn a_torch_lit_view_is_unbiased_against_the_path_tracer() {
         );
     }
 }
+
+/// Hard cases stay finite and non-negative: water with no scattering (no
+/// photon map), nearly opaque water, a camera inside its own lamp, a scene
+/// a million metres from the origin, a razor-thin measured beam, and a
+/// floodlight in the air over waves with the sun below the horizon.
+#[test]
+fn hard_lamp_cases_stay_finite_and_non_negative() {
+    let cases = [
+        (
+            "clear",
+            "a = 0.05 /m, b = 0 /m",
+            "0 m",
+            "(0 m, 0 m, -3 m)",
+            "lamps.spot(cone = 20 deg)",
+            "",
+        ),
+        (
+            "opaque",
+            "a = 500 /m, b = 50 /m",
+            "0 m",
+            "(0 m, 0 m, -3 m)",
+            "lamps.isotropic",
+            "",
+        ),
+        (
+            "inside",
+            "a = 0.1 /m, b = 0.5 /m",
+            "0 m",
+            "(0 m, 0.1 m, -3 m)",
+            "lamps.isotropic",
+            "radius = 0.5 m",
+        ),
+        (
+            "far",
+            "a = 0.1 /m, b = 0.5 /m",
+            "1000000 m",
+            "(1000000 m, 0.5 m, -3 m)",
+            "lamps.spot(cone = 10 deg)",
+            "",
+        ),
+        (
+            "razor",
+            "a = 0.1 /m, b = 0.5 /m",
+            "0 m",
+            "(0.2 m, 0 m, -3 m)",
+            "lamps.tabulated(angle = [0 deg, 0.01 deg], relative = [1, 0])",
+            "",
+        ),
+        (
+            "air",
+            "a = 0.1 /m, b = 0.5 /m",
+            "0 m",
+            "(0 m, 2 m, 5 m)",
+            "lamps.spot(cone = 30 deg)",
+            "",
+        ),
+    ];
+    for (what, iops, x0, at, beam, extra) in cases {
+        let waves = if what == "air" {
+            "surface { wind = 6 m/s }\nsun { zenith = 100 deg irradiance = 1 W/m^2/nm }\n"
+        } else {
+            ""
+        };
+        let s = compile(&format!(
+            "import std.water\nimport std.lamps\nbands [450 nm, 550 nm]\n{waves}\
+             medium m {{ base = water.slab({iops}, phase = hg(0.9)) }}\n\
+             bottom {{ depth = 6 m reflectance = 0.3 }}\n\
+             sensor eye = camera {{ position = ({x0}, 0 m, -3 m) look_at = ({x0}, 4 m, -5 m)\n\
+               up = (0, 0, 1) fov = 60 deg resolution = 6 x 6 }}\n\
+             sensor p = radiometer {{ at = ({x0}, 1 m) depths = [1 m, 4 m] footprint = 2 m measure = [Ed, Eu, Lu] }}\n\
+             lamp l {{ position = {at} aim = (0, 1, -0.5) beam = {beam} intensity = 1 W/sr/nm {extra} }}\n"
+        ));
+        let out = render(
+            &s,
+            &RenderOptions {
+                photons: Some(20_000),
+                stored_photons: Some(20_000),
+                seed: Some(1),
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+        let img = &out.cameras[0].1;
+        assert!(
+            img.data.iter().all(|v| v.is_finite() && *v >= 0.0),
+            "{what}: camera {:?}",
+            img.data
+        );
+        for (q, v) in &out.radiometers[0].quantities {
+            assert!(
+                v.iter().flatten().all(|x| x.is_finite() && *x >= 0.0),
+                "{what}: {q} {v:?}"
+            );
+        }
+    }
+}

@@ -223,7 +223,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     }
     let mut lamps = Vec::new();
     for b in blocks.iter().filter(|b| b.kind == BlockKind::Lamp) {
-        if let Some(l) = cx.lamp(b, &bands, &sensors) {
+        if let Some(l) = cx.lamp(b, &bands, &sensors, bottom.as_ref()) {
             lamps.push(l);
         }
     }

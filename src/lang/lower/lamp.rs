@@ -39,6 +39,7 @@ impl Lower<'_, '_> {
         b: &Block,
         bands: &ir::Bands,
         sensors: &[ir::Sensor],
+        bottom: Option<&ir::Bottom>,
     ) -> Option<ir::Lamp> {
         let name = b.name.as_ref()?.name.clone();
         let rec = self.body_record(b)?;
@@ -74,6 +75,29 @@ impl Lower<'_, '_> {
                 .with_help("put the lamp above the water (z > radius) or under it (z < −radius)"),
             );
             return None;
+        }
+        if let Some(bot) = bottom {
+            let floor = bot
+                .bathymetry
+                .as_ref()
+                .map_or(bot.depth_m, |g| g.depth_at(position[0], position[1]));
+            if -position[2] + radius > floor {
+                self.err(
+                    Diagnostic::error(
+                        "shoal::lamp::below_floor",
+                        format!(
+                            "{what} reaches {} m deep, below the sea floor ({floor:.3} m deep there)",
+                            -position[2] + radius
+                        ),
+                        b.keyword_span,
+                        "in the floor",
+                    )
+                    .with_help(format!(
+                        "put its centre at least its radius ({radius} m) above the floor"
+                    )),
+                );
+                return None;
+            }
         }
         Some(ir::Lamp {
             name,
