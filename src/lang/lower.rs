@@ -329,7 +329,7 @@ fn warn_views_beyond_area(cx: &mut Lower, scene: &ir::Scene, spans: &[Span]) {
             Diagnostic::warning(
                 "shoal::camera::beyond_area",
                 format!(
-                    "camera `{}` sees the water up to {beyond:.0} m beyond the {area:.0} m propagation area (the grid, 30 m around each object, the radiometers' footprints): there the light field repeats the area's",
+                    "camera `{}` sees the water up to {beyond:.0} m beyond the {area:.0} m propagation area (the grid, 30 m around each object, the margin around each lamp, the radiometers' footprints): there the light field repeats the area's",
                     scene.sensors[i].name()
                 ),
                 spans[i],

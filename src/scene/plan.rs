@@ -216,8 +216,17 @@ pub fn plan(scene: &ir::Scene) -> Plan {
             "the scene has no bottom (unbounded water column)",
         ),
         Some(b) => {
+            // From the surface, or from the deepest lamp in the water (an
+            // ROV's lamps light a floor the sky's light never reaches).
+            let lamp = scene
+                .lamps
+                .iter()
+                .map(|l| (-l.position_m[2]).clamp(0.0, b.shallowest_m()))
+                .fold(0.0, f64::max);
             let tau = (0..nb)
-                .map(|band| optical_depth(scene, b.shallowest_m(), band))
+                .map(|band| {
+                    optical_depth(scene, b.shallowest_m(), band) - optical_depth(scene, lamp, band)
+                })
                 .fold(f64::INFINITY, f64::min);
             if tau > BOTTOM_OPTICAL_DEPTH_LIMIT {
                 pass(
@@ -613,8 +622,9 @@ pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
 /// Margin of the propagation area around each lamp, m: 3 absorption
 /// lengths of the least absorbing band and slab (the lamp's light,
 /// scattered or not, fades at least as e^{−a r}), plus the lamp's height
-/// above the water for one in the air, within 10–200 m. The square wraps,
-/// so a lamp's periodic image is at least twice this away.
+/// above the water for one in the air, within 25–200 m (25 m holds the
+/// 20 m an underwater camera is judged by, for a torch riding on it). The
+/// square wraps, so a lamp's periodic image is at least twice this away.
 pub fn lamp_margin_m(scene: &ir::Scene) -> f64 {
     let a_min = scene
         .medium
@@ -627,7 +637,7 @@ pub fn lamp_margin_m(scene: &ir::Scene) -> f64 {
         .iter()
         .map(|l| l.position_m[2].max(0.0))
         .fold(0.0, f64::max);
-    (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6) + height).clamp(10.0, 200.0)
+    (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6) + height).clamp(25.0, 200.0)
 }
 
 /// Absorption lengths of margin around the radiometers' footprints in
@@ -793,6 +803,32 @@ mod tests {
     use crate::scene::compile_for_test as compile;
 
     const BASE: &str = "import std.water\nbands 550 nm\n";
+
+    /// A floor 60 optical depths down is out of the sun's reach but not of
+    /// an ROV's lamp 1 m above it; the lamps get their own pass, and their
+    /// scene varies across the water.
+    #[test]
+    fn a_lamp_near_a_deep_floor_brings_it_within_reach() {
+        let scene = |lamp: &str| {
+            compile(&format!(
+                "{BASE}import std.lamps\nsun {{ zenith = 10 deg irradiance = 1 W/m^2/nm }}\n\
+                 medium m {{ base = water.slab(a = 0.5 /m, b = 1 /m) }}\n\
+                 bottom {{ depth = 40 m reflectance = 0.2 }}\n\
+                 sensor eye = camera {{ position = (0 m, 0 m, -38 m) look_at = (0 m, 2 m, -40 m) up = (0, 0, 1) fov = 40 deg resolution = 4 x 4 }}\n{lamp}"
+            ))
+        };
+        let without = plan(&scene(""));
+        assert!(!without.enabled(Pass::Bottom) && !without.enabled(Pass::LampPhotons));
+        let with = plan(&scene(
+            "lamp rov { position = (0 m, 0 m, -39 m) intensity = 1 W/sr/nm }\n",
+        ));
+        assert!(with.enabled(Pass::Bottom) && with.enabled(Pass::LampPhotons));
+        assert!(
+            with.enabled(Pass::SurfacePhotonMap),
+            "the lamp's spot varies across the floor"
+        );
+        assert!(with.propagation_area.reason.contains("lamps"));
+    }
 
     /// The radiometers' square under waves holds whole periods: the waves'
     /// own extent when that is ≥ 10 m, a multiple of a short one, the
