@@ -317,3 +317,52 @@ fn hard_lamp_cases_stay_finite_and_non_negative() {
         }
     }
 }
+
+/// A floodlight above a flat surface: its refracted light in the water by
+/// next-event estimation (Snell's path, Fresnel, the refracted beam's
+/// spreading) against the same light from the photons alone, which the
+/// surface model refracts one by one. Water that only absorbs, so the
+/// image (the pool on the floor 4 m down, seen from above at up to 60°
+/// from the lamp's axis) is the floor's light: with the estimate that is
+/// exact but for the light the floor sends back after total internal
+/// reflection, without it the floor's photons. The image means must agree
+/// within 3 combined standard errors and 1 % (measured +0.2 % and +0.3 %,
+/// ±0.8 %; leaving out the refracted beam's 1/cos θw moved them −10 %).
+#[test]
+fn a_floodlight_through_a_flat_surface_matches_its_photons() {
+    let s = compile(
+        "import std.water\nimport std.lamps\nbands [450 nm, 600 nm]\n\
+         medium m { base = water.slab(a = 0.1 /m, b = 0 /m) }\n\
+         bottom { depth = 4 m reflectance = 0.5 }\n\
+         sensor eye = camera { position = (0 m, -3 m, 6 m) look_at = (0 m, 2 m, -4 m)\n\
+           up = (0, 0, 1) fov = 50 deg resolution = 12 x 12 }\n\
+         lamp flood { position = (0 m, 0 m, 1 m) aim = (0, 0, -1)\n\
+           beam = lamps.spot(cone = 60 deg, falloff = 10 deg) intensity = 1 W/sr/nm }\n",
+    );
+    let run = |nee: bool| {
+        seed_mean(
+            &s,
+            &RenderOptions {
+                photons: Some(100_000),
+                stored_photons: Some(400_000),
+                march: Some(MarchSettings {
+                    sun_next_event: nee,
+                    ..MarchSettings::default()
+                }),
+                ..RenderOptions::default()
+            },
+            4,
+        )
+    };
+    let ((with, se_with), (without, se_without)) = (run(true), run(false));
+    eprintln!("next-event {with:?} ± {se_with:?}\nphotons {without:?} ± {se_without:?}");
+    for b in 0..2 {
+        let tol = 3.0 * se_with[b].hypot(se_without[b]) + 0.01 * without[b];
+        assert!(
+            (with[b] - without[b]).abs() < tol,
+            "band {b}: {} vs {} (tolerance {tol})",
+            with[b],
+            without[b]
+        );
+    }
+}

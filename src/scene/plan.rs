@@ -391,8 +391,13 @@ fn lamp_pass(scene: &ir::Scene) -> PlannedPass {
                 )
             } else {
                 format!(
-                    "`{}` above the water (its direct light on objects by next-event estimation; through the surface by photons)",
-                    l.name
+                    "`{}` above the water (its direct light on objects by next-event estimation; into the water {})",
+                    l.name,
+                    if surface_flat(scene) {
+                        "by next-event estimation along its refracted path"
+                    } else {
+                        "through the waves by photons"
+                    }
                 )
             }
         })
@@ -406,6 +411,12 @@ fn lamp_pass(scene: &ir::Scene) -> PlannedPass {
             each.join(", ")
         ),
     )
+}
+
+/// Whether the surface is flat (no waves, no sub-grid slopes): a lamp in
+/// the air then reaches the water along one refracted path.
+fn surface_flat(scene: &ir::Scene) -> bool {
+    scene.surface.heightfield.is_none() && scene.surface.subgrid_wind_mps <= 0.0
 }
 
 /// Optical depth c·z from the surface to `depth` in one band.
@@ -626,18 +637,23 @@ pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
 /// 20 m an underwater camera is judged by, for a torch riding on it). The
 /// square wraps, so a lamp's periodic image is at least twice this away.
 pub fn lamp_margin_m(scene: &ir::Scene) -> f64 {
-    let a_min = scene
-        .medium
-        .slabs
-        .iter()
-        .flat_map(|s| s.a.iter().copied())
-        .fold(f64::INFINITY, f64::min);
+    let a_min = least_absorption(scene);
     let height = scene
         .lamps
         .iter()
         .map(|l| l.position_m[2].max(0.0))
         .fold(0.0, f64::max);
     (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6) + height).clamp(25.0, 200.0)
+}
+
+/// The absorption coefficient of the least absorbing band and slab, 1/m.
+fn least_absorption(scene: &ir::Scene) -> f64 {
+    scene
+        .medium
+        .slabs
+        .iter()
+        .flat_map(|s| s.a.iter().copied())
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Absorption lengths of margin around the radiometers' footprints in
@@ -661,12 +677,7 @@ fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
     if scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty() {
         return wave_period_area(scene);
     }
-    let a_min = scene
-        .medium
-        .slabs
-        .iter()
-        .flat_map(|s| s.a.iter().copied())
-        .fold(f64::INFINITY, f64::min);
+    let a_min = least_absorption(scene);
     let margin = (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6)).max(10.0);
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];

@@ -379,9 +379,10 @@ fn requested_settings(scene: &ir::Scene, o: &WatchOptions) -> render::settings::
 }
 
 /// Passes of pass 1 (the light field).
-pub const LIGHT_PASSES: [Pass; 6] = [
+pub const LIGHT_PASSES: [Pass; 7] = [
     Pass::SunPhotons,
     Pass::SkyPhotons,
+    Pass::LampPhotons,
     Pass::WaveSurface,
     Pass::Bottom,
     Pass::VolumePhotonMap,

@@ -229,8 +229,9 @@ pub struct Marcher<'a> {
     /// and of its light on solids (sun up); see [`MarchSettings::sun_next_event`].
     pub sun: Option<&'a crate::render::lights::sun::SunBeam>,
     /// The scene's lamps: next-event estimation of their single scattering
-    /// (a lamp in the water) and of their light on solids, and their
-    /// spheres where a ray meets them.
+    /// (in the water, or in the air over a flat surface) and of their light
+    /// on solids, and the spheres of those in the water where a ray meets
+    /// them.
     pub lamps: &'a [Lamp],
     /// The photons indexed for the beam radiance estimate (set by
     /// [`Marcher::with_beams`]): when set, the march gathers the
@@ -465,8 +466,9 @@ impl<'a> Marcher<'a> {
     /// Whether the direct light of the sun and the lamps comes by
     /// next-event estimation, so the photons marked direct must not count
     /// (the sun's beam and every lamp's light are added wherever such
-    /// photons could be: a lamp in the water in the water, a lamp in the
-    /// air on objects in the air).
+    /// photons could be: a lamp in the water in the water; a lamp in the
+    /// air on objects in the air, and in the water under a flat surface,
+    /// the only case where its photons in the water are marked).
     pub fn direct_by_next_event(&self) -> bool {
         self.settings.sun_next_event && (self.sun.is_some() || !self.lamps.is_empty())
     }
@@ -681,8 +683,14 @@ impl<'a> Marcher<'a> {
         radiance: &mut [f64],
     ) {
         // Only where the beam reaches (a ray grazing a narrow spot would
-        // otherwise draw most points in the dark).
-        let Some((t0, t1)) = lamp.beam_interval(pos, dir, len) else {
+        // otherwise draw most points in the dark); a lamp in the air's
+        // beam bends at the surface, so there the whole segment.
+        let span = if lamp.in_water() {
+            lamp.beam_interval(pos, dir, len)
+        } else {
+            Some((0.0, len))
+        };
+        let Some((t0, t1)) = span else {
             return;
         };
         let to = lamp.position - pos;
@@ -992,7 +1000,7 @@ impl<'a> Marcher<'a> {
             }
             if s.sun_next_event {
                 let scatter: Vec<f64> = c_full.iter().zip(albedo).map(|(c, a)| c * a).collect();
-                for lamp in self.lamps.iter().filter(|l| l.in_water()) {
+                for lamp in self.lamps.iter().filter(|l| l.reaches_water(self.column)) {
                     let seg = (pos, dir, step);
                     let medium = (&c[..], &scatter[..], mix);
                     self.lamp_in_scatter(lamp, seg, medium, trans, rng, radiance);

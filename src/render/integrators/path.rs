@@ -43,8 +43,9 @@ pub struct PathTracer<'a> {
     lights: Lights,
     /// Next-event estimation of the sun (sun up).
     sun: Option<SunBeam>,
-    /// The lamps in the water: next-event estimation at every vertex, and
-    /// their spheres where a path meets them.
+    /// The lamps next-event estimation reaches in the water (in it, or in
+    /// the air over a flat surface), added at every vertex; the spheres of
+    /// those in the water end a path that meets them.
     lamps: Vec<Lamp>,
 }
 
@@ -67,7 +68,11 @@ impl<'a> PathTracer<'a> {
     pub fn new(scene: &'a ir::Scene, column: &'a Column) -> PathTracer<'a> {
         let lights = Lights::new(scene);
         let sun = lights.sun().and_then(|s| SunBeam::new(s, column));
-        let lamps = lights.lamps().filter(|l| l.in_water()).cloned().collect();
+        let lamps = lights
+            .lamps()
+            .filter(|l| l.reaches_water(column))
+            .cloned()
+            .collect();
         PathTracer {
             column,
             lights,
@@ -204,6 +209,7 @@ impl<'a> PathTracer<'a> {
         self.lamps
             .iter()
             .enumerate()
+            .filter(|(_, l)| l.in_water())
             .filter_map(|(k, l)| l.hit(pos, dir, reach).map(|t| (t, k)))
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }

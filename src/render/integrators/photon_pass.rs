@@ -658,8 +658,10 @@ fn enter_water(
 /// A photon of a lamp above the water, from the lamp at area-relative
 /// `pos`: past the objects (stored on them straight from the lamp, whose
 /// light on objects in the air comes by next-event estimation) and through
-/// the surface. In the water it is no longer direct: the lamp's refracted
-/// light comes from the photons alone.
+/// the surface. In the water it stays direct under a flat surface, where
+/// the lamp's refracted light comes by next-event estimation too
+/// ([`crate::render::lights::lamp::Lamp::light_at`]); under waves its light
+/// there comes from the photons alone.
 #[allow(clippy::too_many_arguments)]
 fn lamp_into_water(
     emitted: Emitted,
@@ -675,6 +677,7 @@ fn lamp_into_water(
 ) -> Option<InWater> {
     let (mut dir, band) = (emitted.dir, emitted.band);
     let half = set.area_side / 2.0;
+    let mut direct = col.surface.is_flat();
     let at;
     if col.solids.top_z > 0.0 {
         let surface = if dir.z < 0.0 {
@@ -685,6 +688,8 @@ fn lamp_into_water(
         let leg = (surface, dir, band, true);
         let (p, d) = air_leg(col, set, origin, leg, Some(pos), flux, rng, budget, stored)?;
         at = p;
+        // Reflected by an object: no longer the lamp's direct light.
+        direct &= d == dir;
         dir = d;
     } else if dir.z >= 0.0 {
         budget.escaped_up += 1;
@@ -693,7 +698,7 @@ fn lamp_into_water(
         at = pos + dir * (pos.z / -dir.z);
     }
     let at = DVec3::new(wrap(at.x, half), wrap(at.y, half), 0.0);
-    cross_into_water(col, set, at, dir, band, false, rng, pt, budget)
+    cross_into_water(col, set, at, dir, band, direct, rng, pt, budget)
 }
 
 /// Air → water at area-relative `pos` on the mean surface: Fresnel

@@ -11,9 +11,10 @@
 //! light at a point is I(θ) e^{−τ} / r², τ the optical depth along the
 //! straight line from the sphere's surface, zero inside the sphere (no
 //! water there; its body absorbs light that comes back to it) and where the
-//! floor or an object is in the way. A lamp above the water lights the
-//! water through the surface; that refracted light comes from the photons
-//! alone.
+//! floor or an object is in the way. A lamp above a flat surface reaches a
+//! point in the water along its one refracted path (Snell's law, Fresnel,
+//! the spreading of the refracted beam); above waves its light in the water
+//! comes from the photons alone.
 //!
 //! Radiance: a ray that meets the sphere sees I(θ)/(πR²), the radiance of
 //! a disk of the sphere's radius sending the lamp's intensity toward it.
@@ -186,6 +187,9 @@ impl Lamp {
     /// the floor or an object.
     pub fn light_at(&self, column: &Column, p: DVec3, out: &mut [f64]) -> Option<(DVec3, f64)> {
         if (p.z < 0.0) != self.in_water() {
+            if p.z < 0.0 && column.surface.is_flat() {
+                return self.refracted_at(column, p, out);
+            }
             return None;
         }
         let d = p - self.position;
@@ -220,6 +224,83 @@ impl Lamp {
             *o = self.intensity[b] * g * (-tau).exp();
         }
         Some((travel, (self.radius / r).min(1.0).asin()))
+    }
+}
+
+impl Lamp {
+    /// Whether next-event estimation reaches points in the water: a lamp in
+    /// the water, or one in the air over a flat surface (through its one
+    /// refracted path, found by `Lamp::refracted_at`).
+    pub fn reaches_water(&self, column: &Column) -> bool {
+        self.in_water() || column.surface.is_flat()
+    }
+
+    /// [`Lamp::light_at`] for a lamp in the air and a point `p` in the
+    /// water under a flat surface: the path through the one surface point
+    /// where Snell's law holds (found by bisection on the horizontal
+    /// distance, for the bands' mean index), Fresnel-transmitted per band,
+    /// attenuated along the refracted leg, and spread by refraction:
+    /// E = I T sin θa / (ρ (dρ/dθa) cos θw), ρ the horizontal distance and
+    /// dρ/dθa = h / cos²θa + d cos θa / (n cos³θw), which straight below
+    /// the lamp is I T / (h + d/n)² (the lamp's apparent height).
+    fn refracted_at(&self, column: &Column, p: DVec3, out: &mut [f64]) -> Option<(DVec3, f64)> {
+        let (h, d) = (self.position.z, -p.z);
+        let n = column.n.iter().sum::<f64>() / column.n.len().max(1) as f64;
+        let (dx, dy) = (p.x - self.position.x, p.y - self.position.y);
+        let rho = dx.hypot(dy);
+        // f(ra) = sin θa − n sin θw, increasing in ra on [0, ρ].
+        let f = |ra: f64| ra / ra.hypot(h) - n * (rho - ra) / (rho - ra).hypot(d);
+        let (mut lo, mut hi) = (0.0, rho);
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let ra = 0.5 * (lo + hi);
+        let (la, lw) = (ra.hypot(h), (rho - ra).hypot(d));
+        let (sa, ca, sw, cw) = (ra / la, h / la, (rho - ra) / lw, d / lw);
+        let (ux, uy) = if rho > 0.0 {
+            (dx / rho, dy / rho)
+        } else {
+            (1.0, 0.0)
+        };
+        let in_air = DVec3::new(ux * sa, uy * sa, -ca);
+        let travel = DVec3::new(ux * sw, uy * sw, -cw);
+        let rel = self.relative(in_air);
+        if rel <= 0.0 || la <= self.radius {
+            return None;
+        }
+        let entry = self.position + in_air * la;
+        let solids = &column.solids;
+        let shaded = solids.hit(p, -travel, lw).is_some()
+            || (solids.top_z > 0.0
+                && solids
+                    .object_hit(
+                        self.position + in_air * self.radius,
+                        in_air,
+                        la - self.radius,
+                    )
+                    .is_some());
+        if shaded || entry.z.abs() > 1e-6 * la.max(1.0) {
+            return None;
+        }
+        let drho = h / (ca * ca) + d * ca / (n * cw * cw * cw);
+        // sin θa / ρ, with its limit 1/(h + d/n) straight below.
+        let sa_over_rho = if rho > 1e-9 * (h + d) {
+            sa / rho
+        } else {
+            1.0 / (h + d / n)
+        };
+        let g = rel * sa_over_rho / (drho * cw);
+        for (b, o) in out.iter_mut().enumerate() {
+            let t = crate::optics::fresnel::transmittance(ca, 1.0, column.n[b]);
+            let tau = optical_depth(column, d, b) / cw;
+            *o = self.intensity[b] * t * g * (-tau).exp();
+        }
+        Some((travel, (self.radius / (la + lw)).min(1.0).asin()))
     }
 }
 

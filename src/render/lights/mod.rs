@@ -461,6 +461,44 @@ mod tests {
         );
     }
 
+    /// With a lamp, photons are shared by what each light sends over the
+    /// area: the sun E·L², the lamp its power P, so the lamp's share is
+    /// P/(E·L² + P) and changes with the side L; a photon carries
+    /// (E·L² + P)/N. Per band the tallies' scale is that over L².
+    #[test]
+    fn lamps_share_photons_by_power_over_the_area() {
+        let s = scene(
+            "import std.water\nbands [500 nm]\n\
+             sun { zenith = 0 deg irradiance = 1 W/m^2/nm }\n\
+             medium m { base = water.slab(a = 0.1 /m, b = 0.5 /m) }\n\
+             lamp l { position = (0 m, 0 m, -2 m) power = 50 W/nm }\n\
+             sensor p = radiometer { depths = [1 m] }\n",
+        );
+        let lights = Lights::new(&s);
+        let width = s.bands.width_nm[0];
+        for side in [5.0, 20.0] {
+            let (sun, lamp) = (side * side * width, 50.0 * width);
+            let share = lamp / (sun + lamp);
+            let emitter = lights.emitter(side);
+            let n = 100_000;
+            let from_lamp = (0..n)
+                .filter(|&i| emitter.emit(&mut Rng::new(9, i)).unwrap().at.is_some())
+                .count() as f64
+                / n as f64;
+            let sigma = (share * (1.0 - share) / n as f64).sqrt();
+            assert!(
+                (from_lamp - share).abs() < 4.0 * sigma,
+                "{side} m: {from_lamp} vs {share}"
+            );
+            let total = emitter.photon_power(n) * n as f64;
+            assert!((total - (sun + lamp)).abs() < 1e-9 * total);
+            let per_nm = lights.per_nm(0, side);
+            assert!((per_nm - (sun + lamp) / (side * side) / width).abs() < 1e-12 * per_nm);
+        }
+        // Ed(0⁺) is the sun's alone: the lamp is under the water.
+        assert_eq!(lights.ed_above_at([0.0, 0.0]), lights.ed_above().to_vec());
+    }
+
     #[test]
     fn sun_direction_points_down_and_away_from_the_sun() {
         let d = travel_direction(30.0, 180.0);
