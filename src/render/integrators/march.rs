@@ -151,11 +151,11 @@ impl MarchSettings {
     ///
     /// Why: a lamp's light fills a narrow beam, and a ray deflected out of
     /// it loses the beam's next-event estimate (one deflected into it gains
-    /// it), so the walk's exactness costs grain: in the diver's-torch
-    /// example 6.3 % of the pixels were specks (under half or over twice
+    /// it), so the walk's exactness costs grain: in a 64² draft of the
+    /// diver's-torch example 6.3 % of the pixels were specks (under half or over twice
     /// their neighbours' median), 0.2 % with delta-M at the radiometers'
     /// 20°. Against the reference tracer (tests/lamps.rs, HG 0.8) delta-M's
-    /// image means were +4.7 ± 3.1 % and −2.4 ± 3.4 % with 2–4× less noise
+    /// image means were +5.1 ± 3.2 % and −1.8 ± 3.4 % with 2–4× less noise
     /// than deflection's (+4.4 ± 4.2 %, −1.4 ± 4.6 %): no bias resolved.
     pub fn for_scene(self, scene: &crate::scene::ir::Scene) -> MarchSettings {
         let lamp_in_water = scene.lamps.iter().any(|l| l.position_m[2] < 0.0);
