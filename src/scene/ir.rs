@@ -759,6 +759,26 @@ impl Sensor {
             Sensor::Camera { name, .. } | Sensor::Radiometer { name, .. } => name,
         }
     }
+
+    /// A camera's eye and its unit right, up and forward vectors (None for
+    /// a radiometer): forward toward `look_at`, right = forward × up, up
+    /// made square to both. The one frame the renderer's rays, the plan's
+    /// footprint and a lamp riding on the camera share.
+    pub fn camera_axes(&self) -> Option<[glam::DVec3; 4]> {
+        let Sensor::Camera {
+            position_m,
+            look_at_m,
+            up,
+            ..
+        } = self
+        else {
+            return None;
+        };
+        let eye = glam::DVec3::from_array(*position_m);
+        let fwd = (glam::DVec3::from_array(*look_at_m) - eye).normalize_or_zero();
+        let right = fwd.cross(glam::DVec3::from_array(*up)).normalize_or_zero();
+        Some([eye, right, right.cross(fwd), fwd])
+    }
 }
 
 /// Preset trading time for error.

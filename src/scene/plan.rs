@@ -769,28 +769,25 @@ fn wave_period_area(scene: &ir::Scene) -> Option<PropagationArea> {
 /// corners' rays (clipped to 2 km where they reach the horizon), or 20 m
 /// around an underwater camera and the point it looks at.
 fn camera_footprint(cam: &ir::Sensor) -> Vec<[f64; 2]> {
-    let ir::Sensor::Camera {
-        position_m: p,
-        look_at_m: l,
-        up,
-        fov_deg,
-        resolution,
-        ..
-    } = cam
+    let (
+        ir::Sensor::Camera {
+            look_at_m: l,
+            fov_deg,
+            resolution,
+            ..
+        },
+        Some([pos, right, upv, fwd]),
+    ) = (cam, cam.camera_axes())
     else {
         return Vec::new();
     };
-    let v = |a: [f64; 3]| glam::DVec3::from_array(a);
-    let (pos, at) = (v(*p), v(*l));
+    let at = glam::DVec3::from_array(*l);
     if pos.z <= 0.0 {
         return [[pos.x, pos.y], [at.x, at.y]]
             .iter()
             .flat_map(|c| [[c[0] - 20.0, c[1] - 20.0], [c[0] + 20.0, c[1] + 20.0]])
             .collect();
     }
-    let fwd = (at - pos).normalize_or_zero();
-    let right = fwd.cross(v(*up)).normalize_or_zero();
-    let upv = right.cross(fwd);
     let th = (fov_deg.to_radians() / 2.0).tan();
     let tv = th * resolution[1] as f64 / resolution[0].max(1) as f64;
     let mut out = Vec::new();

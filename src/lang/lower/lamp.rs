@@ -483,33 +483,10 @@ enum Strength {
     Power(Vec<f64>),
 }
 
-/// A camera's eye and unit right, up and forward vectors.
+/// The eye and unit right, up and forward vectors of the camera `name`.
 fn camera_frame(sensors: &[ir::Sensor], name: &str) -> Option<[[f64; 3]; 4]> {
-    sensors.iter().find_map(|s| match s {
-        ir::Sensor::Camera {
-            name: n,
-            position_m,
-            look_at_m,
-            up,
-            ..
-        } if n == name => {
-            let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-            let cross = |a: [f64; 3], b: [f64; 3]| {
-                [
-                    a[1] * b[2] - a[2] * b[1],
-                    a[2] * b[0] - a[0] * b[2],
-                    a[0] * b[1] - a[1] * b[0],
-                ]
-            };
-            let unit = |a: [f64; 3]| {
-                let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                [a[0] / l, a[1] / l, a[2] / l]
-            };
-            let fwd = unit(sub(*look_at_m, *position_m));
-            let right = unit(cross(fwd, *up));
-            let up = cross(right, fwd);
-            Some([*position_m, right, up, fwd])
-        }
-        _ => None,
-    })
+    let cam = sensors
+        .iter()
+        .find(|s| matches!(s, ir::Sensor::Camera { .. }) && s.name() == name)?;
+    Some(cam.camera_axes()?.map(|v| v.to_array()))
 }

@@ -998,7 +998,7 @@ impl<'a> Marcher<'a> {
                     }
                 }
             }
-            if s.sun_next_event {
+            if s.sun_next_event && !self.lamps.is_empty() {
                 let scatter: Vec<f64> = c_full.iter().zip(albedo).map(|(c, a)| c * a).collect();
                 for lamp in self.lamps.iter().filter(|l| l.reaches_water(self.column)) {
                     let seg = (pos, dir, step);

@@ -493,14 +493,7 @@ impl Estimators<'_> {
     fn lamp_hit(&self, pos: DVec3, dir: DVec3, reach: f64) -> Option<f64> {
         self.lamps
             .iter()
-            .filter_map(|&(c, r)| {
-                let oc = pos - c;
-                let b = oc.dot(dir);
-                let q = oc.length_squared() - r * r;
-                let disc = b * b - q;
-                let t = -b - disc.max(0.0).sqrt();
-                (q > 0.0 && disc >= 0.0 && t > 0.0 && t <= reach).then_some(t)
-            })
+            .filter_map(|&(c, r)| crate::render::lights::lamp::sphere_hit(c, r, pos, dir, reach))
             .min_by(f64::total_cmp)
     }
 }

@@ -105,18 +105,7 @@ impl Lamp {
     /// Where a ray from `origin` along unit `dir` first meets the sphere
     /// within `t_max` (None from inside it).
     pub fn hit(&self, origin: DVec3, dir: DVec3, t_max: f64) -> Option<f64> {
-        let oc = origin - self.position;
-        let b = oc.dot(dir);
-        let c = oc.length_squared() - self.radius * self.radius;
-        if c <= 0.0 {
-            return None;
-        }
-        let disc = b * b - c;
-        if disc < 0.0 {
-            return None;
-        }
-        let t = -b - disc.sqrt();
-        (t > 0.0 && t <= t_max).then_some(t)
+        sphere_hit(self.position, self.radius, origin, dir, t_max)
     }
 
     /// The part `[t0, t1]` of the segment from `pos` along unit `dir` of
@@ -302,6 +291,29 @@ impl Lamp {
         }
         Some((travel, (self.radius / (la + lw)).min(1.0).asin()))
     }
+}
+
+/// Where a ray from `origin` along unit `dir` first meets the sphere of
+/// `radius` about `centre` within `t_max`; None from inside it.
+pub fn sphere_hit(
+    centre: DVec3,
+    radius: f64,
+    origin: DVec3,
+    dir: DVec3,
+    t_max: f64,
+) -> Option<f64> {
+    let oc = origin - centre;
+    let b = oc.dot(dir);
+    let c = oc.length_squared() - radius * radius;
+    if c <= 0.0 {
+        return None;
+    }
+    let disc = b * b - c;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = -b - disc.sqrt();
+    (t > 0.0 && t <= t_max).then_some(t)
 }
 
 /// Optical depth in `band` along a straight segment of length `len` between

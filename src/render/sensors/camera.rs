@@ -183,9 +183,6 @@ impl Frame {
     /// The frame of a camera sensor (None for a radiometer).
     pub fn of(sensor: &ir::Sensor) -> Option<Frame> {
         let ir::Sensor::Camera {
-            position_m,
-            look_at_m,
-            up,
             fov_deg,
             resolution,
             ..
@@ -193,14 +190,12 @@ impl Frame {
         else {
             return None;
         };
-        let eye = DVec3::from_array(*position_m);
-        let fwd = (DVec3::from_array(*look_at_m) - eye).normalize();
-        let right = fwd.cross(DVec3::from_array(*up)).normalize();
+        let [eye, right, up, fwd] = sensor.camera_axes()?;
         Some(Frame {
             eye,
             fwd,
             right,
-            up: right.cross(fwd),
+            up,
             tan_half: (fov_deg.to_radians() / 2.0).tan(),
             width: resolution[0] as usize,
             height: resolution[1] as usize,
