@@ -13,6 +13,7 @@ use super::span::Span;
 use super::units::Dim;
 use super::value::*;
 use crate::scene::ir;
+use schema::BlockSchema;
 use std::collections::{BTreeMap, BTreeSet};
 
 mod bands;
@@ -22,6 +23,7 @@ mod medium;
 mod object;
 mod render;
 mod response;
+pub mod schema;
 mod sensor;
 mod sky;
 mod sun;
@@ -282,20 +284,43 @@ struct Lower<'a, 'r> {
 struct Fields {
     rec: Record,
     what: String,
+    schema: &'static BlockSchema,
     used: BTreeSet<&'static str>,
 }
 
 impl Fields {
-    fn new(rec: Record, what: impl Into<String>) -> Fields {
+    fn new(rec: Record, what: impl Into<String>, schema: &'static BlockSchema) -> Fields {
         Fields {
             rec,
             what: what.into(),
+            schema,
             used: BTreeSet::new(),
         }
     }
+
+    /// The field as written (and marks it read). `name` must be in the
+    /// schema: a field read but not declared would be unknown to the
+    /// unknown-field check and to editors.
     fn get(&mut self, name: &'static str) -> Option<RecField> {
+        assert!(
+            self.schema.field(name).is_some(),
+            "`{name}` is read but not in the `{}` schema",
+            self.schema.name
+        );
         self.used.insert(name);
         self.rec.fields.get(name).cloned()
+    }
+
+    /// Whether the field is written.
+    fn has(&self, name: &str) -> bool {
+        self.rec.fields.contains_key(name)
+    }
+
+    /// The schema's entry for a field this block's code reads.
+    fn spec(&self, name: &str) -> &'static schema::FieldSpec {
+        self.schema
+            .field(name)
+            .unwrap_or_else(|| panic!("`{name}` is not in the `{}` schema", self.schema.name))
     }
 }
 
@@ -415,8 +440,10 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
     }
 
-    /// Reports fields the schema did not read.
-    fn finish(&mut self, f: Fields, schema: &[&str]) {
+    /// Reports the fields written that the block did not read (unknown to
+    /// its schema), with the nearest field name as a suggestion.
+    fn finish(&mut self, f: Fields) {
+        let schema: Vec<&str> = f.schema.names().collect();
         for (name, field) in &f.rec.fields {
             if !f.used.contains(name.as_str()) {
                 let mut d = Diagnostic::error(
@@ -497,20 +524,90 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
     }
 
-    fn required_quantity(
+    /// A constant quantity read by its schema entry: when absent, the
+    /// missing-field error if the block needs it (with the entry's example);
+    /// when written, the unit error (with its meaning), the type error and
+    /// the range error (with its hint) all from the entry. Canonical units.
+    fn field_quantity(&mut self, f: &mut Fields, name: &'static str) -> Option<(f64, Span)> {
+        let spec = f.spec(name);
+        let schema::Kind::Quantity(dim) = spec.kind else {
+            panic!(
+                "`{name}` is not a quantity in the `{}` schema",
+                f.schema.name
+            );
+        };
+        if !f.has(name) {
+            f.used.insert(name);
+            if let Some(example) = spec.required {
+                self.missing(f, name, example);
+            }
+            return None;
+        }
+        let (v, span) = self.quantity(f, name, dim, &format!("({})", spec.doc))?;
+        if let Some(r) = spec.range
+            && !r.contains(v)
+        {
+            let mut d = Diagnostic::error(
+                "shoal::range::value",
+                format!(
+                    "`{name}` of {} must be in {}, found {}",
+                    f.what,
+                    r.text(),
+                    r.shown.show(v)
+                ),
+                span,
+                "out of range",
+            );
+            if !spec.hint.is_empty() {
+                d = d.with_help(spec.hint);
+            }
+            self.err(d);
+            return None;
+        }
+        Some((v, span))
+    }
+
+    /// A value per band read by its schema entry (`scale`: canonical units
+    /// per display unit): the missing-field error when the block needs it,
+    /// the unit and type errors with the entry's dimension.
+    fn field_spectrum(
         &mut self,
         f: &mut Fields,
         name: &'static str,
-        dim: Dim,
-        meaning: &str,
-        hint: &str,
-    ) -> Option<(f64, Span)> {
-        if !f.rec.fields.contains_key(name) {
+        scale: f64,
+        bands: &ir::Bands,
+    ) -> Option<Vec<f64>> {
+        let spec = f.spec(name);
+        let schema::Kind::Spectrum(dim) = spec.kind else {
+            panic!(
+                "`{name}` is not a spectrum in the `{}` schema",
+                f.schema.name
+            );
+        };
+        if !f.has(name) {
             f.used.insert(name);
-            self.missing(f, name, hint);
+            if let Some(example) = spec.required {
+                self.missing(f, name, example);
+            }
             return None;
         }
-        self.quantity(f, name, dim, meaning)
+        self.spectrum(f, name, dim, scale, bands)
+    }
+
+    /// Reports each field the block needs that is not written (with its
+    /// schema example), and marks them read; true when all are there.
+    fn require_all(&mut self, f: &mut Fields) -> bool {
+        let mut ok = true;
+        for spec in f.schema.fields {
+            if let Some(example) = spec.required
+                && !f.has(spec.name)
+            {
+                f.used.insert(spec.name);
+                self.missing(f, spec.name, example);
+                ok = false;
+            }
+        }
+        ok
     }
 
     /// A non-negative integer count.

@@ -41,8 +41,15 @@ impl Dim {
     pub const PER_SR: Dim = Dim([0, 0, 0, 0, -2]);
 
     /// Spectral irradiance W m⁻² m⁻¹ (canonical form of W/m²/nm).
+    pub const SPECTRAL_IRRADIANCE: Dim = Dim([-1, 1, -3, 0, 0]);
+    /// Spectral intensity W sr⁻¹ m⁻¹ (canonical form of W/sr/nm).
+    pub const SPECTRAL_INTENSITY: Dim = Dim([1, 1, -3, 0, -2]);
+    /// Spectral power W m⁻¹ (canonical form of W/nm).
+    pub const SPECTRAL_POWER: Dim = Dim([1, 1, -3, 0, 0]);
+
+    /// Spectral irradiance W m⁻² m⁻¹ (canonical form of W/m²/nm).
     pub fn spectral_irradiance() -> Dim {
-        Dim::POWER.div(Dim::LENGTH.powi(3))
+        Dim::SPECTRAL_IRRADIANCE
     }
     /// Spectral radiance W m⁻² sr⁻¹ m⁻¹.
     pub fn spectral_radiance() -> Dim {
@@ -278,6 +285,23 @@ mod tests {
                 .collect::<Vec<_>>(),
         )
         .unwrap()
+    }
+
+    /// The spectral dimensions written as constants (for the block schemas)
+    /// are the products of the base dimensions they stand for.
+    #[test]
+    fn spectral_constants_are_their_products() {
+        let m = Dim::LENGTH;
+        assert_eq!(Dim::SPECTRAL_IRRADIANCE, Dim::POWER.div(m.powi(3)));
+        assert_eq!(
+            Dim::SPECTRAL_INTENSITY,
+            Dim::POWER.div(m).div(Dim::SOLID_ANGLE)
+        );
+        assert_eq!(Dim::SPECTRAL_POWER, Dim::POWER.div(m));
+        assert_eq!(
+            u(&[("W", 1), ("sr", -1), ("nm", -1)]).dim,
+            Dim::SPECTRAL_INTENSITY
+        );
     }
 
     #[test]

@@ -146,24 +146,16 @@ impl Lower<'_, '_> {
             return Some((None, ir::BandSampling::Mean));
         }
         let rec = self.body_record(b)?;
-        let mut f = Fields::new(rec, "`bands`");
-        let width = self.quantity(&mut f, "width", Dim::LENGTH, "(every band's width)");
-        if let Some((w, span)) = width
-            && !(w > 0.0 && w / NM <= 1000.0)
-        {
-            self.err(Diagnostic::error(
-                "shoal::range::value",
-                "a band's width must be in (0, 1000] nm",
-                span,
-                "out of range",
-            ));
+        let mut f = Fields::new(rec, "`bands`", &schema::BANDS);
+        let width = self.field_quantity(&mut f, "width");
+        if f.has("width") && width.is_none() {
             return None;
         }
         let sampling = match self.keyword(&mut f, "sampling", "sampling") {
             Some(("centre", _)) => ir::BandSampling::Centre,
             _ => ir::BandSampling::Mean,
         };
-        self.finish(f, &["width", "sampling"]);
+        self.finish(f);
         Some((width.map(|w| w.0), sampling))
     }
 }

@@ -5,8 +5,7 @@ use super::*;
 impl Lower<'_, '_> {
     pub(super) fn bottom(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Bottom> {
         let rec = self.body_record(b)?;
-        let mut f = Fields::new(rec, "`bottom`");
-        let schema = ["depth", "reflectance"];
+        let mut f = Fields::new(rec, "`bottom`", &schema::BOTTOM);
         let grid = match f.rec.fields.get("depth").map(|d| d.value.clone()) {
             Some(Value::Record(r)) if r.kind_name() == "bathymetry" => {
                 f.used.insert("depth");
@@ -20,28 +19,11 @@ impl Lower<'_, '_> {
                 f.rec.fields["depth"].value_span,
             )),
             Some(None) => None,
-            None => self.required_quantity(
-                &mut f,
-                "depth",
-                Dim::LENGTH,
-                "(depth of the sea floor)",
-                "e.g. `depth = 10 m` or `depth = bathymetry(\"floor.asc\")`",
-            ),
+            None => self.field_quantity(&mut f, "depth"),
         };
         let rfield = f.rec.fields.get("reflectance").cloned();
-        let refl = match &rfield {
-            Some(_) => self.spectrum(&mut f, "reflectance", Dim::NONE, 1.0, bands),
-            None => {
-                f.used.insert("reflectance");
-                self.missing(
-                    &f,
-                    "reflectance",
-                    "e.g. `reflectance = 0.2` or `std.bottoms.sand`",
-                );
-                None
-            }
-        };
-        self.finish(f, &schema);
+        let refl = self.field_spectrum(&mut f, "reflectance", 1.0, bands);
+        self.finish(f);
         let (depth, ds) = depth?;
         if !(depth > 0.0 && depth <= 1.2e4) {
             self.err(Diagnostic::error(

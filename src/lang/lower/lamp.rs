@@ -8,7 +8,7 @@
 //! power over all directions (`power`, W/nm); the beam pattern comes from
 //! `std.lamps` (`spot(..)`, `tabulated(..)`), isotropic when absent.
 
-use super::{DEG, Fields, Lower};
+use super::{DEG, Fields, Lower, schema};
 use crate::lang::ast::Block;
 use crate::lang::diagnostics::{Diagnostic, suggest};
 use crate::lang::span::Span;
@@ -19,18 +19,6 @@ use crate::scene::ir;
 /// Radius of a lamp that does not give one, m: a torch's or floodlight's
 /// head, small beside the distances light travels in water.
 pub const DEFAULT_RADIUS_M: f64 = 0.05;
-
-const SCHEMA: [&str; 9] = [
-    "position",
-    "on",
-    "offset",
-    "aim",
-    "aim_at",
-    "beam",
-    "intensity",
-    "power",
-    "radius",
-];
 
 impl Lower<'_, '_> {
     /// Lowers one `lamp` block; `sensors` are the scene's sensors (for `on`).
@@ -44,12 +32,12 @@ impl Lower<'_, '_> {
         let name = b.name.as_ref()?.name.clone();
         let rec = self.body_record(b)?;
         let what = format!("lamp `{name}`");
-        let mut f = Fields::new(rec, what.clone());
+        let mut f = Fields::new(rec, what.clone(), &schema::LAMP);
         let frame = self.lamp_mount(&mut f, &what, sensors);
         let beam = self.lamp_beam(&mut f);
         let strength = self.lamp_strength(&mut f, &what, bands);
         let radius = self.lamp_radius(&mut f);
-        self.finish(f, &SCHEMA);
+        self.finish(f);
         let ((position, aim, on), beam, strength, radius) = (frame?, beam?, strength?, radius?);
         if !self.in_world(&position, b.keyword_span, "the lamp") {
             return None;
@@ -393,7 +381,6 @@ impl Lower<'_, '_> {
     /// directions): exactly one, ≥ 0 in every band.
     fn lamp_strength(&mut self, f: &mut Fields, what: &str, bands: &ir::Bands) -> Option<Strength> {
         let has = |n: &str| f.rec.fields.contains_key(n);
-        let per_sr = Dim::POWER.div(Dim::LENGTH).div(Dim::SOLID_ANGLE);
         let (values, span, kind) = match (has("intensity"), has("power")) {
             (true, true) => {
                 let (i, p) = (
@@ -416,18 +403,14 @@ impl Lower<'_, '_> {
             (true, false) => {
                 let span = f.rec.fields["intensity"].value_span;
                 (
-                    self.spectrum(f, "intensity", per_sr, 1e9, bands)?,
+                    self.field_spectrum(f, "intensity", 1e9, bands)?,
                     span,
                     "intensity",
                 )
             }
             (false, true) => {
                 let span = f.rec.fields["power"].value_span;
-                (
-                    self.spectrum(f, "power", Dim::POWER.div(Dim::LENGTH), 1e9, bands)?,
-                    span,
-                    "power",
-                )
+                (self.field_spectrum(f, "power", 1e9, bands)?, span, "power")
             }
             (false, false) => {
                 self.missing(
@@ -458,20 +441,7 @@ impl Lower<'_, '_> {
         if !f.rec.fields.contains_key("radius") {
             return Some(DEFAULT_RADIUS_M);
         }
-        let (r, span) = self.quantity(f, "radius", Dim::LENGTH, "(the lamp's radius)")?;
-        if !(r > 0.0 && r <= 10.0) {
-            self.err(
-                Diagnostic::error(
-                    "shoal::range::value",
-                    format!("a lamp's radius must be in (0, 10] m, found {r} m"),
-                    span,
-                    "out of range",
-                )
-                .with_help("the radius of the glowing head, e.g. `radius = 5 cm`"),
-            );
-            return None;
-        }
-        Some(r)
+        self.field_quantity(f, "radius").map(|r| r.0)
     }
 }
 

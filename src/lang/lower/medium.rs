@@ -61,7 +61,7 @@ impl Lower<'_, '_> {
             match st {
                 Stmt::Field {
                     path, vars, value, ..
-                } if path.len() == 1 && matches!(path[0].name.as_str(), "base" | "n") => {
+                } if path.len() == 1 && schema::MEDIUM.field(&path[0].name).is_some() => {
                     match self.ev.eval_formula(vars, value, &env) {
                         Ok(v) => {
                             if path[0].name == "n" {
@@ -98,7 +98,7 @@ impl Lower<'_, '_> {
                         path[0].span,
                         "unknown field",
                     );
-                    d = match suggest(&path[0].name, ["base", "n"]) {
+                    d = match suggest(&path[0].name, schema::MEDIUM.names()) {
                         Some(s) => d.with_help(format!("did you mean `{s}`?")),
                         None => d.with_help("a medium holds `base = ..`, `n = ..`, `constituent NAME = ..` and `layer A .. B { .. }`"),
                     };
@@ -376,7 +376,7 @@ impl Lower<'_, '_> {
                         return None;
                     }
                 }
-            } else if matches!(field.name.as_str(), "a" | "b" | "phase") {
+            } else if schema::CONSTITUENT.field(&field.name).is_some() {
                 let mut r = rec;
                 r.fields.insert(
                     field.name.clone(),
@@ -388,7 +388,7 @@ impl Lower<'_, '_> {
                 );
                 out[idx].1 = r;
             } else {
-                let mut cands: Vec<String> = vec!["a".into(), "b".into(), "phase".into()];
+                let mut cands: Vec<String> = schema::CONSTITUENT.names().map(String::from).collect();
                 if let Some(o) = &rec.origin {
                     cands.extend(o.args.keys().cloned());
                 }
@@ -437,7 +437,7 @@ impl Lower<'_, '_> {
         ));
         for (n, r) in parts {
             for k in r.fields.keys() {
-                if !matches!(k.as_str(), "a" | "b" | "phase") {
+                if schema::CONSTITUENT.field(k).is_none() {
                     let f = &r.fields[k];
                     let mut d = Diagnostic::error(
                         "shoal::field::unknown",
@@ -445,7 +445,7 @@ impl Lower<'_, '_> {
                         f.name_span,
                         "unknown field",
                     );
-                    if let Some(s) = suggest(k, ["a", "b", "phase"]) {
+                    if let Some(s) = suggest(k, schema::CONSTITUENT.names()) {
                         d = d.with_help(format!("did you mean `{s}`?"));
                     }
                     self.err(d);

@@ -82,8 +82,7 @@ impl Lower<'_, '_> {
 
     /// The optional `position`, `scale` and `rotate` of a `mesh(..)`.
     pub(super) fn placement(&mut self, r: &Record) -> Option<ir::Placement> {
-        let mut f = Fields::new(r.clone(), "a mesh");
-        let schema = ["path", "material", "position", "scale", "rotate"];
+        let mut f = Fields::new(r.clone(), "a mesh", &schema::MESH);
         f.get("path");
         f.get("material");
         let has = |n: &str| r.fields.contains_key(n);
@@ -93,17 +92,17 @@ impl Lower<'_, '_> {
             Some(vec![0.0; 3])
         };
         let scale = if has("scale") {
-            self.quantity(&mut f, "scale", Dim::NONE, "(a scale factor)")
+            self.field_quantity(&mut f, "scale")
                 .map(|(v, s)| (v, Some(s)))
         } else {
             Some((1.0, None))
         };
         let rotate = if has("rotate") {
-            self.quantity(&mut f, "rotate", Dim::ANGLE, "(a turn about the vertical)")
+            self.field_quantity(&mut f, "rotate")
         } else {
             Some((0.0, r.span))
         };
-        self.finish(f, &schema);
+        self.finish(f);
         let (position, (scale, scale_span), (rotate, rotate_span)) = (position?, scale?, rotate?);
         if !(MESH_SCALE.0..=MESH_SCALE.1).contains(&scale) {
             self.err(

@@ -14,36 +14,12 @@ impl Lower<'_, '_> {
         };
         let Some(b) = b else { return Some(out) };
         let rec = self.body_record(b)?;
-        let mut f = Fields::new(rec, "`render`");
-        let schema = [
-            "photons",
-            "quality",
-            "seed",
-            "integrator",
-            "area",
-            "camera_truncation",
-        ];
+        let mut f = Fields::new(rec, "`render`", &schema::RENDER);
         let mut ok = true;
-        if let Some((t, span)) = self.quantity(
-            &mut f,
-            "camera_truncation",
-            Dim::ANGLE,
-            "(the cameras' forward-peak cone)",
-        ) {
-            let deg = t * DEG;
-            if (0.0..=90.0).contains(&deg) {
-                out.camera_truncation_deg = Some(deg);
-            } else {
-                self.err(
-                    Diagnostic::error(
-                        "shoal::range::value",
-                        format!("`camera_truncation` must be in [0°, 90°], found {}°", significant(deg)),
-                        span,
-                        "out of range",
-                    )
-                    .with_help("60 deg is the default; 20 deg keeps rays near their pixel's direction (fewer bright specks, more grain)"),
-                );
-                ok = false;
+        if f.has("camera_truncation") {
+            match self.field_quantity(&mut f, "camera_truncation") {
+                Some((t, _)) => out.camera_truncation_deg = Some(t * DEG),
+                None => ok = false,
             }
         }
         if let Some(p) = f.get("photons") {
@@ -85,7 +61,7 @@ impl Lower<'_, '_> {
                 None => ok = false,
             }
         }
-        self.finish(f, &schema);
+        self.finish(f);
         ok.then_some(out)
     }
 

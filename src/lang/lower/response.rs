@@ -250,33 +250,14 @@ impl Lower<'_, '_> {
             );
             return None;
         };
-        let mut d = Fields::new(r.clone(), "a detector");
-        for (n, hint) in [
-            (
-                "aperture",
-                "the entrance pupil's diameter, e.g. `aperture = 5 cm`",
-            ),
-            ("exposure", "the integration time, e.g. `exposure = 10 ms`"),
-            ("qe", "the quantum efficiency, e.g. `qe = 0.6`"),
-            ("read_noise", "electrons rms, e.g. `read_noise = 10`"),
-        ] {
-            if !d.rec.fields.contains_key(n) {
-                self.missing(&d, n, hint);
-            }
-        }
-        let aperture = self.quantity(
-            &mut d,
-            "aperture",
-            Dim::LENGTH,
-            "(the entrance pupil's diameter)",
-        );
-        let exposure = self.quantity(&mut d, "exposure", Dim::TIME, "(the integration time)");
-        let read = self.quantity(&mut d, "read_noise", Dim::NONE, "(electrons rms)");
-        let qe = d.get("qe").and_then(|q| {
-            self.spectrum_of(&q.value, q.value_span, "qe", Dim::NONE, 1.0, bands)
-                .map(|v| (v, q.value_span))
-        });
-        self.finish(d, &["aperture", "exposure", "qe", "read_noise"]);
+        let mut d = Fields::new(r.clone(), "a detector", &schema::DETECTOR);
+        self.require_all(&mut d);
+        let aperture = self.field_quantity(&mut d, "aperture");
+        let exposure = self.field_quantity(&mut d, "exposure");
+        let read = self.field_quantity(&mut d, "read_noise");
+        let qe_span = d.rec.fields.get("qe").map(|q| q.value_span);
+        let qe = self.field_spectrum(&mut d, "qe", 1.0, bands).zip(qe_span);
+        self.finish(d);
         let ((aperture, asp), (exposure, esp), (read, rsp), (qe, qsp)) =
             (aperture?, exposure?, read?, qe?);
         for (ok, what, span) in [
@@ -325,7 +306,7 @@ impl Lower<'_, '_> {
         span: Span,
         help: &str,
     ) -> Option<Vec<(String, Curve)>> {
-        let mut g = Fields::new(r.clone(), "a gaussian response");
+        let mut g = Fields::new(r.clone(), "a gaussian response", &schema::GAUSSIAN);
         let centres = g
             .get("centres")
             .and_then(|c| self.length_list(&c, "centres"));
@@ -353,7 +334,7 @@ impl Lower<'_, '_> {
             }
             None => None,
         };
-        self.finish(g, &["centres", "fwhm", "names", "approximates"]);
+        self.finish(g);
         let (Some(centres), Some(fwhm)) = (centres, fwhm) else {
             if !r.fields.contains_key("centres") || !r.fields.contains_key("fwhm") {
                 self.err(

@@ -82,16 +82,7 @@ impl Lower<'_, '_> {
         };
         let src = self.src(b.span);
         if rec.kind_name() == "camera" {
-            let mut f = Fields::new(rec, "a camera");
-            let schema = [
-                "position",
-                "look_at",
-                "up",
-                "fov",
-                "resolution",
-                "response",
-                "detector",
-            ];
+            let mut f = Fields::new(rec, "a camera", &schema::CAMERA);
             let response = self.response(&mut f, bands);
             let detector = self.detector(&mut f, bands);
             let span_of = |n: &str| f.rec.fields.get(n).map_or(b.keyword_span, |d| d.value_span);
@@ -108,32 +99,14 @@ impl Lower<'_, '_> {
             } else {
                 Some(vec![0.0, 0.0, 1.0])
             };
-            for (n, hint) in [
-                ("position", "e.g. `position = (0 m, 0 m, 1500 m)`"),
-                ("look_at", "e.g. `look_at = (0 m, 0 m, 0 m)`"),
-                ("fov", "e.g. `fov = 30 deg`"),
-                ("resolution", "e.g. `resolution = 256 x 256`"),
-            ] {
-                if !f.rec.fields.contains_key(n) {
-                    self.missing(&f, n, hint);
-                }
-            }
-            let fov = self.quantity(&mut f, "fov", Dim::ANGLE, "(horizontal field of view)");
+            self.require_all(&mut f);
+            let fov = self.field_quantity(&mut f, "fov");
             let res = f
                 .get("resolution")
                 .and_then(|r| self.pair_counts(&r, "resolution"));
-            self.finish(f, &schema);
+            self.finish(f);
             let (pos, look, up) = (pos?, look?, up?);
-            let (fov, fs) = fov?;
-            if !(fov * DEG > 0.0 && fov * DEG < 179.0) {
-                self.err(Diagnostic::error(
-                    "shoal::range::value",
-                    "the field of view must be in (0°, 179°)",
-                    fs,
-                    "out of range",
-                ));
-                return None;
-            }
+            let (fov, _) = fov?;
             if pos == look {
                 self.err(Diagnostic::error(
                     "shoal::camera::degenerate",
@@ -211,8 +184,7 @@ impl Lower<'_, '_> {
                 src,
             });
         }
-        let mut f = Fields::new(rec, "a radiometer");
-        let schema = ["at", "depths", "measure", "footprint", "view", "response"];
+        let mut f = Fields::new(rec, "a radiometer", &schema::RADIOMETER);
         let response = self.response(&mut f, bands);
         let at = if f.rec.fields.contains_key("at") {
             let span = f
@@ -228,7 +200,7 @@ impl Lower<'_, '_> {
         let depths = match f.get("depths") {
             Some(d) => self.depth_list(&d),
             None => {
-                self.missing(&f, "depths", "e.g. `depths = 0 m .. 10 m step 1 m`");
+                self.require_all(&mut f);
                 None
             }
         };
@@ -236,25 +208,8 @@ impl Lower<'_, '_> {
             Some(m) => self.measure_list(&m),
             None => Some(ir::Quantity::ALL.to_vec()),
         };
-        let footprint = match f.rec.fields.contains_key("footprint") {
-            true => match self.quantity(
-                &mut f,
-                "footprint",
-                Dim::LENGTH,
-                "(side of the square the radiometer averages over)",
-            ) {
-                Some((w, _)) if w > 0.0 && w.is_finite() => Some(w),
-                Some((w, span)) => {
-                    self.err(Diagnostic::error(
-                        "shoal::range::value",
-                        format!("a footprint must be a positive length, found {w} m"),
-                        span,
-                        "not positive",
-                    ));
-                    return None;
-                }
-                None => return None,
-            },
+        let footprint = match f.has("footprint") {
+            true => Some(self.field_quantity(&mut f, "footprint")?.0),
             false => None,
         };
         let view = if f.rec.fields.contains_key("view") {
@@ -282,7 +237,7 @@ impl Lower<'_, '_> {
             None
         };
         let depth_span = f.rec.fields.get("depths").map(|d| d.value_span);
-        self.finish(f, &schema);
+        self.finish(f);
         let at = at?;
         let depths = depths?;
         if let (Some(bot), Some(span)) = (bottom, depth_span) {

@@ -5,8 +5,7 @@ use super::*;
 impl Lower<'_, '_> {
     pub(super) fn sky(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sky> {
         let rec = self.body_record(b)?;
-        let mut f = Fields::new(rec, "`sky`");
-        let schema = ["radiance", "quads"];
+        let mut f = Fields::new(rec, "`sky`", &schema::SKY);
         let rad = f.get("radiance");
         let quads = match f.get("quads") {
             Some(q) => self.pair_counts(&q, "quads").filter(|[r, s]| {
@@ -33,10 +32,10 @@ impl Lower<'_, '_> {
                 "radiance",
                 "e.g. `radiance = std.sky.cardioidal(0.05 W/m^2/sr/nm)`",
             );
-            self.finish(f, &schema);
+            self.finish(f);
             return None;
         };
-        self.finish(f, &schema);
+        self.finish(f);
         let (model, value, vspan) = match &rad.value {
             Value::Record(r) if r.kind_name() == "sky_model" => {
                 let m = match r.fields.get("model").map(|x| &x.value) {

@@ -5,8 +5,7 @@ use super::*;
 impl Lower<'_, '_> {
     pub(super) fn sun(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sun> {
         let rec = self.body_record(b)?;
-        let mut f = Fields::new(rec, "`sun`");
-        let schema = ["position", "zenith", "azimuth", "irradiance", "half_angle"];
+        let mut f = Fields::new(rec, "`sun`", &schema::SUN);
         let (zenith, azimuth, disk, origin) = if let Some(pos) = f.get("position") {
             for clash in ["zenith", "azimuth"] {
                 if let Some(c) = f.rec.fields.get(clash) {
@@ -33,26 +32,16 @@ impl Lower<'_, '_> {
                 }
             }
         } else {
-            let z = self.required_quantity(
-                &mut f,
-                "zenith",
-                Dim::ANGLE,
-                "(the sun's zenith angle)",
-                "give `zenith = 30 deg` or `position = ephemeris(..)`",
-            );
-            let a = self
-                .quantity(&mut f, "azimuth", Dim::ANGLE, "(the sun's azimuth)")
-                .map_or(0.0, |x| x.0);
-            let (z, zs) = z?;
-            if !(0.0..=180.0).contains(&(z * DEG)) {
-                self.err(Diagnostic::error(
-                    "shoal::range::value",
-                    "the zenith angle must be in [0°, 180°]",
-                    zs,
-                    "out of range",
-                ));
-                return None;
+            if !f.has("zenith") {
+                self.missing(
+                    &f,
+                    "zenith",
+                    "give `zenith = 30 deg` or `position = ephemeris(..)`",
+                );
             }
+            let z = self.field_quantity(&mut f, "zenith");
+            let a = self.field_quantity(&mut f, "azimuth").map_or(0.0, |x| x.0);
+            let (z, _) = z?;
             (
                 z * DEG,
                 a * DEG,
@@ -60,46 +49,12 @@ impl Lower<'_, '_> {
                 "zenith angle".to_string(),
             )
         };
-        let irr_field = f.rec.fields.get("irradiance").cloned();
-        let irradiance = match irr_field {
-            Some(_) => self.spectrum(&mut f, "irradiance", Dim::spectral_irradiance(), 1e9, bands),
-            None => {
-                f.used.insert("irradiance");
-                self.missing(
-                    &f,
-                    "irradiance",
-                    "e.g. `irradiance = std.solar.extraterrestrial`",
-                );
-                None
-            }
-        };
-        let half = self
-            .quantity(
-                &mut f,
-                "half_angle",
-                Dim::ANGLE,
-                "(the disk's angular radius)",
-            )
-            .and_then(|(x, s)| {
-                let deg = x * DEG;
-                // The sun's disk is ~0.27°; 10° is far past any halo model.
-                if (0.0..=10.0).contains(&deg) {
-                    Some(deg)
-                } else {
-                    self.err(
-                        Diagnostic::error(
-                            "shoal::range::value",
-                            format!("the sun's half angle must be in [0°, 10°], found {deg}°"),
-                            s,
-                            "out of range",
-                        )
-                        .with_help("the solar disk's angular radius is about 0.27°"),
-                    );
-                    None
-                }
-            });
+        let irradiance = self.field_spectrum(&mut f, "irradiance", 1e9, bands);
+        // The sun's disk is ~0.27°; past 10° (the schema's bound) no halo
+        // model holds.
+        let half = self.field_quantity(&mut f, "half_angle").map(|x| x.0 * DEG);
         let span = b.keyword_span;
-        self.finish(f, &schema);
+        self.finish(f);
         let irradiance = irradiance?;
         if let Some(i) = irradiance.iter().position(|x| *x < 0.0) {
             self.err(Diagnostic::error(

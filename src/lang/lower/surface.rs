@@ -19,14 +19,11 @@ impl Lower<'_, '_> {
             });
         };
         let rec = self.body_record(b)?;
-        let mut f = Fields::new(rec, "`surface`");
-        let schema = ["waves", "extent", "grid", "seed", "wind"];
-        let wind = self.quantity(
-            &mut f,
-            "wind",
-            Dim::SPEED,
-            "(wind speed for the Cox–Munk sub-grid slopes)",
-        );
+        let mut f = Fields::new(rec, "`surface`", &schema::SURFACE);
+        let wind = self.field_quantity(&mut f, "wind");
+        if f.has("wind") && wind.is_none() {
+            return None;
+        }
         let mut heightfield = None;
         let mut spec_wind = 0.0;
         if let Some(w) = f.get("waves") {
@@ -102,22 +99,8 @@ impl Lower<'_, '_> {
             }
         }
         let span = b.keyword_span;
-        self.finish(f, &schema);
-        let subgrid = match wind {
-            Some((w, s)) => {
-                if !(0.0..=60.0).contains(&w) {
-                    self.err(Diagnostic::error(
-                        "shoal::range::value",
-                        "wind speed must be in [0, 60] m/s",
-                        s,
-                        "out of range",
-                    ));
-                    return None;
-                }
-                w
-            }
-            None => spec_wind,
-        };
+        self.finish(f);
+        let subgrid = wind.map_or(spec_wind, |w| w.0);
         Some(ir::Surface {
             n_water: n,
             heightfield,
