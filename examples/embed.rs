@@ -1,5 +1,6 @@
 //! Embedding Shoal: compile a scene held in memory, serve its imports from a
-//! map (no file access), override a param, and read structured diagnostics.
+//! map (no file access), override a param, render it in memory and read a
+//! value, and read structured diagnostics.
 //!
 //! Run with `cargo run --release --example embed`.
 
@@ -47,6 +48,24 @@ fn main() {
         "bands: {:?} nm, a = {:?} /m",
         scene.bands.center_nm, scene.medium.slabs[0].a
     );
+
+    // Render it in memory, on this call's own two threads (the result is
+    // the same at any count), and read Ed at 5 m.
+    let opts = shoal::render::RenderOptions {
+        photons: Some(20_000),
+        seed: Some(1),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let out = shoal::render::render(&scene, &opts).expect("renders");
+    let profile = &out.radiometers[0];
+    let at = profile.depths_m.iter().position(|z| *z == 5.0).unwrap();
+    for (b, nm) in profile.bands_nm.iter().enumerate() {
+        println!(
+            "Ed(5 m, {nm} nm) = {:.4} ± {:.4} W/m^2/nm",
+            profile.quantities["Ed"][at][b], profile.stderr["Ed"][at][b]
+        );
+    }
 
     // A bad override: the diagnostic is structured (code, message, spans) and
     // can also be rendered as text.

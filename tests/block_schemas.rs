@@ -55,7 +55,10 @@ fn scene(schema: &BlockSchema, field: &str, value: &str) -> String {
         "lamp" => {
             lamp = format!(
                 "lamp l {{ {} }}",
-                record(&[("position", "(0 m, 0 m, -12 m)"), ("intensity", "1 W/sr/nm"),])
+                record(&[
+                    ("position", "(0 m, 0 m, -12 m)"),
+                    ("intensity", "1 W/sr/nm"),
+                ])
             )
         }
         other => panic!("no template for `{other}`: add one for its ranged fields"),
@@ -179,6 +182,58 @@ fn required_fields_are_asked_for_with_their_example() {
         }
     }
     assert!(walked >= 6, "only {walked} required fields walked");
+}
+
+/// A misspelt field is reported as unknown with the right name suggested,
+/// even where the block then lacks a field it needs (the misspelling is
+/// the mistake to point at): every field of every block with a template.
+#[test]
+fn a_misspelt_field_is_named_with_a_suggestion() {
+    let mut walked = 0;
+    for schema in ALL.iter().filter(|s| {
+        [
+            "sun",
+            "camera",
+            "radiometer",
+            "render",
+            "lamp",
+            "surface",
+            "bands",
+        ]
+        .contains(&s.name)
+    }) {
+        for spec in schema.fields {
+            let typo: String = spec
+                .name
+                .chars()
+                .take(spec.name.chars().count() - 1)
+                .collect();
+            if typo.len() < 3 || schema.field(&typo).is_some() {
+                continue;
+            }
+            // The template's own value for the field is left out, so a
+            // required field is missing too.
+            let src = scene(schema, spec.name, "1")
+                .replace(&format!("{} = 1", spec.name), &format!("{typo} = 1"));
+            let c = shoal::compile_source("schema.shoal", &src, None, &shoal::NoFiles, &[]);
+            let want = format!("did you mean `{}`?", spec.name);
+            assert!(
+                c.diagnostics
+                    .iter()
+                    .any(|d| d.code == "shoal::field::unknown"
+                        && d.message.contains(&format!("`{typo}`"))
+                        && d.help.as_deref() == Some(want.as_str())),
+                "{}.{typo}: {:?}\n{src}",
+                schema.name,
+                c.diagnostics
+                    .iter()
+                    .map(|d| (d.code, &d.message))
+                    .collect::<Vec<_>>()
+            );
+            walked += 1;
+        }
+    }
+    assert!(walked >= 20, "only {walked} misspellings walked");
 }
 
 /// docs/language.md names every field of every block (as `name`), so the

@@ -278,6 +278,40 @@ pub fn render_plain(diags: &[Diagnostic], sources: &SourceMap) -> String {
     out
 }
 
+/// A diagnostic as structured data for hosts (the Python package, editors):
+/// code, severity, message, help, and each label with its file, byte
+/// offsets and 1-based line and column (in characters) at both ends, plus
+/// the rendered text (what the CLI prints, without colour).
+pub fn to_json(d: &Diagnostic, sources: &SourceMap) -> serde_json::Value {
+    let labels: Vec<serde_json::Value> = d
+        .labels
+        .iter()
+        .map(|l| {
+            let s = l.span;
+            let (line, column) = sources.line_col(s.file, s.start);
+            let (end_line, end_column) = sources.line_col(s.file, s.end);
+            serde_json::json!({
+                "file": sources.get(s.file).name,
+                "start": s.start,
+                "end": s.end,
+                "line": line,
+                "column": column,
+                "end_line": end_line,
+                "end_column": end_column,
+                "message": l.message,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "code": d.code,
+        "severity": d.severity,
+        "message": d.message,
+        "help": d.help,
+        "labels": labels,
+        "text": render_plain(std::slice::from_ref(d), sources),
+    })
+}
+
 /// Renders diagnostics for a terminal (colour when stderr is a tty and
 /// `NO_COLOR` is not set).
 pub fn render_terminal(diags: &[Diagnostic], sources: &SourceMap) -> String {

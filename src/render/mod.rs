@@ -80,6 +80,9 @@ pub struct RenderOptions {
     pub cancel: Option<Arc<AtomicBool>>,
     /// Where to report progress (stages and their counts); None: nowhere.
     pub progress: Option<control::ProgressSink>,
+    /// Worker threads for this render alone (its own pool); None: rayon's
+    /// global pool. Results are identical for any count.
+    pub threads: Option<usize>,
 }
 
 impl RenderOptions {
@@ -149,8 +152,18 @@ impl Timer {
 
 /// Renders a compiled scene: [`trace_light`] then [`sense`] for every sensor.
 pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, String> {
-    let lf = trace_light(scene, opts)?;
-    sense(scene, &lf, opts, &|_| true)
+    let run = || {
+        let lf = trace_light(scene, opts)?;
+        sense(scene, &lf, opts, &|_| true)
+    };
+    match opts.threads {
+        None => run(),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| format!("cannot start {n} worker threads: {e}"))?
+            .install(run),
+    }
 }
 
 pub use settings::INHOMOGENEOUS_MAP_FACTOR;

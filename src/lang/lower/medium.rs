@@ -388,7 +388,8 @@ impl Lower<'_, '_> {
                 );
                 out[idx].1 = r;
             } else {
-                let mut cands: Vec<String> = schema::CONSTITUENT.names().map(String::from).collect();
+                let mut cands: Vec<String> =
+                    schema::CONSTITUENT.names().map(String::from).collect();
                 if let Some(o) = &rec.origin {
                     cands.extend(o.args.keys().cloned());
                 }

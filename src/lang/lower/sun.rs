@@ -6,7 +6,9 @@ impl Lower<'_, '_> {
     pub(super) fn sun(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Sun> {
         let rec = self.body_record(b)?;
         let mut f = Fields::new(rec, "`sun`", &schema::SUN);
-        let (zenith, azimuth, disk, origin) = if let Some(pos) = f.get("position") {
+        // Every field is read (and the unknown ones reported) before a
+        // failure returns.
+        let place = if let Some(pos) = f.get("position") {
             for clash in ["zenith", "azimuth"] {
                 if let Some(c) = f.rec.fields.get(clash) {
                     self.err(
@@ -24,11 +26,11 @@ impl Lower<'_, '_> {
             f.used.insert("azimuth");
             match &pos.value {
                 Value::Record(r) if r.kind_name() == "ephemeris" => {
-                    self.ephemeris(r, pos.value_span)?
+                    self.ephemeris(r, pos.value_span)
                 }
                 _ => {
                     self.type_err(&pos, "position", "an `ephemeris(..)`");
-                    return None;
+                    None
                 }
             }
         } else {
@@ -41,13 +43,14 @@ impl Lower<'_, '_> {
             }
             let z = self.field_quantity(&mut f, "zenith");
             let a = self.field_quantity(&mut f, "azimuth").map_or(0.0, |x| x.0);
-            let (z, _) = z?;
-            (
-                z * DEG,
-                a * DEG,
-                crate::optics::sun::MEAN_ANGULAR_RADIUS_DEG,
-                "zenith angle".to_string(),
-            )
+            z.map(|(z, _)| {
+                (
+                    z * DEG,
+                    a * DEG,
+                    crate::optics::sun::MEAN_ANGULAR_RADIUS_DEG,
+                    "zenith angle".to_string(),
+                )
+            })
         };
         let irradiance = self.field_spectrum(&mut f, "irradiance", 1e9, bands);
         // The sun's disk is ~0.27°; past 10° (the schema's bound) no halo
@@ -55,6 +58,7 @@ impl Lower<'_, '_> {
         let half = self.field_quantity(&mut f, "half_angle").map(|x| x.0 * DEG);
         let span = b.keyword_span;
         self.finish(f);
+        let (zenith, azimuth, disk, origin) = place?;
         let irradiance = irradiance?;
         if let Some(i) = irradiance.iter().position(|x| *x < 0.0) {
             self.err(Diagnostic::error(
