@@ -15,6 +15,7 @@ pub mod experiment;
 pub mod files;
 pub mod hash;
 pub mod lang;
+pub mod lsp;
 pub mod optics;
 pub mod output;
 pub mod render;

@@ -218,6 +218,9 @@ enum Cmd {
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
+    /// Run the language server over stdio, for editors: live diagnostics,
+    /// hover, go to definition, completion (docs/editors.md)
+    Lsp,
     /// Run a parameter sweep: the cartesian product of --vary axes (and the scene's
     /// sweep block), each run in DIR/runs/NAME, a manifest DIR/runs.json + runs.csv
     Sweep {
@@ -798,6 +801,13 @@ fn run(cli: Cli) -> ExitCode {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
             ExitCode::SUCCESS
         }
+        Cmd::Lsp => match shoal::lsp::run_stdio() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("shoal lsp: {e}");
+                ExitCode::from(2)
+            }
+        },
     }
 }
 

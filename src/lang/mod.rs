@@ -6,6 +6,7 @@ pub mod diagnostics;
 pub mod eval;
 pub mod excerpt;
 pub mod lower;
+pub mod query;
 pub mod span;
 pub mod stdlib;
 pub mod syntax;

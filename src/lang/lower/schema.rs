@@ -3,7 +3,7 @@
 //! it must lie in, and what it means.
 //!
 //! Why a table: the lowering of each block reads its fields through it
-//! ([`Fields`](super::Fields)), so the unknown-field diagnostic (with its
+//! (`Fields` in `lang::lower`), so the unknown-field diagnostic (with its
 //! "did you mean"), the missing-field diagnostic (with its example), the
 //! unit and type mismatch (with the field's meaning) and the range error all
 //! come from one entry. A new field is an entry here plus the line that uses
