@@ -218,6 +218,17 @@ enum Cmd {
     },
     /// Print shell completions
     Completions { shell: clap_complete::Shell },
+    /// Lay out scene files the house way (indentation, spaces around `=` and
+    /// after `,`; comments and strings kept): rewrites them in place
+    Fmt {
+        files: Vec<PathBuf>,
+        /// Write nothing: list the files that would change, exit 1 if any
+        #[arg(long)]
+        check: bool,
+        /// Print the formatted text instead of rewriting the files
+        #[arg(long, conflicts_with = "check")]
+        stdout: bool,
+    },
     /// Run the language server over stdio, for editors: live diagnostics,
     /// hover, go to definition, completion (docs/editors.md)
     Lsp,
@@ -801,6 +812,11 @@ fn run(cli: Cli) -> ExitCode {
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
             ExitCode::SUCCESS
         }
+        Cmd::Fmt {
+            files,
+            check,
+            stdout,
+        } => fmt_files(&files, check, stdout),
         Cmd::Lsp => match shoal::lsp::run_stdio() {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
@@ -808,6 +824,41 @@ fn run(cli: Cli) -> ExitCode {
                 ExitCode::from(2)
             }
         },
+    }
+}
+
+/// `shoal fmt`: formats each file (atomically rewritten when it changes),
+/// or lists those that would change (`--check`, exit 1 if any), or prints
+/// them (`--stdout`). An unreadable file is a user error (exit 1).
+fn fmt_files(files: &[PathBuf], check: bool, stdout: bool) -> ExitCode {
+    let mut failed = false;
+    let mut changed = 0;
+    for f in files {
+        let text = match shoal::files::read_text(f) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", f.display());
+                failed = true;
+                continue;
+            }
+        };
+        let out = shoal::lang::format::format(&text);
+        if stdout {
+            print!("{out}");
+        } else if out != text {
+            changed += 1;
+            if check {
+                println!("{}", f.display());
+            } else if let Err(e) = shoal::output::atomic::write_atomic_bytes(f, out.as_bytes()) {
+                eprintln!("error: cannot write {}: {e}", f.display());
+                failed = true;
+            }
+        }
+    }
+    if failed || (check && changed > 0) {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 

@@ -258,6 +258,28 @@ fn an_editor_gets_diagnostics_hover_definitions_and_completion() {
         "{got:?}"
     );
 
+    // Formatting: one edit with `shoal fmt`'s text, none when formatted.
+    let messy = "sun {\nzenith=30 deg\n}\n";
+    c.notify(
+        "textDocument/didChange",
+        json!({ "textDocument": { "uri": uri, "version": 5 }, "contentChanges": [{ "text": messy }] }),
+    );
+    c.diagnostics(&uri);
+    let fmt = json!({ "textDocument": { "uri": uri }, "options": { "tabSize": 4, "insertSpaces": true } });
+    let edits = c.request("textDocument/formatting", fmt.clone());
+    let formatted = "sun {\n    zenith = 30 deg\n}\n";
+    assert_eq!(edits[0]["newText"], formatted);
+    assert_eq!(
+        edits[0]["range"]["end"],
+        json!({ "line": 3, "character": 0 })
+    );
+    c.notify(
+        "textDocument/didChange",
+        json!({ "textDocument": { "uri": uri, "version": 6 }, "contentChanges": [{ "text": formatted }] }),
+    );
+    c.diagnostics(&uri);
+    assert_eq!(c.request("textDocument/formatting", fmt), json!([]));
+
     c.notify(
         "textDocument/didClose",
         json!({ "textDocument": { "uri": uri } }),

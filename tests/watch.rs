@@ -417,13 +417,13 @@ fn bench_harbor_save_to_preview() {
         ("sensor edit (camera fov)", "fov = 9 deg", "fov = 8 deg"),
         (
             "medium edit (chl)",
-            "param chl  = 2 mg/m^3",
-            "param chl  = 3 mg/m^3",
+            "param chl = 2 mg/m^3",
+            "param chl = 3 mg/m^3",
         ),
         (
             "medium edit (chl)",
-            "param chl  = 3 mg/m^3",
-            "param chl  = 2 mg/m^3",
+            "param chl = 3 mg/m^3",
+            "param chl = 2 mg/m^3",
         ),
     ]
     .into_iter()

@@ -11,7 +11,8 @@
 //! - go to definition of names defined in the file or in an imported file;
 //! - completion of stdlib modules and their names after `.`, block fields
 //!   (from the schemas) at the start of a field, units after a number, and
-//!   the file's own names elsewhere.
+//!   the file's own names elsewhere;
+//! - formatting: `shoal fmt`'s layout as one edit.
 //!
 //! JSON is written by hand with `serde_json` (the protocol's few shapes
 //! used here), over `lsp-server`'s framing and handshake.
@@ -41,6 +42,7 @@ fn capabilities() -> Value {
         "hoverProvider": true,
         "definitionProvider": true,
         "completionProvider": { "triggerCharacters": ["."] },
+        "documentFormattingProvider": true,
     })
 }
 
@@ -209,9 +211,14 @@ fn answer(docs: &HashMap<String, Doc>, req: &Request) -> Response {
         ("textDocument/hover", Some(d)) => hover(uri, d, at(d)),
         ("textDocument/definition", Some(d)) => definition(uri, d, at(d)),
         ("textDocument/completion", Some(d)) => completion(d, at(d)),
-        ("textDocument/hover" | "textDocument/definition" | "textDocument/completion", None) => {
-            Value::Null
-        }
+        ("textDocument/formatting", Some(d)) => formatting(d),
+        (
+            "textDocument/hover"
+            | "textDocument/definition"
+            | "textDocument/completion"
+            | "textDocument/formatting",
+            None,
+        ) => Value::Null,
         (m, _) => {
             return Response::new_err(
                 req.id.clone(),
@@ -545,6 +552,16 @@ fn completion(doc: &Doc, at: usize) -> Value {
         v
     };
     Value::Array(items)
+}
+
+/// `shoal fmt` as an edit: the whole text replaced, or no edit when it is
+/// already formatted.
+fn formatting(doc: &Doc) -> Value {
+    let out = crate::lang::format::format(&doc.text);
+    if out == doc.text {
+        return json!([]);
+    }
+    json!([{ "range": range(&doc.text, 0, doc.text.len()), "newText": out }])
 }
 
 /// The path of a `file://` URI (percent-escapes decoded).
