@@ -51,13 +51,13 @@ fn main() {
 
     // Render it in memory, on this call's own two threads (the result is
     // the same at any count), and read Ed at 5 m.
-    let opts = shoal::render::RenderOptions {
+    let opts = shoal::RenderOptions {
         photons: Some(20_000),
         seed: Some(1),
         threads: Some(2),
         ..Default::default()
     };
-    let out = shoal::render::render(&scene, &opts).expect("renders");
+    let out = shoal::render(&scene, &opts).expect("renders");
     let profile = &out.radiometers[0];
     let at = profile.depths_m.iter().position(|z| *z == 5.0).unwrap();
     for (b, nm) in profile.bands_nm.iter().enumerate() {

@@ -1,28 +1,109 @@
 //! Shoal: spectral photon-map simulation of light in coastal waters.
 //!
-//! The embedding API: compile a scene from text with a host-supplied file
-//! resolver and parameter overrides, get the scene graph and structured
-//! diagnostics back.
+//! The embedding API, in three steps, each its own call:
+//!
+//! 1. **compile** scene text ([`compile_source`], with a host-supplied
+//!    [`FileResolver`] and parameter overrides) or a file ([`compile_file`])
+//!    into a [`Scene`] plus structured [`Diagnostic`]s ([`Compiled`]);
+//!    [`Scene::plan`] says which passes a render will run, and why;
+//! 2. **render** it in memory ([`render`]), with the call's own
+//!    [`RenderOptions`]: photons, seed, quality, `threads` (its own pool;
+//!    results are bit-identical at any count), a cancel flag and a
+//!    [`Progress`] sink; the [`RenderOutput`] holds radiometer tables
+//!    ([`RadiometerResult`]) and camera cubes ([`CameraImage`]); a failure
+//!    is a [`RenderError`];
+//! 3. **write** the files the CLI writes ([`write_all`]), atomically.
+//!
+//! ```no_run
+//! let c = shoal::compile_file(std::path::Path::new("lang_examples/clear_ocean.shoal"), &[]);
+//! let scene = c.scene.as_ref().expect("no errors");
+//! let opts = shoal::RenderOptions { photons: Some(100_000), threads: Some(2), ..Default::default() };
+//! let out = shoal::render(scene, &opts).unwrap();
+//! let ed = &out.radiometers[0].quantities["Ed"]; // [depth][band], W m⁻² nm⁻¹
+//! shoal::write_all(scene, &c.files, &out, std::path::Path::new("out/clear")).unwrap();
+//! ```
+//!
+//! `examples/embed.rs` does all three with a scene held in memory. The
+//! modules below the surface (the renderer's rooms, the optics library,
+//! the language's evaluator) are public for the project's own tests and
+//! tools but hidden from these docs: their shape may change.
 // `!(x >= 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 // Per-band loops index several parallel arrays (values, widths, errors): an
 // index loop reads clearer than zipped iterators there.
 #![allow(clippy::needless_range_loop)]
 
+#[doc(hidden)]
 pub mod assets;
+#[doc(hidden)]
 pub mod bench;
+#[doc(hidden)]
 pub mod experiment;
+#[doc(hidden)]
 pub mod files;
+#[doc(hidden)]
 pub mod hash;
+#[doc(hidden)]
 pub mod lang;
+#[doc(hidden)]
 pub mod lsp;
+#[doc(hidden)]
 pub mod optics;
+#[doc(hidden)]
 pub mod output;
+#[doc(hidden)]
 pub mod render;
+#[doc(hidden)]
 pub mod scene;
+#[doc(hidden)]
 pub mod watch;
 
-use lang::diagnostics::Diagnostic;
+pub use lang::diagnostics::{Label, Severity};
+pub use render::control::{Progress, ProgressSink};
+pub use render::sensors::camera::CameraImage;
+pub use render::sensors::radiometer::RadiometerResult;
+pub use render::{RenderOptions, RenderOutput};
+pub use scene::ir::Scene;
+pub use scene::plan::Plan;
+
+/// Why a render returned no results.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RenderError {
+    /// The options' cancel flag was set; nothing partial is returned.
+    #[error("render cancelled")]
+    Cancelled,
+    /// The render could not be done (an unreadable mesh, a thread pool that
+    /// would not start, …); the message says why.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Renders a compiled scene in memory: pass 1 and every sensor, as the
+/// scene's plan says.
+pub fn render(scene: &Scene, options: &RenderOptions) -> Result<RenderOutput, RenderError> {
+    render::render(scene, options).map_err(|e| {
+        if e == render::CANCELLED {
+            RenderError::Cancelled
+        } else {
+            RenderError::Failed(e)
+        }
+    })
+}
+
+/// Writes a render's outputs into the folder `out` (what `shoal render`
+/// writes: radiometer JSON, CSV and NetCDF, camera EXR, ENVI, NetCDF and
+/// PNG, report.json), each file atomically; `files` are the compile's
+/// [`Compiled::files`] (hashed into the report's provenance).
+pub fn write_all(
+    scene: &Scene,
+    files: &[(String, String)],
+    output: &RenderOutput,
+    out: &std::path::Path,
+) -> Result<(), String> {
+    output::write::write_all(scene, files, output, out, output.wall_s)
+}
+
+pub use lang::diagnostics::Diagnostic;
 pub use lang::eval::{ConfinedResolver, FileResolver, FsResolver, NoFiles};
 use lang::span::SourceMap;
 use std::path::{Path, PathBuf};

@@ -5,14 +5,13 @@
 //! module hands over: JSON text for structured data and little-endian f64
 //! bytes for images. The Rust API it calls is the crate's own
 //! (`shoal::compile_source`, `shoal::compile_file_allowing`,
-//! `shoal::render::render`), so the package renders exactly what the CLI
-//! renders.
+//! `shoal::render`), so the package renders exactly what the CLI renders.
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
+use shoal::RenderOptions;
 use shoal::render::control::{Progress, ProgressSink};
-use shoal::render::{CANCELLED, RenderOptions};
 use shoal::scene::ir;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -168,7 +167,7 @@ impl Scene {
         let done = Arc::new((Mutex::new(false), Condvar::new()));
         let signal = done.clone();
         let worker = std::thread::spawn(move || {
-            let r = shoal::render::render(&scene, &opts);
+            let r = shoal::render(&scene, &opts);
             if let Ok(mut d) = signal.0.lock() {
                 *d = true;
             }
@@ -198,13 +197,7 @@ impl Scene {
         let out = worker
             .join()
             .map_err(|_| PyRuntimeError::new_err("the render failed inside Shoal (a panic)"))?
-            .map_err(|e| {
-                if e == CANCELLED {
-                    PyRuntimeError::new_err("render cancelled")
-                } else {
-                    PyRuntimeError::new_err(e)
-                }
-            })?;
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         pack(py, &self.ir, &out)
     }
 }

@@ -135,6 +135,9 @@ pub struct RenderOutput {
     pub samples_per_pixel: u32,
     /// The camera tile rendered (k, n), if only one was.
     pub tile: Option<(usize, usize)>,
+    /// Wall time of the whole render, s ([`render`] sets it; 0 from
+    /// [`sense`] alone).
+    pub wall_s: f64,
 }
 
 struct Timer {
@@ -152,9 +155,12 @@ impl Timer {
 
 /// Renders a compiled scene: [`trace_light`] then [`sense`] for every sensor.
 pub fn render(scene: &ir::Scene, opts: &RenderOptions) -> Result<RenderOutput, String> {
+    let start = Instant::now();
     let run = || {
         let lf = trace_light(scene, opts)?;
-        sense(scene, &lf, opts, &|_| true)
+        let mut out = sense(scene, &lf, opts, &|_| true)?;
+        out.wall_s = start.elapsed().as_secs_f64();
+        Ok(out)
     };
     match opts.threads {
         None => run(),
@@ -372,6 +378,7 @@ pub fn sense(
         stored_target: lf.stored_target,
         samples_per_pixel: spp,
         tile: opts.tile,
+        wall_s: 0.0,
     })
 }
 

@@ -116,6 +116,13 @@ fn pass(name: Pass, enabled: bool, reason: impl Into<String>) -> PlannedPass {
 }
 
 /// Derives the plan from a scene.
+impl ir::Scene {
+    /// The effects plan of this scene: every pass, whether it runs, and why.
+    pub fn plan(&self) -> Plan {
+        plan(self)
+    }
+}
+
 pub fn plan(scene: &ir::Scene) -> Plan {
     let nb = scene.bands.len();
     let mut passes = Vec::new();
