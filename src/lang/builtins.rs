@@ -145,7 +145,8 @@ pub fn bind(name: &'static str, params: &'static [Param], args: ArgList, callee:
     })
 }
 
-fn names(params: &[Param]) -> String {
+/// The parameters as a signature shows them: `x, g?` (`?`: optional).
+pub fn names(params: &[Param]) -> String {
     params
         .iter()
         .map(|p| {

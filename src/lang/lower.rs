@@ -536,11 +536,7 @@ impl<'a, 'r> Lower<'a, 'r> {
                 f.schema.name
             );
         };
-        if !f.has(name) {
-            f.used.insert(name);
-            if let Some(example) = spec.required {
-                self.missing(f, name, example);
-            }
+        if self.left_out(f, name) {
             return None;
         }
         let (v, span) = self.quantity(f, name, dim, &format!("({})", spec.doc))?;
@@ -584,14 +580,23 @@ impl<'a, 'r> Lower<'a, 'r> {
                 f.schema.name
             );
         };
-        if !f.has(name) {
-            f.used.insert(name);
-            if let Some(example) = spec.required {
-                self.missing(f, name, example);
-            }
+        if self.left_out(f, name) {
             return None;
         }
         self.spectrum(f, name, dim, scale, bands)
+    }
+
+    /// Whether the field `name` is not written; then it is marked read and,
+    /// when the block needs it, reported missing with the schema's example.
+    fn left_out(&mut self, f: &mut Fields, name: &'static str) -> bool {
+        if f.has(name) {
+            return false;
+        }
+        f.used.insert(name);
+        if let Some(example) = f.spec(name).required {
+            self.missing(f, name, example);
+        }
+        true
     }
 
     /// Reports each field the block needs that is not written (with its
@@ -599,11 +604,7 @@ impl<'a, 'r> Lower<'a, 'r> {
     fn require_all(&mut self, f: &mut Fields) -> bool {
         let mut ok = true;
         for spec in f.schema.fields {
-            if let Some(example) = spec.required
-                && !f.has(spec.name)
-            {
-                f.used.insert(spec.name);
-                self.missing(f, spec.name, example);
+            if spec.required.is_some() && self.left_out(f, spec.name) {
                 ok = false;
             }
         }

@@ -406,25 +406,12 @@ fn hover(uri: &str, doc: &Doc, at: usize) -> Value {
             let names: Vec<String> = s.names().map(|n| format!("`{n}`")).collect();
             format!("**`{}`** takes {}", s.name, names.join(", "))
         }
-        Target::Builtin(b) => {
-            let params: Vec<String> = b
-                .params
-                .iter()
-                .map(|p| {
-                    if p.1 {
-                        p.0.to_string()
-                    } else {
-                        format!("{}?", p.0)
-                    }
-                })
-                .collect();
-            format!(
-                "```shoal\n{}({})\n```\n{}",
-                b.name,
-                params.join(", "),
-                b.doc
-            )
-        }
+        Target::Builtin(b) => format!(
+            "```shoal\n{}({})\n```\n{}",
+            b.name,
+            crate::lang::builtins::names(b.params),
+            b.doc
+        ),
         Target::Unit(u) => match crate::lang::units::lookup(u) {
             Some(unit) => format!("unit `{u}`: {} (× {:e} in SI)", unit.dim, unit.scale),
             None => return Value::Null,

@@ -212,7 +212,7 @@ impl Lower<'_, '_> {
                     span,
                     "`base` is missing",
                 )
-                .with_help("e.g. `base = water.sea` after `import std.water`"),
+                .with_help(schema::MEDIUM.field("base").and_then(|f| f.required).unwrap_or_default()),
             );
             return None;
         };
