@@ -212,7 +212,12 @@ impl Lower<'_, '_> {
                     span,
                     "`base` is missing",
                 )
-                .with_help(schema::MEDIUM.field("base").and_then(|f| f.required).unwrap_or_default()),
+                .with_help(
+                    schema::MEDIUM
+                        .field("base")
+                        .and_then(|f| f.required)
+                        .unwrap_or_default(),
+                ),
             );
             return None;
         };
