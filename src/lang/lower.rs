@@ -423,6 +423,19 @@ impl<'a, 'r> Lower<'a, 'r> {
         }
     }
 
+    /// Evaluates the expression of a `bands EXPR`, `sensor NAME = EXPR` or
+    /// `object NAME = EXPR` block (None, reported, when it fails).
+    fn block_value<'b>(&mut self, b: &'b Block) -> Option<(&'b Expr, Value)> {
+        let e = b.value.as_ref()?;
+        match self.ev.eval(e, &self.env.clone()) {
+            Ok(v) => Some((e, v)),
+            Err(f) => {
+                self.fail(f);
+                None
+            }
+        }
+    }
+
     /// Evaluates a block body as a typed record named after the block.
     fn body_record(&mut self, b: &Block) -> Option<Record> {
         let body = b.body.as_ref()?;

@@ -69,28 +69,27 @@ pub fn path_at(text: &str, offset: usize) -> Option<(Vec<String>, (usize, usize)
     Some((segs, (toks[k].start, toks[k].end)))
 }
 
+/// Bytes of the identifier characters that end `s`.
+fn trailing_ident_len(s: &str) -> usize {
+    s.chars()
+        .rev()
+        .take_while(|c| ident_char(*c))
+        .map(char::len_utf8)
+        .sum()
+}
+
 /// What precedes the cursor for completion: the dotted prefix before a
 /// trailing `.` (`water.` → `["water"]`, `std.da` → `["std"]`) and the
 /// partial word typed.
 pub fn completion_context(text: &str, offset: usize) -> (Vec<String>, String) {
     let offset = floor_char(text, offset.min(text.len()));
     let before = &text[..offset];
-    let word_len: usize = before
-        .chars()
-        .rev()
-        .take_while(|c| ident_char(*c))
-        .map(char::len_utf8)
-        .sum();
+    let word_len = trailing_ident_len(before);
     let word = before[before.len() - word_len..].to_string();
     let mut rest = &before[..before.len() - word_len];
     let mut prefix = Vec::new();
     while let Some(r) = rest.strip_suffix('.') {
-        let n: usize = r
-            .chars()
-            .rev()
-            .take_while(|c| ident_char(*c))
-            .map(char::len_utf8)
-            .sum();
+        let n = trailing_ident_len(r);
         if n == 0 {
             break;
         }

@@ -4,14 +4,7 @@ use super::*;
 
 impl Lower<'_, '_> {
     pub(super) fn bands(&mut self, b: &Block) -> Option<ir::Bands> {
-        let e = b.value.as_ref()?;
-        let v = match self.ev.eval(e, &self.env.clone()) {
-            Ok(v) => v,
-            Err(f) => {
-                self.fail(f);
-                return None;
-            }
-        };
+        let (e, v) = self.block_value(b)?;
         let bad = |s: &mut Self, msg: &str| {
             s.err(
                 Diagnostic::error("shoal::bands::invalid", msg.to_string(), e.span, "here")

@@ -9,32 +9,19 @@ pub const MESH_SCALE: (f64, f64) = (1e-6, 1e6);
 impl Lower<'_, '_> {
     pub(super) fn object(&mut self, b: &Block, bands: &ir::Bands) -> Option<ir::Object> {
         let name = b.name.as_ref()?.name.clone();
-        let e = b.value.as_ref()?;
-        let v = match self.ev.eval(e, &self.env.clone()) {
-            Ok(v) => v,
-            Err(f) => {
-                self.fail(f);
+        let (e, v) = self.block_value(b)?;
+        let r = match &v {
+            Value::Record(r) if r.kind_name() == "mesh" => r,
+            _ => {
+                self.err(Diagnostic::error(
+                    "shoal::type::mismatch",
+                    format!("an object is a `mesh(..)`, found {}", v.type_name()),
+                    e.span,
+                    "not a mesh",
+                ));
                 return None;
             }
         };
-        let Value::Record(r) = &v else {
-            self.err(Diagnostic::error(
-                "shoal::type::mismatch",
-                format!("an object is a `mesh(..)`, found {}", v.type_name()),
-                e.span,
-                "not a mesh",
-            ));
-            return None;
-        };
-        if r.kind_name() != "mesh" {
-            self.err(Diagnostic::error(
-                "shoal::type::mismatch",
-                format!("an object is a `mesh(..)`, found {}", v.type_name()),
-                e.span,
-                "not a mesh",
-            ));
-            return None;
-        }
         let Some(Value::Text(path)) = r.fields.get("path").map(|f| f.value.clone()) else {
             return None;
         };

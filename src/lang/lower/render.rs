@@ -77,28 +77,20 @@ impl Lower<'_, '_> {
         let mut axes: Vec<ir::SweepAxis> = Vec::new();
         let mut seen: BTreeMap<String, Span> = BTreeMap::new();
         for st in &body.stmts {
-            let Stmt::Field {
-                path, vars, value, ..
-            } = st
-            else {
-                self.err(Diagnostic::error(
-                    "shoal::sweep::syntax",
-                    "a `sweep` block holds only `param = [values]` lines",
-                    st.span(),
-                    "not a param = [values] line",
-                ));
-                continue;
+            let (name, value) = match st {
+                Stmt::Field {
+                    path, vars, value, ..
+                } if path.len() == 1 && vars.is_empty() => (&path[0], value),
+                _ => {
+                    self.err(Diagnostic::error(
+                        "shoal::sweep::syntax",
+                        "a `sweep` block holds only `param = [values]` lines",
+                        st.span(),
+                        "not a param = [values] line",
+                    ));
+                    continue;
+                }
             };
-            let name = &path[0];
-            if path.len() > 1 || !vars.is_empty() {
-                self.err(Diagnostic::error(
-                    "shoal::sweep::syntax",
-                    "a `sweep` block holds only `param = [values]` lines",
-                    st.span(),
-                    "not a param = [values] line",
-                ));
-                continue;
-            }
             if !params.contains(&name.name) {
                 let mut d = Diagnostic::error(
                     "shoal::sweep::unknown",

@@ -42,14 +42,7 @@ impl Lower<'_, '_> {
         bands: &ir::Bands,
     ) -> Option<ir::Sensor> {
         let name = b.name.as_ref()?.name.clone();
-        let e = b.value.as_ref()?;
-        let v = match self.ev.eval(e, &self.env.clone()) {
-            Ok(v) => v,
-            Err(f) => {
-                self.fail(f);
-                return None;
-            }
-        };
+        let (e, v) = self.block_value(b)?;
         let rec = match v {
             Value::Record(r) if matches!(r.kind_name(), "camera" | "radiometer") => r,
             Value::Record(r) if r.kind.is_some() => {
