@@ -24,12 +24,19 @@ fn scene(schema: &BlockSchema, field: &str, value: &str) -> String {
     let mut sensor = "sensor r = radiometer { depths = [1 m] }".to_string();
     let mut render = String::new();
     let mut lamp = String::new();
+    let mut moon = String::new();
     match schema.name {
         "bands" => bands = format!("bands [540 nm, 560 nm] {{ {} }}", record(&[])),
         "sun" => {
             sun = format!(
                 "sun {{ {} }}",
                 record(&[("zenith", "30 deg"), ("irradiance", "1 W/m^2/nm")])
+            )
+        }
+        "moon" => {
+            moon = format!(
+                "moon {{ {} }}",
+                record(&[("zenith", "40 deg"), ("irradiance", "1e-6 W/m^2/nm")])
             )
         }
         "surface" => surface = format!("surface {{ {} }}", record(&[])),
@@ -64,7 +71,7 @@ fn scene(schema: &BlockSchema, field: &str, value: &str) -> String {
         other => panic!("no template for `{other}`: add one for its ranged fields"),
     }
     format!(
-        "import std.water\n{bands}\n{sun}\n{surface}\nmedium m {{ base = water.sea }}\n\
+        "import std.water\n{bands}\n{sun}\n{moon}\n{surface}\nmedium m {{ base = water.sea }}\n\
          bottom {{ depth = 20 m  reflectance = 0.1 }}\n{sensor}\n{render}\n{lamp}\n"
     )
 }
@@ -193,6 +200,7 @@ fn a_misspelt_field_is_named_with_a_suggestion() {
     for schema in ALL.iter().filter(|s| {
         [
             "sun",
+            "moon",
             "camera",
             "radiometer",
             "render",

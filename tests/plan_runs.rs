@@ -131,6 +131,31 @@ fn a_sun_below_the_horizon_shoots_no_sun_photons_and_warns() {
 }
 
 #[test]
+fn a_moon_below_the_horizon_shoots_no_moon_photons_and_warns() {
+    let moon = |zenith: f64| {
+        compile(&format!(
+            "moon {{ zenith = {zenith} deg irradiance = 1e-6 W/m^2/nm }}\nsky {{ radiance = 1e-8 W/m^2/sr/nm quads = 4 x 8 }}\n{SCATTER}{RAD}"
+        ))
+    };
+    let scene = moon(95.0);
+    let (lf, out) = run(&scene);
+    assert_skipped(&scene, &out, Pass::MoonPhotons);
+    assert_eq!(count_elements(&lf), (0, 32));
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("moon is below the horizon")),
+        "{:?}",
+        scene.warnings
+    );
+    let scene = moon(40.0);
+    let (lf, out) = run(&scene);
+    assert!(rec(&out, Pass::MoonPhotons).ran);
+    assert_eq!(count_elements(&lf), (1, 32));
+}
+
+#[test]
 fn a_bottom_out_of_reach_is_not_tallied_or_lit() {
     let deep = "medium m { base = water.slab(a = 1 /m, b = 1 /m) }\nbottom { depth = 100 m reflectance = 0.3 }\n";
     let scene = compile(&format!("{SUN}{deep}{CAM}"));

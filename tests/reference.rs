@@ -350,7 +350,7 @@ fn march_single_scattering_by_next_event_is_analytic() {
     let scene = single_scattering_slab("20000");
     let lf = shoal::render::trace_light(&scene, &RenderOptions::default()).unwrap();
     let map = lf.map.as_ref().expect("a photon map");
-    let sun = SunBeam::new(lf.lights.sun().expect("sun up"), &lf.column).expect("flat surface");
+    let sun = SunBeam::new(lf.lights.disk().expect("sun up"), &lf.column).expect("flat surface");
     let z = 1.0;
     let expect = nadir_single_scattering(&scene, z);
     let mean_march = |next_event: bool| {

@@ -20,6 +20,7 @@ mod bands;
 mod bottom;
 mod lamp;
 mod medium;
+mod moon;
 mod object;
 mod render;
 mod response;
@@ -103,6 +104,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     let bands = bands?;
     let bottom = first(BlockKind::Bottom).and_then(|b| cx.bottom(b, &bands));
     let sun = first(BlockKind::Sun).and_then(|b| cx.sun(b, &bands));
+    let moon = first(BlockKind::Moon).and_then(|b| cx.moon(b, &bands));
     let sky = first(BlockKind::Sky).and_then(|b| cx.sky(b, &bands));
     if let (Some(k), Some(s)) = (&sky, &sun)
         && k.model == ir::SkyModel::CieClear
@@ -200,18 +202,17 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
             cx.ev.diags.push(d);
         }
     }
-    if let Some(m) = first(BlockKind::Moon) {
-        cx.ev.diags.push(
-            Diagnostic::warning("shoal::moon::unsupported", "the `moon` block is not rendered yet: it is ignored", m.keyword_span, "ignored")
-                .with_help("moon position and phase exist in the optics library (optics::moon); lunar irradiance needs data Shoal does not ship yet"),
-        );
-    }
-    if sun.is_none() && sky.is_none() && lamps.is_empty() && !cx.ev.diags.has_errors() {
+    if sun.is_none()
+        && moon.is_none()
+        && sky.is_none()
+        && lamps.is_empty()
+        && !cx.ev.diags.has_errors()
+    {
         let span = blocks.first().map_or(Span::default(), |b| b.keyword_span);
         cx.ev.diags.push(
             Diagnostic::warning(
                 "shoal::scene::no_light",
-                "the scene has no `sun`, `sky` or `lamp`: everything will be dark",
+                "the scene has no `sun`, `moon`, `sky` or `lamp`: everything will be dark",
                 span,
                 "no light source",
             )
@@ -227,6 +228,7 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
         version: env!("CARGO_PKG_VERSION").to_string(),
         bands,
         sun,
+        moon,
         sky,
         surface: surface?,
         medium: medium?.0,

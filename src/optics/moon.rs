@@ -29,7 +29,10 @@ pub const EARTH_RADIUS_KM: f64 = 6378.14;
 /// Earth flattening (IAU 1976).
 const EARTH_FLATTENING: f64 = 1.0 / 298.257;
 /// Astronomical unit, km.
-const AU_KM: f64 = 149_597_870.7;
+pub const AU_KM: f64 = 149_597_870.7;
+/// Mean Earth–Moon centre distance, km: the constant term of Δ in Meeus
+/// ch. 47 (used where a scene gives the moon's place without a date).
+pub const MEAN_DISTANCE_KM: f64 = 385_000.56;
 
 fn sin_d(x: f64) -> f64 {
     x.to_radians().sin()
@@ -148,7 +151,7 @@ pub fn moon_ecliptic(jde: f64) -> MoonEcliptic {
     MoonEcliptic {
         longitude_deg: wrap360(lp + sl / 1e6),
         latitude_deg: sb / 1e6,
-        distance_km: 385_000.56 + sr / 1e3,
+        distance_km: MEAN_DISTANCE_KM + sr / 1e3,
     }
 }
 

@@ -229,7 +229,7 @@ pub fn sense(
     };
     let sun_beam = lf
         .lights
-        .sun()
+        .disk()
         .and_then(|s| lights::sun::SunBeam::new(s, column));
     let lamps: Vec<lights::lamp::Lamp> = lf.lights.lamps().cloned().collect();
     let make = |settings: march::MarchSettings| {
@@ -393,6 +393,7 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
             let time_s = match p.name {
                 _ if !ran => 0.0,
                 Pass::SunPhotons
+                | Pass::MoonPhotons
                 | Pass::SkyPhotons
                 | Pass::LampPhotons
                 | Pass::Bottom

@@ -36,6 +36,10 @@ pub struct Scene {
     pub version: String,
     pub bands: Bands,
     pub sun: Option<Sun>,
+    /// The moon, a second disk (its irradiance measured or a labelled
+    /// placeholder, [`Moon::placeholder`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moon: Option<Moon>,
     pub sky: Option<Sky>,
     pub surface: Surface,
     pub medium: Medium,
@@ -103,7 +107,7 @@ impl Bands {
     }
 }
 
-/// The sun (or, later, the moon): a disk source.
+/// The sun: a disk source.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sun {
     /// Zenith angle of the disk centre, degrees (may exceed 90: below horizon).
@@ -114,6 +118,28 @@ pub struct Sun {
     pub half_angle_deg: f64,
     /// Spectral irradiance on a plane normal to the beam, W m⁻² nm⁻¹, per band.
     pub irradiance: Vec<f64>,
+    /// Where the position came from, for the report.
+    pub origin: String,
+    pub src: SrcRef,
+}
+
+/// The moon: a disk source lit by the sun.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Moon {
+    /// Zenith angle of the disk centre, degrees (may exceed 90: below horizon).
+    pub zenith_deg: f64,
+    /// Azimuth, degrees clockwise from north.
+    pub azimuth_deg: f64,
+    /// Angular radius of the disk, degrees.
+    pub half_angle_deg: f64,
+    /// Phase angle Sun–Moon–observer, degrees (0 full, 180 new).
+    pub phase_angle_deg: f64,
+    /// Spectral irradiance on a plane normal to the beam, W m⁻² nm⁻¹, per band.
+    pub irradiance: Vec<f64>,
+    /// True when `irradiance` is the placeholder reflection of the given
+    /// sunlight (a Lambert sphere, `optics::moon`), not a measured lunar
+    /// irradiance: results are then labelled as resting on a placeholder.
+    pub placeholder: bool,
     /// Where the position came from, for the report.
     pub origin: String,
     pub src: SrcRef,

@@ -12,6 +12,7 @@ use serde::Serialize;
 #[serde(rename_all = "snake_case")]
 pub enum Pass {
     SunPhotons,
+    MoonPhotons,
     SkyPhotons,
     LampPhotons,
     WaveSurface,
@@ -34,6 +35,7 @@ impl Pass {
     pub const fn name(self) -> &'static str {
         match self {
             Pass::SunPhotons => "sun_photons",
+            Pass::MoonPhotons => "moon_photons",
             Pass::SkyPhotons => "sky_photons",
             Pass::LampPhotons => "lamp_photons",
             Pass::WaveSurface => "wave_surface",
@@ -123,6 +125,40 @@ impl ir::Scene {
     }
 }
 
+/// The moon's photons run when it is up and bright; at night it is also
+/// the disk that next-event estimation follows.
+fn moon_pass(scene: &ir::Scene, sun_on: bool) -> PlannedPass {
+    let Some(m) = &scene.moon else {
+        return pass(Pass::MoonPhotons, false, "the scene has no moon");
+    };
+    if m.zenith_deg >= 90.0 {
+        let why = format!(
+            "the moon is below the horizon (zenith {:.2}°)",
+            m.zenith_deg
+        );
+        return pass(Pass::MoonPhotons, false, why);
+    }
+    if m.irradiance.iter().all(|e| *e <= 0.0) {
+        let why = "the moon's irradiance is zero in every band";
+        return pass(Pass::MoonPhotons, false, why);
+    }
+    let light = if m.placeholder {
+        "placeholder irradiance (Lambert sphere)"
+    } else {
+        "measured irradiance"
+    };
+    let role = if sun_on {
+        "its light by photons beside the sun's"
+    } else {
+        "the disk next-event estimation follows"
+    };
+    let why = format!(
+        "the moon is above the horizon (zenith {:.2}°, phase {:.1}°; {light}): {role}",
+        m.zenith_deg, m.phase_angle_deg
+    );
+    pass(Pass::MoonPhotons, true, why)
+}
+
 pub fn plan(scene: &ir::Scene) -> Plan {
     let nb = scene.bands.len();
     let mut passes = Vec::new();
@@ -146,6 +182,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
             Some(s) => format!("the sun is above the horizon (zenith {:.2}°)", s.zenith_deg),
         },
     ));
+    passes.push(moon_pass(scene, sun_on));
     let sky_on = scene
         .sky
         .as_ref()

@@ -151,6 +151,7 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     let mut parts = BTreeMap::new();
     parts.insert("bands", hash_of(&scene.bands));
     parts.insert("sun", hash_of(&scene.sun));
+    parts.insert("moon", hash_of(&scene.moon));
     parts.insert("sky", hash_of(&scene.sky));
     parts.insert("surface", hash_of(&scene.surface));
     parts.insert("medium", hash_of(&scene.medium));

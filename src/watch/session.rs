@@ -379,8 +379,9 @@ fn requested_settings(scene: &ir::Scene, o: &WatchOptions) -> render::settings::
 }
 
 /// Passes of pass 1 (the light field).
-pub const LIGHT_PASSES: [Pass; 7] = [
+pub const LIGHT_PASSES: [Pass; 8] = [
     Pass::SunPhotons,
+    Pass::MoonPhotons,
     Pass::SkyPhotons,
     Pass::LampPhotons,
     Pass::WaveSurface,

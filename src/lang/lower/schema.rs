@@ -273,6 +273,46 @@ pub static SUN: BlockSchema = BlockSchema {
     ],
 };
 
+/// `moon { .. }`.
+pub static MOON: BlockSchema = BlockSchema {
+    name: "moon",
+    fields: &[
+        FieldSpec::new(
+            "position",
+            Value,
+            "the moon's place and phase by `ephemeris(time, lat, lon)` (instead of zenith, azimuth and phase)",
+        ),
+        q("zenith", Dim::ANGLE, "the moon's zenith angle").range(
+            Range::closed(0.0, 180.0, Shown::Deg),
+            "0° is overhead, 90° on the horizon",
+        ),
+        q("azimuth", Dim::ANGLE, "the moon's azimuth"),
+        q(
+            "phase",
+            Dim::ANGLE,
+            "the phase angle Sun–Moon–Earth (0° full moon, 90° a quarter, 180° new)",
+        )
+        .range(
+            Range::closed(0.0, 180.0, Shown::Deg),
+            "0° is a full moon, 180° a new one",
+        ),
+        FieldSpec::new(
+            "sunlight",
+            Spectrum(Dim::SPECTRAL_IRRADIANCE),
+            "the solar irradiance at 1 au that lights the moon (its reflection is a placeholder: a Lambert sphere of albedo 0.12)",
+        ),
+        FieldSpec::new(
+            "irradiance",
+            Spectrum(Dim::SPECTRAL_IRRADIANCE),
+            "a measured lunar spectral irradiance on a surface facing the moon (instead of `sunlight`)",
+        ),
+        q("half_angle", Dim::ANGLE, "the disk's angular radius").range(
+            Range::closed(0.0, 10.0, Shown::Deg),
+            "the lunar disk's angular radius is about 0.26°",
+        ),
+    ],
+};
+
 /// `sky { .. }`.
 pub static SKY: BlockSchema = BlockSchema {
     name: "sky",
@@ -521,9 +561,10 @@ pub static LAMP: BlockSchema = BlockSchema {
 };
 
 /// Every schema, for editors and the docs test.
-pub static ALL: [&BlockSchema; 14] = [
+pub static ALL: [&BlockSchema; 15] = [
     &BANDS,
     &SUN,
+    &MOON,
     &SKY,
     &SURFACE,
     &BOTTOM,

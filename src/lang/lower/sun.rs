@@ -93,6 +93,41 @@ impl Lower<'_, '_> {
     }
 
     pub(super) fn ephemeris(&mut self, r: &Record, span: Span) -> Option<(f64, f64, f64, String)> {
+        let (t, utc, obs) = self.observer(r, span)?;
+        let (lat, lon) = (obs.latitude_deg, obs.longitude_deg);
+        match crate::optics::sun::sun_position(&utc, &obs, None) {
+            Ok(p) => Some((
+                p.zenith_deg,
+                p.azimuth_deg,
+                p.angular_radius_deg,
+                format!(
+                    "ephemeris (NREL SPA) {t} lat {lat:.4}° lon {lon:.4}°, {:.5} au",
+                    p.distance_au
+                ),
+            )),
+            Err(e) => {
+                self.err(Diagnostic::error(
+                    "shoal::sun::ephemeris",
+                    format!("cannot compute the sun position: {e}"),
+                    span,
+                    "here",
+                ));
+                None
+            }
+        }
+    }
+
+    /// The time and observer of an `ephemeris(..)` record (its builtin
+    /// checked the domains), for the sun's and the moon's positions.
+    pub(super) fn observer(
+        &mut self,
+        r: &Record,
+        span: Span,
+    ) -> Option<(
+        DateTime,
+        crate::optics::sun::UtcDateTime,
+        crate::optics::sun::Observer,
+    )> {
         let get = |n: &str| r.fields.get(n).map(|f| f.value.clone());
         let Some(Value::Date(t)) = get("time") else {
             return None;
@@ -123,27 +158,6 @@ impl Lower<'_, '_> {
             elevation_m: elev,
             atmosphere: None,
         };
-        match crate::optics::sun::sun_position(&utc, &obs, None) {
-            Ok(p) => Some((
-                p.zenith_deg,
-                p.azimuth_deg,
-                p.angular_radius_deg,
-                format!(
-                    "ephemeris (NREL SPA) {t} lat {:.4}° lon {:.4}°, {:.5} au",
-                    lat * DEG,
-                    lon * DEG,
-                    p.distance_au
-                ),
-            )),
-            Err(e) => {
-                self.err(Diagnostic::error(
-                    "shoal::sun::ephemeris",
-                    format!("cannot compute the sun position: {e}"),
-                    span,
-                    "here",
-                ));
-                None
-            }
-        }
+        Some((t, utc, obs))
     }
 }

@@ -67,7 +67,7 @@ impl<'a> PathTracer<'a> {
     /// Prepares the tracer for a scene whose column has been built.
     pub fn new(scene: &'a ir::Scene, column: &'a Column) -> PathTracer<'a> {
         let lights = Lights::new(scene);
-        let sun = lights.sun().and_then(|s| SunBeam::new(s, column));
+        let sun = lights.disk().and_then(|s| SunBeam::new(s, column));
         let lamps = lights
             .lamps()
             .filter(|l| l.reaches_water(column))
@@ -321,7 +321,7 @@ impl InWaterRadiance for PathTracer<'_> {
         let solids = &col.solids;
         let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
         let from = p + hit.normal * 1e-6;
-        let sun_cos = self.lights.sun().map_or(0.0, |sun| {
+        let sun_cos = self.lights.disk().map_or(0.0, |sun| {
             let to = sun.toward();
             let c = to.dot(hit.normal);
             let lit = c > 0.0 && solids.object_hit(from, to, 1e6).is_none();
@@ -333,7 +333,7 @@ impl InWaterRadiance for PathTracer<'_> {
         });
         for (b, o) in out.iter_mut().enumerate() {
             let rho = solids.reflectance(hit.solid, bottom, b);
-            let sun = self.lights.sun().map_or(0.0, |s| s.radiance[b] * sun_cos);
+            let sun = self.lights.disk().map_or(0.0, |s| s.radiance[b] * sun_cos);
             let d = sample_cosine_hemisphere(hit.normal, rng.next_2d());
             let to_water = if d.z < 0.0 {
                 from.z.max(0.0) / -d.z

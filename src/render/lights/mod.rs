@@ -4,7 +4,7 @@
 //! reference path tracer must agree on how bright each light is, in which
 //! direction it sends its light and how a photon count becomes watts — or
 //! the photon map could not be measured against the reference. Each light
-//! kind is one file and answers four questions:
+//! kind is one file (sun, moon, sky, lamp) and answers four questions:
 //!
 //! 1. **emit** — its emitting elements, each with the flux it sends through
 //!    a horizontal unit area per band, and a direction sampled within one
@@ -27,6 +27,7 @@
 //! photon counts to W ([`Emitter::photon_power`], [`Lights::per_nm`]).
 
 pub mod lamp;
+pub mod moon;
 pub mod sky;
 pub mod sun;
 
@@ -47,6 +48,8 @@ pub fn travel_direction(zenith_deg: f64, azimuth_deg: f64) -> DVec3 {
 pub enum Light {
     /// The sun's disk (above the horizon).
     Sun(sun::Sun),
+    /// The moon's disk (above the horizon).
+    Moon(moon::Moon),
     /// The sky dome, as quads for emission and a model for radiance.
     Sky(sky::Sky),
     /// A lamp in the scene (its power is in W per nm, not per m²).
@@ -57,7 +60,7 @@ impl Light {
     /// Number of emitting elements (pass 1 picks among all lights' elements).
     pub fn elements(&self) -> usize {
         match self {
-            Light::Sun(_) | Light::Lamp(_) => 1,
+            Light::Sun(_) | Light::Moon(_) | Light::Lamp(_) => 1,
             Light::Sky(s) => s.quads.len(),
         }
     }
@@ -67,6 +70,7 @@ impl Light {
     pub fn element_flux(&self, e: usize) -> Vec<f64> {
         match self {
             Light::Sun(s) => s.horizontal_irradiance(),
+            Light::Moon(m) => m.disk.horizontal_irradiance(),
             Light::Sky(s) => s.quad_irradiance(e),
             Light::Lamp(l) => l.power.clone(),
         }
@@ -77,6 +81,7 @@ impl Light {
     pub fn sample_emission(&self, e: usize, rng: &mut Rng) -> DVec3 {
         match self {
             Light::Sun(s) => s.sample_emission(rng.next_2d()),
+            Light::Moon(m) => m.disk.sample_emission(rng.next_2d()),
             Light::Sky(s) => s.sample_emission(e, rng.next_2d()),
             Light::Lamp(l) => l.sample_emission(rng),
         }
@@ -94,6 +99,7 @@ impl Light {
     pub fn add_radiance(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
         match self {
             Light::Sun(s) => s.add_radiance(dir, weight, out),
+            Light::Moon(m) => m.disk.add_radiance(dir, weight, out),
             Light::Sky(s) => s.add_radiance(dir, weight, out),
             Light::Lamp(_) => {}
         }
@@ -104,6 +110,7 @@ impl Light {
     pub fn power(&self) -> Vec<f64> {
         match self {
             Light::Sun(s) => s.horizontal_irradiance(),
+            Light::Moon(m) => m.disk.horizontal_irradiance(),
             Light::Sky(s) => s.horizontal_irradiance(),
             Light::Lamp(l) => l.power.clone(),
         }
@@ -116,8 +123,9 @@ pub struct Emitted {
     /// Direction of travel.
     pub dir: DVec3,
     pub band: usize,
-    /// Straight from the sun's disk (its single scattering may come by
-    /// next-event estimation instead).
+    /// Straight from the disk that next-event estimation follows
+    /// ([`Lights::disk`]: the sun, or the moon at night), whose single
+    /// scattering may come by next-event estimation instead.
     pub from_sun: bool,
     /// Where it starts, world frame, for a lamp's photon; None for the sun
     /// and sky (they start on the surface, uniform over the area).
@@ -129,8 +137,10 @@ pub struct Emitted {
 
 /// The lights of a scene.
 pub struct Lights {
-    /// In emission order: the sun, the sky, then the lamps.
+    /// In emission order: the sun, the moon, the sky, then the lamps.
     pub lights: Vec<Light>,
+    /// Index of the disk that next-event estimation follows.
+    disk: Option<usize>,
     /// Per emitting element with flux: (light index, element index).
     elements: Vec<(usize, usize)>,
     /// Band pickers per element (alias tables over band flux × width).
@@ -160,6 +170,13 @@ impl Lights {
         if let Some(s) = sun::Sun::new(scene) {
             lights.push(Light::Sun(s));
         }
+        if let Some(m) = moon::Moon::new(scene) {
+            lights.push(Light::Moon(m));
+        }
+        // The sun when it is up, else the moon (the first disk).
+        let disk = lights
+            .iter()
+            .position(|l| matches!(l, Light::Sun(_) | Light::Moon(_)));
         if let Some(s) = sky::Sky::new(scene) {
             lights.push(Light::Sky(s));
         }
@@ -199,6 +216,7 @@ impl Lights {
         Lights {
             elem_pick: AliasTable::new(&weights).ok(),
             lights,
+            disk,
             elements,
             band_pick,
             weights,
@@ -310,22 +328,27 @@ impl Lights {
         &self.ed_above
     }
 
-    /// The sun, when it is up.
-    pub fn sun(&self) -> Option<&sun::Sun> {
-        self.lights.iter().find_map(|l| match l {
+    /// The disk that next-event estimation follows: the sun when it is up,
+    /// else the moon. Its direct light at a point, its single scattering
+    /// and its glint come by next-event estimation; every other light's by
+    /// photons and by the paths that meet it.
+    pub fn disk(&self) -> Option<&sun::Sun> {
+        match &self.lights[self.disk?] {
             Light::Sun(s) => Some(s),
+            Light::Moon(m) => Some(&m.disk),
             _ => None,
-        })
+        }
     }
 
-    /// Number of emitting elements of each light kind: (sun, sky quads).
+    /// Number of emitting elements with flux: (the disks, sun and moon;
+    /// every other: sky quads and lamps), for the plan's tests.
     pub fn element_counts(&self) -> (usize, usize) {
-        let sun = self
+        let disks = self
             .elements
             .iter()
-            .filter(|(li, _)| matches!(self.lights[*li], Light::Sun(_)))
+            .filter(|(li, _)| matches!(self.lights[*li], Light::Sun(_) | Light::Moon(_)))
             .count();
-        (sun, self.elements.len() - sun)
+        (disks, self.elements.len() - disks)
     }
 
     /// Adds `weight ×` the radiance seen looking along `dir` (dir.z > 0) to
@@ -341,16 +364,16 @@ impl Lights {
         }
     }
 
-    /// As [`Lights::add_radiance`] without the sun's disk, for views whose
-    /// sun comes by next-event estimation (glint on rough water, a
-    /// collision's single scattering).
+    /// As [`Lights::add_radiance`] without the disk of [`Lights::disk`],
+    /// for views whose disk comes by next-event estimation (glint on rough
+    /// water, a collision's single scattering).
     pub fn add_diffuse_radiance(&self, dir: DVec3, weight: f64, out: &mut [f64]) {
         if dir.z <= 0.0 {
             return;
         }
-        for l in &self.lights {
-            if let Light::Sky(s) = l {
-                s.add_radiance(dir, weight, out);
+        for (i, l) in self.lights.iter().enumerate() {
+            if Some(i) != self.disk {
+                l.add_radiance(dir, weight, out);
             }
         }
     }
@@ -376,7 +399,7 @@ impl Emitter<'_> {
         Some(Emitted {
             dir: dir.normalize(),
             band,
-            from_sun: matches!(light, Light::Sun(_)),
+            from_sun: l.disk == Some(li),
             at: match light {
                 Light::Lamp(lamp) => Some(lamp.position),
                 _ => None,

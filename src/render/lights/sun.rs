@@ -41,16 +41,28 @@ impl Sun {
     /// The scene's sun, when it is above the horizon.
     pub fn new(scene: &ir::Scene) -> Option<Sun> {
         let s = scene.sun.as_ref().filter(|s| s.zenith_deg < 90.0)?;
-        let cos_half = s.half_angle_deg.to_radians().cos();
+        Some(Sun::disk(
+            s.zenith_deg,
+            s.azimuth_deg,
+            s.half_angle_deg,
+            &s.irradiance,
+        ))
+    }
+
+    /// A uniform disk at (zenith, azimuth) of angular radius `half_angle_deg`
+    /// sending `irradiance` per band onto a plane normal to its beam (the
+    /// sun's, or the moon's: [`super::moon::Moon`]).
+    pub fn disk(zenith_deg: f64, azimuth_deg: f64, half_angle_deg: f64, irradiance: &[f64]) -> Sun {
+        let cos_half = half_angle_deg.to_radians().cos();
         let omega = std::f64::consts::TAU * (1.0 - cos_half);
-        Some(Sun {
-            travel: travel_direction(s.zenith_deg, s.azimuth_deg),
-            half_angle: s.half_angle_deg.to_radians(),
+        Sun {
+            travel: travel_direction(zenith_deg, azimuth_deg),
+            half_angle: half_angle_deg.to_radians(),
             cos_half,
-            radiance: s.irradiance.iter().map(|e| e / omega).collect(),
-            irradiance: s.irradiance.clone(),
-            mu: s.zenith_deg.to_radians().cos(),
-        })
+            radiance: irradiance.iter().map(|e| e / omega).collect(),
+            irradiance: irradiance.to_vec(),
+            mu: zenith_deg.to_radians().cos(),
+        }
     }
 
     /// Direction toward the disk's centre.

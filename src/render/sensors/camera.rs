@@ -312,7 +312,7 @@ fn trace_view(
         }
         // On a rough surface the sun's glint comes by next-event estimation
         // (a sampled facet would find the 0.5° disk only by rare chance).
-        if rough && let Some(sun) = lights.sun() {
+        if rough && let Some(sun) = lights.disk() {
             let to_sun = sun.toward();
             let g = m.column().surface.glint(hit.x, hit.y, dir, to_sun, n_mean);
             let shaded = solids.top_z > 0.0 && solids.object_hit(hit, to_sun, 1e6).is_some();
@@ -362,7 +362,7 @@ fn trace_view(
         // A ray deflected in the forward peak leaves the disk out: the sun's
         // next-event estimate in the march has the full phase function.
         let sun = lights
-            .sun()
+            .disk()
             .filter(|_| surface.subgrid_sigma2 > 0.0 && !r.disk_by_next_event);
         if let Some(sun) = sun {
             let to_sun = sun.toward();

@@ -57,7 +57,7 @@ pub fn surface_reflected(
         if let (Some(r), true) = (c.reflected, c.weight > 0.0) {
             lights.add_diffuse_radiance(r, c.weight * c.reflectance, &mut one);
         }
-        if let Some(sun) = lights.sun() {
+        if let Some(sun) = lights.disk() {
             let g = column.surface.glint(x, y, -view, sun.toward(), n_mean);
             let omega = sun.solid_angle();
             for b in 0..nb {
