@@ -195,7 +195,7 @@ fn collision_lu_matches_single_scattering() {
     let n = scene.surface.n_water[0];
     let mu0 = zen.to_radians().cos();
     let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
-    let e0 = scene.sun.as_ref().unwrap().irradiance[0];
+    let e0 = scene.sun().unwrap().irradiance[0];
     let e_perp0 = e0 * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
     // HG(0.5) at the angle between the refracted beam (down) and the zenith.
     let (g, cos) = (0.5f64, -mu_w);

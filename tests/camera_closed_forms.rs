@@ -107,13 +107,13 @@ fn integral(f: impl Fn(f64) -> f64) -> f64 {
 /// reflection, total beyond the critical angle) → floor.
 fn floor_irradiance(scene: &Scene, w: Water, b: usize) -> f64 {
     let n = scene.surface.n_water[b];
-    let e_sun = scene.sun.as_ref().unwrap().irradiance[b];
+    let e_sun = scene.sun().unwrap().irradiance[b];
     let mu0 = SUN_ZENITH.to_radians().cos();
     let (a, d) = (w.a, w.depth);
     let direct =
         e_sun * mu0 * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * (-a * d / mu_water(mu0, n)).exp();
     let sky = if w.sky {
-        let ls = scene.sky.as_ref().unwrap().radiance[b];
+        let ls = scene.sky().unwrap().radiance[b];
         2.0 * PI
             * ls
             * integral(|mu| {
@@ -133,7 +133,7 @@ fn floor_irradiance(scene: &Scene, w: Water, b: usize) -> f64 {
 fn pure_absorber_pixel(scene: &Scene, w: Water, v: &View, b: usize) -> f64 {
     let n = scene.surface.n_water[b];
     let ls = if w.sky {
-        scene.sky.as_ref().unwrap().radiance[b]
+        scene.sky().unwrap().radiance[b]
     } else {
         0.0
     };
@@ -308,7 +308,7 @@ fn single_scattered(scene: &Scene, w: Water, z: f64, v: [f64; 3], b: usize) -> f
     let n = scene.surface.n_water[b];
     let mu0 = SUN_ZENITH.to_radians().cos();
     let mu_w = mu_water(mu0, n);
-    let e_sun = scene.sun.as_ref().unwrap().irradiance[b];
+    let e_sun = scene.sun().unwrap().irradiance[b];
     let e_perp = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
     let c = w.a + w.b;
     let beam = [0.0, (1.0 - mu_w * mu_w).sqrt(), -mu_w];

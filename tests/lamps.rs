@@ -109,7 +109,7 @@ fn a_camera_beside_a_narrow_beam_sees_its_single_scattering() {
     };
     let img = render(&s, &opts).unwrap().cameras.remove(0).1;
     let frame = Frame::of(&s.sensors[0]).unwrap();
-    let lamp = &s.lamps[0];
+    let lamp = s.lamps().next().unwrap();
     let (pos, aim) = (
         DVec3::from_array(lamp.position_m),
         DVec3::from_array(lamp.aim),

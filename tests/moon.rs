@@ -33,7 +33,7 @@ fn the_placeholder_moon_is_the_ephemeris_moon_lit_by_the_sunlight() {
         "{WATER}moon {{ position = ephemeris(2026-12-24T23:00Z, lat = 43.27 deg, lon = -77.60 deg)\n\
          sunlight = std.solar.extraterrestrial }}\nsensor p = radiometer {{ depths = [1 m] }}\n"
     ));
-    let m = s.moon.as_ref().unwrap();
+    let m = s.moon().unwrap();
     let utc = shoal::optics::sun::UtcDateTime {
         year: 2026,
         month: 12,
@@ -63,11 +63,7 @@ fn the_placeholder_moon_is_the_ephemeris_moon_lit_by_the_sunlight() {
         "{WATER}sun {{ zenith = 30 deg irradiance = std.solar.extraterrestrial }}\n\
          sensor p = radiometer {{ depths = [1 m] }}\n"
     ));
-    for (e, e0) in m
-        .irradiance
-        .iter()
-        .zip(&sun.sun.as_ref().unwrap().irradiance)
-    {
+    for (e, e0) in m.irradiance.iter().zip(&sun.sun().unwrap().irradiance) {
         assert!((e - k * e0).abs() < 1e-12 * e, "{e} vs {k} × {e0}");
     }
     assert!(

@@ -266,7 +266,7 @@ fn nlw_is_rrs_times_the_band_mean_solar_irradiance() {
     let c = compile(&text);
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
     let scene = c.scene.unwrap();
-    let sun = scene.sun.as_ref().unwrap();
+    let sun = scene.sun().unwrap();
     for (b, f0) in scene.bands.solar_f0.iter().enumerate() {
         let f0 = f0.expect("F0 inside 300–1000 nm");
         assert!(

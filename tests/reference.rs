@@ -311,7 +311,7 @@ fn single_scattered_nadir(scene: &Scene, (a, b, zen, g): (f64, f64, f64, f64), z
     let n = scene.surface.n_water[0];
     let mu0 = zen.to_radians().cos();
     let mu_w = (1.0 - (1.0 - mu0 * mu0) / (n * n)).sqrt();
-    let e_sun = scene.sun.as_ref().unwrap().irradiance[0];
+    let e_sun = scene.sun().unwrap().irradiance[0];
     let e_perp0 = e_sun * (1.0 - fresnel::reflectance(mu0, 1.0, n)) * mu0 / mu_w;
     let c = a + b;
     b * hg(g, -mu_w) * e_perp0 * (-c * z / mu_w).exp() / (c * (1.0 + 1.0 / mu_w))

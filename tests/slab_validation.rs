@@ -41,7 +41,7 @@ fn pure_absorber_follows_beer_lambert_with_refraction() {
         let n = scene.surface.n_water[0];
         let mu0 = f64::to_radians(zen).cos();
         let ed_above = r.above_surface["Ed"][0];
-        let e0 = scene.sun.as_ref().unwrap().irradiance[0] * mu0;
+        let e0 = scene.sun().unwrap().irradiance[0] * mu0;
         assert!(
             (ed_above - e0).abs() < 1e-12 * e0,
             "Ed(0+) {ed_above} vs {e0}"

@@ -175,7 +175,7 @@ fn rough_surface_water_leaving_and_reflected_sky() {
         (a - b).abs() < 3.0 * sigma,
         "rough Lw {a} ± {sa} vs Lw_path {b} ± {sb}"
     );
-    let sky = scene.sky.as_ref().unwrap().radiance[0];
+    let sky = scene.sky().unwrap().radiance[0];
     let n = scene.surface.n_water[0];
     let r_flat = fresnel::reflectance(30f64.to_radians().cos(), 1.0, n);
     let lsr = r.above_surface["Lsr"][0];
@@ -194,7 +194,7 @@ fn flat_surface_reflects_the_sky_by_fresnel() {
     scene.sensors = compile(SLAB, &[("depths", "[0 m]"), ("view", "(50 deg, 270 deg)")]).sensors;
     scene.render.photons = Some(20_000);
     let out = render(&scene, &RenderOptions::default()).unwrap();
-    let sky = scene.sky.as_ref().unwrap().radiance[0];
+    let sky = scene.sky().unwrap().radiance[0];
     let n = scene.surface.n_water[0];
     let want = fresnel::reflectance(50f64.to_radians().cos(), 1.0, n) * sky;
     let got = out.radiometers[0].above_surface["Lsr"][0];

@@ -218,7 +218,7 @@ mod tests {
         let c = crate::compile_source("spectra.shoal", &text, None, &crate::NoFiles, &[]);
         assert!(!c.has_errors(), "{}", c.render_diagnostics());
         let s = c.scene.unwrap();
-        let e = s.sun.unwrap().irradiance;
+        let e = s.sun().unwrap().clone().irradiance;
         (s.bands.center_nm, s.bands.width_nm, e)
     }
 

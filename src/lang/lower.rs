@@ -227,14 +227,17 @@ pub fn lower(ev: &mut Evaluator, main: usize) -> Option<ir::Scene> {
     let mut scene = ir::Scene {
         version: env!("CARGO_PKG_VERSION").to_string(),
         bands,
-        sun,
-        moon,
-        sky,
+        lights: sun
+            .map(ir::Light::Sun)
+            .into_iter()
+            .chain(moon.map(ir::Light::Moon))
+            .chain(sky.map(ir::Light::Sky))
+            .chain(lamps.into_iter().map(ir::Light::Lamp))
+            .collect(),
         surface: surface?,
         medium: medium?.0,
         bottom,
         objects,
-        lamps,
         sensors,
         render: render?,
         params,

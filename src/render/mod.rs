@@ -178,7 +178,7 @@ pub use settings::INHOMOGENEOUS_MAP_FACTOR;
 /// objects or lamps), so radiometers must tally over their own footprints.
 pub fn inhomogeneous(scene: &ir::Scene) -> bool {
     !scene.objects.is_empty()
-        || !scene.lamps.is_empty()
+        || scene.has_lamps()
         || scene
             .bottom
             .as_ref()
@@ -207,7 +207,7 @@ pub fn sense(
     let tracer = reference.then(|| path::PathTracer::new(scene, &lf.column));
     if let Some(t) = &tracer
         && !t.sun_by_next_event()
-        && scene.sun.as_ref().is_some_and(|s| s.zenith_deg < 90.0)
+        && scene.sun().is_some_and(|s| s.zenith_deg < 90.0)
     {
         warnings.push("reference path tracer: the sun's beam does not enter the water in any band, so paths find the sun only by chance and convergence is slow".to_string());
     }

@@ -35,19 +35,14 @@ pub struct Scene {
     /// Shoal version that produced this IR.
     pub version: String,
     pub bands: Bands,
-    pub sun: Option<Sun>,
-    /// The moon, a second disk (its irradiance measured or a labelled
-    /// placeholder, [`Moon::placeholder`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub moon: Option<Moon>,
-    pub sky: Option<Sky>,
+    /// Everything that emits, in the order the source gives the kinds: the
+    /// sun, the moon, the sky, then the lamps (at most one of each of the
+    /// first three).
+    pub lights: Vec<Light>,
     pub surface: Surface,
     pub medium: Medium,
     pub bottom: Option<Bottom>,
     pub objects: Vec<Object>,
-    /// Artificial lights: torches, floodlights, an ROV's lamps.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub lamps: Vec<Lamp>,
     pub sensors: Vec<Sensor>,
     pub render: RenderSettings,
     /// Effective value of every `param`, printed back as Shoal text.
@@ -57,6 +52,74 @@ pub struct Scene {
     /// Axes of the scene's `sweep { … }` block (used by `shoal sweep`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sweep: Vec<SweepAxis>,
+}
+
+/// One light of a scene.
+///
+/// Why one list: a new kind of light is one variant here (and one file in
+/// `render/lights/`), not a new field that every reader of the scene must
+/// learn about.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Light {
+    Sun(Sun),
+    /// The moon (its irradiance measured or a labelled placeholder,
+    /// [`Moon::placeholder`]).
+    Moon(Moon),
+    Sky(Sky),
+    /// An artificial light: a torch, a floodlight, an ROV's lamp.
+    Lamp(Lamp),
+}
+
+impl Light {
+    /// The light's kind as the source writes its block.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Light::Sun(_) => "sun",
+            Light::Moon(_) => "moon",
+            Light::Sky(_) => "sky",
+            Light::Lamp(_) => "lamp",
+        }
+    }
+}
+
+impl Scene {
+    /// The sun, if the scene has one (above the horizon or not).
+    pub fn sun(&self) -> Option<&Sun> {
+        self.lights.iter().find_map(|l| match l {
+            Light::Sun(s) => Some(s),
+            _ => None,
+        })
+    }
+
+    /// The moon, if the scene has one.
+    pub fn moon(&self) -> Option<&Moon> {
+        self.lights.iter().find_map(|l| match l {
+            Light::Moon(m) => Some(m),
+            _ => None,
+        })
+    }
+
+    /// The sky, if the scene has one.
+    pub fn sky(&self) -> Option<&Sky> {
+        self.lights.iter().find_map(|l| match l {
+            Light::Sky(s) => Some(s),
+            _ => None,
+        })
+    }
+
+    /// The lamps, in source order.
+    pub fn lamps(&self) -> impl Iterator<Item = &Lamp> {
+        self.lights.iter().filter_map(|l| match l {
+            Light::Lamp(l) => Some(l),
+            _ => None,
+        })
+    }
+
+    /// Whether the scene has a lamp.
+    pub fn has_lamps(&self) -> bool {
+        self.lamps().next().is_some()
+    }
 }
 
 /// One axis of a `sweep { param = [v1, v2, …] }` block: the param and the

@@ -128,7 +128,7 @@ impl ir::Scene {
 /// The moon's photons run when it is up and bright; at night it is also
 /// the disk that next-event estimation follows.
 fn moon_pass(scene: &ir::Scene, sun_on: bool) -> PlannedPass {
-    let Some(m) = &scene.moon else {
+    let Some(m) = scene.moon() else {
         return pass(Pass::MoonPhotons, false, "the scene has no moon");
     };
     if m.zenith_deg >= 90.0 {
@@ -165,13 +165,12 @@ pub fn plan(scene: &ir::Scene) -> Plan {
 
     // Sources.
     let sun_on = scene
-        .sun
-        .as_ref()
+        .sun()
         .is_some_and(|s| s.zenith_deg < 90.0 && s.irradiance.iter().any(|e| *e > 0.0));
     passes.push(pass(
         Pass::SunPhotons,
         sun_on,
-        match &scene.sun {
+        match scene.sun() {
             None => "the scene has no sun".to_string(),
             Some(s) if s.zenith_deg >= 90.0 => {
                 format!("the sun is below the horizon (zenith {:.2}°)", s.zenith_deg)
@@ -184,13 +183,12 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     ));
     passes.push(moon_pass(scene, sun_on));
     let sky_on = scene
-        .sky
-        .as_ref()
+        .sky()
         .is_some_and(|s| s.radiance.iter().any(|r| *r > 0.0));
     passes.push(pass(
         Pass::SkyPhotons,
         sky_on,
-        match &scene.sky {
+        match scene.sky() {
             None => "the scene has no sky",
             Some(_) if !sky_on => "the sky's radiance is zero in every band",
             Some(_) => "the sky has radiance",
@@ -263,8 +261,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
             // From the surface, or from the deepest lamp in the water (an
             // ROV's lamps light a floor the sky's light never reaches).
             let lamp = scene
-                .lamps
-                .iter()
+                .lamps()
                 .map(|l| (-l.position_m[2]).clamp(0.0, b.shallowest_m()))
                 .fold(0.0, f64::max);
             let tau = (0..nb)
@@ -306,7 +303,7 @@ pub fn plan(scene: &ir::Scene) -> Plan {
         .as_ref()
         .is_some_and(|b| b.bathymetry.is_some());
     let objects = !scene.objects.is_empty();
-    let lamps = !scene.lamps.is_empty();
+    let lamps = scene.has_lamps();
     // Radiometers' Lu is marched through the map too, and sees the floor.
     let marches = cameras || (lu_asked && needs_map);
     let surface_map = marches && !reference && ((bottom_lit && (shaped || lamps)) || objects);
@@ -410,15 +407,14 @@ pub fn plan(scene: &ir::Scene) -> Plan {
 /// the sensors see.
 fn lamp_pass(scene: &ir::Scene) -> PlannedPass {
     let lit: Vec<&ir::Lamp> = scene
-        .lamps
-        .iter()
+        .lamps()
         .filter(|l| l.intensity.iter().any(|i| *i > 0.0))
         .collect();
     if lit.is_empty() {
         return pass(
             Pass::LampPhotons,
             false,
-            if scene.lamps.is_empty() {
+            if !scene.has_lamps() {
                 "the scene has no lamp"
             } else {
                 "every lamp's intensity is zero in every band"
@@ -530,7 +526,7 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
         })
         .collect();
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
-    let homogeneous = scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty();
+    let homogeneous = scene.objects.is_empty() && grid.is_none() && !scene.has_lamps();
     if homogeneous {
         let center = if pts.is_empty() {
             [0.0, 0.0]
@@ -563,11 +559,11 @@ fn propagation_area(scene: &ir::Scene) -> PropagationArea {
         covers.push("30 m around each object");
     }
     let lamp_margin = lamp_margin_m(scene);
-    for l in &scene.lamps {
+    for l in scene.lamps() {
         scene_box.grow([l.position_m[0], l.position_m[1]], lamp_margin);
     }
     let lamp_cover = format!("{lamp_margin:.0} m around each lamp");
-    if !scene.lamps.is_empty() {
+    if scene.has_lamps() {
         covers.push(&lamp_cover);
     }
     let mut cameras = Bounds::EMPTY;
@@ -654,7 +650,7 @@ impl Bounds {
 pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
     let area = propagation_area(scene);
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
-    if scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty() {
+    if scene.objects.is_empty() && grid.is_none() && !scene.has_lamps() {
         return (area.side_m, Vec::new());
     }
     let h = 0.5 * area.side_m;
@@ -683,8 +679,7 @@ pub fn camera_views_beyond_area(scene: &ir::Scene) -> (f64, Vec<(usize, f64)>) {
 pub fn lamp_margin_m(scene: &ir::Scene) -> f64 {
     let a_min = least_absorption(scene);
     let height = scene
-        .lamps
-        .iter()
+        .lamps()
         .map(|l| l.position_m[2].max(0.0))
         .fold(0.0, f64::max);
     (RADIOMETER_MARGIN_ABSORPTION_LENGTHS / a_min.max(1e-6) + height).clamp(25.0, 200.0)
@@ -718,7 +713,7 @@ pub const RADIOMETER_MARGIN_ABSORPTION_LENGTHS: f64 = 3.0;
 /// the sky are traced in world coordinates).
 fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
     let grid = scene.bottom.as_ref().and_then(|b| b.bathymetry.as_ref());
-    if scene.objects.is_empty() && grid.is_none() && scene.lamps.is_empty() {
+    if scene.objects.is_empty() && grid.is_none() && !scene.has_lamps() {
         return wave_period_area(scene);
     }
     let a_min = least_absorption(scene);
@@ -741,7 +736,7 @@ fn radiometer_area(scene: &ir::Scene) -> Option<PropagationArea> {
     // would light the footprints from where it is not).
     if lo[0].is_finite() {
         let m = lamp_margin_m(scene);
-        for l in &scene.lamps {
+        for l in scene.lamps() {
             for k in 0..2 {
                 lo[k] = lo[k].min(l.position_m[k] - m);
                 hi[k] = hi[k].max(l.position_m[k] + m);

@@ -150,16 +150,16 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     let plan = crate::scene::plan::plan(scene);
     let mut parts = BTreeMap::new();
     parts.insert("bands", hash_of(&scene.bands));
-    parts.insert("sun", hash_of(&scene.sun));
-    parts.insert("moon", hash_of(&scene.moon));
-    parts.insert("sky", hash_of(&scene.sky));
+    parts.insert("sun", hash_of(&scene.sun()));
+    parts.insert("moon", hash_of(&scene.moon()));
+    parts.insert("sky", hash_of(&scene.sky()));
     parts.insert("surface", hash_of(&scene.surface));
     parts.insert("medium", hash_of(&scene.medium));
     parts.insert("bottom", hash_of(&scene.bottom));
     // An object's `mesh_sha256` is the hash of the bytes this compile read:
     // an edit of the mesh file (watched) changes it.
     parts.insert("objects", hash_of(&scene.objects));
-    parts.insert("lamps", hash_of(&scene.lamps));
+    parts.insert("lamps", hash_of(&scene.lamps().collect::<Vec<_>>()));
     parts.insert("render", hash_of(&scene.render));
     parts.insert("tally_depths", hash_of(&tally_depths(scene)));
     // Pass 1 estimates Lw toward each radiometer's view.

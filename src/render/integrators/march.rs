@@ -158,7 +158,7 @@ impl MarchSettings {
     /// image means were +5.1 ± 3.2 % and −1.8 ± 3.4 % with 2–4× less noise
     /// than deflection's (+4.4 ± 4.2 %, −1.4 ± 4.6 %): no bias resolved.
     pub fn for_scene(self, scene: &crate::scene::ir::Scene) -> MarchSettings {
-        let lamp_in_water = scene.lamps.iter().any(|l| l.position_m[2] < 0.0);
+        let lamp_in_water = scene.lamps().any(|l| l.position_m[2] < 0.0);
         MarchSettings {
             camera_truncation_deg: scene
                 .render

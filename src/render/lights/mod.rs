@@ -180,7 +180,7 @@ impl Lights {
         if let Some(s) = sky::Sky::new(scene) {
             lights.push(Light::Sky(s));
         }
-        lights.extend(scene.lamps.iter().map(|l| Light::Lamp(lamp::Lamp::new(l))));
+        lights.extend(scene.lamps().map(|l| Light::Lamp(lamp::Lamp::new(l))));
         let mut ed_above = vec![0.0; nb];
         let (mut elements, mut band_pick, mut weights) = (Vec::new(), Vec::new(), Vec::new());
         for (li, light) in lights.iter().enumerate() {

@@ -25,7 +25,7 @@ pub struct Moon {
 impl Moon {
     /// The scene's moon, when it is above the horizon.
     pub fn new(scene: &ir::Scene) -> Option<Moon> {
-        let m = scene.moon.as_ref().filter(|m| m.zenith_deg < 90.0)?;
+        let m = scene.moon().filter(|m| m.zenith_deg < 90.0)?;
         Some(Moon {
             disk: Sun::disk(m.zenith_deg, m.azimuth_deg, m.half_angle_deg, &m.irradiance),
             phase_angle_deg: m.phase_angle_deg,

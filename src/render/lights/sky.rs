@@ -26,10 +26,9 @@ pub struct Sky {
 impl Sky {
     /// The scene's sky, if it has one.
     pub fn new(scene: &ir::Scene) -> Option<Sky> {
-        let sky = scene.sky.as_ref()?;
+        let sky = scene.sky()?;
         let (sz, sa) = scene
-            .sun
-            .as_ref()
+            .sun()
             .map_or((0.0, 0.0), |s| (s.zenith_deg, s.azimuth_deg));
         // The compiler bounds the quad count and the sun is clamped to the
         // horizon, so the dome cannot fail for a compiled scene; a failure
@@ -44,8 +43,7 @@ impl Sky {
         .map(|d| d.quads)
         .unwrap_or_default();
         let cie_sun = scene
-            .sun
-            .as_ref()
+            .sun()
             .map(|s| -super::travel_direction(s.zenith_deg.min(90.0), s.azimuth_deg));
         Some(Sky {
             model: sky.model.clone(),

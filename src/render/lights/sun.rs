@@ -40,7 +40,7 @@ pub struct Sun {
 impl Sun {
     /// The scene's sun, when it is above the horizon.
     pub fn new(scene: &ir::Scene) -> Option<Sun> {
-        let s = scene.sun.as_ref().filter(|s| s.zenith_deg < 90.0)?;
+        let s = scene.sun().filter(|s| s.zenith_deg < 90.0)?;
         Some(Sun::disk(
             s.zenith_deg,
             s.azimuth_deg,
