@@ -421,7 +421,7 @@ fn run(cli: Cli) -> ExitCode {
                 let scene = c.scene.expect("scene without errors");
                 let json = match emit {
                     Emit::Ir => serde_json::to_string_pretty(&scene),
-                    Emit::Plan => serde_json::to_string_pretty(&shoal::scene::plan::plan(&scene)),
+                    Emit::Plan => serde_json::to_string_pretty(&scene.plan()),
                 };
                 match json {
                     Ok(j) => {
@@ -1013,7 +1013,7 @@ fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
             return;
         }
     };
-    let plan = shoal::scene::plan::plan(scene);
+    let plan = scene.plan();
     let set = photon_pass::PassOneSettings {
         photons,
         seed: 1,

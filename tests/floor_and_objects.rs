@@ -195,8 +195,10 @@ fn each_half_of_a_stepped_floor_reflects_like_its_own_depth() {
     let scene = compile_in(dir.path(), &src);
     // The radiometers' pass 1 shoots over their own square (footprints plus
     // 3 absorption lengths), not the whole 80 m area: this checks it too.
-    let rad = shoal::scene::plan::plan(&scene)
+    let rad = scene
+        .plan()
         .radiometer_area
+        .clone()
         .expect("a radiometer square");
     assert!(rad.side_m < 80.0, "{}", rad.side_m);
     let out = run(&scene, 1_000_000);

@@ -68,7 +68,7 @@ fn sun_at_zenith_grazing_and_below_the_horizon() {
     // Almost everything reflects at grazing incidence; what enters is finite.
     assert!(o.radiometers[0].above_surface["Eu"][0] > 0.0);
     let s = slab(&[("sun_zenith", "95 deg"), ("photons", "2000")]);
-    let plan = shoal::scene::plan::plan(&s);
+    let plan = s.plan();
     assert!(!plan.enabled(shoal::scene::plan::Pass::SunPhotons));
     let o = run(&s);
     assert_eq!(ed(&o, 0), 0.0, "no light at all");

@@ -482,8 +482,9 @@ fn harbor(
     assert!(!c.has_errors(), "{}", c.render_diagnostics());
     let codes = c.diagnostics.iter().map(|d| d.code.to_string()).collect();
     let scene = c.scene.unwrap();
-    let side = shoal::scene::plan::plan(&scene).propagation_area.side_m;
-    (shoal::watch::keys::keys(&scene), side, codes)
+    let plan = scene.plan();
+    let side = plan.propagation_area.side_m;
+    (shoal::watch::keys::keys(&scene, &plan), side, codes)
 }
 
 /// Moving or zooming the harbour's camera is a sensor edit: the

@@ -127,8 +127,7 @@ impl Scene {
 
     /// The effects plan (which passes run, and why) as JSON text.
     fn plan_json(&self) -> PyResult<String> {
-        serde_json::to_string(&shoal::scene::plan::plan(&self.ir))
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        serde_json::to_string(&self.ir.plan()).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
 
     /// The files the compile read: (name, text).

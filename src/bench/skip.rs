@@ -50,7 +50,7 @@ pub fn skip_savings(name: &str, scene: &ir::Scene, photons: u64) -> Result<Vec<S
         quality: Some(ir::Quality::Draft),
         ..Default::default()
     };
-    let plan = crate::scene::plan::plan(scene);
+    let plan = scene.plan();
     let (planned_s, planned_bytes) = time_light(scene, &o)?;
     let mut rows = Vec::new();
     let row = |pass: Pass, forced: Option<(f64, usize)>, note: String| SkipRow {

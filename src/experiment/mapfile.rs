@@ -398,7 +398,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     if !stored.iter().all(photon_ok) || !tallies_ok || !h.origin.iter().all(|x| x.is_finite()) {
         return Err(MapFileError::OutOfRange(name));
     }
-    let plan = crate::scene::plan::plan(scene);
+    let plan = scene.plan();
     let origin = glam::DVec3::from_array(h.origin);
     let max_radius_m = crate::render::search_radius_for(
         &stored,

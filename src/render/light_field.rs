@@ -198,7 +198,7 @@ fn footprint_window(
 /// Pass 1 (tallies) and, where the plan needs it, the storing photon pass
 /// and the photon map.
 pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField, String> {
-    trace_light_reusing(scene, opts, None)
+    trace_light_reusing(scene, &scene.plan(), opts, None)
 }
 
 /// [`trace_light`], with the photon map, floor map and beam index taken from
@@ -209,6 +209,7 @@ pub fn trace_light(scene: &ir::Scene, opts: &RenderOptions) -> Result<LightField
 /// the result is statistically, not bit-for-bit, that of a fresh render.
 pub fn trace_light_reusing(
     scene: &ir::Scene,
+    plan: &Plan,
     opts: &RenderOptions,
     maps: Option<&LightField>,
 ) -> Result<LightField, String> {
@@ -216,7 +217,7 @@ pub fn trace_light_reusing(
     let (quality, seed) = (settings.quality, settings.seed);
     let (preset_shots, preset_stored) = (settings.preset_photons, settings.stored_photons);
     let fixed_photons = settings.photons;
-    let plan = crate::scene::plan::plan(scene);
+    let plan = plan.clone();
     let mut warnings = Vec::new();
     let mut timer = Timer {
         times: Default::default(),

@@ -119,7 +119,9 @@ fn pass(name: Pass, enabled: bool, reason: impl Into<String>) -> PlannedPass {
 
 /// Derives the plan from a scene.
 impl ir::Scene {
-    /// The effects plan of this scene: every pass, whether it runs, and why.
+    /// The effects plan of this scene: every pass, whether it runs, and
+    /// why. Computed afresh (it is cheap, and a scene's fields may have
+    /// changed): a pipeline computes it once and hands it on.
     pub fn plan(&self) -> Plan {
         plan(self)
     }

@@ -145,9 +145,8 @@ fn maps_plan_key(plan: &Plan, varies: bool) -> Value {
     })
 }
 
-/// Computes the keys of a scene.
-pub fn keys(scene: &ir::Scene) -> SceneKeys {
-    let plan = crate::scene::plan::plan(scene);
+/// Computes the keys of a scene under its plan.
+pub fn keys(scene: &ir::Scene, plan: &Plan) -> SceneKeys {
     let mut parts = BTreeMap::new();
     parts.insert("bands", hash_of(&scene.bands));
     parts.insert("sun", hash_of(&scene.sun()));
@@ -169,13 +168,13 @@ pub fn keys(scene: &ir::Scene) -> SceneKeys {
     );
     let varies = crate::render::inhomogeneous(scene);
     parts.insert("tally_windows", hash_of(&tally_windows(scene, varies)));
-    parts.insert("plan", hash_of(&plan_key(&plan, varies)));
+    parts.insert("plan", hash_of(&plan_key(plan, varies)));
     let light = sha256_hex(serde_json::to_string(&parts).unwrap_or_default().as_bytes());
     let mut map_parts = parts.clone();
     map_parts.remove("tally_depths");
     map_parts.remove("radiometer_views");
     map_parts.remove("tally_windows");
-    map_parts.insert("plan", hash_of(&maps_plan_key(&plan, varies)));
+    map_parts.insert("plan", hash_of(&maps_plan_key(plan, varies)));
     let maps = sha256_hex(
         serde_json::to_string(&map_parts)
             .unwrap_or_default()
@@ -235,7 +234,8 @@ mod tests {
 
     fn k(a: &str, fov: &str, extra: &str) -> SceneKeys {
         let src = format!("{extra}{}", SCENE.replace("A", a).replace("FOV", fov));
-        keys(&crate::scene::compile_for_test(&src))
+        let s = crate::scene::compile_for_test(&src);
+        keys(&s, &s.plan())
     }
 
     #[test]
@@ -270,7 +270,8 @@ mod tests {
                 "measure = [Ed, Lu] }",
                 "measure = [Ed, Lu] view = (30 deg, 90 deg) }",
             );
-        let b = keys(&crate::scene::compile_for_test(&src));
+        let s = crate::scene::compile_for_test(&src);
+        let b = keys(&s, &s.plan());
         assert_eq!(
             classify(Some(&a), &b),
             Change::Light(vec!["radiometer_views"])
@@ -284,7 +285,8 @@ mod tests {
             .replace("A", "0.1 /m")
             .replace("FOV", "20 deg")
             .replace("[1 m, 2 m]", "[1 m, 3 m]");
-        let b = keys(&crate::scene::compile_for_test(&src));
+        let s = crate::scene::compile_for_test(&src);
+        let b = keys(&s, &s.plan());
         assert_eq!(classify(Some(&a), &b), Change::Light(vec!["tally_depths"]));
     }
 }

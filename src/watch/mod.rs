@@ -64,12 +64,14 @@ fn watch_set(
     v
 }
 
-/// A compiled scene waiting to be rendered.
-struct Next {
-    scene: crate::scene::ir::Scene,
-    files: Vec<(String, String)>,
-    keys: keys::SceneKeys,
-    t_save: Instant,
+/// A compiled scene waiting to be rendered, with its plan (computed once
+/// per compile: the keys, the classification and every stage read it).
+pub(super) struct Next {
+    pub(super) scene: crate::scene::ir::Scene,
+    pub(super) plan: crate::scene::plan::Plan,
+    pub(super) files: Vec<(String, String)>,
+    pub(super) keys: keys::SceneKeys,
+    pub(super) t_save: Instant,
 }
 
 /// The loop's state between events.
@@ -133,8 +135,10 @@ impl Loop<'_> {
             }
             Some(scene) => {
                 self.last_good = c.files.clone();
+                let plan = scene.plan();
                 Some(Next {
-                    keys: keys::keys(&scene),
+                    keys: keys::keys(&scene, &plan),
+                    plan,
                     scene,
                     files: c.files,
                     t_save,
@@ -203,7 +207,7 @@ pub fn run(
             && let Some(next) = pending.take()
         {
             let mut s = session.take().expect("session is home when no job runs");
-            eprintln!("[{}] {}", stamp(), s.classify(&next.scene));
+            eprintln!("[{}] {}", stamp(), s.classify(&next.keys));
             let cancel = Arc::new(AtomicBool::new(false));
             let flag = cancel.clone();
             let tx = tx.clone();
@@ -212,7 +216,7 @@ pub fn run(
                 .name("shoal-render".into())
                 .spawn(move || {
                     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        s.render(&next.scene, &next.files, flag, next.t_save)
+                        s.render(&next, flag)
                     }));
                     let end = r.unwrap_or_else(|_| {
                         RenderEnd::Failed("internal error: the render panicked".into())

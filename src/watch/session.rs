@@ -1,7 +1,7 @@
 //! A watch session: the cached light field, which sensor outputs on disk are
 //! up to date, and the staged (progressive) render of one compiled scene.
 
-use super::keys::{Change, SceneKeys, classify, keys};
+use super::keys::{Change, SceneKeys, classify};
 use crate::render::integrators::march;
 use crate::render::{self, LightField, PassRecord, RenderOptions};
 use crate::scene::ir;
@@ -160,23 +160,17 @@ impl Session {
         }
     }
 
-    /// The classification of `scene` against the last scene rendered.
-    pub fn classify(&self, scene: &ir::Scene) -> Change {
-        classify(self.last_keys.as_ref(), &keys(scene))
+    /// The classification of a scene's keys against the last scene rendered.
+    pub fn classify(&self, keys: &SceneKeys) -> Change {
+        classify(self.last_keys.as_ref(), keys)
     }
 
-    /// Renders `scene` progressively, re-using what the last render left:
+    /// Renders the scene progressively, re-using what the last render left:
     /// the light field (when no light input changed) and every sensor output
-    /// already on disk for the same sensor and light field. `t_save` is when
-    /// the triggering save was seen. Outputs are written after each stage.
-    pub fn render(
-        &mut self,
-        scene: &ir::Scene,
-        files: &[(String, String)],
-        cancel: Arc<AtomicBool>,
-        t_save: Instant,
-    ) -> RenderEnd {
-        let k = keys(scene);
+    /// already on disk for the same sensor and light field. `next.t_save` is
+    /// when the triggering save was seen. Outputs are written after each stage.
+    pub(super) fn render(&mut self, next: &super::Next, cancel: Arc<AtomicBool>) -> RenderEnd {
+        let (scene, k) = (&next.scene, &next.keys);
         self.last_keys = Some(k.clone());
         self.generation += 1;
         // Forget sensors that are gone.
@@ -201,7 +195,7 @@ impl Session {
                 .filter(|n| {
                     !self.done.get(n).is_some_and(|d| {
                         d.sensor_key == k.sensors[n]
-                            && d.light_key == *sensor_light(scene, &k, n)
+                            && d.light_key == *sensor_light(scene, k, n)
                             && d.stage >= si
                     })
                 })
@@ -209,7 +203,7 @@ impl Session {
             if wanted.is_empty() {
                 continue;
             }
-            match self.stage(scene, files, &k, si, st, &wanted, &cancel, t_save) {
+            match self.stage(next, si, st, &wanted, &cancel) {
                 Ok(summary) => (self.on_stage)(&summary),
                 Err(e) if e == render::CANCELLED => return RenderEnd::Cancelled,
                 Err(e) => return RenderEnd::Failed(e),
@@ -218,18 +212,21 @@ impl Session {
         RenderEnd::Finished
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn stage(
         &mut self,
-        scene: &ir::Scene,
-        files: &[(String, String)],
-        k: &SceneKeys,
+        next: &super::Next,
         si: usize,
         st: &Stage,
         wanted: &BTreeSet<String>,
         cancel: &Arc<AtomicBool>,
-        t_save: Instant,
     ) -> Result<StageSummary, String> {
+        let super::Next {
+            scene,
+            plan,
+            files,
+            keys: k,
+            t_save,
+        } = next;
         let t0 = Instant::now();
         let opts = RenderOptions {
             photons: st.photons.or(self.opts.photons),
@@ -261,6 +258,7 @@ impl Session {
             None => {
                 let lf = Arc::new(render::trace_light_reusing(
                     scene,
+                    plan,
                     &opts,
                     maps_from.as_ref().map(|m| &*m.0),
                 )?);
