@@ -366,3 +366,75 @@ fn a_floodlight_through_a_flat_surface_matches_its_photons() {
         );
     }
 }
+
+/// Mean of a camera's image in its one band.
+fn image_mean(s: &Scene, photons: u64) -> f64 {
+    let out = render(
+        s,
+        &RenderOptions {
+            photons: Some(photons),
+            seed: Some(2),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    let d = &out.cameras[0].1.data;
+    d.iter().sum::<f64>() / d.len() as f64
+}
+
+/// A floodlight seen mirrored in flat water: every pixel of a narrow view
+/// onto its image is the lamp's radiance I/(πr²) times the Fresnel
+/// reflectance at 45°, written out here from Fresnel's equations (a view
+/// that missed the lamp reads 0, one that added the sky's formula for it
+/// or forgot Fresnel reads 35× too much). The water
+/// absorbs and does not scatter, so nothing else reaches the camera.
+#[test]
+fn a_lamp_is_mirrored_in_flat_water() {
+    let s = compile(
+        "import std.water\nbands [500 nm]\n\
+         medium m { base = water.slab(a = 5 /m, b = 0 /m) }\n\
+         lamp flood { position = (0 m, 10 m, 5 m) intensity = 1 W/sr/nm radius = 0.5 m }\n\
+         sensor c = camera { position = (0 m, 0 m, 5 m) look_at = (0 m, 10 m, -5 m) up = (0, 0, 1)\n\
+           fov = 0.05 deg resolution = 3 x 3 }\n",
+    );
+    let n = s.surface.n_water[0];
+    let ci = std::f64::consts::FRAC_1_SQRT_2;
+    let ct = (1.0 - (1.0 - ci * ci) / (n * n)).sqrt();
+    let rs = (ci - n * ct) / (ci + n * ct);
+    let rp = (n * ci - ct) / (n * ci + ct);
+    let fresnel = 0.5 * (rs * rs + rp * rp);
+    let want = fresnel / (std::f64::consts::PI * 0.25);
+    let got = image_mean(&s, 20_000);
+    eprintln!("mirrored lamp: {got:.6e}, Fresnel × I/(πr²) = {want:.6e}");
+    // The view's ±0.025° about 45° moves the mean reflectance by ~1e-5.
+    assert!((got - want).abs() < 1e-4 * want, "{got} vs {want}");
+}
+
+/// On rough water a lamp's glint comes by next-event estimation, as the
+/// sun's does: a lamp 2 km away in the sun's direction with intensity
+/// E·d² glints as that sun of irradiance E (the direction to it changes by
+/// under 0.3° across the view, its distance by under 0.5 %).
+#[test]
+fn a_distant_lamp_glints_as_the_sun() {
+    let view = "medium m { base = water.slab(a = 5 /m, b = 0 /m) }\nsurface { wind = 5 m/s }\n\
+        sensor c = camera { position = (0 m, 6.428 m, 7.660 m) look_at = (0 m, 0 m, 0 m) up = (0, 0, 1)\n\
+        fov = 10 deg resolution = 8 x 8 }\n";
+    let sun = compile(&format!(
+        "import std.water\nbands [500 nm]\n\
+         sun {{ zenith = 40 deg azimuth = 180 deg irradiance = 1 W/m^2/nm }}\n{view}"
+    ));
+    let d: f64 = 2000.0;
+    let (y, z) = (-d * 40f64.to_radians().sin(), d * 40f64.to_radians().cos());
+    let lamp = compile(&format!(
+        "import std.water\nbands [500 nm]\n\
+         lamp far {{ position = (0 m, {y} m, {z} m) intensity = {} W/sr/nm radius = 1 m }}\n{view}",
+        d * d
+    ));
+    let (a, b) = (image_mean(&sun, 20_000), image_mean(&lamp, 20_000));
+    eprintln!(
+        "glint: sun {a:.5e}, lamp {b:.5e} ({:+.2} %)",
+        100.0 * (b / a - 1.0)
+    );
+    assert!(a > 0.0);
+    assert!((b / a - 1.0).abs() < 0.02, "sun {a} vs lamp {b}");
+}

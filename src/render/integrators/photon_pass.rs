@@ -244,15 +244,17 @@ pub fn trace_cancellable(
                 // Facets for the water-leaving estimate on a rough surface
                 // come from a stream of their own (the photon's is unchanged).
                 let mut nee_rng = Rng::new(set.seed ^ 0x4C57_5EED_0000_0001, i);
+                let mut out = Sinks {
+                    pt: &mut local,
+                    budget: &mut budget,
+                    stored: &mut stored,
+                };
                 let band = trace_one(
                     &emitter,
-                    column,
-                    set,
-                    &lu,
+                    (column, set, &lu),
                     (&mut rng, &mut nee_rng),
-                    &mut local,
-                    &mut budget,
-                    (&mut stored, &mut stack),
+                    &mut out,
+                    &mut stack,
                 );
                 budget.shot += 1;
                 if let Some(b) = band {
@@ -537,16 +539,31 @@ fn cross_planes(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What a photon's way to the water reads: the column, the pass's
+/// settings, the area's centre (positions are relative to it) and the power
+/// each photon carries.
+#[derive(Clone, Copy)]
+struct Entry<'a> {
+    col: &'a Column,
+    set: &'a PassOneSettings,
+    origin: DVec3,
+    flux: f64,
+}
+
+/// What one shot photon writes as it goes: its tallies, the energy budget
+/// and the stored photons (volume, surfaces).
+struct Sinks<'a> {
+    pt: &'a mut PhotonTally,
+    budget: &'a mut Budget,
+    stored: &'a mut [Vec<StoredPhoton>; 2],
+}
+
 fn trace_one(
     emitter: &Emitter,
-    col: &Column,
-    set: &PassOneSettings,
-    est: &Estimators,
+    (col, set, est): (&Column, &PassOneSettings, &Estimators),
     (rng, nee_rng): (&mut Rng, &mut Rng),
-    pt: &mut PhotonTally,
-    budget: &mut Budget,
-    (stored, stack): (&mut [Vec<StoredPhoton>; 2], &mut Vec<InWater>),
+    out: &mut Sinks,
+    stack: &mut Vec<InWater>,
 ) -> Option<usize> {
     let emitted = emitter.emit(rng)?;
     let band = emitted.band;
@@ -555,8 +572,14 @@ fn trace_one(
     // the world origin keep their precision) and wrapped periodically.
     let origin = DVec3::new(set.area_center[0], set.area_center[1], 0.0);
     let flux = emitter.photon_power(set.photons);
+    let entry = Entry {
+        col,
+        set,
+        origin,
+        flux,
+    };
     let start = match emitted.at {
-        None => enter_water(emitted, col, set, origin, flux, rng, pt, budget, stored),
+        None => enter_water(emitted, &entry, rng, out),
         Some(at) => {
             let p = at - origin;
             let pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), p.z);
@@ -575,9 +598,7 @@ fn trace_one(
                     from_collision: false,
                 })
             } else {
-                lamp_into_water(
-                    emitted, pos, col, set, origin, flux, rng, pt, budget, stored,
-                )
+                lamp_into_water(emitted, pos, &entry, rng, out)
             }
         }
     };
@@ -598,14 +619,7 @@ fn trace_one(
     stack.clear();
     stack.push(start);
     while let Some(photon) = stack.pop() {
-        walk.run(
-            photon,
-            (rng, nee_rng),
-            pt,
-            budget,
-            stored,
-            (&mut *stack, &mut copies_left),
-        );
+        walk.run(photon, (rng, nee_rng), out, (&mut *stack, &mut copies_left));
     }
     Some(band)
 }
@@ -614,18 +628,8 @@ fn trace_one(
 /// over the area: past the objects above the water and through the
 /// surface. None when it does not enter the water (absorbed by an object,
 /// reflected to the sky, masked).
-#[allow(clippy::too_many_arguments)]
-fn enter_water(
-    emitted: Emitted,
-    col: &Column,
-    set: &PassOneSettings,
-    origin: DVec3,
-    flux: f64,
-    rng: &mut Rng,
-    pt: &mut PhotonTally,
-    budget: &mut Budget,
-    stored: &mut [Vec<StoredPhoton>; 2],
-) -> Option<InWater> {
+fn enter_water(emitted: Emitted, e: &Entry, rng: &mut Rng, out: &mut Sinks) -> Option<InWater> {
+    let (col, set) = (e.col, e.set);
     let mut dir = emitted.dir;
     let band = emitted.band;
     // Straight from the sun's disk until something scatters or reflects it.
@@ -639,13 +643,13 @@ fn enter_water(
     // Objects above the water first (a pier's deck shades the water).
     if col.solids.top_z > 0.0 {
         let leg = (pos, dir, band, direct);
-        let (p, d) = air_leg(col, set, origin, leg, None, flux, rng, budget, stored)?;
+        let (p, d) = air_leg(e, leg, None, rng, out)?;
         pos = DVec3::new(wrap(p.x, half), wrap(p.y, half), 0.0);
         // Reflected by an object: no longer the sun's direct beam.
         direct &= d == dir;
         dir = d;
     }
-    cross_into_water(col, set, pos, dir, band, direct, rng, pt, budget)
+    cross_into_water(e, (pos, dir, band, direct), rng, out)
 }
 
 /// A photon of a lamp above the water, from the lamp at area-relative
@@ -655,19 +659,14 @@ fn enter_water(
 /// the lamp's refracted light comes by next-event estimation too
 /// ([`crate::render::lights::lamp::Lamp::light_at`]); under waves its light
 /// there comes from the photons alone.
-#[allow(clippy::too_many_arguments)]
 fn lamp_into_water(
     emitted: Emitted,
     pos: DVec3,
-    col: &Column,
-    set: &PassOneSettings,
-    origin: DVec3,
-    flux: f64,
+    e: &Entry,
     rng: &mut Rng,
-    pt: &mut PhotonTally,
-    budget: &mut Budget,
-    stored: &mut [Vec<StoredPhoton>; 2],
+    out: &mut Sinks,
 ) -> Option<InWater> {
+    let (col, set) = (e.col, e.set);
     let (mut dir, band) = (emitted.dir, emitted.band);
     let half = set.area_side / 2.0;
     let mut direct = col.surface.is_flat();
@@ -679,36 +678,31 @@ fn lamp_into_water(
             pos
         };
         let leg = (surface, dir, band, true);
-        let (p, d) = air_leg(col, set, origin, leg, Some(pos), flux, rng, budget, stored)?;
+        let (p, d) = air_leg(e, leg, Some(pos), rng, out)?;
         at = p;
         // Reflected by an object: no longer the lamp's direct light.
         direct &= d == dir;
         dir = d;
     } else if dir.z >= 0.0 {
-        budget.escaped_up += 1;
+        out.budget.escaped_up += 1;
         return None;
     } else {
         at = pos + dir * (pos.z / -dir.z);
     }
     let at = DVec3::new(wrap(at.x, half), wrap(at.y, half), 0.0);
-    cross_into_water(col, set, at, dir, band, direct, rng, pt, budget)
+    cross_into_water(e, (at, dir, band, direct), rng, out)
 }
 
 /// Air → water at area-relative `pos` on the mean surface: Fresnel
 /// reflection back to the sky, or the refracted photon's walk start.
-#[allow(clippy::too_many_arguments)]
 fn cross_into_water(
-    col: &Column,
-    set: &PassOneSettings,
-    pos: DVec3,
-    dir: DVec3,
-    band: usize,
-    direct: bool,
+    e: &Entry,
+    (pos, dir, band, direct): (DVec3, DVec3, usize, bool),
     rng: &mut Rng,
-    pt: &mut PhotonTally,
-    budget: &mut Budget,
+    out: &mut Sinks,
 ) -> Option<InWater> {
-    let origin = DVec3::new(set.area_center[0], set.area_center[1], 0.0);
+    let (col, set, origin) = (e.col, e.set, e.origin);
+    let (pt, budget) = (&mut *out.pt, &mut *out.budget);
     budget.interactions += 1;
     let c = col.surface.cross(
         pos.x + origin.x,
@@ -793,16 +787,14 @@ impl Walk<'_> {
     /// Follows `photon` through the water until it is absorbed, leaves or
     /// is lost, tallying as it goes; copies it splits into go on `stack`
     /// (at most `copies_left` more for this shot photon).
-    #[allow(clippy::too_many_arguments)]
     fn run(
         &self,
         photon: InWater,
         (rng, nee_rng): (&mut Rng, &mut Rng),
-        pt: &mut PhotonTally,
-        budget: &mut Budget,
-        stored: &mut [Vec<StoredPhoton>; 2],
+        out: &mut Sinks,
         (stack, copies_left): (&mut Vec<InWater>, &mut u32),
     ) {
+        let (pt, budget, stored) = (&mut *out.pt, &mut *out.budget, &mut *out.stored);
         let Walk {
             col,
             set,
@@ -1151,18 +1143,20 @@ impl Walk<'_> {
 /// on z = 0, direction), or None when an object absorbed it or it went
 /// back to the sky. Arrivals on objects are stored for their irradiance in
 /// pass 2.
-#[allow(clippy::too_many_arguments)]
 fn air_leg(
-    col: &Column,
-    set: &PassOneSettings,
-    origin: DVec3,
+    e: &Entry,
     (at, mut dir, band, direct): (DVec3, DVec3, usize, bool),
     start: Option<DVec3>,
-    flux: f64,
     rng: &mut Rng,
-    budget: &mut Budget,
-    stored: &mut [Vec<StoredPhoton>; 2],
+    out: &mut Sinks,
 ) -> Option<(DVec3, DVec3)> {
+    let Entry {
+        col,
+        set,
+        origin,
+        flux,
+    } = *e;
+    let (budget, stored) = (&mut *out.budget, &mut *out.stored);
     let solids = &col.solids;
     let down = (-dir.z).max(1e-12);
     let (mut from, mut reach) = match start {

@@ -11,6 +11,7 @@
 use crate::render::control::Control;
 use crate::render::integrators::march::InWaterRadiance;
 use crate::render::lights::Lights;
+use crate::render::lights::lamp::Lamp;
 use crate::render::rng::Rng;
 use crate::scene::ir;
 use glam::DVec3;
@@ -252,13 +253,7 @@ fn trace_view(
             .then(|| solids.object_hit(eye, dir, t.min(1e6)))
             .flatten();
         let reach = object.as_ref().map_or(t.min(1e6), |h| h.t);
-        if let Some(lamp) = lights
-            .lamps()
-            .filter(|l| !l.in_water())
-            .filter_map(|l| l.hit(eye, dir, reach).map(|t| (t, l)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, l)| l)
-        {
+        if let Some(lamp) = nearest_air_lamp(lights, eye, dir, reach) {
             lamp.add_radiance(dir, weight_surface, out);
             return;
         }
@@ -289,11 +284,18 @@ fn trace_view(
             return;
         }
         if let Some(refl) = c.reflected {
-            // The sky, or an object mirrored in the water.
+            // The sky, an object or (on a mirror) a lamp in the water.
             let seen = (solids.top_z > 0.0)
                 .then(|| solids.object_hit(hit + refl * 1e-6, refl, 1e6))
                 .flatten();
-            match seen {
+            let reach = seen.as_ref().map_or(1e6, |h| h.t);
+            let mirrored_lamp = (!rough)
+                .then(|| nearest_air_lamp(lights, hit + refl * 1e-6, refl, reach))
+                .flatten();
+            if let Some(lamp) = mirrored_lamp {
+                lamp.add_radiance(refl, weight_surface * c.weight * c.reflectance, out);
+            }
+            match seen.filter(|_| mirrored_lamp.is_none()) {
                 Some(_) if weight <= 0.0 => {}
                 Some(h) => {
                     let mut l = vec![0.0; nb];
@@ -302,6 +304,7 @@ fn trace_view(
                         out[b] += weight * c.weight * c.reflectance * l[b];
                     }
                 }
+                None if mirrored_lamp.is_some() => {}
                 None if rough => lights.add_diffuse_radiance(
                     refl,
                     weight_surface * c.weight * c.reflectance,
@@ -321,6 +324,13 @@ fn trace_view(
                 for b in 0..nb {
                     out[b] += weight_surface * g * sun.radiance[b] * omega;
                 }
+            }
+        }
+        // So does each lamp's in the air: a small sphere that sampled
+        // facets would find as rarely as the sun.
+        if rough {
+            for lamp in lights.lamps().filter(|l| !l.in_water()) {
+                add_lamp_glint(m, lamp, hit, dir, n_mean, weight_surface, out);
             }
         }
         if let Some(tdir) = c.transmitted.filter(|_| weight > 0.0) {
@@ -411,5 +421,49 @@ fn trace_view(
                 out[b] += weight * c.weight * r.transmittance[b] * c.reflectance * below[b];
             }
         }
+    }
+}
+
+/// The nearest lamp in the air that a ray from `from` along `dir` meets
+/// within `reach`.
+fn nearest_air_lamp(lights: &Lights, from: DVec3, dir: DVec3, reach: f64) -> Option<&Lamp> {
+    lights
+        .lamps()
+        .filter(|l| !l.in_water())
+        .filter_map(|l| l.hit(from, dir, reach).map(|t| (t, l)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, l)| l)
+}
+
+/// Adds a lamp's glint on a rough surface at `hit`, seen along `view`, by
+/// next-event estimation: the surface's glint density toward the lamp
+/// ([`crate::render::surface::Surface::glint`], as for the sun) times the
+/// lamp's irradiance there, I(θ)/d² normal to its light, unless an object
+/// shades the point.
+fn add_lamp_glint(
+    m: &dyn InWaterRadiance,
+    lamp: &Lamp,
+    hit: DVec3,
+    view: DVec3,
+    n_water: f64,
+    weight: f64,
+    out: &mut [f64],
+) {
+    let to = lamp.position - hit;
+    let d = to.length();
+    if d <= lamp.radius {
+        return;
+    }
+    let to_lamp = to / d;
+    let surface = &m.column().surface;
+    let g = surface.glint(hit.x, hit.y, view, to_lamp, n_water);
+    let solids = &m.column().solids;
+    let shaded = solids.top_z > 0.0 && solids.object_hit(hit, to_lamp, d - lamp.radius).is_some();
+    if g <= 0.0 || shaded {
+        return;
+    }
+    let w = weight * g * lamp.relative(-to_lamp) / (d * d);
+    for (o, i) in out.iter_mut().zip(&lamp.intensity) {
+        *o += w * i;
     }
 }
