@@ -16,6 +16,7 @@ use super::peak::PEAK_ROULETTE;
 pub use super::peak::Peak;
 use crate::render::boundary::effective_volume;
 use crate::render::lights::lamp::Lamp;
+use crate::render::lights::next_event::{Direct, NextEvent, direct_lights};
 use crate::render::medium::Column;
 use crate::render::phase_table::SmoothedMixture;
 use crate::render::photon::StoredPhoton;
@@ -637,29 +638,12 @@ impl<'a> Marcher<'a> {
             self.direct_by_next_event(),
             out,
         );
-        if let Some(sun) = sun {
-            sun.add_irradiance_on(self.column, p, h.normal, rng, out);
-        }
-        if s.sun_next_event {
-            self.add_lamps_on(p, h.normal, out);
+        let lamps = if s.sun_next_event { self.lamps } else { &[] };
+        for light in direct_lights(sun, lamps) {
+            light.add_irradiance_on(self.column, p, h.normal, rng, out);
         }
         for (b, v) in out.iter_mut().enumerate() {
             *v *= self.column.solids.reflectance(h.solid, bottom, b) / std::f64::consts::PI;
-        }
-    }
-
-    /// Adds every lamp's direct irradiance on a face at `p` with outward
-    /// `normal` (W m⁻² nm⁻¹ per band) to `out`.
-    fn add_lamps_on(&self, p: DVec3, normal: DVec3, out: &mut [f64]) {
-        let mut e = vec![0.0; out.len()];
-        let from = p + normal * 1e-6;
-        for lamp in self.lamps {
-            if let Some((travel, _)) = lamp.light_at(self.column, from, &mut e) {
-                let cos = (-travel.dot(normal)).max(0.0);
-                for (o, e) in out.iter_mut().zip(&e) {
-                    *o += e * cos;
-                }
-            }
         }
     }
 
@@ -830,6 +814,7 @@ impl<'a> Marcher<'a> {
     ) -> Leg {
         let nb = self.widths_nm.len();
         let mut est = vec![0.0; nb];
+        let mut sun_light = vec![Direct::default(); nb];
         let w_out = -dir;
         let s = &self.settings;
         let query = SpectralQuery {
@@ -984,17 +969,20 @@ impl<'a> Marcher<'a> {
             // near the beam (no truncation: the beam is a near-delta, which
             // delta-M's smooth-radiance assumption does not fit; a walk
             // deflected in the peak leaves the disk out for this reason).
-            if let Some(beam) = sun.and_then(|sun| sun.sample(self.column, pos + dir * t, rng)) {
-                for (b, e) in est.iter_mut().enumerate() {
-                    if let Some((travel, irr, sigma)) = beam.band(self.column, b) {
+            if let Some(sun) = sun
+                && sun.direct_at(self.column, pos + dir * t, rng, &mut sun_light)
+            {
+                for (b, (e, d)) in est.iter_mut().zip(&sun_light).enumerate() {
+                    // A band the beam does not reach adds nothing.
+                    if d.irradiance != 0.0 {
                         let scatter = c_full[b] * albedo[b];
                         let beta = crate::render::lights::sun::SunBeam::phase(
                             mix,
                             b,
-                            travel.dot(w_out),
-                            sigma,
+                            d.travel.dot(w_out),
+                            d.sigma,
                         );
-                        *e += scatter * beta * irr * self.widths_nm[b];
+                        *e += scatter * beta * d.irradiance * self.widths_nm[b];
                     }
                 }
             }

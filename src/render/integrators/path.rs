@@ -24,6 +24,7 @@ use crate::optics::phase::scatter_direction;
 use crate::render::integrators::march::{InWaterRadiance, RayResult};
 use crate::render::lights::Lights;
 use crate::render::lights::lamp::Lamp;
+use crate::render::lights::next_event::{Direct, direct_lights};
 use crate::render::lights::sun::SunBeam;
 use crate::render::medium::{Column, Slab};
 use crate::render::rng::Rng;
@@ -116,11 +117,9 @@ impl<'a> PathTracer<'a> {
                         albedo, phase: mix, ..
                     } = &col.slabs[i];
                     let albedo = albedo[band];
-                    if let Some((travel, e, sigma)) = self.sun_at(pos, band, rng) {
-                        l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
-                    }
-                    for (travel, e, sigma) in self.lamps_at(pos, band) {
-                        l += w * albedo * e * SunBeam::phase(mix, band, travel.dot(-dir), sigma);
+                    for d in self.direct_at(pos, band, rng) {
+                        let beta = SunBeam::phase(mix, band, d.travel.dot(-dir), d.sigma);
+                        l += w * albedo * d.irradiance * beta;
                     }
                     if rng.next_f64() >= albedo {
                         break;
@@ -133,12 +132,9 @@ impl<'a> PathTracer<'a> {
                     pos = p + normal * 1e-7;
                     let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
                     let rho = col.solids.reflectance(solid, bottom, band);
-                    if let Some((travel, e, _)) = self.sun_at(pos, band, rng) {
-                        // The beam's irradiance on the (possibly sloping) floor.
-                        l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
-                    }
-                    for (travel, e, _) in self.lamps_at(pos, band) {
-                        l += w * rho / PI * e * (-travel.dot(normal)).max(0.0);
+                    for d in self.direct_at(pos, band, rng) {
+                        // The light's irradiance on the (possibly sloping) floor.
+                        l += w * rho / PI * d.irradiance * (-d.travel.dot(normal)).max(0.0);
                     }
                     if rng.next_f64() >= rho {
                         break;
@@ -181,25 +177,12 @@ impl<'a> PathTracer<'a> {
         v[band]
     }
 
-    /// The sun's refracted beam at `pos` (see [`SunBeam::at`]); None
-    /// without next-event estimation.
-    fn sun_at(&self, pos: DVec3, band: usize, rng: &mut Rng) -> Option<(DVec3, f64, f64)> {
-        self.sun
-            .as_ref()?
-            .sample(self.column, pos, rng)?
-            .band(self.column, band)
-    }
-
-    /// Each lamp's direct light at `pos` in `band`: its direction of
-    /// travel, the irradiance normal to it and the sphere's angular radius.
-    fn lamps_at(&self, pos: DVec3, band: usize) -> Vec<(DVec3, f64, f64)> {
-        let mut e = vec![0.0; self.column.n.len()];
-        self.lamps
-            .iter()
-            .filter_map(|l| {
-                let (travel, sigma) = l.light_at(self.column, pos, &mut e)?;
-                Some((travel, e[band], sigma))
-            })
+    /// The direct light at `pos` in `band` of every light next-event
+    /// estimation follows (the sun's refracted beam, the lamps), in that
+    /// order.
+    fn direct_at(&self, pos: DVec3, band: usize, rng: &mut Rng) -> Vec<Direct> {
+        direct_lights(self.sun.as_ref(), &self.lamps)
+            .filter_map(|l| l.direct_in_band(self.column, pos, band, rng))
             .collect()
     }
 

@@ -28,6 +28,7 @@
 
 pub mod lamp;
 pub mod moon;
+pub mod next_event;
 pub mod sky;
 pub mod sun;
 

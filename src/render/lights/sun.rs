@@ -312,37 +312,10 @@ impl SunBeam {
         })
     }
 
-    /// Adds the sun's direct irradiance on a solid's face at `p` with
-    /// outward `normal`, per band (W m⁻² nm⁻¹), to `out`: above the water
-    /// the disk's beam unless an object shades it, in the water the
-    /// refracted beam of [`SunBeam::sample`] (shaded by the floor and objects).
-    pub fn add_irradiance_on(
-        &self,
-        column: &Column,
-        p: DVec3,
-        normal: DVec3,
-        rng: &mut Rng,
-        out: &mut [f64],
-    ) {
-        let from = p + normal * 1e-6;
-        if p.z > 0.0 {
-            let to = -self.travel;
-            let cos = to.dot(normal);
-            if cos > 0.0 && column.solids.object_hit(from, to, 1e6).is_none() {
-                for (o, e) in out.iter_mut().zip(&self.irradiance) {
-                    *o += e * cos;
-                }
-            }
-            return;
-        }
-        let Some(beam) = self.sample(column, from, rng) else {
-            return;
-        };
-        for (b, o) in out.iter_mut().enumerate() {
-            if let Some((travel, e, _)) = beam.band(column, b) {
-                *o += e * (-travel.dot(normal)).max(0.0);
-            }
-        }
+    /// The sun's irradiance on a plane normal to its beam above the
+    /// water, per band.
+    pub fn irradiance(&self) -> &[f64] {
+        &self.irradiance
     }
 
     /// The beam at `pos` (in the water) in `band` under a flat surface: its
