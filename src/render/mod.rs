@@ -392,12 +392,8 @@ fn records(plan: &Plan, timer: &Timer, map_built: bool) -> Vec<PassRecord> {
             let ran = p.enabled;
             let time_s = match p.name {
                 _ if !ran => 0.0,
-                Pass::SunPhotons
-                | Pass::MoonPhotons
-                | Pass::SkyPhotons
-                | Pass::LampPhotons
-                | Pass::Bottom
-                | Pass::Objects => t("pass1") + t("photon_pass"),
+                p if p.is_light() => t("pass1") + t("photon_pass"),
+                Pass::Bottom | Pass::Objects => t("pass1") + t("photon_pass"),
                 Pass::Radiometers => t("radiometer_march"),
                 Pass::VolumePhotonMap if map_built => t("photon_pass") + t("map_build"),
                 Pass::CameraMarch => t("camera_march") + t("beam_build"),

@@ -55,6 +55,23 @@ impl Pass {
     }
 }
 
+impl Pass {
+    /// The photon pass of each light kind, in emission order. A pass of
+    /// pass 1 that a light owns: watch re-runs it with the light field, and
+    /// its time is pass 1's.
+    pub const LIGHTS: [Pass; 4] = [
+        Pass::SunPhotons,
+        Pass::MoonPhotons,
+        Pass::SkyPhotons,
+        Pass::LampPhotons,
+    ];
+
+    /// Whether this is a light's photon pass ([`Pass::LIGHTS`]).
+    pub fn is_light(self) -> bool {
+        Pass::LIGHTS.contains(&self)
+    }
+}
+
 impl std::fmt::Display for Pass {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())

@@ -13,8 +13,8 @@ use std::collections::BTreeMap;
 /// Hashes of one compiled scene.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SceneKeys {
-    /// Per light input (`bands`, `sun`, `sky`, `surface`, `medium`, `bottom`,
-    /// `objects`, `lamps`, `render`, `tally_depths`, `radiometer_views`,
+    /// Per light input (`bands`, each light kind present — `sun`, `moon`,
+    /// `sky`, `lamp` —, `surface`, `medium`, `bottom`, `objects`, `render`, `tally_depths`, `radiometer_views`,
     /// `tally_windows`, `plan`), its hash.
     pub light_parts: BTreeMap<&'static str, String>,
     /// One hash of all light inputs: the light field's cache key.
@@ -149,16 +149,21 @@ fn maps_plan_key(plan: &Plan, varies: bool) -> Value {
 pub fn keys(scene: &ir::Scene, plan: &Plan) -> SceneKeys {
     let mut parts = BTreeMap::new();
     parts.insert("bands", hash_of(&scene.bands));
-    parts.insert("sun", hash_of(&scene.sun()));
-    parts.insert("moon", hash_of(&scene.moon()));
-    parts.insert("sky", hash_of(&scene.sky()));
+    // One part per kind of light present, named by its block (`sun`,
+    // `moon`, `sky`, `lamp`): a new light kind needs no key of its own.
+    let mut lights: BTreeMap<&'static str, Vec<&ir::Light>> = BTreeMap::new();
+    for l in &scene.lights {
+        lights.entry(l.kind()).or_default().push(l);
+    }
+    for (kind, group) in lights {
+        parts.insert(kind, hash_of(&group));
+    }
     parts.insert("surface", hash_of(&scene.surface));
     parts.insert("medium", hash_of(&scene.medium));
     parts.insert("bottom", hash_of(&scene.bottom));
     // An object's `mesh_sha256` is the hash of the bytes this compile read:
     // an edit of the mesh file (watched) changes it.
     parts.insert("objects", hash_of(&scene.objects));
-    parts.insert("lamps", hash_of(&scene.lamps().collect::<Vec<_>>()));
     parts.insert("render", hash_of(&scene.render));
     parts.insert("tally_depths", hash_of(&tally_depths(scene)));
     // Pass 1 estimates Lw toward each radiometer's view.
@@ -199,12 +204,19 @@ pub fn classify(old: Option<&SceneKeys>, new: &SceneKeys) -> Change {
         return Change::First;
     };
     if old.light != new.light {
-        let parts = new
+        // Parts added, edited or removed (a light kind that is gone).
+        let mut parts: Vec<&'static str> = new
             .light_parts
             .iter()
             .filter(|(k, v)| old.light_parts.get(*k) != Some(v))
             .map(|(k, _)| *k)
             .collect();
+        parts.extend(
+            old.light_parts
+                .keys()
+                .filter(|k| !new.light_parts.contains_key(*k)),
+        );
+        parts.sort_unstable();
         return Change::Light(parts);
     }
     let mut names: Vec<String> = new
@@ -250,6 +262,35 @@ mod tests {
         let a = k("0.1 /m", "20 deg", "");
         let b = k("0.2 /m", "20 deg", "");
         assert_eq!(classify(Some(&a), &b), Change::Light(vec!["medium"]));
+    }
+
+    /// Each light kind is its own part, found from the scene's lights: a
+    /// lamp added, and then the sun removed, are named as such.
+    #[test]
+    fn lights_are_keyed_by_kind() {
+        let a = k("0.1 /m", "20 deg", "");
+        let lamp = "lamp t { position = (0 m, 0 m, -1 m) intensity = 1 W/sr/nm }\n";
+        let b = k("0.1 /m", "20 deg", lamp);
+        let Change::Light(parts) = classify(Some(&a), &b) else {
+            panic!("a lamp is a light change");
+        };
+        assert!(
+            parts.contains(&"lamp") && !parts.contains(&"sun"),
+            "{parts:?}"
+        );
+        let src = format!(
+            "{lamp}{}",
+            SCENE.replace("A", "0.1 /m").replace("FOV", "20 deg")
+        )
+        .replace("sun { zenith = 10 deg irradiance = 1 W/m^2/nm }\n", "");
+        let s = crate::scene::compile_for_test(&src);
+        let Change::Light(parts) = classify(Some(&b), &keys(&s, &s.plan())) else {
+            panic!("removing the sun is a light change");
+        };
+        assert!(
+            parts.contains(&"sun") && !parts.contains(&"lamp"),
+            "{parts:?}"
+        );
     }
 
     #[test]

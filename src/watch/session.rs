@@ -376,12 +376,9 @@ fn requested_settings(scene: &ir::Scene, o: &WatchOptions) -> render::settings::
     )
 }
 
-/// Passes of pass 1 (the light field).
-pub const LIGHT_PASSES: [Pass; 8] = [
-    Pass::SunPhotons,
-    Pass::MoonPhotons,
-    Pass::SkyPhotons,
-    Pass::LampPhotons,
+/// Passes of pass 1 (the light field) besides the lights' own
+/// ([`Pass::LIGHTS`]).
+pub const LIGHT_PASSES: [Pass; 4] = [
     Pass::WaveSurface,
     Pass::Bottom,
     Pass::VolumePhotonMap,
@@ -434,7 +431,7 @@ fn mark_passes(
         let is = |pass: Pass| name == pass.name();
         let reused = if MAP_PASSES.iter().any(|l| is(*l)) && maps_reused {
             true
-        } else if LIGHT_PASSES.iter().any(|l| is(*l)) {
+        } else if Pass::LIGHTS.iter().chain(&LIGHT_PASSES).any(|l| is(*l)) {
             light_reused
         } else if is(Pass::CameraMarch) {
             !any(true)
