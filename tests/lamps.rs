@@ -438,3 +438,86 @@ fn a_distant_lamp_glints_as_the_sun() {
     assert!(a > 0.0);
     assert!((b / a - 1.0).abs() < 0.02, "sun {a} vs lamp {b}");
 }
+
+/// A radiometer above flat water sees a lamp in the air mirrored: averaged
+/// over its footprint (side w, as Lw is) the sphere fills the ellipse where
+/// the reflected view meets it, area πR²/μ, at radiance I/(πR²), so
+/// Lsr = R(θv)·I/(μ w²) — written out here from Fresnel's law. A footprint
+/// too small to hold that ellipse sees nothing.
+#[test]
+fn a_radiometer_sees_a_lamp_mirrored_in_flat_water() {
+    let scene = |footprint: f64| {
+        compile(&format!(
+            "import std.water\nbands [500 nm]\n\
+             medium m {{ base = water.slab(a = 0.5 /m, b = 0 /m) }}\n\
+             lamp pole {{ position = (0 m, 0 m, 5 m) intensity = 2 W/sr/nm radius = 0.1 m }}\n\
+             sensor p = radiometer {{ at = (0 m, 0 m) depths = [1 m] footprint = {footprint} m\n\
+               measure = [Ed] view = (30 deg, 90 deg) }}\n"
+        ))
+    };
+    let lsr = |s: &Scene| {
+        let out = render(
+            s,
+            &RenderOptions {
+                photons: Some(20_000),
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap();
+        out.radiometers[0].above_surface["Lsr"][0]
+    };
+    let s = scene(10.0);
+    let mu = 30f64.to_radians().cos();
+    let n = s.surface.n_water[0];
+    let r0 =
+        ((mu - (n * n - 1.0 + mu * mu).sqrt()) / (mu + (n * n - 1.0 + mu * mu).sqrt())).powi(2);
+    let cos_t = (1.0 - (1.0 - mu * mu) / (n * n)).sqrt();
+    let rp = ((n * mu - cos_t) / (n * mu + cos_t)).powi(2);
+    let want = 0.5 * (r0 + rp) * 2.0 / (mu * 100.0);
+    let got = lsr(&s);
+    assert!((got - want).abs() < 1e-9 * want, "Lsr {got} vs {want}");
+    // The ellipse's centre lies 5 m · tan 30° = 2.9 m from the footprint's.
+    assert_eq!(lsr(&scene(4.0)), 0.0);
+}
+
+/// On rough water a radiometer's Lsr holds each air lamp's glint by
+/// next-event estimation; a lamp 2 km away along the sun's direction with
+/// I = E·d² lights the surface as the sun does, so its glint is the sun's.
+#[test]
+fn a_radiometer_sees_a_distant_lamp_glint_as_the_sun() {
+    let view = "medium m { base = water.slab(a = 5 /m, b = 0 /m) }\nsurface { wind = 5 m/s }\n\
+        sensor p = radiometer { at = (0 m, 0 m) depths = [1 m] measure = [Ed] view = (30 deg, 0 deg) }\n";
+    let sun = compile(&format!(
+        "import std.water\nbands [500 nm]\n\
+         sun {{ zenith = 30 deg azimuth = 180 deg irradiance = 1 W/m^2/nm }}\n{view}"
+    ));
+    let d: f64 = 2000.0;
+    let (y, z) = (-d * 30f64.to_radians().sin(), d * 30f64.to_radians().cos());
+    let lamp = compile(&format!(
+        "import std.water\nbands [500 nm]\n\
+         lamp far {{ position = (0 m, {y} m, {z} m) intensity = {} W/sr/nm radius = 1 m }}\n{view}",
+        d * d
+    ));
+    let lsr = |s: &Scene| {
+        let out = render(
+            s,
+            &RenderOptions {
+                photons: Some(20_000),
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap();
+        let r = &out.radiometers[0];
+        (r.above_surface["Lsr"][0], r.above_surface_stderr["Lsr"][0])
+    };
+    let ((a, sa), (b, sb)) = (lsr(&sun), lsr(&lamp));
+    eprintln!(
+        "Lsr: sun {a:.5e} ± {sa:.1e}, lamp {b:.5e} ± {sb:.1e} ({:+.2} %)",
+        100.0 * (b / a - 1.0)
+    );
+    assert!(a > 0.0);
+    assert!(
+        (b - a).abs() < 4.0 * sa.hypot(sb) + 0.002 * a,
+        "sun {a} vs lamp {b}"
+    );
+}

@@ -168,6 +168,40 @@ impl Lamp {
         }
     }
 
+    /// Adds `weight ×` the lamp's glint on a rough surface at `hit` seen
+    /// along `view` (a ray travelling down) to `out`, by next-event
+    /// estimation: the surface's glint density toward the lamp
+    /// ([`crate::render::surface::Surface::glint`], as for the sun) times
+    /// its irradiance there, I(θ)/d² normal to its light, unless an object
+    /// shades the point. Cameras and radiometers' Lsr both use it.
+    pub fn add_glint(
+        &self,
+        column: &Column,
+        hit: DVec3,
+        view: DVec3,
+        n_water: f64,
+        weight: f64,
+        out: &mut [f64],
+    ) {
+        let to = self.position - hit;
+        let d = to.length();
+        if d <= self.radius {
+            return;
+        }
+        let to_lamp = to / d;
+        let g = column.surface.glint(hit.x, hit.y, view, to_lamp, n_water);
+        let solids = &column.solids;
+        let shaded =
+            solids.top_z > 0.0 && solids.object_hit(hit, to_lamp, d - self.radius).is_some();
+        if g <= 0.0 || shaded {
+            return;
+        }
+        let w = weight * g * self.relative(-to_lamp) / (d * d);
+        for (o, i) in out.iter_mut().zip(&self.intensity) {
+            *o += w * i;
+        }
+    }
+
     /// The lamp's direct light at `p` for next-event estimation: its unit
     /// direction of travel there, the sphere's angular radius seen from
     /// `p`, and per band the irradiance on a plane normal to that direction

@@ -330,7 +330,7 @@ fn trace_view(
         // facets would find as rarely as the sun.
         if rough {
             for lamp in lights.lamps().filter(|l| !l.in_water()) {
-                add_lamp_glint(m, lamp, hit, dir, n_mean, weight_surface, out);
+                lamp.add_glint(m.column(), hit, dir, n_mean, weight_surface, out);
             }
         }
         if let Some(tdir) = c.transmitted.filter(|_| weight > 0.0) {
@@ -433,37 +433,4 @@ fn nearest_air_lamp(lights: &Lights, from: DVec3, dir: DVec3, reach: f64) -> Opt
         .filter_map(|l| l.hit(from, dir, reach).map(|t| (t, l)))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, l)| l)
-}
-
-/// Adds a lamp's glint on a rough surface at `hit`, seen along `view`, by
-/// next-event estimation: the surface's glint density toward the lamp
-/// ([`crate::render::surface::Surface::glint`], as for the sun) times the
-/// lamp's irradiance there, I(θ)/d² normal to its light, unless an object
-/// shades the point.
-fn add_lamp_glint(
-    m: &dyn InWaterRadiance,
-    lamp: &Lamp,
-    hit: DVec3,
-    view: DVec3,
-    n_water: f64,
-    weight: f64,
-    out: &mut [f64],
-) {
-    let to = lamp.position - hit;
-    let d = to.length();
-    if d <= lamp.radius {
-        return;
-    }
-    let to_lamp = to / d;
-    let surface = &m.column().surface;
-    let g = surface.glint(hit.x, hit.y, view, to_lamp, n_water);
-    let solids = &m.column().solids;
-    let shaded = solids.top_z > 0.0 && solids.object_hit(hit, to_lamp, d - lamp.radius).is_some();
-    if g <= 0.0 || shaded {
-        return;
-    }
-    let w = weight * g * lamp.relative(-to_lamp) / (d * d);
-    for (o, i) in out.iter_mut().zip(&lamp.intensity) {
-        *o += w * i;
-    }
 }

@@ -89,6 +89,7 @@ pub fn assemble(
         measure,
         at_m,
         view_deg,
+        footprint_m,
         ..
     } = sensor
     else {
@@ -138,8 +139,10 @@ pub fn assemble(
         above_err.insert(name.to_string(), e);
     }
     let v = crate::render::water_leaving::view_vector(view[0], view[1]);
-    let (lsr, lsr_err) =
-        crate::render::sensors::sky_reflection::surface_reflected(lights, column, v, *at_m, seed);
+    let side = footprint_m.unwrap_or(crate::scene::plan::DEFAULT_FOOTPRINT_M);
+    let (lsr, lsr_err) = crate::render::sensors::sky_reflection::surface_reflected(
+        lights, column, v, *at_m, side, seed,
+    );
     let lt: Vec<f64> = above["Lw"].iter().zip(&lsr).map(|(a, b)| a + b).collect();
     let lt_err: Vec<f64> = above_err["Lw"]
         .iter()
