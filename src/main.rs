@@ -119,6 +119,10 @@ enum Cmd {
         /// preset's): its density sets camera images' noise; 1000 to 100 M
         #[arg(long, value_parser = parse_map_photons)]
         map_photons: Option<u64>,
+        /// Camera rays per pixel, 1 to 4096 (overrides the quality preset's:
+        /// draft 1, standard 2, final 8)
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+        spp: Option<u32>,
         /// Relative standard error every radiometer value must reach, e.g. 2% or 0.02
         /// (pass-1 photons chosen from a pilot run; instead of the preset's target)
         #[arg(long, value_parser = parse_fraction)]
@@ -445,6 +449,7 @@ fn run(cli: Cli) -> ExitCode {
             quality,
             photons,
             map_photons,
+            spp,
             integrator,
             target_error,
             splitting,
@@ -490,6 +495,7 @@ fn run(cli: Cli) -> ExitCode {
             let opts = shoal::render::RenderOptions {
                 photons,
                 stored_photons: map_photons,
+                samples_per_pixel: spp,
                 seed,
                 quality: q,
                 target_error,

@@ -859,6 +859,45 @@ fn map_photons_sizes_the_map_and_bad_counts_are_refused() {
     assert!((25_000..40_000).contains(&stored), "stored {stored}");
 }
 
+/// `--spp` sets the camera rays per pixel (the preset's otherwise), as the
+/// report records, and a count out of 1..=4096 is refused.
+#[test]
+fn spp_sets_the_camera_rays_and_bad_counts_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("spp");
+    for bad in ["0", "5000", "two"] {
+        let o = shoal(&[
+            "render",
+            "lang_examples/validation/slab_camera.shoal",
+            "--spp",
+            bad,
+            "-o",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "--spp {bad}");
+        assert!(!dir.join("report.json").exists());
+    }
+    let spp = |args: &[&str]| {
+        let mut a = vec![
+            "render",
+            "lang_examples/validation/slab_camera.shoal",
+            "--set",
+            "resolution=8",
+            "--photons",
+            "20000",
+            "-o",
+            dir.to_str().unwrap(),
+        ];
+        a.extend_from_slice(args);
+        drop(ok(&a));
+        json(&dir.join("report.json"))["quality"]["samples_per_pixel"]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(spp(&["--spp", "3"]), 3);
+    assert_eq!(spp(&["--quality", "draft"]), 1);
+}
+
 /// A sweep's size is counted before anything is compiled, without overflow,
 /// and refused over `--max-runs` (16 values on 64 axes wrapped the count to
 /// 0 and "succeeded"; 10⁶ combinations were compiled one by one, silently).

@@ -51,6 +51,8 @@ pub struct RenderOptions {
     pub march: Option<march::MarchSettings>,
     /// Photons to store in the map (default: the quality preset's).
     pub stored_photons: Option<u64>,
+    /// Camera rays per pixel (default: the quality preset's).
+    pub samples_per_pixel: Option<u32>,
     /// Reference integrator: independent paths per radiometer depth and band
     /// for `Lu_path`, and paths per pixel (default: the quality preset, [`settings::preset`]).
     pub reference_paths: Option<u64>,

@@ -137,7 +137,7 @@ impl Settings {
             stored_photons: opts.stored_photons.unwrap_or(factor * p.stored_photons),
             target_error: opts.target_error.unwrap_or(p.target_error),
             photon_cap: p.photon_cap,
-            samples_per_pixel: p.samples_per_pixel,
+            samples_per_pixel: opts.samples_per_pixel.unwrap_or(p.samples_per_pixel),
             reference_paths: opts.reference_paths.unwrap_or(p.reference_paths),
             reference_spp: opts.reference_spp.unwrap_or(p.reference_spp),
             march,
