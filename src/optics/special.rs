@@ -1,89 +1,24 @@
 //! Special functions and quadrature shared by the optics models.
 //!
-//! Kept here, small and self-contained, so that no model pulls in a maths crate
-//! (the project adds no dependencies for this). Each routine states its accuracy.
+//! Kept here, small and self-contained, so that every model calls one place;
+//! the error function comes from the `libm` crate. Each routine states its
+//! accuracy.
 
 use std::f64::consts::PI;
 
-/// Error function erf(x), relative accuracy ≈ 1e-15.
-///
-/// |x| ≤ 2: the everywhere-positive series erf x = (2/√π) e^{−x²} Σ 2ⁿ x^{2n+1}/(2n+1)!!
-/// (Abramowitz & Stegun 7.1.6), which has no cancellation; |x| > 2: 1 − erfc(x)
-/// from the continued fraction. NaN gives NaN.
+/// Error function erf(x), from the `libm` crate (musl's rational
+/// approximations, within an ulp or two; fixed cost, where a series and a
+/// continued fraction took up to tens of terms — Smith's masking calls it
+/// for every facet a camera ray or the sun's refracted beam crosses, and it
+/// was 7 % of a harbour camera's time). NaN gives NaN.
 pub fn erf(x: f64) -> f64 {
-    if x.is_nan() {
-        return f64::NAN;
-    }
-    let ax = x.abs();
-    if ax.is_infinite() {
-        return 1f64.copysign(x);
-    }
-    let v = if ax <= 2.0 {
-        erf_series(ax)
-    } else {
-        1.0 - erfc_cf(ax)
-    };
-    v.copysign(x)
+    libm::erf(x)
 }
 
 /// Complementary error function erfc(x) = 1 − erf(x), accurate in the tail
-/// (continued fraction A&S 7.1.14 for x > 2, evaluated by Lentz's method).
+/// (`libm`, as [`erf`]).
 pub fn erfc(x: f64) -> f64 {
-    if x.is_nan() {
-        return f64::NAN;
-    }
-    if x == f64::INFINITY {
-        0.0
-    } else if x > 2.0 {
-        erfc_cf(x)
-    } else if x >= 0.0 {
-        1.0 - erf_series(x)
-    } else {
-        1.0 + erf(-x)
-    }
-}
-
-fn erf_series(x: f64) -> f64 {
-    let x2 = x * x;
-    let mut term = x;
-    let mut sum = x;
-    let mut n = 0.0;
-    while term > 1e-17 * sum {
-        n += 1.0;
-        term *= 2.0 * x2 / (2.0 * n + 1.0);
-        sum += term;
-        if n > 200.0 {
-            break;
-        }
-    }
-    2.0 / PI.sqrt() * (-x2).exp() * sum
-}
-
-/// erfc(x) for x > 2 by the continued fraction
-/// erfc x = e^{−x²}/√π · 1/(x + (1/2)/(x + 1/(x + (3/2)/(x + …)))).
-fn erfc_cf(x: f64) -> f64 {
-    let tiny = 1e-300;
-    let mut f = x;
-    let mut c = f;
-    let mut d = 0.0;
-    for n in 1..500 {
-        let a = n as f64 * 0.5;
-        d = x + a * d;
-        if d == 0.0 {
-            d = tiny;
-        }
-        c = x + a / c;
-        if c == 0.0 {
-            c = tiny;
-        }
-        d = 1.0 / d;
-        let delta = c * d;
-        f *= delta;
-        if (delta - 1.0).abs() < 1e-16 {
-            break;
-        }
-    }
-    (-x * x).exp() / PI.sqrt() / f
+    libm::erfc(x)
 }
 
 /// ln Γ(x) for x > 0 (Lanczos approximation, g = 7, 9 terms; relative accuracy

@@ -49,8 +49,13 @@ const LEAF_BIT: u32 = 1 << 31;
 
 #[derive(Clone, Copy, Debug)]
 struct Node {
+    /// The box of the photons' spheres.
     lo: [f32; 3],
     hi: [f32; 3],
+    /// The smallest radius below it: the photons' positions lie within the
+    /// box shrunk by it, which a short piece of ray must reach along its
+    /// own direction (see [`in_slab`]).
+    r_min: f32,
     /// Inner node: left child. Leaf: first photon | LEAF_BIT.
     a: u32,
     /// Inner node: right child. Leaf: photon count.
@@ -221,7 +226,7 @@ impl BeamIndex {
         while top > 0 {
             top -= 1;
             let n = &self.nodes[stack[top] as usize];
-            if !hits_box(&od, &dd, &inv, n, t0, t1) {
+            if !in_slab(o, dir, n, t0, t1) || !hits_box(&od, &dd, &inv, n, t0, t1) {
                 continue;
             }
             if n.a & LEAF_BIT != 0 {
@@ -245,6 +250,22 @@ impl BeamIndex {
             }
         }
     }
+}
+
+/// Whether some position in the node's box (shrunk by its least radius)
+/// projects onto the ray within [t0, t1]: a photon is visited only where it
+/// does, and the box of spheres alone lets a piece much shorter than the
+/// radii meet every node within a radius of it, before or after.
+fn in_slab(o: DVec3, dir: DVec3, n: &Node, t0: f64, t1: f64) -> bool {
+    let r = n.r_min as f64;
+    let lo = DVec3::new(n.lo[0] as f64, n.lo[1] as f64, n.lo[2] as f64) + r;
+    let hi = DVec3::new(n.hi[0] as f64, n.hi[1] as f64, n.hi[2] as f64) - r;
+    let c = 0.5 * (lo + hi) - o;
+    let h = (0.5 * (hi - lo)).max(DVec3::ZERO);
+    let (tc, reach) = (c.dot(dir), h.dot(dir.abs()));
+    // A margin for the f32 box: it is widened by ~1e-6 of the coordinates.
+    let eps = 1e-5 * (1.0 + c.abs().max_element());
+    tc + reach + eps >= t0 && tc - reach - eps <= t1
 }
 
 /// Slab test of the ray against a node's box over [t0, t1].
@@ -283,7 +304,7 @@ fn morton_sorted(v: &[StoredPhoton]) -> Vec<StoredPhoton> {
 /// concatenating them first: the index's build is its peak of memory).
 fn morton_sorted_beams(a: Vec<BeamPhoton>, b: Vec<BeamPhoton>) -> Vec<BeamPhoton> {
     let at = |i: usize| if i < a.len() { &a[i] } else { &b[i - a.len()] };
-    morton_order(a.len() + b.len(), |i| at(i).photon.position)
+    morton_order_cubic(a.len() + b.len(), |i| at(i).photon.position)
         .into_iter()
         .map(|i| *at(i as usize))
         .collect()
@@ -293,6 +314,22 @@ fn morton_sorted_beams(a: Vec<BeamPhoton>, b: Vec<BeamPhoton>) -> Vec<BeamPhoton
 /// bounding box (ties by index, so the order is unique).
 fn morton_order(n: usize, position: impl Fn(usize) -> [f32; 3]) -> Vec<u32> {
     let (lo, hi) = bounds((0..n).map(&position));
+    let mut keyed: Vec<(u64, u32)> = (0..n)
+        .map(|i| (morton_key(position(i), lo, hi), i as u32))
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// As [`morton_order`] over a cube (the box's largest side on every axis),
+/// so that the cells of the order, and the hierarchy's leaves cut from it,
+/// are cubes: over a harbour (224 m square, 10 m deep) per-axis cells are
+/// flat tiles 3 m wide and 0.14 m thick, whose boxes a ray meets far more
+/// often than the discs inside them.
+fn morton_order_cubic(n: usize, position: impl Fn(usize) -> [f32; 3]) -> Vec<u32> {
+    let (lo, hi) = bounds((0..n).map(&position));
+    let side = (0..3).map(|a| hi[a] - lo[a]).fold(0.0f32, f32::max);
+    let hi = lo.map(|l| l + side);
     let mut keyed: Vec<(u64, u32)> = (0..n)
         .map(|i| (morton_key(position(i), lo, hi), i as u32))
         .collect();
@@ -388,9 +425,11 @@ fn build_nodes(photons: &[BeamPhoton]) -> Vec<Node> {
                 hi: [f32::NEG_INFINITY; 3],
                 a: (c * LEAF) as u32 | LEAF_BIT,
                 b: run.len() as u32,
+                r_min: f32::INFINITY,
             };
             for bp in run {
                 let r = bp.radius;
+                n.r_min = n.r_min.min(r);
                 for a in 0..3 {
                     // Widened by an ulp-scale margin so f32 rounding never
                     // drops a photon on the box's face.
@@ -414,6 +453,7 @@ fn build_nodes(photons: &[BeamPhoton]) -> Vec<Node> {
                     hi: [0.0; 3],
                     a: i as u32,
                     b: (i + 1) as u32,
+                    r_min: l.r_min.min(r.r_min),
                 };
                 for a in 0..3 {
                     n.lo[a] = l.lo[a].min(r.lo[a]);
@@ -454,7 +494,9 @@ mod tests {
 
     /// A ray that crosses the periodic area's edges several times gathers
     /// exactly the photons a brute-force search over the periodic images
-    /// finds (each once, with the same t and d²).
+    /// finds (each once, with the same t and d²); so does a piece of ray
+    /// much shorter than the radii (every other ray here), which the nodes'
+    /// slab test prunes.
     #[test]
     fn gather_matches_brute_force_over_periodic_images() {
         let side = 4.0;
@@ -463,10 +505,15 @@ mod tests {
         let idx = BeamIndex::build(&photons, &map, [0.0, 0.0], side, 20, 0.6);
         assert_eq!(idx.len(), photons.len());
         let mut rng = Rng::new(5, 1);
-        for ray in 0..20 {
+        for ray in 0..40 {
             let o = DVec3::new(rng.next_f64() * 30.0 - 15.0, rng.next_f64() * 8.0, -0.2);
             let d = DVec3::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5, -0.3).normalize();
-            let t_end = 2.5 / -d.z;
+            let long = ray % 2 == 0;
+            let t_end = if long {
+                2.5 / -d.z
+            } else {
+                0.02 + 0.2 * rng.next_f64()
+            };
             let mut got: Vec<(f64, f64)> = Vec::new();
             idx.gather(o, d, t_end, |_, t, d2| got.push((t, d2)));
             // Brute force: every photon's images within reach, with the
@@ -497,7 +544,10 @@ mod tests {
             got.sort_by(|a, b| a.0.total_cmp(&b.0));
             want.sort_by(|a, b| a.0.total_cmp(&b.0));
             assert_eq!(got.len(), want.len(), "ray {ray}");
-            assert!(!want.is_empty(), "ray {ray} found nothing to compare");
+            assert!(
+                !long || !want.is_empty(),
+                "ray {ray} found nothing to compare"
+            );
             for (g, w) in got.iter().zip(&want) {
                 assert!(
                     (g.0 - w.0).abs() < 1e-4 && (g.1 - w.1).abs() < 1e-4,
