@@ -822,24 +822,30 @@ fn bad_photon_and_thread_counts_are_refused() {
     }
 }
 
+/// Each bad value of `flag` is refused as a user error (exit 1) before
+/// anything is written to `dir`.
+fn refused(flag: &str, bad: &[&str], dir: &std::path::Path) {
+    for v in bad {
+        let o = shoal(&[
+            "render",
+            "lang_examples/validation/slab_camera.shoal",
+            flag,
+            v,
+            "-o",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{flag} {v}");
+        assert!(!dir.join("report.json").exists());
+    }
+}
+
 /// `--map-photons` sizes the photon map (the preset's size otherwise), and
 /// a count it cannot hold is refused before anything is allocated.
 #[test]
 fn map_photons_sizes_the_map_and_bad_counts_are_refused() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path().join("map_photons");
-    for bad in ["0", "1e12", "abc"] {
-        let o = shoal(&[
-            "render",
-            "lang_examples/validation/slab_camera.shoal",
-            "--map-photons",
-            bad,
-            "-o",
-            dir.to_str().unwrap(),
-        ]);
-        assert_eq!(o.status.code(), Some(1), "--map-photons {bad}");
-        assert!(!dir.join("report.json").exists());
-    }
+    refused("--map-photons", &["0", "1e12", "abc"], &dir);
     let o = ok(&[
         "render",
         "lang_examples/validation/slab_camera.shoal",
@@ -865,18 +871,7 @@ fn map_photons_sizes_the_map_and_bad_counts_are_refused() {
 fn spp_sets_the_camera_rays_and_bad_counts_are_refused() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path().join("spp");
-    for bad in ["0", "5000", "two"] {
-        let o = shoal(&[
-            "render",
-            "lang_examples/validation/slab_camera.shoal",
-            "--spp",
-            bad,
-            "-o",
-            dir.to_str().unwrap(),
-        ]);
-        assert_eq!(o.status.code(), Some(1), "--spp {bad}");
-        assert!(!dir.join("report.json").exists());
-    }
+    refused("--spp", &["0", "5000", "two"], &dir);
     let spp = |args: &[&str]| {
         let mut a = vec![
             "render",

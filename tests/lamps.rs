@@ -368,6 +368,42 @@ fn a_floodlight_through_a_flat_surface_matches_its_photons() {
 }
 
 /// Mean of a camera's image in its one band.
+/// The scene `rest` under a sun at `zenith_deg` (azimuth 180°, 1 W m⁻² nm⁻¹
+/// normal to its beam) and under, instead, a lamp 2 km away in the sun's
+/// direction with I = E·d², which lights the surface near the origin as
+/// that sun does.
+fn sun_and_distant_lamp(zenith_deg: f64, rest: &str) -> (Scene, Scene) {
+    let sun = compile(&format!(
+        "import std.water\nbands [500 nm]\n\
+         sun {{ zenith = {zenith_deg} deg azimuth = 180 deg irradiance = 1 W/m^2/nm }}\n{rest}"
+    ));
+    let d: f64 = 2000.0;
+    let (y, z) = (
+        -d * zenith_deg.to_radians().sin(),
+        d * zenith_deg.to_radians().cos(),
+    );
+    let lamp = compile(&format!(
+        "import std.water\nbands [500 nm]\n\
+         lamp far {{ position = (0 m, {y} m, {z} m) intensity = {} W/sr/nm radius = 1 m }}\n{rest}",
+        d * d
+    ));
+    (sun, lamp)
+}
+
+/// A radiometer's above-surface Lsr (first band) and its standard error.
+fn lsr_of(s: &Scene) -> (f64, f64) {
+    let out = render(
+        s,
+        &RenderOptions {
+            photons: Some(20_000),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    let r = &out.radiometers[0];
+    (r.above_surface["Lsr"][0], r.above_surface_stderr["Lsr"][0])
+}
+
 fn image_mean(s: &Scene, photons: u64) -> f64 {
     let out = render(
         s,
@@ -419,17 +455,7 @@ fn a_distant_lamp_glints_as_the_sun() {
     let view = "medium m { base = water.slab(a = 5 /m, b = 0 /m) }\nsurface { wind = 5 m/s }\n\
         sensor c = camera { position = (0 m, 6.428 m, 7.660 m) look_at = (0 m, 0 m, 0 m) up = (0, 0, 1)\n\
         fov = 10 deg resolution = 8 x 8 }\n";
-    let sun = compile(&format!(
-        "import std.water\nbands [500 nm]\n\
-         sun {{ zenith = 40 deg azimuth = 180 deg irradiance = 1 W/m^2/nm }}\n{view}"
-    ));
-    let d: f64 = 2000.0;
-    let (y, z) = (-d * 40f64.to_radians().sin(), d * 40f64.to_radians().cos());
-    let lamp = compile(&format!(
-        "import std.water\nbands [500 nm]\n\
-         lamp far {{ position = (0 m, {y} m, {z} m) intensity = {} W/sr/nm radius = 1 m }}\n{view}",
-        d * d
-    ));
+    let (sun, lamp) = sun_and_distant_lamp(40.0, view);
     let (a, b) = (image_mean(&sun, 20_000), image_mean(&lamp, 20_000));
     eprintln!(
         "glint: sun {a:.5e}, lamp {b:.5e} ({:+.2} %)",
@@ -455,17 +481,7 @@ fn a_radiometer_sees_a_lamp_mirrored_in_flat_water() {
                measure = [Ed] view = (30 deg, 90 deg) }}\n"
         ))
     };
-    let lsr = |s: &Scene| {
-        let out = render(
-            s,
-            &RenderOptions {
-                photons: Some(20_000),
-                ..RenderOptions::default()
-            },
-        )
-        .unwrap();
-        out.radiometers[0].above_surface["Lsr"][0]
-    };
+    let lsr = |s: &Scene| lsr_of(s).0;
     let s = scene(10.0);
     let mu = 30f64.to_radians().cos();
     let n = s.surface.n_water[0];
@@ -487,30 +503,8 @@ fn a_radiometer_sees_a_lamp_mirrored_in_flat_water() {
 fn a_radiometer_sees_a_distant_lamp_glint_as_the_sun() {
     let view = "medium m { base = water.slab(a = 5 /m, b = 0 /m) }\nsurface { wind = 5 m/s }\n\
         sensor p = radiometer { at = (0 m, 0 m) depths = [1 m] measure = [Ed] view = (30 deg, 0 deg) }\n";
-    let sun = compile(&format!(
-        "import std.water\nbands [500 nm]\n\
-         sun {{ zenith = 30 deg azimuth = 180 deg irradiance = 1 W/m^2/nm }}\n{view}"
-    ));
-    let d: f64 = 2000.0;
-    let (y, z) = (-d * 30f64.to_radians().sin(), d * 30f64.to_radians().cos());
-    let lamp = compile(&format!(
-        "import std.water\nbands [500 nm]\n\
-         lamp far {{ position = (0 m, {y} m, {z} m) intensity = {} W/sr/nm radius = 1 m }}\n{view}",
-        d * d
-    ));
-    let lsr = |s: &Scene| {
-        let out = render(
-            s,
-            &RenderOptions {
-                photons: Some(20_000),
-                ..RenderOptions::default()
-            },
-        )
-        .unwrap();
-        let r = &out.radiometers[0];
-        (r.above_surface["Lsr"][0], r.above_surface_stderr["Lsr"][0])
-    };
-    let ((a, sa), (b, sb)) = (lsr(&sun), lsr(&lamp));
+    let (sun, lamp) = sun_and_distant_lamp(30.0, view);
+    let ((a, sa), (b, sb)) = (lsr_of(&sun), lsr_of(&lamp));
     eprintln!(
         "Lsr: sun {a:.5e} ± {sa:.1e}, lamp {b:.5e} ± {sb:.1e} ({:+.2} %)",
         100.0 * (b / a - 1.0)
