@@ -330,15 +330,34 @@ fn hard_lamp_cases_stay_finite_and_non_negative() {
 /// ±0.8 %; leaving out the refracted beam's 1/cos θw moved them −10 %).
 #[test]
 fn a_floodlight_through_a_flat_surface_matches_its_photons() {
-    let s = compile(
-        "import std.water\nimport std.lamps\nbands [450 nm, 600 nm]\n\
-         medium m { base = water.slab(a = 0.1 /m, b = 0 /m) }\n\
-         bottom { depth = 4 m reflectance = 0.5 }\n\
-         sensor eye = camera { position = (0 m, -3 m, 6 m) look_at = (0 m, 2 m, -4 m)\n\
-           up = (0, 0, 1) fov = 50 deg resolution = 12 x 12 }\n\
-         lamp flood { position = (0 m, 0 m, 1 m) aim = (0, 0, -1)\n\
-           beam = lamps.spot(cone = 60 deg, falloff = 10 deg) intensity = 1 W/sr/nm }\n",
+    floodlight_matches_its_photons("");
+}
+
+/// The floodlight over sub-grid waves (Cox–Munk facets at 5 m/s), where
+/// its light in the water comes through the facet it crossed, by the sun's
+/// method with the flat surface's spreading (`Lamp::rough_refracted_at`),
+/// against its photons refracted facet by facet (measured +0.1 %, +0.2 %,
+/// ±0.7 %); and over a resolved JONSWAP field, where the photons carry it
+/// alone: the photons straight from the lamp must then count in the map's
+/// estimate, or its image would fall by its direct light. Same tolerance.
+#[test]
+fn a_floodlight_over_waves_matches_its_photons() {
+    floodlight_matches_its_photons("surface { wind = 5 m/s }\n");
+    floodlight_matches_its_photons(
+        "surface { waves = jonswap(wind = 5 m/s, fetch = 5 km) extent = 20 m x 20 m grid = 64 x 64 }\n",
     );
+}
+
+fn floodlight_matches_its_photons(surface: &str) {
+    let s = compile(&format!(
+        "import std.water\nimport std.lamps\nbands [450 nm, 600 nm]\n\
+         medium m {{ base = water.slab(a = 0.1 /m, b = 0 /m) }}\n\
+         bottom {{ depth = 4 m reflectance = 0.5 }}\n{surface}\
+         sensor eye = camera {{ position = (0 m, -3 m, 6 m) look_at = (0 m, 2 m, -4 m)\n\
+           up = (0, 0, 1) fov = 50 deg resolution = 12 x 12 }}\n\
+         lamp flood {{ position = (0 m, 0 m, 1 m) aim = (0, 0, -1)\n\
+           beam = lamps.spot(cone = 60 deg, falloff = 10 deg) intensity = 1 W/sr/nm }}\n"
+    ));
     let run = |nee: bool| {
         seed_mean(
             &s,
@@ -355,7 +374,7 @@ fn a_floodlight_through_a_flat_surface_matches_its_photons() {
         )
     };
     let ((with, se_with), (without, se_without)) = (run(true), run(false));
-    eprintln!("next-event {with:?} ± {se_with:?}\nphotons {without:?} ± {se_without:?}");
+    eprintln!("{surface}next-event {with:?} ± {se_with:?}\nphotons {without:?} ± {se_without:?}");
     for b in 0..2 {
         let tol = 3.0 * se_with[b].hypot(se_without[b]) + 0.01 * without[b];
         assert!(

@@ -89,6 +89,12 @@ impl SurfaceModel {
         self.field.is_none() && self.subgrid_sigma2 <= 0.0
     }
 
+    /// True when the surface has a resolved wave field (not only flat or
+    /// sub-grid facets on the mean plane).
+    pub fn is_resolved(&self) -> bool {
+        self.field.is_some()
+    }
+
     /// Sun glint by next-event estimation: the radiance reflected towards a
     /// viewer from the mean-plane point (x, y), per unit of the sun's
     /// irradiance on a plane normal to its beam, averaged over the sub-grid

@@ -14,8 +14,9 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SceneKeys {
     /// Per light input (`bands`, each light kind present — `sun`, `moon`,
-    /// `sky`, `lamp` —, `surface`, `medium`, `bottom`, `objects`, `render`, `tally_depths`, `radiometer_views`,
-    /// `tally_windows`, `plan`), its hash.
+    /// `sky`, `lamp` —, `surface`, `medium`, `bottom`, `objects`, `render`,
+    /// `tally_depths`, `radiometer_views`, `tally_windows`, `plan`), its
+    /// hash.
     pub light_parts: BTreeMap<&'static str, String>,
     /// One hash of all light inputs: the light field's cache key.
     pub light: String,

@@ -468,8 +468,9 @@ impl<'a> Marcher<'a> {
     /// next-event estimation, so the photons marked direct must not count
     /// (the sun's beam and every lamp's light are added wherever such
     /// photons could be: a lamp in the water in the water; a lamp in the
-    /// air on objects in the air, and in the water under a flat surface,
-    /// the only case where its photons in the water are marked).
+    /// air on objects in the air and, through a flat surface or sub-grid
+    /// waves, in the water — the cases where its photons in the water are
+    /// marked).
     pub fn direct_by_next_event(&self) -> bool {
         self.settings.sun_next_event && (self.sun.is_some() || !self.lamps.is_empty())
     }
@@ -689,7 +690,7 @@ impl<'a> Marcher<'a> {
         let x = t - delta;
         let pdf = h / ((b - a) * (h * h + x * x));
         let mut e = vec![0.0; radiance.len()];
-        let Some((travel, sigma)) = lamp.light_at(self.column, pos + dir * t, &mut e) else {
+        let Some((travel, sigma)) = lamp.light_at(self.column, pos + dir * t, rng, &mut e) else {
             return;
         };
         let cos = travel.dot(-dir);

@@ -655,10 +655,10 @@ fn enter_water(emitted: Emitted, e: &Entry, rng: &mut Rng, out: &mut Sinks) -> O
 /// A photon of a lamp above the water, from the lamp at area-relative
 /// `pos`: past the objects (stored on them straight from the lamp, whose
 /// light on objects in the air comes by next-event estimation) and through
-/// the surface. In the water it stays direct under a flat surface, where
-/// the lamp's refracted light comes by next-event estimation too
-/// ([`crate::render::lights::lamp::Lamp::light_at`]); under waves its light
-/// there comes from the photons alone.
+/// the surface. In the water it stays direct under a flat surface or
+/// sub-grid waves, where the lamp's refracted light comes by next-event
+/// estimation too ([`crate::render::lights::lamp::Lamp::reaches_water`]);
+/// under a resolved wave field its light there comes from the photons.
 fn lamp_into_water(
     emitted: Emitted,
     pos: DVec3,
@@ -669,7 +669,7 @@ fn lamp_into_water(
     let (col, set) = (e.col, e.set);
     let (mut dir, band) = (emitted.dir, emitted.band);
     let half = set.area_side / 2.0;
-    let mut direct = col.surface.is_flat();
+    let mut direct = !col.surface.is_resolved();
     let at;
     if col.solids.top_z > 0.0 {
         let surface = if dir.z < 0.0 {

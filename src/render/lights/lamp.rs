@@ -13,8 +13,9 @@
 //! water there; its body absorbs light that comes back to it) and where the
 //! floor or an object is in the way. A lamp above a flat surface reaches a
 //! point in the water along its one refracted path (Snell's law, Fresnel,
-//! the spreading of the refracted beam); above waves its light in the water
-//! comes from the photons alone.
+//! the spreading of the refracted beam); above sub-grid waves through the
+//! facet its light crossed, as the sun's beam does; above a resolved wave
+//! field its light in the water comes from the photons alone.
 //!
 //! Radiance: a ray that meets the sphere sees I(θ)/(πR²), the radiance of
 //! a disk of the sphere's radius sending the lamp's intensity toward it.
@@ -29,6 +30,11 @@ use glam::DVec3;
 /// (never reached for a beam whose pattern is ≥ 1e-3 of its peak on
 /// average over its extent; a guard, not a tuning knob).
 const MAX_REJECTIONS: usize = 10_000;
+
+/// Steps of the search for the facet a lamp's light crossed under waves;
+/// a search that has not landed within 1e-7 of the depth by then finds
+/// nothing (a guard: it lands in a few where the facets vary slowly).
+const MAX_FACET_SEARCH: usize = 24;
 
 /// One lamp, ready to render.
 #[derive(Clone, Debug)]
@@ -208,10 +214,26 @@ impl Lamp {
     /// (W m⁻² nm⁻¹) written to `out`. None (and `out` untouched) where `p`
     /// is inside the sphere, on the other side of the surface, or shaded by
     /// the floor or an object.
-    pub fn light_at(&self, column: &Column, p: DVec3, out: &mut [f64]) -> Option<(DVec3, f64)> {
+    ///
+    /// Under sub-grid waves a lamp in the air reaches a point in the water
+    /// through the facet its light crossed ([`Lamp::rough_refracted_at`]),
+    /// which draws one facet from `rng`; nothing else draws from it. Under
+    /// a resolved wave field its light in the water comes from the photons
+    /// alone ([`Lamp::reaches_water`]).
+    ///
+    pub fn light_at(
+        &self,
+        column: &Column,
+        p: DVec3,
+        rng: &mut Rng,
+        out: &mut [f64],
+    ) -> Option<(DVec3, f64)> {
         if (p.z < 0.0) != self.in_water() {
             if p.z < 0.0 && column.surface.is_flat() {
                 return self.refracted_at(column, p, out);
+            }
+            if p.z < 0.0 && !column.surface.is_resolved() {
+                return self.rough_refracted_at(column, p, rng.next_2d(), out);
             }
             return None;
         }
@@ -252,10 +274,15 @@ impl Lamp {
 
 impl Lamp {
     /// Whether next-event estimation reaches points in the water: a lamp in
-    /// the water, or one in the air over a flat surface (through its one
-    /// refracted path, found by `Lamp::refracted_at`).
+    /// the water; one in the air over a flat surface (its one refracted
+    /// path, [`Lamp::refracted_at`]) or over sub-grid waves (the facet its
+    /// light crossed, [`Lamp::rough_refracted_at`]). Over a resolved wave
+    /// field the estimate lost light near the lamp (a floodlight 1 m up:
+    /// the mean irradiance over the floor 11 % below the sub-grid
+    /// surface's, 3 % at 4 m, 1 % at 10 m; its photons lose none), so
+    /// there the light in the water comes from the photons alone.
     pub fn reaches_water(&self, column: &Column) -> bool {
-        self.in_water() || column.surface.is_flat()
+        self.in_water() || !column.surface.is_resolved()
     }
 
     /// [`Lamp::light_at`] for a lamp in the air and a point `p` in the
@@ -267,6 +294,128 @@ impl Lamp {
     /// dρ/dθa = h / cos²θa + d cos θa / (n cos³θw), which straight below
     /// the lamp is I T / (h + d/n)² (the lamp's apparent height).
     fn refracted_at(&self, column: &Column, p: DVec3, out: &mut [f64]) -> Option<(DVec3, f64)> {
+        let path = self.snell_path(column, p)?;
+        let SnellPath {
+            in_air,
+            travel,
+            la,
+            lw,
+            ca,
+            cw,
+            g,
+            ..
+        } = path;
+        let solids = &column.solids;
+        let shaded = solids.hit(p, -travel, lw).is_some()
+            || (solids.top_z > 0.0
+                && solids
+                    .object_hit(
+                        self.position + in_air * self.radius,
+                        in_air,
+                        la - self.radius,
+                    )
+                    .is_some());
+        if shaded {
+            return None;
+        }
+        let d = -p.z;
+        for (b, o) in out.iter_mut().enumerate() {
+            let t = crate::optics::fresnel::transmittance(ca, 1.0, column.n[b]);
+            let tau = optical_depth(column, d, b) / cw;
+            *o = self.intensity[b] * t * g * (-tau).exp();
+        }
+        Some((travel, (self.radius / (la + lw)).min(1.0).asin()))
+    }
+
+    /// [`Lamp::light_at`] for a lamp in the air and a point `p` in the
+    /// water under waves, by the sun's method ([`super::sun::SunBeam`]'s
+    /// rough crossing): the surface point `s` whose facet (the resolved
+    /// normal there and the sub-grid facet `u`) refracts the lamp's light
+    /// onto `p` is found by fixed-point iteration from the flat surface's
+    /// Snell point; the light there, I(θ)/|s − L|² normal to its
+    /// direction, crosses as a parallel beam would (the facet's weight and
+    /// Fresnel transmittance at the bands' mean index, compressed by
+    /// μa/μw), and is spread as the flat surface's refracted beam is over
+    /// the same depth — the ratio of [`Lamp::refracted_at`]'s exact
+    /// spreading to the parallel beam's at the flat Snell point, which
+    /// straight below the lamp is h²/(h + d/n)². Used for sub-grid waves
+    /// only (see [`Lamp::reaches_water`]); `tests/lamps.rs` measures it
+    /// against the photons.
+    fn rough_refracted_at(
+        &self,
+        column: &Column,
+        p: DVec3,
+        u: [f64; 2],
+        out: &mut [f64],
+    ) -> Option<(DVec3, f64)> {
+        let flat = self.snell_path(column, p)?;
+        let spread = flat.g * flat.la * flat.la * flat.cw / (self.relative(flat.in_air) * flat.ca);
+        let depth = -p.z;
+        let n = column.n.iter().sum::<f64>() / column.n.len().max(1) as f64;
+        // Where the light entering at (x, y) lands at `depth`, and what it
+        // carries.
+        let land = |x: f64, y: f64| -> Option<(DVec3, DVec3, f64, [f64; 2])> {
+            let to = DVec3::new(x, y, 0.0) - self.position;
+            let in_air = to.normalize();
+            let c = column.surface.cross(x, y, in_air, n, u);
+            let t = c.transmitted?;
+            if c.weight <= 0.0 || t.z >= 0.0 {
+                return None;
+            }
+            let s = depth / -t.z;
+            let carried = c.weight * (1.0 - c.reflectance);
+            Some((in_air, t, carried, [x + t.x * s, y + t.y * s]))
+        };
+        let entry = self.position + flat.in_air * flat.la;
+        let mut s = [entry.x, entry.y];
+        let [ux, uy] = flat.radial;
+        let mut found = None;
+        for _ in 0..MAX_FACET_SEARCH {
+            let (in_air, t, carried, at) = land(s[0], s[1])?;
+            let miss = [p.x - at[0], p.y - at[1]];
+            if miss[0].abs().max(miss[1].abs()) < 1e-7 * (1.0 + depth) {
+                found = Some((s, in_air, t, carried));
+                break;
+            }
+            // A Newton step with the flat surface's rates: the entry point
+            // moves less than the landing point, by 1 + d/(n h) below.
+            let (along, across) = (miss[0] * ux + miss[1] * uy, miss[1] * ux - miss[0] * uy);
+            let (a, c) = (along / flat.jr, across / flat.jt);
+            s = [s[0] + a * ux - c * uy, s[1] + a * uy + c * ux];
+        }
+        let (s, in_air, travel, carried) = found?;
+        let la = DVec3::new(s[0], s[1], 0.0).distance(self.position);
+        let rel = self.relative(in_air);
+        let (mu_a, mu_w) = (-in_air.z, -travel.z);
+        if rel <= 0.0 || la <= self.radius || mu_a <= 0.0 || mu_w <= 0.0 {
+            return None;
+        }
+        let lw = depth / mu_w;
+        let solids = &column.solids;
+        let shaded = solids.hit(p, -travel, lw).is_some()
+            || (solids.top_z > 0.0
+                && solids
+                    .object_hit(
+                        self.position + in_air * self.radius,
+                        in_air,
+                        la - self.radius,
+                    )
+                    .is_some());
+        if shaded {
+            return None;
+        }
+        let g = rel / (la * la) * carried * mu_a / mu_w * spread;
+        for (b, o) in out.iter_mut().enumerate() {
+            let tau = optical_depth(column, depth, b) / mu_w;
+            *o = self.intensity[b] * g * (-tau).exp();
+        }
+        Some((travel, (self.radius / (la + lw)).min(1.0).asin()))
+    }
+
+    /// The one path from the lamp (in the air) to `p` (in the water)
+    /// through a flat surface where Snell's law holds, for the bands' mean
+    /// index; None where the lamp does not shine along it.
+    fn snell_path(&self, column: &Column, p: DVec3) -> Option<SnellPath> {
         let (h, d) = (self.position.z, -p.z);
         let n = column.n.iter().sum::<f64>() / column.n.len().max(1) as f64;
         let (dx, dy) = (p.x - self.position.x, p.y - self.position.y);
@@ -297,17 +446,7 @@ impl Lamp {
             return None;
         }
         let entry = self.position + in_air * la;
-        let solids = &column.solids;
-        let shaded = solids.hit(p, -travel, lw).is_some()
-            || (solids.top_z > 0.0
-                && solids
-                    .object_hit(
-                        self.position + in_air * self.radius,
-                        in_air,
-                        la - self.radius,
-                    )
-                    .is_some());
-        if shaded || entry.z.abs() > 1e-6 * la.max(1.0) {
+        if entry.z.abs() > 1e-6 * la.max(1.0) {
             return None;
         }
         let drho = h / (ca * ca) + d * ca / (n * cw * cw * cw);
@@ -317,14 +456,47 @@ impl Lamp {
         } else {
             1.0 / (h + d / n)
         };
-        let g = rel * sa_over_rho / (drho * cw);
-        for (b, o) in out.iter_mut().enumerate() {
-            let t = crate::optics::fresnel::transmittance(ca, 1.0, column.n[b]);
-            let tau = optical_depth(column, d, b) / cw;
-            *o = self.intensity[b] * t * g * (-tau).exp();
-        }
-        Some((travel, (self.radius / (la + lw)).min(1.0).asin()))
+        // How far the landing point moves per metre the entry point moves:
+        // along the radius dρ/dra = (dρ/dθa)/(dra/dθa), across it ρ/ra
+        // (both 1 + d/(n h) straight below).
+        let jr = drho * ca * ca / h;
+        let jt = if ra > 1e-9 * (h + d) { rho / ra } else { jr };
+        Some(SnellPath {
+            in_air,
+            travel,
+            la,
+            lw,
+            ca,
+            cw,
+            g: rel * sa_over_rho / (drho * cw),
+            radial: [ux, uy],
+            jr,
+            jt,
+        })
     }
+}
+
+/// A lamp's refracted path through a flat surface ([`Lamp::snell_path`]).
+struct SnellPath {
+    /// Directions of travel in the air and in the water.
+    in_air: DVec3,
+    travel: DVec3,
+    /// Lengths of the legs in the air (from the centre) and in the water.
+    la: f64,
+    lw: f64,
+    /// Cosines of the directions with the vertical.
+    ca: f64,
+    cw: f64,
+    /// The irradiance normal to the refracted light per unit intensity and
+    /// transmittance, before attenuation: I(θ)/I₀ · sin θa / (ρ (dρ/dθa)
+    /// cos θw).
+    g: f64,
+    /// Horizontal unit vector from the lamp toward the point, and the rates
+    /// at which the landing point moves with the entry point along it and
+    /// across it (for the search under waves).
+    radial: [f64; 2],
+    jr: f64,
+    jt: f64,
 }
 
 /// Where a ray from `origin` along unit `dir` first meets the sphere of

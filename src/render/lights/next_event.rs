@@ -118,11 +118,11 @@ fn direct((travel, irradiance, sigma): (DVec3, f64, f64)) -> Direct {
 
 impl NextEvent for Lamp {
     /// See [`Lamp::light_at`]: straight from the sphere (attenuated in the
-    /// water), or from a lamp in the air into the water under a flat
-    /// surface along the refracted path.
-    fn direct_at(&self, column: &Column, p: DVec3, _rng: &mut Rng, out: &mut [Direct]) -> bool {
+    /// water), or from a lamp in the air into the water along the refracted
+    /// path (under waves through a facet drawn from `rng`).
+    fn direct_at(&self, column: &Column, p: DVec3, rng: &mut Rng, out: &mut [Direct]) -> bool {
         let mut e = vec![0.0; out.len()];
-        let Some((travel, sigma)) = self.light_at(column, p, &mut e) else {
+        let Some((travel, sigma)) = self.light_at(column, p, rng, &mut e) else {
             return false;
         };
         for (o, e) in out.iter_mut().zip(e) {
@@ -140,10 +140,10 @@ impl NextEvent for Lamp {
         column: &Column,
         p: DVec3,
         band: usize,
-        _rng: &mut Rng,
+        rng: &mut Rng,
     ) -> Option<Direct> {
         let mut e = vec![0.0; column.n.len()];
-        let (travel, sigma) = self.light_at(column, p, &mut e)?;
+        let (travel, sigma) = self.light_at(column, p, rng, &mut e)?;
         Some(direct((travel, e[band], sigma)))
     }
 }

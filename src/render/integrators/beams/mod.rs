@@ -104,7 +104,7 @@ impl BeamIndex {
         let cap = max_radius.min(side / 4.0).max(1e-6);
         // Sorted twice (without and with the periodic copies), each time
         // dropping what is no longer needed: the build's peak is about
-        // 70 bytes per photon, the index 36.
+        // 70 bytes per photon, the index 37.
         let sorted = morton_sorted(photons);
         let radii = pilot_radii(&sorted, map, k.max(1), cap);
         let all: Vec<BeamPhoton> = sorted
