@@ -305,17 +305,7 @@ impl Lamp {
             g,
             ..
         } = path;
-        let solids = &column.solids;
-        let shaded = solids.hit(p, -travel, lw).is_some()
-            || (solids.top_z > 0.0
-                && solids
-                    .object_hit(
-                        self.position + in_air * self.radius,
-                        in_air,
-                        la - self.radius,
-                    )
-                    .is_some());
-        if shaded {
+        if self.shaded_through_surface(column, p, (in_air, la), (travel, lw)) {
             return None;
         }
         let d = -p.z;
@@ -328,11 +318,11 @@ impl Lamp {
     }
 
     /// [`Lamp::light_at`] for a lamp in the air and a point `p` in the
-    /// water under waves, by the sun's method ([`super::sun::SunBeam`]'s
-    /// rough crossing): the surface point `s` whose facet (the resolved
-    /// normal there and the sub-grid facet `u`) refracts the lamp's light
-    /// onto `p` is found by fixed-point iteration from the flat surface's
-    /// Snell point; the light there, I(θ)/|s − L|² normal to its
+    /// water under sub-grid waves, by the sun's method
+    /// ([`super::sun::SunBeam`]'s rough crossing): the surface point `s`
+    /// whose sub-grid facet `u` refracts the lamp's light onto `p` is found
+    /// by Newton steps with the flat surface's rates of the landing point,
+    /// from the flat surface's Snell point; the light there, I(θ)/|s − L|² normal to its
     /// direction, crosses as a parallel beam would (the facet's weight and
     /// Fresnel transmittance at the bands' mean index, compressed by
     /// μa/μw), and is spread as the flat surface's refracted beam is over
@@ -391,17 +381,7 @@ impl Lamp {
             return None;
         }
         let lw = depth / mu_w;
-        let solids = &column.solids;
-        let shaded = solids.hit(p, -travel, lw).is_some()
-            || (solids.top_z > 0.0
-                && solids
-                    .object_hit(
-                        self.position + in_air * self.radius,
-                        in_air,
-                        la - self.radius,
-                    )
-                    .is_some());
-        if shaded {
+        if self.shaded_through_surface(column, p, (in_air, la), (travel, lw)) {
             return None;
         }
         let g = rel / (la * la) * carried * mu_a / mu_w * spread;
@@ -410,6 +390,28 @@ impl Lamp {
             *o = self.intensity[b] * g * (-tau).exp();
         }
         Some((travel, (self.radius / (la + lw)).min(1.0).asin()))
+    }
+
+    /// Whether the floor or an object shades a refracted path from the lamp
+    /// to `p`: its leg in the air (direction, length from the centre) and
+    /// in the water (direction of travel, length).
+    fn shaded_through_surface(
+        &self,
+        column: &Column,
+        p: DVec3,
+        (in_air, la): (DVec3, f64),
+        (travel, lw): (DVec3, f64),
+    ) -> bool {
+        let solids = &column.solids;
+        solids.hit(p, -travel, lw).is_some()
+            || (solids.top_z > 0.0
+                && solids
+                    .object_hit(
+                        self.position + in_air * self.radius,
+                        in_air,
+                        la - self.radius,
+                    )
+                    .is_some())
     }
 
     /// The one path from the lamp (in the air) to `p` (in the water)
