@@ -322,15 +322,15 @@ impl Lamp {
     /// ([`super::sun::SunBeam`]'s rough crossing): the surface point `s`
     /// whose sub-grid facet `u` refracts the lamp's light onto `p` is found
     /// by Newton steps with the flat surface's rates of the landing point,
-    /// from the flat surface's Snell point; the light there, I(θ)/|s − L|² normal to its
-    /// direction, crosses as a parallel beam would (the facet's weight and
-    /// Fresnel transmittance at the bands' mean index, compressed by
-    /// μa/μw), and is spread as the flat surface's refracted beam is over
-    /// the same depth — the ratio of [`Lamp::refracted_at`]'s exact
-    /// spreading to the parallel beam's at the flat Snell point, which
-    /// straight below the lamp is h²/(h + d/n)². Used for sub-grid waves
-    /// only (see [`Lamp::reaches_water`]); `tests/lamps.rs` measures it
-    /// against the photons.
+    /// from the flat surface's Snell point; the light there, I(θ)/|s − L|²
+    /// normal to its direction, crosses as a parallel beam would (the
+    /// facet's weight and Fresnel transmittance at the bands' mean index,
+    /// compressed by μa/μw), and is spread as the flat surface's refracted
+    /// beam is over the same depth — the ratio of [`Lamp::refracted_at`]'s
+    /// exact spreading to the parallel beam's at the flat Snell point,
+    /// which straight below the lamp is h²/(h + d/n)². Used for sub-grid
+    /// waves only (see [`Lamp::reaches_water`]); `tests/lamps.rs` measures
+    /// it against the photons.
     fn rough_refracted_at(
         &self,
         column: &Column,
