@@ -277,9 +277,19 @@ fn hard_lamp_cases_stay_finite_and_non_negative() {
             "lamps.spot(cone = 30 deg)",
             "",
         ),
+        // Just above the waves: its light meets the surface at grazing
+        // incidence a metre away, where the facet search is steepest.
+        (
+            "air, grazing",
+            "a = 0.1 /m, b = 0.5 /m",
+            "0 m",
+            "(0 m, 2 m, 0.2 m)",
+            "lamps.isotropic",
+            "radius = 0.1 m",
+        ),
     ];
     for (what, iops, x0, at, beam, extra) in cases {
-        let waves = if what == "air" {
+        let waves = if what.starts_with("air") {
             "surface { wind = 6 m/s }\nsun { zenith = 100 deg irradiance = 1 W/m^2/nm }\n"
         } else {
             ""
