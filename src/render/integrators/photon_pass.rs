@@ -669,7 +669,7 @@ fn lamp_into_water(
     let (col, set) = (e.col, e.set);
     let (mut dir, band) = (emitted.dir, emitted.band);
     let half = set.area_side / 2.0;
-    let mut direct = !col.surface.is_resolved();
+    let mut direct = crate::render::lights::lamp::through_surface(col);
     let at;
     if col.solids.top_z > 0.0 {
         let surface = if dir.z < 0.0 {

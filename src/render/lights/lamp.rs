@@ -232,7 +232,7 @@ impl Lamp {
             if p.z < 0.0 && column.surface.is_flat() {
                 return self.refracted_at(column, p, out);
             }
-            if p.z < 0.0 && !column.surface.is_resolved() {
+            if p.z < 0.0 && through_surface(column) {
                 return self.rough_refracted_at(column, p, rng.next_2d(), out);
             }
             return None;
@@ -282,7 +282,7 @@ impl Lamp {
     /// surface's, 3 % at 4 m, 1 % at 10 m; its photons lose none), so
     /// there the light in the water comes from the photons alone.
     pub fn reaches_water(&self, column: &Column) -> bool {
-        self.in_water() || !column.surface.is_resolved()
+        self.in_water() || through_surface(column)
     }
 
     /// [`Lamp::light_at`] for a lamp in the air and a point `p` in the
@@ -499,6 +499,14 @@ struct SnellPath {
     radial: [f64; 2],
     jr: f64,
     jt: f64,
+}
+
+/// Whether next-event estimation follows the light of lamps in the air
+/// into the water through this column's surface: flat or sub-grid waves,
+/// not a resolved wave field (see [`Lamp::reaches_water`]). Pass 1 marks
+/// such lamps' photons in the water direct by the same rule.
+pub fn through_surface(column: &Column) -> bool {
+    !column.surface.is_resolved()
 }
 
 /// Where a ray from `origin` along unit `dir` first meets the sphere of

@@ -40,14 +40,22 @@ pub trait NextEvent {
 
     /// [`NextEvent::direct_at`] in one band, for integrators that follow
     /// one band at a time (the reference tracer), drawing the same random
-    /// numbers.
+    /// numbers. By default all bands, of which one is kept (a lamp computes
+    /// them together); the sun's beam finds one band alone.
     fn direct_in_band(
         &self,
         column: &Column,
         p: DVec3,
         band: usize,
         rng: &mut Rng,
-    ) -> Option<Direct>;
+    ) -> Option<Direct> {
+        let mut d = vec![Direct::default(); column.n.len()];
+        if self.direct_at(column, p, rng, &mut d) {
+            d.get(band).copied()
+        } else {
+            None
+        }
+    }
 
     /// Adds its direct irradiance on a face at `p` with outward `normal`
     /// (W m⁻² nm⁻¹ per band) to `out`.
@@ -126,25 +134,9 @@ impl NextEvent for Lamp {
             return false;
         };
         for (o, e) in out.iter_mut().zip(e) {
-            *o = Direct {
-                travel,
-                irradiance: e,
-                sigma,
-            };
+            *o = direct((travel, e, sigma));
         }
         true
-    }
-
-    fn direct_in_band(
-        &self,
-        column: &Column,
-        p: DVec3,
-        band: usize,
-        rng: &mut Rng,
-    ) -> Option<Direct> {
-        let mut e = vec![0.0; column.n.len()];
-        let (travel, sigma) = self.light_at(column, p, rng, &mut e)?;
-        Some(direct((travel, e[band], sigma)))
     }
 }
 
