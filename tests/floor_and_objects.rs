@@ -577,3 +577,40 @@ fn a_sloping_floor_keeps_its_colour_under_a_sky() {
         );
     }
 }
+
+/// The top of a plate above the water lit only by a lamp 200 m overhead
+/// (no sun, no sky), seen from above, has the Lambertian radiance
+/// ρ I cos θ / (π r²) in both integrators: each adds a lamp's light on an
+/// object in the air by next-event estimation, and nothing else reaches
+/// the top. The view covers ±1 m of the plate, where I cos θ / r² varies by
+/// 4e-5, so the band is 1e-4: a lamp left out (the reference tracer's
+/// objects once saw only the sun), an inverse square missing its cosine or
+/// a shadow ray stopped by its own plate fails.
+#[test]
+fn a_lamp_lit_object_has_lambertian_radiance_in_both_integrators() {
+    let dir = tempfile::tempdir().unwrap();
+    write_plate(dir.path());
+    let (rho, intensity, height) = (0.5, 400.0, 200.0);
+    let src = |integrator: &str| {
+        format!(
+            "import std.water\nbands 550 nm\n\
+             medium m {{ base = water.slab(a = 0.1 /m, b = 0.1 /m) }}\n\
+             object plate = mesh(\"plate.glb\", material = lambertian({rho}))\n\
+             lamp l {{ position = (0 m, 0 m, {height} m) intensity = {intensity} W/sr/nm radius = 0.1 m }}\n\
+             sensor cam = camera {{ position = (0 m, 0 m, 60 m) look_at = (0 m, 0 m, 0 m) up = (0, 1, 0) fov = 2 deg resolution = 4 x 4 }}\n\
+             render {{ integrator = {integrator} }}\n"
+        )
+    };
+    let r = height - 1.2;
+    let want = rho * intensity / (r * r) / std::f64::consts::PI;
+    for integrator in ["photon_map", "path"] {
+        let out = run(&compile_in(dir.path(), &src(integrator)), 200_000);
+        let img = &out.cameras[0].1;
+        let mean = img.data.iter().sum::<f64>() / img.data.len() as f64;
+        eprintln!("{integrator}: {mean} vs {want}");
+        assert!(
+            (mean / want - 1.0).abs() < 1e-4,
+            "{integrator}: {mean} vs {want}"
+        );
+    }
+}

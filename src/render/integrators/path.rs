@@ -45,9 +45,13 @@ pub struct PathTracer<'a> {
     /// Next-event estimation of the sun (sun up).
     sun: Option<SunBeam>,
     /// The lamps next-event estimation reaches in the water (in it, or in
-    /// the air over a flat surface), added at every vertex; the spheres of
+    /// the air over a surface that is not a resolved wave field:
+    /// [`Lamp::reaches_water`]), added at every vertex; the spheres of
     /// those in the water end a path that meets them.
     lamps: Vec<Lamp>,
+    /// The lamps in the air, whose light on objects there comes by
+    /// next-event estimation whatever the surface.
+    air_lamps: Vec<Lamp>,
 }
 
 /// Where a free flight ended.
@@ -74,11 +78,13 @@ impl<'a> PathTracer<'a> {
             .filter(|l| l.reaches_water(column))
             .cloned()
             .collect();
+        let air_lamps = lights.lamps().filter(|l| !l.in_water()).cloned().collect();
         PathTracer {
             column,
             lights,
             sun,
             lamps,
+            air_lamps,
         }
     }
 
@@ -287,12 +293,14 @@ impl InWaterRadiance for PathTracer<'_> {
         self.column
     }
 
-    /// An object above the water: Lambertian, ρ/π times the sun's beam on
-    /// it (next-event, shadowed by objects) plus one cosine-sampled
-    /// incoming direction per band: the sky without the sun's disk, or the
-    /// water (reflected sky, or a path traced into it through the surface).
-    /// Light arriving from another object is left out (an underestimate
-    /// where objects face each other closely).
+    /// An object above the water: Lambertian, ρ/π times the direct light
+    /// on it of the sun's beam and of every lamp in the air (next-event
+    /// estimation through [`NextEvent`], shaded by objects, as the camera
+    /// march adds it) plus one cosine-sampled incoming direction per band:
+    /// the sky without the sun's disk, or the water (reflected sky, or a
+    /// path traced into it through the surface). Light arriving from
+    /// another object is left out (an underestimate where objects face
+    /// each other closely).
     fn solid_radiance(
         &self,
         p: DVec3,
@@ -304,19 +312,12 @@ impl InWaterRadiance for PathTracer<'_> {
         let solids = &col.solids;
         let bottom = col.bottom.as_ref().map_or(&[][..], |b| &b.1[..]);
         let from = p + hit.normal * 1e-6;
-        let sun_cos = self.lights.disk().map_or(0.0, |sun| {
-            let to = sun.toward();
-            let c = to.dot(hit.normal);
-            let lit = c > 0.0 && solids.object_hit(from, to, 1e6).is_none();
-            if lit {
-                c * std::f64::consts::TAU * (1.0 - sun.cos_half)
-            } else {
-                0.0
-            }
-        });
+        let mut direct = vec![0.0; out.len()];
+        for light in direct_lights(self.sun.as_ref(), &self.air_lamps) {
+            light.add_irradiance_on(col, p, hit.normal, rng, &mut direct);
+        }
         for (b, o) in out.iter_mut().enumerate() {
             let rho = solids.reflectance(hit.solid, bottom, b);
-            let sun = self.lights.disk().map_or(0.0, |s| s.radiance[b] * sun_cos);
             let d = sample_cosine_hemisphere(hit.normal, rng.next_2d());
             let to_water = if d.z < 0.0 {
                 from.z.max(0.0) / -d.z
@@ -341,7 +342,7 @@ impl InWaterRadiance for PathTracer<'_> {
                 }
                 c.weight * l
             };
-            *o = rho * (sun / std::f64::consts::PI + incoming);
+            *o = rho * (direct[b] / std::f64::consts::PI + incoming);
         }
         true
     }
