@@ -277,6 +277,52 @@ fn warn_views_beyond_area(cx: &mut Lower, scene: &ir::Scene, spans: &[Span]) {
     }
 }
 
+/// The error for a field `name`, written at `span`, that `what` (a block
+/// or record read through `schema`) does not have: "did you mean" the
+/// nearest of the schema's names and `also` (a record's constructor
+/// arguments, say), or else `listing`, or else the schema's names.
+fn unknown_field(
+    what: &str,
+    schema: &BlockSchema,
+    name: &str,
+    span: Span,
+    also: &[String],
+    listing: Option<&str>,
+) -> Diagnostic {
+    let d = Diagnostic::error(
+        "shoal::field::unknown",
+        format!("{what} has no field `{name}`"),
+        span,
+        "unknown field",
+    );
+    let mut names: Vec<&str> = schema.names().collect();
+    names.extend(also.iter().map(String::as_str));
+    match suggest(name, names.iter().copied()) {
+        Some(s) => d.with_help(format!("did you mean `{s}`?")),
+        None => d.with_help(listing.map_or_else(
+            || format!("{what} takes: {}", names.join(", ")),
+            str::to_string,
+        )),
+    }
+}
+
+/// The error for a field that `what` needs and lacks, pointing at `span`
+/// (the block's name or keyword); `example` (the schema's, or the block's
+/// own where the need depends on other fields) shows how to write it.
+fn missing_field(what: &str, name: &str, span: Span, example: &str) -> Diagnostic {
+    let d = Diagnostic::error(
+        "shoal::field::missing",
+        format!("{what} needs `{name}`"),
+        span,
+        format!("`{name}` is missing"),
+    );
+    if example.is_empty() {
+        d
+    } else {
+        d.with_help(example.to_string())
+    }
+}
+
 struct Lower<'a, 'r> {
     ev: &'a mut Evaluator<'r>,
     env: Env,
@@ -461,19 +507,9 @@ impl<'a, 'r> Lower<'a, 'r> {
     /// Reports the fields written that the block did not read (unknown to
     /// its schema), with the nearest field name as a suggestion.
     fn finish(&mut self, f: Fields) {
-        let schema: Vec<&str> = f.schema.names().collect();
         for (name, field) in &f.rec.fields {
             if !f.used.contains(name.as_str()) {
-                let mut d = Diagnostic::error(
-                    "shoal::field::unknown",
-                    format!("{} has no field `{name}`", f.what),
-                    field.name_span,
-                    "unknown field",
-                );
-                d = match suggest(name, schema.iter().copied()) {
-                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                    None => d.with_help(format!("{} takes: {}", f.what, schema.join(", "))),
-                };
+                let d = unknown_field(&f.what, f.schema, name, field.name_span, &[], None);
                 self.err(d);
             }
         }
@@ -481,16 +517,7 @@ impl<'a, 'r> Lower<'a, 'r> {
 
     fn missing(&mut self, f: &Fields, name: &str, hint: &str) {
         let span = f.rec.kind.as_ref().map_or(f.rec.span, |k| k.span);
-        let mut d = Diagnostic::error(
-            "shoal::field::missing",
-            format!("{} needs `{name}`", f.what),
-            span,
-            format!("`{name}` is missing"),
-        );
-        if !hint.is_empty() {
-            d = d.with_help(hint.to_string());
-        }
-        self.err(d);
+        self.err(missing_field(&f.what, name, span, hint));
     }
 
     fn type_err(&mut self, field: &RecField, name: &str, want: &str) {

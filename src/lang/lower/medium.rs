@@ -92,17 +92,14 @@ impl Lower<'_, '_> {
                     }
                 }
                 Stmt::Field { path, .. } => {
-                    let mut d = Diagnostic::error(
-                        "shoal::field::unknown",
-                        format!("`medium` has no field `{}`", path[0].name),
+                    self.err(unknown_field(
+                        "`medium`",
+                        &schema::MEDIUM,
+                        &path[0].name,
                         path[0].span,
-                        "unknown field",
-                    );
-                    d = match suggest(&path[0].name, schema::MEDIUM.names()) {
-                        Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                        None => d.with_help("a medium holds `base = ..`, `n = ..`, `constituent NAME = ..` and `layer A .. B { .. }`"),
-                    };
-                    self.err(d);
+                        &[],
+                        Some("a medium holds `base = ..`, `n = ..`, `constituent NAME = ..` and `layer A .. B { .. }`"),
+                    ));
                     ok = false;
                 }
                 Stmt::Constituent { name, value, span } => match self.ev.eval(value, &env) {
@@ -205,20 +202,13 @@ impl Lower<'_, '_> {
                 return None;
             }
             let span = b.name.as_ref().map_or(b.keyword_span, |n| n.span);
-            self.err(
-                Diagnostic::error(
-                    "shoal::field::missing",
-                    "`medium` needs `base`",
-                    span,
-                    "`base` is missing",
-                )
-                .with_help(
-                    schema::MEDIUM
-                        .field("base")
-                        .and_then(|f| f.required)
-                        .unwrap_or_default(),
-                ),
-            );
+            let example = schema::MEDIUM.field("base").and_then(|f| f.required);
+            self.err(missing_field(
+                "`medium`",
+                "base",
+                span,
+                example.unwrap_or_default(),
+            ));
             return None;
         };
         if !ok {
@@ -235,11 +225,11 @@ impl Lower<'_, '_> {
         let n = match n_value {
             Some((v, s)) => self.spectrum_of(&v, s, "n", Dim::NONE, 1.0, bands)?,
             None => {
-                self.err(Diagnostic::error(
-                    "shoal::field::missing",
-                    "the base water has no refractive index `n`",
+                self.err(missing_field(
+                    "the base water (or the medium)",
+                    "n",
                     base_span,
-                    "no `n`",
+                    "write the index in the medium, e.g. `n = 1.34`",
                 ));
                 return None;
             }
@@ -393,24 +383,20 @@ impl Lower<'_, '_> {
                 );
                 out[idx].1 = r;
             } else {
-                let mut cands: Vec<String> =
-                    schema::CONSTITUENT.names().map(String::from).collect();
-                if let Some(o) = &rec.origin {
-                    cands.extend(o.args.keys().cloned());
-                }
-                let mut d = Diagnostic::error(
-                    "shoal::field::unknown",
-                    format!(
-                        "constituent `{}` has no field or argument `{}`",
-                        path[0].name, field.name
-                    ),
+                // A constituent made by a constructor also takes its arguments.
+                let args: Vec<String> = rec
+                    .origin
+                    .as_ref()
+                    .map(|o| o.args.keys().cloned().collect())
+                    .unwrap_or_default();
+                self.err(unknown_field(
+                    &format!("constituent `{}`", path[0].name),
+                    &schema::CONSTITUENT,
+                    &field.name,
                     field.span,
-                    "unknown",
-                );
-                if let Some(s) = suggest(&field.name, cands.iter().map(String::as_str)) {
-                    d = d.with_help(format!("did you mean `{s}`?"));
-                }
-                self.err(d);
+                    &args,
+                    None,
+                ));
                 return None;
             }
         }
@@ -444,16 +430,9 @@ impl Lower<'_, '_> {
         for (n, r) in parts {
             for k in r.fields.keys() {
                 if schema::CONSTITUENT.field(k).is_none() {
-                    let f = &r.fields[k];
-                    let mut d = Diagnostic::error(
-                        "shoal::field::unknown",
-                        format!("a constituent has no field `{k}`"),
-                        f.name_span,
-                        "unknown field",
-                    );
-                    if let Some(s) = suggest(k, schema::CONSTITUENT.names()) {
-                        d = d.with_help(format!("did you mean `{s}`?"));
-                    }
+                    let what = format!("constituent `{n}`");
+                    let span = r.fields[k].name_span;
+                    let d = unknown_field(&what, &schema::CONSTITUENT, k, span, &[], None);
                     self.err(d);
                     return None;
                 }
@@ -633,15 +612,13 @@ impl Lower<'_, '_> {
                     return None;
                 }
                 None => {
-                    self.err(
-                        Diagnostic::error(
-                            "shoal::field::missing",
-                            format!("constituent `{name}` scatters but has no `phase`"),
-                            bf.name_span,
-                            "scattering given here",
-                        )
-                        .with_help("add e.g. `phase = hg(0.9)` or `phase = particles.petzold`"),
-                    );
+                    // Needed only where it scatters, so the example is here.
+                    self.err(missing_field(
+                        &format!("constituent `{name}`, which scatters,"),
+                        "phase",
+                        bf.name_span,
+                        "add e.g. `phase = hg(0.9)` or `phase = particles.petzold`",
+                    ));
                     return None;
                 }
             };
