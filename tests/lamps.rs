@@ -344,10 +344,10 @@ fn a_floodlight_through_a_flat_surface_matches_its_photons() {
 }
 
 /// The floodlight over sub-grid waves (Cox–Munk facets at 5 m/s), where
-/// its light in the water comes through the facet it crossed, by the sun's
-/// method with the flat surface's spreading (`Lamp::rough_refracted_at`),
-/// against its photons refracted facet by facet (measured +0.1 %, +0.2 %,
-/// ±0.7 %); and over a resolved JONSWAP field, where the photons carry it
+/// its light in the water comes through the entry point whose facet
+/// refracts it onto the point, spread as that surface spreads it
+/// (`Lamp::rough_refracted_at`), against its photons refracted facet by
+/// facet (measured −0.1 %, 0.0 %, ±0.5 %); and over a resolved JONSWAP field, where the photons carry it
 /// alone: the photons straight from the lamp must then count in the map's
 /// estimate, or its image would fall by its direct light. Same tolerance.
 #[test]

@@ -14,8 +14,9 @@
 //! floor or an object is in the way. A lamp above a flat surface reaches a
 //! point in the water along its one refracted path (Snell's law, Fresnel,
 //! the spreading of the refracted beam); above sub-grid waves through the
-//! facet its light crossed, as the sun's beam does; above a resolved wave
-//! field its light in the water comes from the photons alone.
+//! entry point whose facet refracts its light onto the point, spread as
+//! that surface spreads it; above a resolved wave field its light in the
+//! water comes from the photons alone.
 //!
 //! Radiance: a ray that meets the sphere sees I(θ)/(πR²), the radiance of
 //! a disk of the sphere's radius sending the lamp's intensity toward it.
@@ -275,12 +276,17 @@ impl Lamp {
 impl Lamp {
     /// Whether next-event estimation reaches points in the water: a lamp in
     /// the water; one in the air over a flat surface (its one refracted
-    /// path, [`Lamp::refracted_at`]) or over sub-grid waves (the facet its
-    /// light crossed, [`Lamp::rough_refracted_at`]). Over a resolved wave
-    /// field the estimate lost light near the lamp (a floodlight 1 m up:
-    /// the mean irradiance over the floor 11 % below the sub-grid
-    /// surface's, 3 % at 4 m, 1 % at 10 m; its photons lose none), so
-    /// there the light in the water comes from the photons alone.
+    /// path, [`Lamp::refracted_at`]) or over sub-grid waves (the entry point
+    /// whose facet refracts its light onto the point,
+    /// [`Lamp::rough_refracted_at`]). Not over a resolved wave field, where
+    /// its light in the water comes from the photons alone: there the same
+    /// estimate (the map's spreading, its waves' focusing included) was
+    /// exact for a lamp 1 m up (+0.07 % and −0.2 % over JONSWAP and
+    /// Pierson–Moskowitz fields, 3–4 m down) but lost 19–33 % of a distant
+    /// lamp's light 50° from the zenith past the waves' caustics, where a
+    /// point has several entry points and the search finds one; and the
+    /// flat surface's spreading lost 11 % under the near one
+    /// (docs/accuracy.md, "A lamp above waves").
     pub fn reaches_water(&self, column: &Column) -> bool {
         self.in_water() || through_surface(column)
     }
@@ -318,19 +324,21 @@ impl Lamp {
     }
 
     /// [`Lamp::light_at`] for a lamp in the air and a point `p` in the
-    /// water under sub-grid waves, by the sun's method
-    /// ([`super::sun::SunBeam`]'s rough crossing): the surface point `s`
-    /// whose sub-grid facet `u` refracts the lamp's light onto `p` is found
-    /// by Newton steps with the flat surface's rates of the landing point,
-    /// from the flat surface's Snell point; the light there, I(θ)/|s − L|²
-    /// normal to its direction, crosses as a parallel beam would (the
+    /// water under sub-grid waves. With one sub-grid facet drawn (`u`), the
+    /// surface is a map from the entry point `s` on the mean plane to the
+    /// point `q(s)` where the light refracted there reaches `p`'s depth.
+    /// The entry point with `q(s) = p` is found by Newton's method on that
+    /// map from the flat surface's Snell point ([`facet_search`]); the
+    /// light there, I(θ)/|s − L|² normal to its direction, crosses with the
     /// facet's weight and Fresnel transmittance at the bands' mean index,
-    /// compressed by μa/μw), and is spread as the flat surface's refracted
-    /// beam is over the same depth — the ratio of [`Lamp::refracted_at`]'s
-    /// exact spreading to the parallel beam's at the flat Snell point,
-    /// which straight below the lamp is h²/(h + d/n)². Used for sub-grid
-    /// waves only (see [`Lamp::reaches_water`]); `tests/lamps.rs` measures
-    /// it against the photons.
+    /// compressed by μa/μw, and is spread by the map: ÷ |det ∂q/∂s|.
+    ///
+    /// Measured against the flux that entry points spread over the surface
+    /// carry onto a 6 m square 4 m down, a lamp 1 m up
+    /// (`light_through_subgrid_waves_carries_what_its_entry_points_carry`):
+    /// +0.14 % at 5 m/s, +0.01 % at 12 m/s (± 0.15 %). The flat surface's
+    /// spreading with steps at its rates, the estimate before, read −0.6 %
+    /// and −1.3 %. Over resolved wave fields see [`Lamp::reaches_water`].
     fn rough_refracted_at(
         &self,
         column: &Column,
@@ -339,12 +347,11 @@ impl Lamp {
         out: &mut [f64],
     ) -> Option<(DVec3, f64)> {
         let flat = self.snell_path(column, p)?;
-        let spread = flat.g * flat.la * flat.la * flat.cw / (self.relative(flat.in_air) * flat.ca);
         let depth = -p.z;
         let n = column.n.iter().sum::<f64>() / column.n.len().max(1) as f64;
         // Where the light entering at (x, y) lands at `depth`, and what it
         // carries.
-        let land = |x: f64, y: f64| -> Option<(DVec3, DVec3, f64, [f64; 2])> {
+        let land = |x: f64, y: f64| -> Option<Landing> {
             let to = DVec3::new(x, y, 0.0) - self.position;
             let in_air = to.normalize();
             let c = column.surface.cross(x, y, in_air, n, u);
@@ -353,38 +360,32 @@ impl Lamp {
                 return None;
             }
             let s = depth / -t.z;
-            let carried = c.weight * (1.0 - c.reflectance);
-            Some((in_air, t, carried, [x + t.x * s, y + t.y * s]))
+            Some(Landing {
+                in_air,
+                travel: t,
+                carried: c.weight * (1.0 - c.reflectance),
+                at: [x + t.x * s, y + t.y * s],
+            })
         };
-        let entry = self.position + flat.in_air * flat.la;
-        let mut s = [entry.x, entry.y];
-        let [ux, uy] = flat.radial;
-        let mut found = None;
-        for _ in 0..MAX_FACET_SEARCH {
-            let (in_air, t, carried, at) = land(s[0], s[1])?;
-            let miss = [p.x - at[0], p.y - at[1]];
-            if miss[0].abs().max(miss[1].abs()) < 1e-7 * (1.0 + depth) {
-                found = Some((s, in_air, t, carried));
-                break;
-            }
-            // A Newton step with the flat surface's rates: the entry point
-            // moves less than the landing point, by 1 + d/(n h) below.
-            let (along, across) = (miss[0] * ux + miss[1] * uy, miss[1] * ux - miss[0] * uy);
-            let (a, c) = (along / flat.jr, across / flat.jt);
-            s = [s[0] + a * ux - c * uy, s[1] + a * uy + c * ux];
-        }
-        let (s, in_air, travel, carried) = found?;
+        let (s, at) = facet_search(&land, &flat, [p.x, p.y], depth)?;
+        let (_, det) = map_rates(&land, s, &at, depth)?;
+        let Landing {
+            in_air,
+            travel,
+            carried,
+            ..
+        } = at;
         let la = DVec3::new(s[0], s[1], 0.0).distance(self.position);
         let rel = self.relative(in_air);
         let (mu_a, mu_w) = (-in_air.z, -travel.z);
-        if rel <= 0.0 || la <= self.radius || mu_a <= 0.0 || mu_w <= 0.0 {
+        if rel <= 0.0 || la <= self.radius || mu_a <= 0.0 || mu_w <= 0.0 || !(det > 0.0) {
             return None;
         }
         let lw = depth / mu_w;
         if self.shaded_through_surface(column, p, (in_air, la), (travel, lw)) {
             return None;
         }
-        let g = rel / (la * la) * carried * mu_a / mu_w * spread;
+        let g = rel / (la * la) * carried * mu_a / mu_w / det;
         for (b, o) in out.iter_mut().enumerate() {
             let tau = optical_depth(column, depth, b) / mu_w;
             *o = self.intensity[b] * g * (-tau).exp();
@@ -499,6 +500,104 @@ struct SnellPath {
     radial: [f64; 2],
     jr: f64,
     jt: f64,
+}
+
+/// Where the light of a lamp in the air that enters the mean plane at one
+/// point reaches a depth ([`Lamp::rough_refracted_at`]).
+struct Landing {
+    /// Directions of travel in the air and in the water.
+    in_air: DVec3,
+    travel: DVec3,
+    /// The facet's weight × its Fresnel transmittance.
+    carried: f64,
+    /// (x, y) where it reaches the depth.
+    at: [f64; 2],
+}
+
+/// The rates of the entry → landing map at `s` (whose landing is `at`), by
+/// forward differences over 1e-6 (1 + depth) m — the map is smooth
+/// between caustics — and the absolute value of their determinant; None
+/// where a nearby entry lets nothing through.
+fn map_rates(
+    land: &impl Fn(f64, f64) -> Option<Landing>,
+    s: [f64; 2],
+    at: &Landing,
+    depth: f64,
+) -> Option<([[f64; 2]; 2], f64)> {
+    let eps = 1e-6 * (1.0 + depth);
+    let ax = land(s[0] + eps, s[1])?.at;
+    let ay = land(s[0], s[1] + eps)?.at;
+    let j = [
+        [(ax[0] - at.at[0]) / eps, (ay[0] - at.at[0]) / eps],
+        [(ax[1] - at.at[1]) / eps, (ay[1] - at.at[1]) / eps],
+    ];
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    Some((j, det.abs()))
+}
+
+/// The entry point whose light lands on `target` (x, y) at `depth`, with
+/// its landing: Newton's method with the map's own rates from the flat
+/// surface's Snell point, each step halved until the miss shrinks; where
+/// the map's rates fail (near a caustic, or a neighbouring entry blocked),
+/// a step with the flat surface's rates along and across the radius. None
+/// when it has not landed within 1e-7 (1 + depth) m after
+/// [`MAX_FACET_SEARCH`] steps, or the light stops on the way. (The flat
+/// rates alone left 9 % of the points under a resolved field unfound.)
+fn facet_search(
+    land: &impl Fn(f64, f64) -> Option<Landing>,
+    flat: &SnellPath,
+    target: [f64; 2],
+    depth: f64,
+) -> Option<([f64; 2], Landing)> {
+    let tol = 1e-7 * (1.0 + depth);
+    let miss_of = |l: &Landing| [target[0] - l.at[0], target[1] - l.at[1]];
+    let size = |m: [f64; 2]| m[0].abs().max(m[1].abs());
+    // The flat surface's entry point: back from the target along its leg.
+    let mut s = [
+        target[0] - flat.travel.x * flat.lw,
+        target[1] - flat.travel.y * flat.lw,
+    ];
+    let mut cur = land(s[0], s[1])?;
+    for _ in 0..MAX_FACET_SEARCH {
+        let miss = miss_of(&cur);
+        let err = size(miss);
+        if err < tol {
+            return Some((s, cur));
+        }
+        // The flat surface's rates: the entry point moves less than the
+        // landing point, by 1 + d/(n h) straight below.
+        let [ux, uy] = flat.radial;
+        let (along, across) = (miss[0] * ux + miss[1] * uy, miss[1] * ux - miss[0] * uy);
+        let (a, c) = (along / flat.jr, across / flat.jt);
+        let flat_step = [a * ux - c * uy, a * uy + c * ux];
+        let newton = map_rates(land, s, &cur, depth).and_then(|(j, _)| {
+            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            (det.abs() > 1e-6).then(|| {
+                [
+                    (j[1][1] * miss[0] - j[0][1] * miss[1]) / det,
+                    (j[0][0] * miss[1] - j[1][0] * miss[0]) / det,
+                ]
+            })
+        });
+        let mut moved = false;
+        'steps: for step in newton.into_iter().chain([flat_step]) {
+            let mut lambda = 1.0;
+            for _ in 0..6 {
+                let trial = [s[0] + lambda * step[0], s[1] + lambda * step[1]];
+                if let Some(next) = land(trial[0], trial[1])
+                    && size(miss_of(&next)) < err
+                {
+                    (s, cur, moved) = (trial, next, true);
+                    break 'steps;
+                }
+                lambda *= 0.5;
+            }
+        }
+        if !moved {
+            return None;
+        }
+    }
+    None
 }
 
 /// Whether next-event estimation follows the light of lamps in the air
@@ -683,5 +782,83 @@ mod tests {
         assert!(l.hit(DVec3::new(0.0, -3.0, -4.9), DVec3::Y, 10.0).is_none());
         assert!(l.hit(DVec3::new(0.0, 0.0, -5.01), DVec3::Y, 10.0).is_none());
         assert!(l.hit(DVec3::new(0.0, -3.0, -5.0), DVec3::Y, 2.0).is_none());
+    }
+
+    /// Under sub-grid waves, the light found for the points of a depth
+    /// plane must bring, averaged over a square there, the flux that the
+    /// lamp's light entering the surface carries onto that square: entry
+    /// points stratified over the surface, a sub-grid facet each, refracted
+    /// straight on (pass 1's photons, counted exactly; 16 runs, whose
+    /// spread is the error). A pure absorber; a lamp 1 m up, 4 m of water.
+    /// Tolerance 4σ + 0.5 %. The same test over resolved wave fields is
+    /// what keeps them to the photons (docs/accuracy.md, "A lamp above
+    /// waves"): the flat surface's spreading read −11 % there.
+    #[test]
+    fn light_through_subgrid_waves_carries_what_its_entry_points_carry() {
+        for wind in [5.0, 12.0] {
+            let s = crate::scene::compile_for_test(&format!(
+                "import std.water\nbands 550 nm\n\
+                 medium m {{ base = water.slab(a = 0.0001 /m, b = 0 /m) }}\n\
+                 surface {{ wind = {wind} m/s }}\n\
+                 lamp l {{ position = (0.3 m, 0.2 m, 1 m) intensity = 1 W/sr/nm radius = 0.01 m }}\n\
+                 sensor p = radiometer {{ depths = [1 m] }}\n"
+            ));
+            let column = Column::new(&s).unwrap();
+            let lights = crate::render::lights::Lights::new(&s);
+            let lamp = lights.lamps().next().unwrap().clone();
+            let (n, depth, q) = (column.n[0], 4.0, 3.0);
+            let inside = |x: f64, y: f64| x.abs() < q && y.abs() < q;
+            let mut rng = Rng::new(5, 5);
+            let (m, half, runs) = (400, q + 8.0, 16);
+            let cell = 2.0 * half / m as f64;
+            let area = cell * cell / (4.0 * q * q);
+            let (mut f1, mut f2) = (0.0, 0.0);
+            for _ in 0..runs {
+                let mut f = 0.0;
+                for i in 0..m * m {
+                    let x = -half + ((i % m) as f64 + rng.next_f64()) * cell;
+                    let y = -half + ((i / m) as f64 + rng.next_f64()) * cell;
+                    let to = DVec3::new(x, y, 0.0) - lamp.position;
+                    let c = column.surface.cross(x, y, to.normalize(), n, rng.next_2d());
+                    if let Some(t) = c.transmitted
+                        && t.z < 0.0
+                        && inside(x - t.x * depth / t.z, y - t.y * depth / t.z)
+                    {
+                        f += -to.z / to.length().powi(3) * c.weight * (1.0 - c.reflectance);
+                    }
+                }
+                f1 += f * area;
+                f2 += (f * area).powi(2);
+            }
+            let r = runs as f64;
+            let fwd = f1 / r;
+            let fwd_se = ((f2 / r - fwd * fwd) / (r - 1.0)).sqrt();
+            let k = 90_000;
+            let (mut e1, mut e2) = (0.0, 0.0);
+            let mut out = [0.0];
+            for _ in 0..k {
+                let (x, y) = (
+                    (2.0 * rng.next_f64() - 1.0) * q,
+                    (2.0 * rng.next_f64() - 1.0) * q,
+                );
+                let v = lamp
+                    .light_at(&column, DVec3::new(x, y, -depth), &mut rng, &mut out)
+                    .map_or(0.0, |(t, _)| out[0] * -t.z);
+                e1 += v;
+                e2 += v * v;
+            }
+            let kf = k as f64;
+            let nee = e1 / kf;
+            let nee_se = ((e2 / kf - nee * nee) / kf).sqrt();
+            let sigma = fwd_se.hypot(nee_se);
+            eprintln!(
+                "{wind} m/s: next-event {nee:.5e} ± {nee_se:.1e}, entry points {fwd:.5e} ± {fwd_se:.1e}, ratio {:.4}",
+                nee / fwd
+            );
+            assert!(
+                (nee - fwd).abs() < 4.0 * sigma + 0.005 * fwd && sigma < 0.005 * fwd,
+                "{wind} m/s: next-event {nee} ± {nee_se}, entry points {fwd} ± {fwd_se}"
+            );
+        }
     }
 }
