@@ -378,13 +378,25 @@ fn a_sunlit_object_has_lambertian_radiance_in_both_integrators() {
         )
     };
     let want = rho * zen.to_radians().cos() / std::f64::consts::PI;
+    image_mean_in_both_integrators(dir.path(), src, want, 1e-9);
+}
+
+/// Renders the scene `src(integrator)` with the photon map and with the
+/// reference tracer, and checks that each image's mean is `want` to
+/// within the relative `tolerance`.
+fn image_mean_in_both_integrators(
+    dir: &Path,
+    src: impl Fn(&str) -> String,
+    want: f64,
+    tolerance: f64,
+) {
     for integrator in ["photon_map", "path"] {
-        let out = run(&compile_in(dir.path(), &src(integrator)), 200_000);
+        let out = run(&compile_in(dir, &src(integrator)), 200_000);
         let img = &out.cameras[0].1;
         let mean = img.data.iter().sum::<f64>() / img.data.len() as f64;
         eprintln!("{integrator}: {mean} vs {want}");
         assert!(
-            (mean / want - 1.0).abs() < 1e-9,
+            (mean / want - 1.0).abs() < tolerance,
             "{integrator}: {mean} vs {want}"
         );
     }
@@ -603,14 +615,5 @@ fn a_lamp_lit_object_has_lambertian_radiance_in_both_integrators() {
     };
     let r = height - 1.2;
     let want = rho * intensity / (r * r) / std::f64::consts::PI;
-    for integrator in ["photon_map", "path"] {
-        let out = run(&compile_in(dir.path(), &src(integrator)), 200_000);
-        let img = &out.cameras[0].1;
-        let mean = img.data.iter().sum::<f64>() / img.data.len() as f64;
-        eprintln!("{integrator}: {mean} vs {want}");
-        assert!(
-            (mean / want - 1.0).abs() < 1e-4,
-            "{integrator}: {mean} vs {want}"
-        );
-    }
+    image_mean_in_both_integrators(dir.path(), src, want, 1e-4);
 }
