@@ -680,7 +680,15 @@ fn run(cli: Cli) -> ExitCode {
                     ..Default::default()
                 },
             };
-            match bench_accuracy(c.scene.as_ref().expect("scene"), &opts, &out, &file) {
+            let title = format!(
+                "{}: error against time",
+                file.file_name()
+                    .map_or("scene".into(), |f| f.to_string_lossy())
+            );
+            let scene = c.scene.as_ref().expect("scene");
+            match shoal::bench::accuracy::run_to_dir(scene, &opts, &out, &title, |l| {
+                eprintln!("{l}")
+            }) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -696,8 +704,15 @@ fn run(cli: Cli) -> ExitCode {
             ..
         } => match compile(&file, &sets) {
             Ok(c) => {
-                bench_perf(c.scene.as_ref().expect("scene"), photons);
-                ExitCode::SUCCESS
+                match shoal::bench::perf::run(c.scene.as_ref().expect("scene"), photons, |l| {
+                    println!("{l}")
+                }) {
+                    Ok(()) => ExitCode::SUCCESS,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        ExitCode::from(2)
+                    }
+                }
             }
             Err(code) => code,
         },
@@ -954,129 +969,6 @@ fn parse_fraction(s: &str) -> Result<f64, String> {
 }
 
 /// Runs the accuracy bench and writes accuracy.csv, accuracy.png and accuracy.svg.
-fn bench_accuracy(
-    scene: &shoal::scene::ir::Scene,
-    opts: &shoal::bench::accuracy::AccuracyOptions,
-    out: &std::path::Path,
-    file: &std::path::Path,
-) -> Result<(), String> {
-    use shoal::bench::accuracy;
-    use shoal::output::atomic::write_atomic_bytes;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    eprintln!("reference …");
-    let r = accuracy::reference(scene, opts)?;
-    if r.radiance.is_empty() && r.irradiance.is_empty() {
-        return Err("the reference has no values to compare with (no sensors?)".into());
-    }
-    eprintln!(
-        "reference: {} radiance and {} irradiance values in {:.1} s",
-        r.radiance.len(),
-        r.irradiance.len(),
-        r.time_s
-    );
-    eprintln!(
-        "{:<10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>10}",
-        "knob", "value", "time_s", "L rms err", "L bias", "L noise", "E rms err"
-    );
-    let rows = accuracy::run(scene, opts, &r, |row| {
-        eprintln!(
-            "{:<10} {:>10} {:>9.3} {:>10.4} {:>9.4} {:>9.4} {:>10.4}",
-            row.knob,
-            row.value,
-            row.time_s,
-            row.radiance.rms,
-            row.radiance.bias,
-            row.radiance.noise,
-            row.irradiance.rms
-        );
-    })?;
-    let csv = accuracy::to_csv(&rows, &r.bands_nm);
-    let p = out.join("accuracy.csv");
-    write_atomic_bytes(&p, csv.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-    let title = format!(
-        "{}: error against time",
-        file.file_name()
-            .map_or("scene".into(), |f| f.to_string_lossy())
-    );
-    let plot = accuracy::plot(&rows, &title);
-    plot.write_png(&out.join("accuracy.png"), 900, 600)
-        .map_err(|e| format!("plot: {e:?}"))?;
-    plot.write_svg(&out.join("accuracy.svg"), 900, 600)
-        .map_err(|e| format!("plot: {e:?}"))?;
-    eprintln!("→ {}", out.display());
-    Ok(())
-}
-
-/// Prints pass-1 and photon-map performance figures.
-fn bench_perf(scene: &shoal::scene::ir::Scene, photons: u64) {
-    use shoal::render::{integrators::photon_pass, lights::Lights, medium, tally};
-    let lights = Lights::new(scene);
-    let column = match medium::Column::new(scene) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return;
-        }
-    };
-    let plan = scene.plan();
-    let set = photon_pass::PassOneSettings {
-        photons,
-        seed: 1,
-        planes: tally::Planes::global(vec![1.0, 5.0]),
-        store_photons: false,
-        store_surface: false,
-        area_side: plan.propagation_area.side_m,
-        area_center: plan.propagation_area.center_m,
-        views: Vec::new(),
-        importance: None,
-        // Transport alone: the expected upwelling crossings are timed apart.
-        expected_upwelling: false,
-    };
-    let mut rates = Vec::new();
-    for threads in [1, rayon::current_num_threads()] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("pool");
-        let t = std::time::Instant::now();
-        let p1 = pool.install(|| photon_pass::trace(scene, &lights, &column, &set));
-        let s = t.elapsed().as_secs_f64();
-        let rate = p1.budget.interactions as f64 / s;
-        println!(
-            "pass 1, {threads} thread(s): {photons} photons in {s:.2} s = {:.2} M photons/s, {:.2} M interactions/s",
-            photons as f64 / s / 1e6,
-            rate / 1e6
-        );
-        rates.push(rate);
-    }
-    if rates.len() == 2 {
-        println!(
-            "speed-up 1 → {} threads: {:.2}×",
-            rayon::current_num_threads(),
-            rates[1] / rates[0]
-        );
-    }
-    // The same with Eu and Eou from the expected crossings at both planes.
-    let expected = photon_pass::PassOneSettings {
-        expected_upwelling: true,
-        ..set
-    };
-    let t = std::time::Instant::now();
-    let p1 = photon_pass::trace(scene, &lights, &column, &expected);
-    let s = t.elapsed().as_secs_f64();
-    println!(
-        "pass 1 with the expected upwelling crossings, {} thread(s): {:.2} M interactions/s",
-        rayon::current_num_threads(),
-        p1.budget.interactions as f64 / s / 1e6
-    );
-    let q = shoal::render::photon_map::bench_queries(1_000_000, 50, 20_000);
-    println!(
-        "photon map, 1 M photons: build {:.2} s, {:.0} k-NN (k = 50) estimates/s and {:.0} two-step spectral estimates/s per thread, {:.1} bytes/photon",
-        q.build_s, q.queries_per_s, q.spectral_queries_per_s, q.bytes_per_photon
-    );
-}
-
 /// The last JSON line of `render --json`: the run report as written, or
 /// the error with the exit code `failed` the command ends with.
 fn json_result(done: &Result<(), String>, out: &std::path::Path, failed: u8) {

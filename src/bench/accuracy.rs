@@ -586,6 +586,61 @@ pub fn run(
     Ok(rows)
 }
 
+/// `shoal bench accuracy`: the reference, then every setting of every
+/// sweep, each result line handed to `line` as it is measured; writes
+/// `accuracy.csv` and the error-against-time plot (`accuracy.png`, `.svg`,
+/// titled `title`) into `out`.
+pub fn run_to_dir(
+    scene: &ir::Scene,
+    opts: &AccuracyOptions,
+    out: &Path,
+    title: &str,
+    mut line: impl FnMut(&str),
+) -> Result<(), String> {
+    use crate::output::atomic::write_atomic_bytes;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    line("reference …");
+    let r = reference(scene, opts)?;
+    if r.radiance.is_empty() && r.irradiance.is_empty() {
+        return Err("the reference has no values to compare with (no sensors?)".into());
+    }
+    line(&format!(
+        "reference: {} radiance and {} irradiance values in {:.1} s",
+        r.radiance.len(),
+        r.irradiance.len(),
+        r.time_s
+    ));
+    line(&format!(
+        "{:<10} {:>10} {:>9} {:>10} {:>9} {:>9} {:>10}",
+        "knob", "value", "time_s", "L rms err", "L bias", "L noise", "E rms err"
+    ));
+    let rows = run(scene, opts, &r, |row| {
+        line(&format!(
+            "{:<10} {:>10} {:>9.3} {:>10.4} {:>9.4} {:>9.4} {:>10.4}",
+            row.knob,
+            row.value,
+            row.time_s,
+            row.radiance.rms,
+            row.radiance.bias,
+            row.radiance.noise,
+            row.irradiance.rms
+        ))
+    })?;
+    let csv = to_csv(&rows, &r.bands_nm);
+    let p = out.join("accuracy.csv");
+    write_atomic_bytes(&p, csv.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+    let chart = plot(&rows, title);
+    chart
+        .write_png(&out.join("accuracy.png"), 900, 600)
+        .map_err(|e| format!("plot: {e:?}"))?;
+    chart
+        .write_svg(&out.join("accuracy.svg"), 900, 600)
+        .map_err(|e| format!("plot: {e:?}"))?;
+    line(&format!("→ {}", out.display()));
+    Ok(())
+}
+
 /// The table as CSV: one row per run setting.
 pub fn to_csv(rows: &[Row], bands_nm: &[f64]) -> String {
     let mut s = String::from(
