@@ -352,13 +352,37 @@ impl PhotonMap {
             });
     }
 
+    /// Calls `visit` with the attributes (not the position) and squared
+    /// distance of every photon within `radius` of `q`: the estimates'
+    /// weights read no position, and leaving it in the tree is faster.
+    fn visit_attrs_within(
+        &self,
+        q: DVec3,
+        radius: f64,
+        mut visit: impl FnMut(&PhotonAttributes, f64),
+    ) {
+        let radius = sanitize_radius(radius);
+        let Some(tree) = &self.tree else { return };
+        if !q.is_finite() || radius <= 0.0 {
+            return;
+        }
+        let ql = self.local(q);
+        let r2 = (radius * radius) as f32;
+        tree.query(&ql)
+            .within::<SquaredEuclidean<f32>>(r2)
+            .unsorted()
+            .visit(|r| visit(&self.attrs[r.item as usize], r.distance as f64));
+    }
+
     /// Density estimate at `q`: `Σ Φ_i · weight(photon_i) / volume(r)` over
     /// the `k` nearest photons within `max_radius`, with the k−1 rule (module
     /// docs). `k == 0` gives the fixed-radius estimate over all photons
     /// within `max_radius`.
     ///
     /// `weight` is e.g. the phase function β̃(ω_i→ω) for the photon's band;
-    /// negative or non-finite weights count as 0. `volume(r)` is the search
+    /// it sees each photon's direction, flux, band and order, but not its
+    /// position (left in the k-d tree, which is faster: the photon reads as
+    /// lying at `q`); negative or non-finite weights count as 0. `volume(r)` is the search
     /// volume for radius r (e.g. `4/3 π r³` or the boundary-cut volume); a
     /// non-positive or non-finite volume gives 0. The radius is floored at
     /// `1e-9 · max_radius` so coincident photons cannot divide by zero.
@@ -388,25 +412,46 @@ impl PhotonMap {
     ) -> (f64, usize, f64) {
         let max_radius = sanitize_radius(max_radius);
         if k == 0 {
-            let mut sum = 0.0;
-            let mut n = 0;
-            self.visit_within(q, max_radius, |f| {
-                sum += f.photon.flux as f64 * clean_weight(weight(&f.photon));
+            let (mut sum, mut n) = (0.0, 0);
+            let ql = self.local(q);
+            self.visit_attrs_within(q, max_radius, |a, _| {
+                let photon = StoredPhoton::from_parts(ql, *a);
+                sum += photon.flux as f64 * clean_weight(weight(&photon));
                 n += 1;
             });
             return (sum, n, max_radius);
         }
-        let nb = self.nearest(q, k, max_radius);
-        let used = if nb.reached_k {
-            &nb.photons[..nb.photons.len() - 1]
-        } else {
-            &nb.photons[..]
+        // The k nearest by index and distance only: the weights read no
+        // position, so the tree's second visit that fetches them is spared.
+        let (Some(tree), Some(kk)) = (&self.tree, NonZero::new(k.min(self.attrs.len()))) else {
+            return (0.0, 0, max_radius);
+        };
+        if !q.is_finite() || max_radius <= 0.0 {
+            return (0.0, 0, max_radius);
+        }
+        let ql = self.local(q);
+        let r2 = (max_radius * max_radius) as f32;
+        let res = tree
+            .query(&ql)
+            .nearest_n::<SquaredEuclidean<f32>>(kk)
+            .within(r2)
+            .execute();
+        let reached_k = res.len() >= k;
+        let (used, radius) = match res.last() {
+            Some(last) if reached_k => (
+                &res[..res.len() - 1],
+                (last.distance as f64).sqrt().min(max_radius),
+            ),
+            _ => (&res[..], max_radius),
         };
         let sum = used
             .iter()
-            .map(|f| f.photon.flux as f64 * clean_weight(weight(&f.photon)))
+            .map(|r| {
+                let photon = StoredPhoton::from_parts(ql, self.attrs[r.item as usize]);
+                photon.flux as f64 * clean_weight(weight(&photon))
+            })
             .sum();
-        (sum, used.len(), nb.radius)
+        (sum, used.len(), radius)
     }
 
     /// Two-step spectral collection at `q` (module docs). Writes the band
@@ -458,10 +503,12 @@ impl PhotonMap {
         }
         // Step 2: relative spectral shape from the expanded ball.
         let mut n_exp = 0;
-        self.visit_within(q, r_exp, |f| {
-            let b = f.photon.band as usize;
+        let ql = self.local(q);
+        self.visit_attrs_within(q, r_exp, |a, _| {
+            let b = a.band as usize;
             if b < nb {
-                out[b] += f.photon.flux as f64 * clean_weight(weight(&f.photon));
+                let photon = StoredPhoton::from_parts(ql, *a);
+                out[b] += photon.flux as f64 * clean_weight(weight(&photon));
             }
             n_exp += 1;
         });
