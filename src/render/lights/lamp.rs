@@ -368,7 +368,7 @@ impl Lamp {
             })
         };
         let (s, at) = facet_search(&land, &flat, [p.x, p.y], depth)?;
-        let (_, det) = map_rates(&land, s, &at, depth)?;
+        let det = map_rates(&land, s, &at, depth)?.1.abs();
         let Landing {
             in_air,
             travel,
@@ -516,8 +516,8 @@ struct Landing {
 
 /// The rates of the entry → landing map at `s` (whose landing is `at`), by
 /// forward differences over 1e-6 (1 + depth) m — the map is smooth
-/// between caustics — and the absolute value of their determinant; None
-/// where a nearby entry lets nothing through.
+/// between caustics — and their determinant (negative where the map has
+/// folded over); None where a nearby entry lets nothing through.
 fn map_rates(
     land: &impl Fn(f64, f64) -> Option<Landing>,
     s: [f64; 2],
@@ -532,7 +532,7 @@ fn map_rates(
         [(ax[1] - at.at[1]) / eps, (ay[1] - at.at[1]) / eps],
     ];
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-    Some((j, det.abs()))
+    Some((j, det))
 }
 
 /// The entry point whose light lands on `target` (x, y) at `depth`, with
@@ -570,8 +570,7 @@ fn facet_search(
         let (along, across) = (miss[0] * ux + miss[1] * uy, miss[1] * ux - miss[0] * uy);
         let (a, c) = (along / flat.jr, across / flat.jt);
         let flat_step = [a * ux - c * uy, a * uy + c * ux];
-        let newton = map_rates(land, s, &cur, depth).and_then(|(j, _)| {
-            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        let newton = map_rates(land, s, &cur, depth).and_then(|(j, det)| {
             (det.abs() > 1e-6).then(|| {
                 [
                     (j[1][1] * miss[0] - j[0][1] * miss[1]) / det,
