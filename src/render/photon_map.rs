@@ -251,6 +251,17 @@ impl PhotonMap {
         [l.x as f32, l.y as f32, l.z as f32]
     }
 
+    /// What every query starts from: the tree, the query point in map
+    /// coordinates and the squared radius; None for an empty map, a
+    /// non-finite point or a radius that finds nothing (already sanitised).
+    fn query_at(&self, q: DVec3, radius: f64) -> Option<(&ImmutableKdTree<f32, 3>, [f32; 3], f32)> {
+        let tree = self.tree.as_ref()?;
+        if !q.is_finite() || radius <= 0.0 {
+            return None;
+        }
+        Some((tree, self.local(q), (radius * radius) as f32))
+    }
+
     /// The `k` nearest photons to world point `q` within `max_radius`,
     /// nearest first. `k == 0`, a non-finite point or a non-positive radius
     /// find nothing (radius reported as `max(max_radius, 0)`).
@@ -262,14 +273,12 @@ impl PhotonMap {
             reached_k: false,
         };
         // More than the map holds cannot be found (and kiddo sizes buffers by k).
-        let (Some(tree), Some(kk)) = (&self.tree, NonZero::new(k.min(self.attrs.len()))) else {
+        let (Some((tree, ql, r2)), Some(kk)) = (
+            self.query_at(q, max_radius),
+            NonZero::new(k.min(self.attrs.len())),
+        ) else {
             return empty;
         };
-        if !q.is_finite() || max_radius <= 0.0 {
-            return empty;
-        }
-        let ql = self.local(q);
-        let r2 = (max_radius * max_radius) as f32;
         // kiddo 6.3's `nearest_n(..).with_points()` falls back to scanning
         // the whole tree (≈ 200 queries/s at 1e5 photons), so the k nearest
         // are found without points, and their positions are then collected
@@ -333,13 +342,9 @@ impl PhotonMap {
 
     /// Calls `visit` for every photon within `radius` of `q` (no allocation).
     pub fn visit_within(&self, q: DVec3, radius: f64, mut visit: impl FnMut(Found)) {
-        let radius = sanitize_radius(radius);
-        let Some(tree) = &self.tree else { return };
-        if !q.is_finite() || radius <= 0.0 {
+        let Some((tree, ql, r2)) = self.query_at(q, sanitize_radius(radius)) else {
             return;
-        }
-        let ql = self.local(q);
-        let r2 = (radius * radius) as f32;
+        };
         tree.query(&ql)
             .within::<SquaredEuclidean<f32>>(r2)
             .unsorted()
@@ -352,26 +357,17 @@ impl PhotonMap {
             });
     }
 
-    /// Calls `visit` with the attributes (not the position) and squared
-    /// distance of every photon within `radius` of `q`: the estimates'
-    /// weights read no position, and leaving it in the tree is faster.
-    fn visit_attrs_within(
-        &self,
-        q: DVec3,
-        radius: f64,
-        mut visit: impl FnMut(&PhotonAttributes, f64),
-    ) {
-        let radius = sanitize_radius(radius);
-        let Some(tree) = &self.tree else { return };
-        if !q.is_finite() || radius <= 0.0 {
+    /// Calls `visit` for every photon within `radius` of `q`, placed at `q`:
+    /// the estimates' weights read no position, and leaving it in the tree
+    /// is faster.
+    fn visit_at_query(&self, q: DVec3, radius: f64, mut visit: impl FnMut(&StoredPhoton)) {
+        let Some((tree, ql, r2)) = self.query_at(q, sanitize_radius(radius)) else {
             return;
-        }
-        let ql = self.local(q);
-        let r2 = (radius * radius) as f32;
+        };
         tree.query(&ql)
             .within::<SquaredEuclidean<f32>>(r2)
             .unsorted()
-            .visit(|r| visit(&self.attrs[r.item as usize], r.distance as f64));
+            .visit(|r| visit(&StoredPhoton::from_parts(ql, self.attrs[r.item as usize])));
     }
 
     /// Density estimate at `q`: `Σ Φ_i · weight(photon_i) / volume(r)` over
@@ -413,24 +409,20 @@ impl PhotonMap {
         let max_radius = sanitize_radius(max_radius);
         if k == 0 {
             let (mut sum, mut n) = (0.0, 0);
-            let ql = self.local(q);
-            self.visit_attrs_within(q, max_radius, |a, _| {
-                let photon = StoredPhoton::from_parts(ql, *a);
-                sum += photon.flux as f64 * clean_weight(weight(&photon));
+            self.visit_at_query(q, max_radius, |photon| {
+                sum += photon.flux as f64 * clean_weight(weight(photon));
                 n += 1;
             });
             return (sum, n, max_radius);
         }
         // The k nearest by index and distance only: the weights read no
         // position, so the tree's second visit that fetches them is spared.
-        let (Some(tree), Some(kk)) = (&self.tree, NonZero::new(k.min(self.attrs.len()))) else {
+        let (Some((tree, ql, r2)), Some(kk)) = (
+            self.query_at(q, max_radius),
+            NonZero::new(k.min(self.attrs.len())),
+        ) else {
             return (0.0, 0, max_radius);
         };
-        if !q.is_finite() || max_radius <= 0.0 {
-            return (0.0, 0, max_radius);
-        }
-        let ql = self.local(q);
-        let r2 = (max_radius * max_radius) as f32;
         let res = tree
             .query(&ql)
             .nearest_n::<SquaredEuclidean<f32>>(kk)
@@ -503,12 +495,10 @@ impl PhotonMap {
         }
         // Step 2: relative spectral shape from the expanded ball.
         let mut n_exp = 0;
-        let ql = self.local(q);
-        self.visit_attrs_within(q, r_exp, |a, _| {
-            let b = a.band as usize;
+        self.visit_at_query(q, r_exp, |photon| {
+            let b = photon.band as usize;
             if b < nb {
-                let photon = StoredPhoton::from_parts(ql, *a);
-                out[b] += photon.flux as f64 * clean_weight(weight(&photon));
+                out[b] += photon.flux as f64 * clean_weight(weight(photon));
             }
             n_exp += 1;
         });
