@@ -311,7 +311,7 @@ enum BenchCmd {
         file: PathBuf,
         /// KNOB=V1,V2,… with KNOB one of photons, search, step, blur,
         /// boundary, expansion, truncation, deflection, kernel, perband, sun, beam, paths,
-        /// target, target_analog, upwelling (repeatable; one curve per knob)
+        /// target, target_analog, upwelling, lwpeak, lwcone, photons_deltam (repeatable; one curve per knob)
         #[arg(long = "sweep", value_name = "KNOB=VALUES")]
         sweeps: Vec<String>,
         /// `path` (the brute-force path tracer at high sample count) or a

@@ -58,6 +58,8 @@ fn reflect_transmit(scene: &Scene) -> (f64, f64) {
         views: Vec::new(),
         importance: None,
         expected_upwelling: true,
+        follow_peak: true,
+        lw_cone_deg: photon_pass::LW_TRUNCATION_DEG,
     };
     let b = photon_pass::trace(scene, &lights, &column, &set).budget;
     let n = b.shot as f64;

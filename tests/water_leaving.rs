@@ -229,3 +229,47 @@ fn rough_surface_reflected_sky_follows_the_render_seed() {
         "{a} ± {sa} vs {b} ± {sb}"
     );
 }
+
+/// Followed as real scattering, the forward peak the estimate caps off
+/// leaves Lw the same whatever the cap's cone; dropped from the extinction
+/// (delta-M) it does not, and this water (a long path of HG(0.95) peaks
+/// under a bright field) shows it: delta-M at 20° and 40° lie many standard
+/// errors apart, which the test also checks so that it keeps the power to
+/// see a peak walk that fails.
+#[test]
+fn water_leaving_radiance_does_not_depend_on_the_cap_when_the_peak_is_followed() {
+    let scene = compile(
+        SLAB,
+        &[
+            ("a", "0.1 /m"),
+            ("b", "1.5 /m"),
+            ("phase", "hg(0.95)"),
+            ("depth", "10 m"),
+            ("depths", "[0 m]"),
+            ("photons", "1000000"),
+        ],
+    );
+    let lw = |follow: bool, cone: f64, seed: u64| {
+        let opts = RenderOptions {
+            lw_follow_peak: Some(follow),
+            lw_cone_deg: Some(cone),
+            seed: Some(seed),
+            ..RenderOptions::default()
+        };
+        let r = render(&scene, &opts).unwrap();
+        let r = &r.radiometers[0];
+        (r.above_surface["Lw"][0], r.above_surface_stderr["Lw"][0])
+    };
+    let ((a, sa), (b, sb)) = (lw(true, 20.0, 1), lw(true, 40.0, 2));
+    let sigma = sa.hypot(sb);
+    assert!(sigma < 0.006 * b, "σ {sigma} too large to discriminate");
+    assert!(
+        (a - b).abs() < 4.0 * sigma,
+        "peak followed: Lw {a} ± {sa} (20°) vs {b} ± {sb} (40°)"
+    );
+    let ((c, sc), (d, sd)) = (lw(false, 20.0, 1), lw(false, 40.0, 2));
+    assert!(
+        (c - d).abs() > 8.0 * sc.hypot(sd),
+        "delta-M: Lw {c} ± {sc} (20°) vs {d} ± {sd} (40°): the case no longer tells"
+    );
+}

@@ -72,6 +72,14 @@ pub enum Knob {
     TargetAnalog,
     /// The expected upwelling crossings (1) or counted crossings (0).
     Upwelling,
+    /// The water-leaving radiance follows the capped-off forward peak (1,
+    /// exact) or drops it by delta-M (0, the estimator before).
+    LwPeak,
+    /// The water-leaving estimate's truncation cone, degrees.
+    LwCone,
+    /// Photons as `photons`, with the water-leaving estimate by delta-M
+    /// (the estimator before the peak walk, for the old-against-new curve).
+    PhotonsDeltaM,
 }
 
 impl Knob {
@@ -94,9 +102,12 @@ impl Knob {
             "target" => Knob::Target,
             "target_analog" => Knob::TargetAnalog,
             "upwelling" => Knob::Upwelling,
+            "lwpeak" => Knob::LwPeak,
+            "lwcone" => Knob::LwCone,
+            "photons_deltam" => Knob::PhotonsDeltaM,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, deflection, kernel, perband, sun, beam, paths, target, target_analog or upwelling"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, deflection, kernel, perband, sun, beam, paths, target, target_analog, upwelling, lwpeak, lwcone or photons_deltam"
                 ));
             }
         })
@@ -106,7 +117,7 @@ impl Knob {
     /// `--map-photons` allow, other knobs generously above any useful one.
     pub fn limit(self) -> f64 {
         match self {
-            Knob::Photons => 1e10,
+            Knob::Photons | Knob::PhotonsDeltaM => 1e10,
             Knob::Paths => 1e9,
             _ => 1e6,
         }
@@ -131,6 +142,9 @@ impl Knob {
             Knob::Target => "target",
             Knob::TargetAnalog => "target_analog",
             Knob::Upwelling => "upwelling",
+            Knob::LwPeak => "lwpeak",
+            Knob::LwCone => "lwcone",
+            Knob::PhotonsDeltaM => "photons_deltam",
         }
     }
 }
@@ -236,6 +250,13 @@ fn observe(out: &RenderOutput) -> (Observed, Observed) {
         for (q, as_) in [("Lu_march", "Lu"), ("Lu_path", "Lu")] {
             put(&mut rad, r, q, as_);
         }
+        // Above the surface: the path tracer's where it ran, else the
+        // next-event estimate.
+        if let Some((v, _)) = water_leaving(r) {
+            for (b, x) in v.iter().enumerate() {
+                rad.insert((format!("{}/Lw", r.sensor), b), *x);
+            }
+        }
     }
     for (name, img) in &out.cameras {
         for p in 0..img.width * img.height {
@@ -255,6 +276,15 @@ fn put(map: &mut Observed, r: &RadiometerResult, q: &str, as_: &str) {
             }
         }
     }
+}
+
+/// The water-leaving radiance and its standard error per band: `Lw_path`
+/// where the path tracer ran, else `Lw`.
+fn water_leaving(r: &RadiometerResult) -> Option<(&Vec<f64>, Option<&Vec<f64>>)> {
+    ["Lw_path", "Lw"].iter().find_map(|q| {
+        let v = r.above_surface.get(*q)?;
+        Some((v, r.above_surface_stderr.get(*q)))
+    })
 }
 
 fn errors_of<'a>(r: &'a RadiometerResult, q: &str) -> Option<&'a Vec<Vec<f64>>> {
@@ -297,7 +327,7 @@ pub fn reference(scene: &ir::Scene, opts: &AccuracyOptions) -> Result<RefValues,
             let mut pixel_err = BTreeMap::new();
             if let Some(r2) = second {
                 for (k, v) in rad.iter_mut() {
-                    if k.0.contains("/Lu/") {
+                    if k.0.contains("/Lu/") || k.0.ends_with("/Lw") {
                         continue;
                     }
                     if let Some(v2) = r2.get(k) {
@@ -333,6 +363,12 @@ pub fn reference(scene: &ir::Scene, opts: &AccuracyOptions) -> Result<RefValues,
             for (k, v) in rad {
                 let e = if k.0.contains("/Lu/") {
                     se(&k, "Lu_path")
+                } else if let Some(sensor) = k.0.strip_suffix("/Lw") {
+                    out.radiometers
+                        .iter()
+                        .filter(|r| r.sensor == sensor)
+                        .find_map(|r| water_leaving(r)?.1?.get(k.1).copied())
+                        .unwrap_or(0.0)
                 } else {
                     pixel_err.get(&k).copied().unwrap_or(0.0)
                 };
@@ -377,6 +413,19 @@ fn stored_reference(scene: &ir::Scene, dir: &Path) -> Result<RefValues, String> 
                     .or_else(|| get("Lu"))
                 {
                     insert_profile(&mut rv.radiance, name, "Lu", &depths, &v, &e);
+                }
+                for q in ["Lw_path", "Lw"] {
+                    let v: Option<Vec<f64>> =
+                        serde_json::from_value(j["above_surface"][q].clone()).ok();
+                    let e: Option<Vec<f64>> =
+                        serde_json::from_value(j["above_surface_stderr"][q].clone()).ok();
+                    if let Some(v) = v {
+                        for (b, x) in v.iter().enumerate() {
+                            let se = e.as_ref().and_then(|e| e.get(b)).copied().unwrap_or(0.0);
+                            rv.radiance.insert((format!("{name}/Lw"), b), (*x, se));
+                        }
+                        break;
+                    }
                 }
             }
             ir::Sensor::Camera { .. } => {
@@ -446,9 +495,12 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
     o.seed = Some(seed);
     let mut m: MarchSettings = o.march.unwrap_or_default();
     match knob {
-        Knob::Photons => {
+        Knob::Photons | Knob::PhotonsDeltaM => {
             o.photons = Some(v as u64);
             o.stored_photons = Some(v as u64);
+            if knob == Knob::PhotonsDeltaM {
+                o.lw_follow_peak = Some(false);
+            }
         }
         Knob::Search => {
             m.k = (v as usize).max(1);
@@ -484,6 +536,8 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
             o.expected_upwelling = Some(new);
         }
         Knob::Upwelling => o.expected_upwelling = Some(v != 0.0),
+        Knob::LwPeak => o.lw_follow_peak = Some(v != 0.0),
+        Knob::LwCone => o.lw_cone_deg = Some(v.clamp(0.0, 90.0)),
     }
     o.march = Some(m);
     o

@@ -25,6 +25,8 @@ pub fn run(scene: &Scene, photons: u64, mut line: impl FnMut(&str)) -> Result<()
         importance: None,
         // Transport alone: the expected upwelling crossings are timed apart.
         expected_upwelling: false,
+        follow_peak: true,
+        lw_cone_deg: photon_pass::LW_TRUNCATION_DEG,
     };
     let mut rates = Vec::new();
     for threads in [1, rayon::current_num_threads()] {

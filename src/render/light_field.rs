@@ -248,6 +248,12 @@ pub fn trace_light_reusing(
     let area = &plan.propagation_area;
     // The radiometers' pass 1 may shoot over a smaller square of its own.
     let tally_area = plan.radiometer_area.as_ref().unwrap_or(area);
+    let measured = measured_quantities(scene);
+    // The expected upward crossings only where a radiometer reads Eu or Eou
+    // (they cost a tenth of pass 1 where Lw alone is wanted).
+    let upwelling_read = measured
+        .iter()
+        .any(|q| matches!(q, ir::Quantity::Eu | ir::Quantity::Eou));
     let mut set = photon_pass::PassOneSettings {
         photons: 0, // set below: fixed, preset or target-driven
         seed,
@@ -258,7 +264,9 @@ pub fn trace_light_reusing(
         area_center: tally_area.center_m,
         views: water_leaving_views(scene, tally_area),
         importance: None,
-        expected_upwelling: settings.expected_upwelling,
+        expected_upwelling: settings.expected_upwelling && upwelling_read,
+        follow_peak: settings.lw_follow_peak,
+        lw_cone_deg: settings.lw_cone_deg,
     };
     let ctl = opts.control();
     // One traced pass, shown as a progress stage of its photons.
@@ -267,7 +275,6 @@ pub fn trace_light_reusing(
             photon_pass::trace_cancellable(scene, &lights, &column, set, ctl)
         })
     };
-    let measured = measured_quantities(scene);
     let mut target_report = None;
     let p1 = match fixed_photons {
         Some(n) => {

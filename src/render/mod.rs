@@ -10,6 +10,7 @@ pub mod integrators;
 pub mod light_field;
 pub mod lights;
 pub mod medium;
+pub mod peak_path;
 pub mod phase_table;
 pub mod photon;
 pub mod photon_map;
@@ -68,6 +69,13 @@ pub struct RenderOptions {
     /// Eu and Eou by the expected upward crossings of each collision's next
     /// flight where the scene allows (default on; see [`upwelling`]).
     pub expected_upwelling: Option<bool>,
+    /// The water-leaving radiance follows the forward peak its cap cuts
+    /// off as real scattering (default on, exact) rather than delta-M (see
+    /// [`water_leaving`]).
+    pub lw_follow_peak: Option<bool>,
+    /// The water-leaving estimate's truncation cone, degrees (default 30°
+    /// following the peak, 20° with delta-M).
+    pub lw_cone_deg: Option<f64>,
     /// Render only tile `k` of `n` of every camera (a band of rows, see
     /// [`camera::tile_rows`]); radiometers are skipped.
     pub tile: Option<(usize, usize)>,
@@ -286,9 +294,13 @@ pub fn sense(
             if let Some(mut r) =
                 radiometer::assemble(scene, s, &idx, &lf.p1, &lf.lights, &lf.column, lf.seed)
             {
-                if let (Some(t), true) = (&tracer, measure.contains(&ir::Quantity::Lu)) {
+                if let Some(t) = &tracer {
+                    // The reference's Lw whatever is measured in the water.
                     timer.time("reference_paths", || {
-                        radiometer::path_lu(&mut r, t, *at_m, ref_paths, seed)
+                        if measure.contains(&ir::Quantity::Lu) {
+                            radiometer::path_lu(&mut r, t, *at_m, ref_paths, seed);
+                        }
+                        radiometer::path_water_leaving(&mut r, t, *at_m, ref_paths, seed);
                     });
                 } else if lf.map.is_some() && measure.contains(&ir::Quantity::Lu) {
                     timer.time("radiometer_march", || {

@@ -103,6 +103,10 @@ pub struct Settings {
     pub splitting: bool,
     /// Eu and Eou by expected upward crossings.
     pub expected_upwelling: bool,
+    /// Water-leaving radiance with the capped-off forward peak followed.
+    pub lw_follow_peak: bool,
+    /// The water-leaving estimate's truncation cone, degrees.
+    pub lw_cone_deg: f64,
 }
 
 impl Settings {
@@ -126,6 +130,7 @@ impl Settings {
                 factor as usize * march.k_camera,
             ),
         };
+        let follow = opts.lw_follow_peak.unwrap_or(true);
         Settings {
             quality,
             seed: opts.seed.unwrap_or(scene.render.seed),
@@ -146,6 +151,12 @@ impl Settings {
             lu_marches: opts.lu_marches.unwrap_or(radiometer::LU_MARCHES),
             splitting: opts.splitting.unwrap_or(true),
             expected_upwelling: opts.expected_upwelling.unwrap_or(true),
+            lw_follow_peak: follow,
+            lw_cone_deg: opts.lw_cone_deg.unwrap_or(if follow {
+                crate::render::integrators::photon_pass::LW_TRUNCATION_DEG
+            } else {
+                crate::render::integrators::photon_pass::LU_TRUNCATION_DEG
+            }),
         }
     }
 }

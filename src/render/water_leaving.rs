@@ -14,14 +14,22 @@
 //! the event up to the surface, `t` the Fresnel transmittance and `n²` the
 //! radiance law across the interface. `1/μ` turns intensity into radiance of
 //! a horizontally averaged field (the area a slanted beam crosses). On a
-//! flat surface `u` is fixed per view and band; on a rough one each event
-//! samples a facet as a camera ray from the sensor would (the facet weight
-//! keeps the estimate unbiased), with a random stream of its own so pass 1's
-//! photons are unchanged. Like the in-water nadir estimator, β̃ is capped
-//! inside the forward-truncation cone and τ uses the truncated extinction
-//! (delta-M), which bounds the weight a single event can carry.
+//! flat surface the view's refracted direction is fixed per band; on a
+//! rough one each photon samples a facet per view as a camera ray from the
+//! sensor would (the facet weight keeps the estimate unbiased). β̃ is capped inside the forward-truncation
+//! cone, which bounds the weight a single event can carry; the capped-off
+//! peak is followed as real scattering along a random path down from the
+//! surface (`peak_path`): `u`, `μ` and `τ` are those of the path's leg at
+//! the event's depth, and the estimate is exact; or, with
+//! `follow_peak` off, dropped from the extinction (delta-M, the estimator
+//! before: 1 % low on the validation slab). Each photon draws one path and,
+//! on a rough surface, one facet per view, from a stream of its own, so
+//! pass 1's photons are unchanged.
 
+use crate::optics::phase::PhaseMixture;
+use crate::render::integrators::march::Truncation;
 use crate::render::medium::Column;
+use crate::render::peak_path::{Path, PeakWalk, truncated_optical_depth};
 use crate::render::rng::Rng;
 use crate::render::tally::Window;
 use glam::DVec3;
@@ -59,13 +67,55 @@ impl Event {
     }
 }
 
-/// The in-water direction of one view on a flat surface, per band.
+/// What an event sends out, per sr toward a direction.
+#[derive(Clone, Copy)]
+pub enum Emission<'a> {
+    /// A scattering of weight `weight` of light travelling along `dir`, in
+    /// slab `slab` with phase functions `mix`: β̃ (capped by the estimate's
+    /// own truncation).
+    Scatter {
+        mix: &'a PhaseMixture,
+        slab: usize,
+        dir: DVec3,
+        weight: f64,
+    },
+    /// A Lambertian surface of radiance `radiance` (ρ·weight/π) facing
+    /// `normal`: radiance × cos about the normal.
+    Lambertian { radiance: f64, normal: DVec3 },
+}
+
+impl Emission<'_> {
+    /// The strength toward `u`, with β̃ capped as `trunc` (per slab) says.
+    fn toward(&self, u: DVec3, band: usize, trunc: &[Truncation]) -> f64 {
+        match *self {
+            Emission::Scatter {
+                mix,
+                slab,
+                dir,
+                weight,
+            } => {
+                let cos = dir.dot(u);
+                let b = mix.eval(band, cos);
+                weight
+                    * match trunc.get(slab) {
+                        Some(t) if cos > t.cos_theta => {
+                            b.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY))
+                        }
+                        _ => b,
+                    }
+            }
+            Emission::Lambertian { radiance, normal } => radiance * u.dot(normal).max(0.0),
+        }
+    }
+}
+
+/// The in-water direction of one view through the surface.
 #[derive(Clone, Copy, Debug)]
 struct Refracted {
     /// Direction of travel in the water toward the surface (z > 0).
     up: DVec3,
-    /// Fresnel transmittance over n², divided by μ = up.z.
-    gain: f64,
+    /// Facet weight × Fresnel transmittance over n².
+    transmit: f64,
 }
 
 /// The views water-leaving radiance is estimated for.
@@ -74,11 +124,56 @@ pub struct WaterLeaving {
     views: Vec<View>,
     /// Flat surface: [view][band] refracted direction; empty when rough.
     flat: Vec<Vec<Option<Refracted>>>,
+    /// The forward peak's paths.
+    walk: PeakWalk,
+    /// Follow the capped-off peak (exact) rather than drop it (delta-M).
+    follow_peak: bool,
+}
+
+/// Seed of the stream a photon's peak paths and facets are drawn from (its
+/// index is the stream).
+const PATH_STREAM_SEED: u64 = 0x5045_414B_5041_5448;
+
+/// The photon under way's paths, one per view, and their random stream.
+pub struct Paths {
+    rng: Rng,
+    views: Vec<ViewPath>,
+}
+
+/// One view's surface crossing (drawn at the photon's first event) and path.
+#[derive(Clone, Debug, Default)]
+struct ViewPath {
+    /// None until drawn; then the crossing, None where the view is not
+    /// transmitted there.
+    crossing: Option<Option<Refracted>>,
+    path: Path,
+}
+
+impl Paths {
+    /// Room for `views` paths.
+    pub fn new(views: usize) -> Paths {
+        Paths {
+            rng: Rng::new(PATH_STREAM_SEED, 0),
+            views: vec![ViewPath::default(); views],
+        }
+    }
+
+    /// Forgets the paths for photon `index` of a run seeded `seed`.
+    pub fn reset(&mut self, seed: u64, index: u64) {
+        self.rng = Rng::new(seed ^ PATH_STREAM_SEED, index);
+        self.views.iter_mut().for_each(|v| v.crossing = None);
+    }
 }
 
 impl WaterLeaving {
-    /// Prepares the views (each a unit vector toward the sensor, z > 0).
-    pub fn new(column: &Column, views: &[View]) -> WaterLeaving {
+    /// Prepares the views (each a unit vector toward the sensor, z > 0) for a
+    /// column truncated as `trunc`; `follow_peak` as in the module's doc.
+    pub fn new(
+        column: &Column,
+        views: &[View],
+        trunc: &[Truncation],
+        follow_peak: bool,
+    ) -> WaterLeaving {
         let flat = if column.surface.is_flat() {
             views
                 .iter()
@@ -96,6 +191,8 @@ impl WaterLeaving {
         WaterLeaving {
             views: views.to_vec(),
             flat,
+            walk: PeakWalk::new(column, trunc),
+            follow_peak,
         }
     }
 
@@ -110,43 +207,55 @@ impl WaterLeaving {
     }
 
     /// Adds each view's contribution of one event `at` to `out[view]`:
-    /// `tau` the vertical (truncated) optical depth from it up to the
-    /// surface, and `emit(u)` its strength per steradian toward the
-    /// in-water direction `u`.
+    /// `emit` what it sends toward an in-water direction; `paths` the
+    /// photon's.
     pub fn add(
         &self,
         column: &Column,
         at: Event,
-        tau: f64,
-        emit: impl Fn(DVec3) -> f64,
-        rng: &mut Rng,
+        emit: Emission,
+        paths: &mut Paths,
         out: &mut [f64],
     ) {
+        if self.views.is_empty() {
+            return;
+        }
+        let trunc = self.walk.trunc();
+        let tau = truncated_optical_depth(column, trunc, at.depth, at.band);
         let world = at.pos + at.origin;
-        for (k, v) in self.views.iter().enumerate() {
-            let r = match self.flat.get(k) {
-                Some(per_band) => per_band[at.band],
-                None => refract_view(
-                    column,
-                    world.x,
-                    world.y,
-                    v.dir,
-                    column.n[at.band],
-                    rng.next_2d(),
-                ),
-            };
-            let Some(r) = r else { continue };
+        let Paths { rng, views } = paths;
+        for (k, (v, vp)) in self.views.iter().zip(views.iter_mut()).enumerate() {
+            let crossing = *vp.crossing.get_or_insert_with(|| {
+                let r = match self.flat.get(k) {
+                    Some(per_band) => per_band[at.band],
+                    None => refract_view(
+                        column,
+                        world.x,
+                        world.y,
+                        v.dir,
+                        column.n[at.band],
+                        rng.next_2d(),
+                    ),
+                };
+                if let Some(r) = r {
+                    vp.path.start(r.up, self.follow_peak);
+                }
+                r
+            });
+            let Some(r) = crossing else { continue };
+            let leg = vp
+                .path
+                .leg_at(column, &self.walk, at.depth, tau, at.band, rng);
             // Where this light leaves the surface, for a footprint.
             let gain = v.window.map_or(1.0, |w| {
-                let run = at.depth / r.up.z;
-                w.weight(at.pos.x + r.up.x * run, at.pos.y + r.up.y * run)
+                w.weight(at.pos.x + leg.to_exit.x, at.pos.y + leg.to_exit.y)
             });
             if gain == 0.0 {
                 continue;
             }
-            let s = emit(r.up);
+            let s = emit.toward(leg.up, at.band, trunc);
             if s > 0.0 {
-                out[k] += gain * s * (-tau / r.up.z).exp() * r.gain;
+                out[k] += gain * s * (-leg.tau).exp() * r.transmit / leg.up.z;
             }
         }
     }
@@ -172,7 +281,7 @@ fn refract_view(
     }
     Some(Refracted {
         up,
-        gain: c.weight * (1.0 - c.reflectance) / (n * n * up.z),
+        transmit: c.weight * (1.0 - c.reflectance) / (n * n),
     })
 }
 

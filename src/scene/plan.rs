@@ -365,11 +365,13 @@ pub fn plan(scene: &ir::Scene) -> Plan {
     ));
     passes.push(pass(
         Pass::ReferencePaths,
-        reference && (cameras || lu_asked),
+        reference && (cameras || !radiometers.is_empty()),
         if !reference {
             "integrator = photon_map: radiance from the photon map"
         } else if cameras || lu_asked {
             "integrator = path: radiance by brute-force backward path tracing (slow, unbiased)"
+        } else if !radiometers.is_empty() {
+            "integrator = path: the radiometers' above-surface Lw by brute-force backward path tracing (slow, unbiased)"
         } else {
             "integrator = path, but no sensor needs radiance"
         },

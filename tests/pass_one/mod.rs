@@ -33,6 +33,8 @@ fn settings(photons: u64, seed: u64, depths: Vec<f64>) -> photon_pass::PassOneSe
         views: Vec::new(),
         importance: None,
         expected_upwelling: false,
+        follow_peak: true,
+        lw_cone_deg: photon_pass::LW_TRUNCATION_DEG,
     }
 }
 
@@ -55,6 +57,8 @@ pub fn pass(
     let set = photon_pass::PassOneSettings {
         importance,
         expected_upwelling: expected,
+        follow_peak: true,
+        lw_cone_deg: photon_pass::LW_TRUNCATION_DEG,
         ..settings(photons, seed, depths)
     };
     photon_pass::trace(scene, &lights, &column, &set)

@@ -186,8 +186,8 @@ impl Peak {
     }
 
     /// A direction drawn from the peak around `dir` (density Σ b peak / Σ σ):
-    /// a band ∝ σ_β, then an angle from that band's mixture inside the
-    /// cone, kept with probability (β̃ − cap)/β̃. None where it gave up.
+    /// a band ∝ σ_β, then an angle from that band's peak. None where it
+    /// gave up.
     fn sample_peak(
         &self,
         mix: &crate::optics::phase::PhaseMixture,
@@ -195,39 +195,55 @@ impl Peak {
         dir: DVec3,
         rng: &mut Rng,
     ) -> Option<DVec3> {
-        let comps = mix.components();
         let u = rng.next_f64();
         let band = self
             .band_cdf
             .partition_point(|c| *c <= u)
             .min(self.band_cdf.len() - 1);
-        let w = mix.weights(band);
-        let cone: f64 = w.iter().zip(&self.component_cone).map(|(a, b)| a * b).sum();
-        let cap = t.cap.get(band).copied().unwrap_or(f64::INFINITY);
-        for _ in 0..PEAK_TRIES {
-            // A component by its weight inside the cone, then t inside it.
-            let mut pick = rng.next_f64() * cone;
-            let mut ci = comps.len() - 1;
-            for (i, (a, b)) in w.iter().zip(&self.component_cone).enumerate() {
-                if pick < a * b {
-                    ci = i;
-                    break;
-                }
-                pick -= a * b;
-            }
-            let tt = comps[ci].sample_t(rng.next_f64() * self.component_cone[ci]);
-            if !(tt >= 0.0 && tt <= self.t_cone) {
-                continue;
-            }
-            let p_band = mix.eval_t(band, tt);
-            if !(rng.next_f64() * p_band < (p_band - cap).max(0.0)) {
-                continue;
-            }
-            let phi = std::f64::consts::TAU * rng.next_f64();
-            return Some(crate::optics::phase::scatter_direction(dir, 1.0 - tt, phi));
-        }
-        None
+        sample_band_peak(mix, t, &self.component_cone, band, dir, rng)
     }
+}
+
+/// A direction drawn from one band's peak (β̃ − cap)⁺ around `dir`, density
+/// (β̃ − cap)⁺/f per sr: an angle from the band's mixture inside the cone,
+/// kept with probability (β̃ − cap)/β̃. `component_cone`: each component's
+/// probability inside the cone. None where the rejection step gave up.
+pub(crate) fn sample_band_peak(
+    mix: &crate::optics::phase::PhaseMixture,
+    t: &Truncation,
+    component_cone: &[f64],
+    band: usize,
+    dir: DVec3,
+    rng: &mut Rng,
+) -> Option<DVec3> {
+    let comps = mix.components();
+    let t_cone = 1.0 - t.cos_theta;
+    let w = mix.weights(band);
+    let cone: f64 = w.iter().zip(component_cone).map(|(a, b)| a * b).sum();
+    let cap = t.cap.get(band).copied().unwrap_or(f64::INFINITY);
+    for _ in 0..PEAK_TRIES {
+        // A component by its weight inside the cone, then t inside it.
+        let mut pick = rng.next_f64() * cone;
+        let mut ci = comps.len() - 1;
+        for (i, (a, b)) in w.iter().zip(component_cone).enumerate() {
+            if pick < a * b {
+                ci = i;
+                break;
+            }
+            pick -= a * b;
+        }
+        let tt = comps[ci].sample_t(rng.next_f64() * component_cone[ci]);
+        if !(tt >= 0.0 && tt <= t_cone) {
+            continue;
+        }
+        let p_band = mix.eval_t(band, tt);
+        if !(rng.next_f64() * p_band < (p_band - cap).max(0.0)) {
+            continue;
+        }
+        let phi = std::f64::consts::TAU * rng.next_f64();
+        return Some(crate::optics::phase::scatter_direction(dir, 1.0 - tt, phi));
+    }
+    None
 }
 
 #[cfg(test)]

@@ -36,12 +36,13 @@ use crate::render::integrators::march::Truncation;
 use crate::render::lights::{Emitted, Emitter, Lights};
 use crate::render::medium::optical_depth;
 use crate::render::medium::{Column, Slab};
+use crate::render::peak_path::truncated_optical_depth;
 use crate::render::photon::StoredPhoton;
 use crate::render::rng::Rng;
 use crate::render::sampling::hemisphere::sample_cosine_hemisphere;
 use crate::render::tally::{Budget, Planes, TALLIED, Tally, wrap};
 use crate::render::upwelling::{self, UpwellingTables};
-use crate::render::water_leaving::{Event, View, WaterLeaving};
+use crate::render::water_leaving::{Emission, Event, Paths, View, WaterLeaving};
 use crate::scene::ir;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -99,6 +100,12 @@ pub struct PassOneSettings {
     /// Eu and Eou by the expected crossings of each collision's next flight
     /// (see `upwelling`) where the scene allows; false = counted crossings.
     pub expected_upwelling: bool,
+    /// The water-leaving estimate follows the capped-off forward peak as
+    /// real scattering (exact); false = delta-M (see `water_leaving`).
+    pub follow_peak: bool,
+    /// The water-leaving estimate's truncation cone, degrees (see
+    /// [`LW_TRUNCATION_DEG`]).
+    pub lw_cone_deg: f64,
 }
 
 /// Forward-peak truncation angle of the nadir-radiance collision estimator,
@@ -109,18 +116,14 @@ pub struct PassOneSettings {
 /// (β̃ up to 10¹⁰ /sr) would carry an unbounded weight.
 pub const LU_TRUNCATION_DEG: f64 = 20.0;
 
-/// Optical depth from the surface to `depth` with the truncated extinction.
-fn truncated_optical_depth(col: &Column, trunc: &[Truncation], depth: f64, band: usize) -> f64 {
-    col.slabs
-        .iter()
-        .zip(trunc)
-        .take_while(|(s, _)| s.top < depth)
-        .map(|(s, t)| {
-            let f = t.fraction.get(band).copied().unwrap_or(0.0);
-            s.c[band] * (1.0 - f * s.albedo[band]) * (s.bottom.min(depth) - s.top)
-        })
-        .sum()
-}
+/// Forward-peak truncation angle of the water-leaving estimate when it
+/// follows the capped-off peak (`water_leaving`), degrees. Exact at any
+/// angle, wider is less noise for a few more legs per path, up to where
+/// the peak turns paths sideways: on the validation slab 20° / 30° / 45°
+/// gave relative errors 0.158 / 0.101 / 0.071 % for the same photons and
+/// time, and at 60° a −0.5 % bias from paths whose legs would turn
+/// sideways (docs/accuracy.md).
+pub const LW_TRUNCATION_DEG: f64 = 30.0;
 
 /// One chunk's partial sums: tallies, above-surface sums and squares, budget, stored photons.
 type ChunkResult = (
@@ -173,7 +176,14 @@ pub fn trace_cancellable(
         })
         .collect();
     let emitter = lights.emitter(set.area_side);
-    let lw = WaterLeaving::new(column, &set.views);
+    // The water-leaving estimate's own cone (wider where it follows the
+    // peak: less noise, still exact).
+    let lw_trunc: Vec<Truncation> = column
+        .slabs
+        .iter()
+        .map(|s| Truncation::new(&s.phase, set.lw_cone_deg.to_radians()))
+        .collect();
+    let lw = WaterLeaving::new(column, &set.views, &lw_trunc, set.follow_peak);
     let rows = 1 + lw.len();
     // Expected upwelling crossings: planes without windows, nothing in the
     // water to block a flight (see `upwelling`).
@@ -234,12 +244,13 @@ pub fn trace_cancellable(
             if cancelled() {
                 return (t, above, above_sq, budget, stored);
             }
-            let mut local = PhotonTally::new(np, rows);
+            let mut local = PhotonTally::new(np, rows, lw.len());
             // The photon in the water and its split copies, reused.
             let mut stack = Vec::new();
             let end = ((c + 1) * CHUNK).min(set.photons);
             for i in c * CHUNK..end {
                 local.clear();
+                local.paths.reset(set.seed, i);
                 let mut rng = Rng::new(set.seed, i);
                 // Facets for the water-leaving estimate on a rough surface
                 // come from a stream of their own (the photon's is unchanged).
@@ -317,15 +328,18 @@ struct PhotonTally {
     /// The flight under way started at a collision whose expected upward
     /// crossings were added: its own are not counted.
     skip_up: bool,
+    /// The photon's paths toward the water-leaving views.
+    paths: Paths,
 }
 
 impl PhotonTally {
-    fn new(planes: usize, above_rows: usize) -> Self {
+    fn new(planes: usize, above_rows: usize, views: usize) -> Self {
         PhotonTally {
             x: vec![vec![0.0; planes]; TALLIED.len()],
             above: vec![0.0; above_rows],
             touched: false,
             skip_up: false,
+            paths: Paths::new(views),
         }
     }
     fn clear(&mut self) {
@@ -442,23 +456,10 @@ impl PhotonTally {
             self.x[4][p] += g * s * (tau_planes[p] - tau_here).exp();
         }
     }
-    /// Adds the water-leaving radiance an event sends toward every view
-    /// (see `water_leaving`): `world` its position, `tau` its truncated
-    /// optical depth below the surface, `emit(u)` its strength per sr.
-    #[allow(clippy::too_many_arguments)]
-    fn add_water_leaving(
-        &mut self,
-        lw: &WaterLeaving,
-        col: &Column,
-        at: Event,
-        tau: f64,
-        emit: impl Fn(DVec3) -> f64,
-        rng: &mut Rng,
-    ) {
-        if lw.is_empty() {
-            return;
-        }
-        lw.add(col, at, tau, emit, rng, &mut self.above[1..]);
+    /// Adds the water-leaving radiance an event `at` sends toward every
+    /// view (see `water_leaving`).
+    fn add_water_leaving(&mut self, lw: &WaterLeaving, col: &Column, at: Event, emit: Emission) {
+        lw.add(col, at, emit, &mut self.paths, &mut self.above[1..]);
     }
 
     fn flush(&self, t: &mut Tally, band: usize) {
@@ -997,9 +998,10 @@ impl Walk<'_> {
                             est.lw,
                             col,
                             Event::new(pos, origin, depth, band),
-                            t,
-                            |u| s * u.dot(normal).max(0.0),
-                            nee_rng,
+                            Emission::Lambertian {
+                                radiance: s,
+                                normal,
+                            },
                         );
                     }
                     if set.store_surface {
@@ -1099,23 +1101,23 @@ impl Walk<'_> {
                             _ => b,
                         }
                     };
-                    let needs_nadir = planes.depths.first().is_some_and(|p| *p < depth);
-                    if needs_nadir || !est.lw.is_empty() {
+                    if planes.depths.first().is_some_and(|p| *p < depth) {
+                        // Collision estimator of the nadir radiance.
                         let t = truncated_optical_depth(col, trunc, depth, band);
-                        if needs_nadir {
-                            // Collision estimator of the nadir radiance.
-                            let s = weight * beta(DVec3::Z);
-                            pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
-                        }
-                        pt.add_water_leaving(
-                            est.lw,
-                            col,
-                            Event::new(pos, origin, depth, band),
-                            t,
-                            |u| weight * beta(u),
-                            nee_rng,
-                        );
+                        let s = weight * beta(DVec3::Z);
+                        pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
                     }
+                    pt.add_water_leaving(
+                        est.lw,
+                        col,
+                        Event::new(pos, origin, depth, band),
+                        Emission::Scatter {
+                            mix,
+                            slab,
+                            dir,
+                            weight,
+                        },
+                    );
                     if set.store_photons {
                         let p = StoredPhoton::new(
                             pos + origin,

@@ -410,6 +410,26 @@ pub fn march_lu(
     );
 }
 
+/// Adds `Lw_path`: the water-leaving radiance toward the radiometer's view
+/// from the reference path tracer, `samples` paths per band.
+pub fn path_water_leaving(
+    r: &mut RadiometerResult,
+    tracer: &crate::render::integrators::path::PathTracer,
+    at: [f64; 2],
+    samples: u64,
+    seed: u64,
+) {
+    let (lw, lw_err) = path_lw(tracer, r.view_deg, at, samples, seed);
+    r.above_surface.insert("Lw_path".into(), lw);
+    r.above_surface_stderr.insert("Lw_path".into(), lw_err);
+    r.units
+        .insert("Lw_path".into(), "W m^-2 sr^-1 nm^-1".into());
+    r.methods.insert(
+        "above_surface.Lw_path".into(),
+        format!("reference backward path tracer from the sensor's view: a facet sampled where the view meets the surface, the transmitted ray traced into the water ({samples} paths per band), × Fresnel transmittance / n²"),
+    );
+}
+
 /// Adds `Lu_path` and `Eu_path`: the nadir radiance and upwelling irradiance from the reference path tracer at each
 /// depth, the mean of `samples` independent paths per band with its
 /// standard error. (Just above the surface the water-leaving radiance is not
@@ -450,15 +470,6 @@ pub fn path_lu(
         eu.push(v);
         eu_err.push(e);
     }
-    let (lw, lw_err) = path_lw(tracer, r.view_deg, at, samples, seed);
-    r.above_surface.insert("Lw_path".into(), lw);
-    r.above_surface_stderr.insert("Lw_path".into(), lw_err);
-    r.units
-        .insert("Lw_path".into(), "W m^-2 sr^-1 nm^-1".into());
-    r.methods.insert(
-        "above_surface.Lw_path".into(),
-        format!("reference backward path tracer from the sensor's view: a facet sampled where the view meets the surface, the transmitted ray traced into the water ({samples} paths per band), × Fresnel transmittance / n²"),
-    );
     r.add_profile(
         "Eu_path",
         (eu, eu_err),
