@@ -249,11 +249,6 @@ pub fn trace_light_reusing(
     // The radiometers' pass 1 may shoot over a smaller square of its own.
     let tally_area = plan.radiometer_area.as_ref().unwrap_or(area);
     let measured = measured_quantities(scene);
-    // The expected upward crossings only where a radiometer reads Eu or Eou
-    // (they cost a tenth of pass 1 where Lw alone is wanted).
-    let upwelling_read = measured
-        .iter()
-        .any(|q| matches!(q, ir::Quantity::Eu | ir::Quantity::Eou));
     let mut set = photon_pass::PassOneSettings {
         photons: 0, // set below: fixed, preset or target-driven
         seed,
@@ -264,7 +259,7 @@ pub fn trace_light_reusing(
         area_center: tally_area.center_m,
         views: water_leaving_views(scene, tally_area),
         importance: None,
-        expected_upwelling: settings.expected_upwelling && upwelling_read,
+        expected_upwelling: settings.expected_upwelling && reads_upwelling(scene),
         follow_peak: settings.lw_follow_peak,
         lw_cone_deg: settings.lw_cone_deg,
     };
@@ -612,6 +607,14 @@ fn radiometer_depths(scene: &ir::Scene) -> impl Iterator<Item = f64> + '_ {
 }
 
 /// The plane-crossing quantities the scene's radiometers measure.
+/// Whether a radiometer reads Eu or Eou, the only use of the expected upward
+/// crossings (which cost up to 40 % of a pass 1 that only Lw needs).
+pub fn reads_upwelling(scene: &ir::Scene) -> bool {
+    measured_quantities(scene)
+        .iter()
+        .any(|q| matches!(q, ir::Quantity::Eu | ir::Quantity::Eou))
+}
+
 fn measured_quantities(scene: &ir::Scene) -> Vec<ir::Quantity> {
     tally::TALLIED
         .into_iter()

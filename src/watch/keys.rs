@@ -172,6 +172,11 @@ pub fn keys(scene: &ir::Scene, plan: &Plan) -> SceneKeys {
         "radiometer_views",
         hash_of(&crate::render::radiometer_views(scene)),
     );
+    // Pass 1 adds the expected upward crossings only where Eu or Eou is read.
+    parts.insert(
+        "upwelling_read",
+        hash_of(&crate::render::light_field::reads_upwelling(scene)),
+    );
     let varies = crate::render::inhomogeneous(scene);
     parts.insert("tally_windows", hash_of(&tally_windows(scene, varies)));
     parts.insert("plan", hash_of(&plan_key(plan, varies)));
@@ -180,6 +185,7 @@ pub fn keys(scene: &ir::Scene, plan: &Plan) -> SceneKeys {
     map_parts.remove("tally_depths");
     map_parts.remove("radiometer_views");
     map_parts.remove("tally_windows");
+    map_parts.remove("upwelling_read");
     map_parts.insert("plan", hash_of(&maps_plan_key(plan, varies)));
     let maps = sha256_hex(
         serde_json::to_string(&map_parts)
@@ -317,6 +323,21 @@ mod tests {
         assert_eq!(
             classify(Some(&a), &b),
             Change::Light(vec!["radiometer_views"])
+        );
+    }
+
+    #[test]
+    fn reading_eu_is_a_light_change() {
+        let a = k("0.1 /m", "20 deg", "");
+        let src = SCENE
+            .replace("A", "0.1 /m")
+            .replace("FOV", "20 deg")
+            .replace("measure = [Ed, Lu]", "measure = [Ed, Eu, Lu]");
+        let s = crate::scene::compile_for_test(&src);
+        let b = keys(&s, &s.plan());
+        assert_eq!(
+            classify(Some(&a), &b),
+            Change::Light(vec!["upwelling_read"])
         );
     }
 

@@ -252,8 +252,9 @@ pub fn trace_cancellable(
                 local.clear();
                 local.paths.reset(set.seed, i);
                 let mut rng = Rng::new(set.seed, i);
-                // Facets for the water-leaving estimate on a rough surface
-                // come from a stream of their own (the photon's is unchanged).
+                // The expected upward crossings draw from a stream of their
+                // own (the photon's is unchanged); the water-leaving paths and
+                // facets from another (`Paths`).
                 let mut nee_rng = Rng::new(set.seed ^ 0x4C57_5EED_0000_0001, i);
                 let mut out = Sinks {
                     pt: &mut local,
