@@ -16,8 +16,9 @@
 //! a horizontally averaged field (the area a slanted beam crosses). On a
 //! flat surface the view's refracted direction is fixed per band; on a
 //! rough one each photon samples a facet per view as a camera ray from the
-//! sensor would (the facet weight keeps the estimate unbiased). β̃ is capped inside the forward-truncation
-//! cone, which bounds the weight a single event can carry; the capped-off
+//! sensor would (the facet weight keeps the estimate unbiased). β̃ is
+//! capped inside the forward-truncation cone, which bounds the weight a
+//! single event can carry; the capped-off
 //! peak is followed as real scattering along a random path down from the
 //! surface (`peak_path`): `u`, `μ` and `τ` are those of the path's leg at
 //! the event's depth, and the estimate is exact; or, with
@@ -86,7 +87,7 @@ pub enum Emission<'a> {
 
 impl Emission<'_> {
     /// The strength toward `u`, with β̃ capped as `trunc` (per slab) says.
-    fn toward(&self, u: DVec3, band: usize, trunc: &[Truncation]) -> f64 {
+    pub(crate) fn toward(&self, u: DVec3, band: usize, trunc: &[Truncation]) -> f64 {
         match *self {
             Emission::Scatter {
                 mix,

@@ -1091,34 +1091,20 @@ impl Walk<'_> {
                     budget.scattered += 1;
                     let slab = col.slab_index(depth, mu > 0.0);
                     // This event scatters power toward u with density β̃(dir·u)
-                    // per sr (capped inside the truncation cone).
-                    let beta = |u: DVec3| {
-                        let cos = dir.dot(u);
-                        let b = mix.eval(band, cos);
-                        match trunc.get(slab) {
-                            Some(t) if cos > t.cos_theta => {
-                                b.min(t.cap.get(band).copied().unwrap_or(f64::INFINITY))
-                            }
-                            _ => b,
-                        }
+                    // per sr, capped inside each estimate's truncation cone.
+                    let emit = Emission::Scatter {
+                        mix,
+                        slab,
+                        dir,
+                        weight,
                     };
                     if planes.depths.first().is_some_and(|p| *p < depth) {
                         // Collision estimator of the nadir radiance.
                         let t = truncated_optical_depth(col, trunc, depth, band);
-                        let s = weight * beta(DVec3::Z);
+                        let s = emit.toward(DVec3::Z, band, trunc);
                         pt.add_upward_source(planes, tau_planes, depth, t, s, pos);
                     }
-                    pt.add_water_leaving(
-                        est.lw,
-                        col,
-                        Event::new(pos, origin, depth, band),
-                        Emission::Scatter {
-                            mix,
-                            slab,
-                            dir,
-                            weight,
-                        },
-                    );
+                    pt.add_water_leaving(est.lw, col, Event::new(pos, origin, depth, band), emit);
                     if set.store_photons {
                         let p = StoredPhoton::new(
                             pos + origin,
