@@ -1,6 +1,7 @@
 //! Camera pixels of the photon map against the reference path tracer
 //! (`integrator = path`), which shares no in-scatter code with it: the
-//! beam radiance estimate and the point estimate, on the validation slab
+//! in-scatter cache (cameras above the water), the beam radiance estimate
+//! and the point estimate, on the validation slab
 //! camera (flat surface, HG(0.8), a ρ = 0.3 floor at 4 m, seen from the air
 //! at 40°) in 3 bands of unequal width, so the n² and Fresnel factors at the
 //! surface, the per-nm scaling and the two-step spectral collection are all
@@ -12,7 +13,7 @@
 //! scattering comes by next-event estimation through the waves and the
 //! photons straight from the sun must be left out of the map's estimate.
 
-use shoal::render::integrators::march::MarchSettings;
+use shoal::render::integrators::march::{CACHE_K, MarchSettings};
 use shoal::render::{RenderOptions, render};
 use shoal::scene::ir::Integrator;
 use std::path::Path;
@@ -97,14 +98,14 @@ fn reference(file: &str, spp: u32) -> (Vec<f64>, Vec<f64>) {
 const MAP_SEEDS: u64 = 4;
 
 /// The photon map's image means against the path tracer's, per band, for
-/// each (label, beam_k): the mean of [`MAP_SEEDS`] seeds within 3 combined
+/// each (label, beam_k, cache_k): the mean of [`MAP_SEEDS`] seeds within 3 combined
 /// σ (reference and map) plus `slack`.
-fn compare(file: &str, estimators: &[(&str, usize)], stored: Option<u64>, slack: f64) {
+fn compare(file: &str, estimators: &[(&str, usize, usize)], stored: Option<u64>, slack: f64) {
     let s = scene(file);
     let widths = &s.bands.width_nm;
     assert!(widths[0] != widths[2], "bands of unequal width: {widths:?}");
     let (want, se) = reference(file, 512);
-    for &(label, beam_k) in estimators {
+    for &(label, beam_k, cache_k) in estimators {
         let runs: Vec<Vec<f64>> = (1..=MAP_SEEDS)
             .map(|seed| {
                 let o = RenderOptions {
@@ -113,6 +114,7 @@ fn compare(file: &str, estimators: &[(&str, usize)], stored: Option<u64>, slack:
                     stored_photons: stored,
                     march: Some(MarchSettings {
                         beam_k,
+                        cache_k,
                         ..MarchSettings::default()
                     }),
                     ..RenderOptions::default()
@@ -158,8 +160,15 @@ fn compare(file: &str, estimators: &[(&str, usize)], stored: Option<u64>, slack:
 fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
     // 3σ of the reference (≈ 0.6 %) plus 2 % for the photon map's own
     // noise and its kernel and truncation bias (measured ±1 % for the
-    // beam, −2 to +1 % for the point estimate); a wrong factor of 1.05 fails.
-    compare(SLAB, &[("beam", 300), ("point", 0)], None, 0.02);
+    // beam, −2 to +1 % for the point estimate, +0.0, −0.9, −1.3 % for the
+    // cache, whose 6 × 2 × 2 direction bins were +1.5, +0.5, +0.1 %); a
+    // wrong factor of 1.05 fails.
+    compare(
+        SLAB,
+        &[("cache", 300, CACHE_K), ("beam", 300, 0), ("point", 0, 0)],
+        None,
+        0.02,
+    );
 }
 
 /// The slab camera over a Cox–Munk surface (7 m/s) seen from the air: the
@@ -168,7 +177,12 @@ fn photon_map_camera_matches_the_path_tracer_in_three_bands() {
 /// tracer's own facet sampling. Same allowance as the flat case.
 #[test]
 fn photon_map_camera_over_a_rough_surface_matches_the_path_tracer() {
-    compare(&format!("{SLAB}@7 m/s"), &[("beam", 300)], None, 0.02);
+    compare(
+        &format!("{SLAB}@7 m/s"),
+        &[("cache", 300, CACHE_K), ("beam", 300, 0)],
+        None,
+        0.02,
+    );
 }
 
 /// Under waves, looking 31° from the refracted sun: the map alone (direct
@@ -181,5 +195,6 @@ fn photon_map_camera_over_a_rough_surface_matches_the_path_tracer() {
 /// them, and one seed's image mean scatters ±2 %.
 #[test]
 fn photon_map_camera_under_waves_matches_the_path_tracer() {
-    compare(WAVY, &[("beam", 300)], Some(3_000_000), 0.01);
+    // The camera is in the water: the beam estimate (no cache).
+    compare(WAVY, &[("beam", 300, CACHE_K)], Some(3_000_000), 0.01);
 }

@@ -4,9 +4,13 @@
 //! HG(0.9), a = 0.3 /m, floor at 3 m) in 3 bands, both estimators truncating
 //! at a wide 90°. Delta-M treats the peak inside the cone as unscattered
 //! light, exact only where the radiance is constant across it; here it was
-//! measured 5 % low (−5.3, −5.3, −4.9 %), while the walk that follows the
-//! peak as real scattering stays within 2σ of it (−1.3 ± 0.4, −1.2 ± 0.9,
-//! −0.7 ± 0.8 % against a ±0.5 % reference). Fixed seeds.
+//! measured 6 % low (−6.3, −6.2, −5.8 %), while the walk that follows the
+//! peak as real scattering stays within 1 % plus 2σ of it (−1.8 ± 0.5,
+//! −1.7 ± 0.7, −1.2 ± 0.7 % against a ±0.5 % reference). The camera is
+//! above the water, so multiple scattering comes from the in-scatter cache,
+//! whose 54 direction bins smooth this razor-sharp peak: with photon beams
+//! instead the walk read −1.3, −1.2, −0.7 % and delta-M −5.3, −5.3, −4.9 %.
+//! Fixed seeds.
 
 mod common;
 
@@ -34,9 +38,9 @@ fn scene() -> Scene {
     c.scene.unwrap()
 }
 
-/// The photon map's image means (4 seeds) with both estimators truncating
-/// at `deg`, deflection on or off.
-fn photon_map(s: &Scene, deflection: bool, deg: f64) -> (Vec<f64>, Vec<f64>) {
+/// The photon map's image means (`seeds` seeds) with both estimators
+/// truncating at `deg`, deflection on or off.
+fn photon_map(s: &Scene, deflection: bool, deg: f64, seeds: u64) -> (Vec<f64>, Vec<f64>) {
     let opts = RenderOptions {
         photons: Some(300_000),
         march: Some(MarchSettings {
@@ -47,7 +51,7 @@ fn photon_map(s: &Scene, deflection: bool, deg: f64) -> (Vec<f64>, Vec<f64>) {
         }),
         ..RenderOptions::default()
     };
-    seed_mean(s, &opts, 4)
+    seed_mean(s, &opts, seeds)
 }
 
 #[test]
@@ -62,8 +66,10 @@ fn deflection_in_the_forward_peak_is_unbiased_where_delta_m_is_not() {
             ..RenderOptions::default()
         },
     );
-    let (walk, walk_se) = photon_map(&s, true, 90.0);
-    let (delta_m, _) = photon_map(&s, false, 90.0);
+    // Six seeds: the in-scatter cache's kernel spans the whole image, so the
+    // image mean is as noisy as one pixel's multiple scattering.
+    let (walk, walk_se) = photon_map(&s, true, 90.0, 6);
+    let (delta_m, _) = photon_map(&s, false, 90.0, 4);
     eprintln!("path {want:?} ± {se:?}\ndeflection {walk:?} ± {walk_se:?}\ndelta-M {delta_m:?}");
     for b in 0..3 {
         let nm = s.bands.center_nm[b];

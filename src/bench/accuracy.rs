@@ -61,6 +61,9 @@ pub enum Knob {
     /// Photons per disc of the cameras' beam radiance estimate (0 = the
     /// point estimate at every march segment).
     Beam,
+    /// Photons (over all bands) the cameras' in-scatter cache kernel holds
+    /// (0 = no cache: the beam estimate, as `beam` sets it).
+    Cache,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -98,6 +101,7 @@ impl Knob {
             "perband" => Knob::PerBand,
             "sun" => Knob::Sun,
             "beam" => Knob::Beam,
+            "cache" => Knob::Cache,
             "paths" => Knob::Paths,
             "target" => Knob::Target,
             "target_analog" => Knob::TargetAnalog,
@@ -107,7 +111,7 @@ impl Knob {
             "photons_deltam" => Knob::PhotonsDeltaM,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, deflection, kernel, perband, sun, beam, paths, target, target_analog, upwelling, lwpeak, lwcone or photons_deltam"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, deflection, kernel, perband, sun, beam, cache, paths, target, target_analog, upwelling, lwpeak, lwcone or photons_deltam"
                 ));
             }
         })
@@ -138,6 +142,7 @@ impl Knob {
             Knob::PerBand => "perband",
             Knob::Sun => "sun",
             Knob::Beam => "beam",
+            Knob::Cache => "cache",
             Knob::Paths => "paths",
             Knob::Target => "target",
             Knob::TargetAnalog => "target_analog",
@@ -518,6 +523,7 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
         Knob::Kernel => m.band_kernel = v.max(0.0) as usize,
         Knob::Sun => m.sun_next_event = v != 0.0,
         Knob::Beam => m.beam_k = v.max(0.0) as usize,
+        Knob::Cache => m.cache_k = v.max(0.0) as usize,
         Knob::PerBand => {
             m.k = (v as usize).max(1) * bands.max(1);
             m.k_camera = m.k;

@@ -414,16 +414,15 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     } else {
         None
     };
-    let beams = map.as_ref().and_then(|m| {
-        crate::render::beam_index(
-            &plan,
-            &stored,
-            m,
-            crate::render::settings::Settings::resolve(scene, &Default::default()).beam_k,
-            crate::render::integrators::march::MarchSettings::default().max_radius,
-        )
-    });
     let column = crate::render::medium::Column::new(scene).map_err(MapFileError::Other)?;
+    let lights = crate::render::lights::Lights::new(scene);
+    let settings = crate::render::settings::Settings::resolve(scene, &Default::default());
+    let (beams, cache) = match &map {
+        Some(m) => {
+            crate::render::camera_sources(scene, &plan, &column, &lights, &stored, m, &settings)
+        }
+        None => (None, None),
+    };
     let above_sq = above.split_off(h.above_rows);
     let p1 = PassOne {
         tally: Tally { sum, sum_sq },
@@ -444,7 +443,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
     warnings.push(format!("pass 1 and the photon map were loaded from {name}"));
     let lf = LightField {
         column,
-        lights: crate::render::lights::Lights::new(scene),
+        lights,
         plan,
         depths: h.depths.clone(),
         owners: vec![None; h.depths.len()],
@@ -454,6 +453,7 @@ pub fn load(path: &Path, scene: &ir::Scene) -> Result<(LightField, Header), MapF
         surface_map: None,
         max_radius_m,
         beams: beams.map(std::sync::Arc::new),
+        cache: cache.map(std::sync::Arc::new),
         maps_reused: false,
         stored: Vec::new(),
         map_shots: h.map_shots,

@@ -3,7 +3,7 @@
 //! number of sensor passes (watch mode keeps it in memory when only sensors
 //! change; `experiment::mapfile` saves and loads it).
 
-use super::integrators::{beams, march, photon_pass};
+use super::integrators::{beams, inscatter, march, photon_pass};
 use super::{
     CANCELLED, RenderOptions, Timer, floor_light, importance, inhomogeneous, lights, medium,
     photon, photon_map, settings, tally, target, water_leaving,
@@ -54,6 +54,9 @@ pub struct LightField {
     /// The volume photons indexed for the cameras' beam radiance estimate
     /// (when the scene has cameras and the march's `beam_k` is not 0).
     pub beams: Option<Arc<beams::BeamIndex>>,
+    /// The cameras' in-scatter cache (instead of the beam index where every
+    /// camera is above the water; see [`camera_sources`]).
+    pub cache: Option<Arc<inscatter::InScatterCache>>,
     /// Whether the photon map (with the floor map and beam index) came from
     /// an earlier light field rather than from a photon pass of this one.
     pub maps_reused: bool,
@@ -82,6 +85,62 @@ pub fn beam_index(
         k,
         cap,
     ))
+}
+
+/// Whether every camera of the scene looks from above the water: its rays
+/// then all enter through the surface, where the in-scatter cache's levels
+/// are finest, and none travels far below the light the cache was sized for.
+pub fn cameras_above_water(scene: &ir::Scene) -> bool {
+    let mut cameras = scene.sensors.iter().filter_map(|s| match s {
+        ir::Sensor::Camera { position_m, .. } => Some(position_m[2]),
+        _ => None,
+    });
+    cameras.all(|z| z > 0.0)
+}
+
+/// What the cameras read their multiply scattered light from: the
+/// in-scatter cache where every camera is above the water and
+/// `settings.cache_k` > 0, else the beam index (see [`beam_index`]).
+pub fn camera_sources(
+    scene: &ir::Scene,
+    plan: &Plan,
+    column: &medium::Column,
+    lights: &lights::Lights,
+    stored: &[photon::StoredPhoton],
+    map: &photon_map::PhotonMap,
+    settings: &settings::Settings,
+) -> (Option<beams::BeamIndex>, Option<inscatter::InScatterCache>) {
+    let m = &settings.march;
+    if m.cache_k > 0
+        && plan.enabled(Pass::CameraMarch)
+        && !stored.is_empty()
+        && cameras_above_water(scene)
+    {
+        let tables = march::CappedTable::per_slab(column, m.camera_truncation());
+        let area = &plan.propagation_area;
+        let inputs = inscatter::CacheInputs {
+            column,
+            tables: &tables,
+            area_center: area.center_m,
+            area_side: area.side_m,
+            origin: map.origin(),
+            k: m.cache_k,
+        };
+        // As the camera march leaves photons out (Marcher::left_out).
+        let sun = lights
+            .disk()
+            .and_then(|s| lights::sun::SunBeam::new(s, column))
+            .is_some();
+        let nee = m.sun_next_event && (sun || lights.lamps().next().is_some());
+        let order = m.max_order.unwrap_or(u16::MAX);
+        let counted =
+            |p: &photon::StoredPhoton| p.scatter_order() <= order && !(nee && p.is_direct());
+        if let Some(c) = inscatter::InScatterCache::build(stored, &inputs, counted) {
+            return (None, Some(c));
+        }
+    }
+    let beams = beam_index(plan, stored, map, settings.beam_k, m.max_radius);
+    (beams, None)
 }
 
 /// A search-radius ceiling that the k-nearest search will rarely hit: 1.5×
@@ -393,10 +452,12 @@ pub fn trace_light_reusing(
     let mut max_radius_m = march::MarchSettings::default().max_radius;
     let mut kept = Vec::new();
     let mut beam_idx = None;
+    let mut cache = None;
     if let Some(old) = maps.filter(|_| needs_map || needs_surface) {
         map = old.map.clone();
         surface_map = old.surface_map.clone();
         beam_idx = old.beams.clone();
+        cache = old.cache.clone();
         map_shots = old.map_shots;
         max_radius_m = old.max_radius_m;
     } else if needs_map || needs_surface {
@@ -443,11 +504,19 @@ pub fn trace_light_reusing(
                     })
                 })
                 .map_err(|e| e.to_string())?;
-            let floor = settings.march.max_radius;
-            let k = settings.beam_k;
-            beam_idx = timer.time("beam_build", || {
-                beam_index(&plan, &pass.stored, &built, k, floor).map(Arc::new)
+            let (b, c) = timer.time("beam_build", || {
+                camera_sources(
+                    scene,
+                    &plan,
+                    &column,
+                    &lights,
+                    &pass.stored,
+                    &built,
+                    &settings,
+                )
             });
+            beam_idx = b.map(Arc::new);
+            cache = c.map(Arc::new);
             map = Some(Arc::new(built));
         }
         if needs_surface {
@@ -484,6 +553,7 @@ pub fn trace_light_reusing(
         target: target_report,
         max_radius_m,
         beams: beam_idx,
+        cache,
         maps_reused: maps.is_some() && (needs_map || needs_surface),
     })
 }

@@ -28,7 +28,8 @@ use integrators::{march, path};
 use sensors::{camera, radiometer};
 
 pub use light_field::{
-    LightField, beam_index, radiometer_views, search_radius_for, trace_light, trace_light_reusing,
+    LightField, beam_index, camera_sources, cameras_above_water, radiometer_views,
+    search_radius_for, trace_light, trace_light_reusing,
 };
 
 use crate::scene::ir;
@@ -262,13 +263,22 @@ pub fn sense(
         ..march_settings
     });
     // Cameras search with their own core k (4× where the map is thin) and,
-    // following the forward peak, truncate wider.
-    let mut cam_marcher = make(march::MarchSettings {
+    // following the forward peak, truncate wider; reading the in-scatter
+    // cache, their segments only place the sun's single scattering, so they
+    // are longer (see march::CACHE_SEGMENT_FACTOR).
+    let cam_settings = march::MarchSettings {
         k: settings.camera_k,
         truncation_deg: march_settings.camera_truncation(),
+        tau_step: match lf.cache {
+            Some(_) => march_settings.tau_step * march::CACHE_SEGMENT_FACTOR,
+            None => march_settings.tau_step,
+        },
         ..march_settings
-    });
-    if let Some(b) = &lf.beams {
+    };
+    let mut cam_marcher = make(cam_settings);
+    if let Some(c) = &lf.cache {
+        cam_marcher = cam_marcher.with_cache(c);
+    } else if let Some(b) = &lf.beams {
         cam_marcher = cam_marcher.with_beams(b);
     }
 
@@ -361,6 +371,21 @@ pub fn sense(
         .as_ref()
         .map_or((0, 0), |m| (m.len(), m.memory_bytes()));
     let mut passes = records(plan, &timer, lf.map.is_some());
+    if let (Some(c), Some(p)) = (
+        &lf.cache,
+        passes
+            .iter_mut()
+            .find(|p| p.name == Pass::CameraMarch.name() && p.ran),
+    ) && tracer.is_none()
+    {
+        let (n, cell, levels) = c.shape();
+        p.reason.push_str(&format!(
+            "; every camera is above the water: multiple scattering from the in-scatter cache, {n} × {n} columns of {cell:.2} m × {levels} depth levels, a kernel {:.1} m wide holding {:.0} photons ({:.0} MB)",
+            c.kernel_width_m(),
+            c.k_built,
+            c.memory_bytes() as f64 / 1e6
+        ));
+    }
     if let (Some(b), Some(p)) = (
         &lf.beams,
         passes

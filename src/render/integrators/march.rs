@@ -78,6 +78,11 @@ pub struct MarchSettings {
     /// renderer uses [`crate::render::INHOMOGENEOUS_MAP_FACTOR`] times this
     /// unless the caller set the march settings.
     pub beam_k: usize,
+    /// Photons (over all bands) the in-scatter cache's kernel holds at the
+    /// surface water's mean density, for cameras above the water (see
+    /// [`crate::render::integrators::inscatter`]); 0 = no cache, the beam
+    /// estimate (or the point estimate) for every camera.
+    pub cache_k: usize,
     /// Cameras follow the truncated forward peak as real scattering: the
     /// ray is deflected at the peak's scattering rate by an angle drawn from
     /// it, and the march's extinction drops by that rate, so the estimate is
@@ -132,6 +137,10 @@ impl Truncation {
         }
     }
 }
+
+/// The in-scatter cache's default kernel, in photons (see
+/// [`MarchSettings::cache_k`]).
+pub const CACHE_K: usize = 4000;
 
 /// The cameras' default truncation angle with peak deflection, degrees:
 /// on the harbour scene 60° halves the per-pixel noise of 20° for 1.5× the
@@ -197,6 +206,7 @@ impl Default for MarchSettings {
             truncation_deg: 20.0,
             sun_next_event: true,
             beam_k: 300,
+            cache_k: CACHE_K,
             peak_deflection: true,
             camera_truncation_deg: CAMERA_TRUNCATION_DEG,
         }
@@ -239,11 +249,18 @@ pub struct Marcher<'a> {
     /// in-scattered light along the whole ray from it instead of a point
     /// estimate per segment.
     beams: Option<&'a crate::render::integrators::beams::BeamIndex>,
+    /// The in-scatter cache (set by [`Marcher::with_cache`]): when set, the
+    /// march reads the in-scattered light along the ray from it (before
+    /// the beams).
+    cache: Option<&'a crate::render::integrators::inscatter::InScatterCache>,
     /// Per slab, the capped phase function tabulated in cos ψ (when
     /// truncation is on): the beam estimate weighs every photon a ray
     /// passes, and a mixture of Fournier–Forand components costs far more
     /// to evaluate than a table lookup.
     capped_tables: Vec<CappedTable>,
+    /// Per slab, the full phase function tabulated in cos ψ, for the sun's
+    /// single scattering away from its direction (see [`Marcher::sun_phase`]).
+    phase_tables: Vec<CappedTable>,
     /// Per slab, the truncated peak a camera ray follows (when
     /// `peak_deflection` and truncation are on).
     peaks: Vec<Peak>,
@@ -254,12 +271,32 @@ pub struct Marcher<'a> {
 /// interpolated. The capped function is continuous and smooth away from the
 /// cone's edge, so the table is accurate to ~1e-4 of the value (HG(0.9)).
 #[derive(Clone, Debug, Default)]
-struct CappedTable {
+pub struct CappedTable {
     values: Vec<f64>,
 }
 
 impl CappedTable {
     const N: usize = 2048;
+
+    /// Per slab of `column`, its phase function capped at `truncation_deg`
+    /// as a camera march weighs photons.
+    pub fn per_slab(column: &Column, truncation_deg: f64) -> Vec<CappedTable> {
+        let theta = truncation_deg.clamp(0.0, 90.0).to_radians();
+        column
+            .slabs
+            .iter()
+            .map(|s| CappedTable::new(&s.phase, &Truncation::new(&s.phase, theta)))
+            .collect()
+    }
+
+    /// Band `b`'s values at the table's points (uniform in cos ψ from −1 to 1).
+    pub fn row(&self, b: usize) -> Vec<f64> {
+        let row = b * (Self::N + 1);
+        self.values
+            .get(row..row + Self::N + 1)
+            .map(|v| v.to_vec())
+            .unwrap_or_else(|| vec![0.0; Self::N + 1])
+    }
 
     fn new(mix: &crate::optics::phase::PhaseMixture, t: &Truncation) -> CappedTable {
         let mut values = Vec::with_capacity(mix.bands() * (Self::N + 1));
@@ -274,7 +311,8 @@ impl CappedTable {
         CappedTable { values }
     }
 
-    fn eval(&self, b: usize, cos: f64) -> f64 {
+    /// Band `b`'s value at cos ψ.
+    pub fn eval(&self, b: usize, cos: f64) -> f64 {
         let row = b * (Self::N + 1);
         let x = ((cos.clamp(-1.0, 1.0) + 1.0) * 0.5 * Self::N as f64).min(Self::N as f64 - 1e-9);
         let i = x as usize;
@@ -415,7 +453,17 @@ impl<'a> Marcher<'a> {
             sun: None,
             lamps: &[],
             beams: None,
+            cache: None,
             capped_tables: Vec::new(),
+            phase_tables: if settings.sun_next_event {
+                column
+                    .slabs
+                    .iter()
+                    .map(|s| CappedTable::new(&s.phase, &Truncation::default()))
+                    .collect()
+            } else {
+                Vec::new()
+            },
             peaks,
         }
     }
@@ -434,6 +482,101 @@ impl<'a> Marcher<'a> {
         }
         self.beams = Some(beams);
         self
+    }
+
+    /// The march with the in-scatter read from `cache` (built with this
+    /// march's capped phase functions; see
+    /// [`crate::render::integrators::inscatter`]).
+    pub fn with_cache(
+        mut self,
+        cache: &'a crate::render::integrators::inscatter::InScatterCache,
+    ) -> Self {
+        self.cache = Some(cache);
+        self
+    }
+
+    /// The in-scattered light along the ray `origin + t·dir`, t < `t_end`,
+    /// read from the cache and added to `radiance` (per nm): each stretch
+    /// cut into bins no thicker than a cache level nor [`CACHE_BIN_TAU`]
+    /// optical depths in the bands' mean extinction, the cache read at the
+    /// bin's middle and each band's transmittance integrated over the bin.
+    #[allow(clippy::too_many_arguments)]
+    fn cache_in_scatter(
+        &self,
+        cache: &crate::render::integrators::inscatter::InScatterCache,
+        origin: DVec3,
+        dir: DVec3,
+        t_end: f64,
+        path: &[Stretch],
+        c: &[f64],
+        tau0: &[f64],
+        radiance: &mut [f64],
+    ) {
+        let nb = radiance.len();
+        let w_out = -dir;
+        let mut l = vec![0.0; nb];
+        let mut weights = None;
+        let mut weights_slab = usize::MAX;
+        for (k, st) in path.iter().enumerate() {
+            let t1 = path.get(k + 1).map_or(t_end, |n| n.t0);
+            let len = (t1 - st.t0).max(0.0);
+            if len <= 0.0 {
+                continue;
+            }
+            if st.slab != weights_slab {
+                weights = Some(cache.weights(st.slab, w_out));
+                weights_slab = st.slab;
+            }
+            let Some(w) = weights.as_ref() else {
+                continue;
+            };
+            let ck = &c[k * nb..(k + 1) * nb];
+            let c_mean = ck.iter().sum::<f64>() / nb.max(1) as f64;
+            let mid_depth = -(origin.z + dir.z * (st.t0 + 0.5 * len));
+            let dz = cache.level_step(mid_depth.max(0.0));
+            let by_tau = len * c_mean / CACHE_BIN_TAU;
+            let by_level = len * dir.z.abs() / dz.max(1e-9);
+            let n = (by_tau.max(by_level).ceil() as usize).clamp(1, 256);
+            let h = len / n as f64;
+            for j in 0..n {
+                let ta = st.t0 + h * j as f64;
+                l.iter_mut().for_each(|v| *v = 0.0);
+                cache.add_in_scatter(origin + dir * (ta + 0.5 * h), w, &mut l);
+                for b in 0..nb {
+                    if l[b] <= 0.0 {
+                        continue;
+                    }
+                    let cb = ck[b];
+                    let tau = tau0[k * nb + b] + cb * (ta - st.t0);
+                    let x = cb * h;
+                    // ∫ e^{−c t} dt over the bin: h (1 − e^{−x})/x.
+                    let span = if x > 1e-6 {
+                        -(-x).exp_m1() / cb
+                    } else {
+                        h * (1.0 - 0.5 * x)
+                    };
+                    radiance[b] += l[b] * span * (-tau).exp() / self.widths_nm[b];
+                }
+            }
+        }
+    }
+
+    /// The phase function the sun's single scattering sees in slab `slab`
+    /// (see [`crate::render::lights::sun::SunBeam::phase`]): tabulated more
+    /// than [`SUN_TABLE_DEG`] from the forward direction, where the table's
+    /// linear interpolation is within 10⁻⁴ of the value and a mixture of
+    /// Fournier–Forand components costs far more per band (it was 40 % of
+    /// the harbour camera's time); exact nearer, where the peak is steep.
+    fn sun_phase(&self, slab: usize, b: usize, cos: f64, sigma: f64) -> f64 {
+        match self.phase_tables.get(slab) {
+            Some(t) if cos < SUN_TABLE_DEG.to_radians().cos() => t.eval(b, cos),
+            _ => crate::render::lights::sun::SunBeam::phase(
+                &self.column.slabs[slab].phase,
+                b,
+                cos,
+                sigma,
+            ),
+        }
     }
 
     /// The weight a photon's flux gets in slab `i`'s in-scatter estimate
@@ -938,7 +1081,7 @@ impl<'a> Marcher<'a> {
             let c_mean = (c.iter().sum::<f64>() / nb.max(1) as f64).max(0.0);
             let (t, pdf) = sample_attenuated(step, c_mean, rng.next_f64());
             let sun = self.sun.filter(|_| s.sun_next_event);
-            if beams.is_some() {
+            if beams.is_some() || self.cache.is_some() {
                 // The in-scatter comes from the beam estimate after the
                 // march; record what it needs to attenuate each photon.
                 path.push(Stretch {
@@ -977,12 +1120,7 @@ impl<'a> Marcher<'a> {
                     // A band the beam does not reach adds nothing.
                     if d.irradiance != 0.0 {
                         let scatter = c_full[b] * albedo[b];
-                        let beta = crate::render::lights::sun::SunBeam::phase(
-                            mix,
-                            b,
-                            d.travel.dot(w_out),
-                            d.sigma,
-                        );
+                        let beta = self.sun_phase(i, b, d.travel.dot(w_out), d.sigma);
                         *e += scatter * beta * d.irradiance * self.widths_nm[b];
                     }
                 }
@@ -1076,7 +1214,19 @@ impl<'a> Marcher<'a> {
                 break;
             }
         }
-        if let Some(bi) = beams
+        if let Some(cache) = self.cache
+            && !path.is_empty()
+        {
+            if self.peaks.is_empty() {
+                self.cache_in_scatter(cache, origin, dir, travelled, &path, &ext, &tau0, radiance);
+            } else {
+                let mut leg = vec![0.0; nb];
+                self.cache_in_scatter(cache, origin, dir, travelled, &path, &ext, &tau0, &mut leg);
+                for b in 0..nb {
+                    radiance[b] += start[b] * leg[b];
+                }
+            }
+        } else if let Some(bi) = beams
             && !path.is_empty()
         {
             if self.peaks.is_empty() {
@@ -1115,6 +1265,22 @@ pub const KERNEL_MAX_STEP_NM: f64 = 10.0;
 /// attenuating band: within it each band's transmittance is taken at the
 /// bin's flux-weighted centre (error ≈ τ²/24 ≈ 4 × 10⁻⁴).
 const BEAM_BIN_TAU: f64 = 0.1;
+
+/// Scattering angles beyond which the sun's single scattering reads the
+/// phase function from a table (see [`Marcher::sun_phase`]), degrees.
+const SUN_TABLE_DEG: f64 = 20.0;
+
+/// How much longer a camera march's segments are where the in-scatter
+/// comes from the cache: a segment then only places one sample of the
+/// sun's single scattering (the cache is read in its own bins), and on the
+/// harbour at 256² four times longer segments took the camera from 24 to
+/// 11 s at 4.9 % noise instead of 4.8 % (docs/accuracy.md).
+pub const CACHE_SEGMENT_FACTOR: f64 = 4.0;
+
+/// The longest bin of the cache's read along a ray, in optical depth of
+/// the bands' mean extinction (each band's transmittance is integrated over
+/// the bin exactly; the cache is read once, at its middle).
+const CACHE_BIN_TAU: f64 = 0.25;
 
 /// A point on [0, len] with density ∝ e^{−c t} (uniform when c·len is
 /// tiny), and that density there.
