@@ -64,6 +64,9 @@ pub enum Knob {
     /// Photons (over all bands) the cameras' in-scatter cache kernel holds
     /// (0 = no cache: the beam estimate, as `beam` sets it).
     Cache,
+    /// Photons the floor cache's horizontal ratio holds (0 = the k nearest
+    /// on the floor too).
+    FloorCache,
     /// The reference path tracer itself: paths per radiometer depth (and
     /// paths per pixel = value / 1024, at least 1).
     Paths,
@@ -102,6 +105,7 @@ impl Knob {
             "sun" => Knob::Sun,
             "beam" => Knob::Beam,
             "cache" => Knob::Cache,
+            "floor_cache" => Knob::FloorCache,
             "paths" => Knob::Paths,
             "target" => Knob::Target,
             "target_analog" => Knob::TargetAnalog,
@@ -111,7 +115,7 @@ impl Knob {
             "photons_deltam" => Knob::PhotonsDeltaM,
             _ => {
                 return Err(format!(
-                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, deflection, kernel, perband, sun, beam, cache, paths, target, target_analog, upwelling, lwpeak, lwcone or photons_deltam"
+                    "unknown knob `{s}`: expected photons, search, step, blur, boundary, expansion, truncation, deflection, kernel, perband, sun, beam, cache, floor_cache, paths, target, target_analog, upwelling, lwpeak, lwcone or photons_deltam"
                 ));
             }
         })
@@ -143,6 +147,7 @@ impl Knob {
             Knob::Sun => "sun",
             Knob::Beam => "beam",
             Knob::Cache => "cache",
+            Knob::FloorCache => "floor_cache",
             Knob::Paths => "paths",
             Knob::Target => "target",
             Knob::TargetAnalog => "target_analog",
@@ -524,6 +529,7 @@ fn options_for(base: &RenderOptions, knob: Knob, v: f64, seed: u64, bands: usize
         Knob::Sun => m.sun_next_event = v != 0.0,
         Knob::Beam => m.beam_k = v.max(0.0) as usize,
         Knob::Cache => m.cache_k = v.max(0.0) as usize,
+        Knob::FloorCache => m.floor_cache_k = v.max(0.0) as usize,
         Knob::PerBand => {
             m.k = (v as usize).max(1) * bands.max(1);
             m.k_camera = m.k;

@@ -16,7 +16,13 @@
 //! (sharp shadows, no noise), the photons that arrived straight from the sun
 //! must not be counted again: a second estimate is built from the others
 //! alone, its k nearest spread over the diffuse light's own density.
+//!
+//! Where the scene allows it, points on the floor itself read a cache
+//! instead ([`crate::render::floor_cache`]: a depth profile times a smooth
+//! horizontal ratio, far less noisy than the k nearest a search radius can
+//! reach); objects' faces keep the k-nearest estimate.
 
+use crate::render::floor_cache::{FloorCache, FloorCacheInputs, FloorCaches};
 use crate::render::photon::StoredPhoton;
 use crate::render::photon_map::{PhotonMap, PhotonMapError};
 use glam::DVec3;
@@ -33,6 +39,8 @@ pub struct FloorLight {
     all: FloorEstimate,
     /// None when no photon came straight from the sun (then `all` is it).
     diffuse: Option<FloorEstimate>,
+    /// The floor's own points, when a cache was asked for and built.
+    cache: Option<FloorCaches>,
 }
 
 /// One set of floor photons, indexed.
@@ -45,11 +53,13 @@ struct FloorEstimate {
 
 impl FloorLight {
     /// Builds from the floor arrivals (direction = the floor's normal),
-    /// stored relative to `origin`, over `nb` bands.
+    /// stored relative to `origin`, over `nb` bands; with `cache`, also the
+    /// floor cache for points on the floor.
     pub fn build(
         photons: &[StoredPhoton],
         origin: DVec3,
         nb: usize,
+        cache: Option<&FloorCacheInputs>,
     ) -> Result<Self, PhotonMapError> {
         let all = FloorEstimate::build(photons, origin, nb)?;
         let diffuse = if photons.iter().any(StoredPhoton::is_direct) {
@@ -59,7 +69,22 @@ impl FloorLight {
         } else {
             None
         };
-        Ok(FloorLight { all, diffuse })
+        let cache = cache.and_then(|inputs| FloorCaches::build(photons, inputs));
+        Ok(FloorLight {
+            all,
+            diffuse,
+            cache,
+        })
+    }
+
+    /// The cache that points on the floor read (of all photons, or of those
+    /// not straight from the sun), if one was built.
+    pub fn cache(&self, without_direct_sun: bool) -> Option<&FloorCache> {
+        let c = self.cache.as_ref()?;
+        match (&c.diffuse, without_direct_sun) {
+            (Some(d), true) => Some(d),
+            _ => Some(&c.all),
+        }
     }
 
     /// Photons stored.
@@ -74,20 +99,26 @@ impl FloorLight {
 
     /// Irradiance at floor point `p` (area-wrapped, world coordinates) with
     /// upward normal `n`, per band in W m⁻² nm⁻¹ (`widths_nm` per band):
-    /// the k nearest photons on faces turned the same way set the total.
-    /// With `without_direct_sun`, only the photons that did not arrive
+    /// the k nearest photons on faces turned the same way set the total,
+    /// or on the floor itself (`on_floor`) the floor cache where there is
+    /// one. With `without_direct_sun`, only the photons that did not arrive
     /// straight from the sun count (the caller adds the sun's beam itself).
     #[allow(clippy::too_many_arguments)]
     pub fn irradiance(
         &self,
         p: DVec3,
         n: DVec3,
+        on_floor: bool,
         k: usize,
         max_radius: f64,
         widths_nm: &[f64],
         without_direct_sun: bool,
         out: &mut [f64],
     ) {
+        if let (true, Some(c)) = (on_floor, self.cache(without_direct_sun)) {
+            c.irradiance(p, widths_nm, out);
+            return;
+        }
         let e = match (&self.diffuse, without_direct_sun) {
             (Some(d), true) => d,
             _ => &self.all,

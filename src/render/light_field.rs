@@ -5,8 +5,8 @@
 
 use super::integrators::{beams, inscatter, march, photon_pass};
 use super::{
-    CANCELLED, RenderOptions, Timer, floor_light, importance, inhomogeneous, lights, medium,
-    photon, photon_map, settings, tally, target, water_leaving,
+    CANCELLED, RenderOptions, Timer, floor_cache, floor_light, importance, inhomogeneous, lights,
+    medium, photon, photon_map, settings, tally, target, water_leaving,
 };
 use crate::scene::ir;
 use crate::scene::plan::{Pass, Plan, PropagationArea};
@@ -141,6 +141,33 @@ pub fn camera_sources(
     }
     let beams = beam_index(plan, stored, map, settings.beam_k, m.max_radius);
     (beams, None)
+}
+
+/// The floor's depth and the vertical part of its normal at (x, y): the
+/// bathymetry's, or a flat bottom's; None without a floor.
+type FloorDepth = Box<dyn Fn(f64, f64) -> (f64, f64) + Sync>;
+
+fn floor_depth(column: &medium::Column) -> Option<FloorDepth> {
+    match (&column.solids.floor, &column.bottom) {
+        (Some(f), _) => {
+            let f = f.clone();
+            Some(Box::new(move |x, y| {
+                (f.depth_at(x, y), f.normal_at(x, y).z)
+            }))
+        }
+        (None, Some(b)) => {
+            let d = b.0;
+            Some(Box::new(move |_, _| (d, 1.0)))
+        }
+        _ => None,
+    }
+}
+
+/// Whether the floor's own points read the floor cache: asked for
+/// (`floor_cache_k` > 0) and no lamp in the scene, whose pools on the floor
+/// are narrower than the cache's kernel.
+fn floor_cache_wanted(lights: &lights::Lights, settings: &settings::Settings) -> bool {
+    settings.march.floor_cache_k > 0 && lights.lamps().next().is_none()
 }
 
 /// A search-radius ceiling that the k-nearest search will rarely hit: 1.5×
@@ -520,10 +547,22 @@ pub fn trace_light_reusing(
             map = Some(Arc::new(built));
         }
         if needs_surface {
+            let floor = floor_depth(&column);
+            let cache = floor
+                .as_ref()
+                .filter(|_| floor_cache_wanted(&lights, &settings))
+                .map(|f| floor_cache::FloorCacheInputs {
+                    floor: f.as_ref(),
+                    area_center: area.center_m,
+                    area_side: area.side_m,
+                    origin,
+                    nb,
+                    k: settings.march.floor_cache_k,
+                });
             surface_map = Some(Arc::new(
                 timer
                     .time("map_build", || {
-                        floor_light::FloorLight::build(&pass.surface, origin, nb)
+                        floor_light::FloorLight::build(&pass.surface, origin, nb, cache.as_ref())
                     })
                     .map_err(|e| e.to_string())?,
             ));

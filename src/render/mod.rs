@@ -3,6 +3,7 @@
 //! cameras), run as the effects plan says.
 pub mod boundary;
 pub mod control;
+pub mod floor_cache;
 pub mod floor_light;
 pub mod geometry;
 pub mod importance;
@@ -11,6 +12,7 @@ pub mod light_field;
 pub mod lights;
 pub mod medium;
 pub mod peak_path;
+pub mod periodic_grid;
 pub mod phase_table;
 pub mod photon;
 pub mod photon_map;
@@ -371,6 +373,19 @@ pub fn sense(
         .as_ref()
         .map_or((0, 0), |m| (m.len(), m.memory_bytes()));
     let mut passes = records(plan, &timer, lf.map.is_some());
+    if let (Some(c), Some(p)) = (
+        lf.surface_map.as_deref().and_then(|m| m.cache(false)),
+        passes
+            .iter_mut()
+            .find(|p| p.name == Pass::SurfacePhotonMap.name() && p.ran),
+    ) {
+        let (n, cell) = c.shape();
+        p.reason.push_str(&format!(
+            "; the floor's own points from the floor cache: a depth profile times a ratio on {n} × {n} cells of {cell:.2} m, a kernel {:.1} m wide holding {:.0} photons (objects' faces: the k nearest)",
+            c.kernel_width_m(),
+            c.k_built,
+        ));
+    }
     if let (Some(c), Some(p)) = (
         &lf.cache,
         passes

@@ -35,6 +35,7 @@
 
 use crate::render::integrators::march::CappedTable;
 use crate::render::medium::Column;
+use crate::render::periodic_grid::{blur, kernel_area_cells2};
 use crate::render::photon::StoredPhoton;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -332,15 +333,6 @@ impl InScatterCache {
     }
 }
 
-/// The effective area (1/∫K²) of the brightness kernel, in cells²: the
-/// photon's deposit (a tent one cell wide per axis, variance 1/6), the
-/// binomial passes (1/2 each) and the lookup's interpolation (1/6), taken
-/// as a Gaussian of their summed variance σ²: 4πσ².
-fn kernel_area_cells2(passes: usize) -> f64 {
-    let var = 1.0 / 3.0 + passes as f64 / 2.0;
-    4.0 * std::f64::consts::PI * var
-}
-
 /// The levels' depths from 0 to `deepest`: the first `SURFACE_TAU / c` thick,
 /// each next one a fixed ratio thicker (or all equal where that fits).
 fn level_depths(deepest: f64, c: f64) -> Vec<f64> {
@@ -624,30 +616,6 @@ impl LevelSums {
     }
 }
 
-/// `passes` binomial [1 2 1]/4 passes along each axis of an n × n periodic
-/// grid of `ch` interleaved channels.
-fn blur(v: &mut [f64], n: usize, ch: usize, passes: usize) {
-    let mut line = vec![0.0; n * ch];
-    for _ in 0..passes {
-        for axis in 0..2 {
-            for r in 0..n {
-                let at = |i: usize| if axis == 0 { r * n + i } else { i * n + r };
-                for i in 0..n {
-                    let (a, b, c) = (at((i + n - 1) % n), at(i), at((i + 1) % n));
-                    for k in 0..ch {
-                        line[i * ch + k] =
-                            0.25 * v[a * ch + k] + 0.5 * v[b * ch + k] + 0.25 * v[c * ch + k];
-                    }
-                }
-                for i in 0..n {
-                    let b = at(i);
-                    v[b * ch..(b + 1) * ch].copy_from_slice(&line[i * ch..(i + 1) * ch]);
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -772,14 +740,5 @@ mod tests {
                 }
             }
         }
-    }
-
-    #[test]
-    fn blur_keeps_the_total() {
-        let n = 7;
-        let mut v: Vec<f64> = (0..n * n * 2).map(|i| (i % 5) as f64).collect();
-        let before: f64 = v.iter().sum();
-        blur(&mut v, n, 2, 3);
-        assert!((v.iter().sum::<f64>() - before).abs() < 1e-9);
     }
 }

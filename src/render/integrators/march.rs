@@ -83,6 +83,12 @@ pub struct MarchSettings {
     /// [`crate::render::integrators::inscatter`]); 0 = no cache, the beam
     /// estimate (or the point estimate) for every camera.
     pub cache_k: usize,
+    /// Photons the floor cache's horizontal ratio holds at the floor
+    /// photons' mean density, for points on a sea floor in scenes without
+    /// lamps (see [`crate::render::floor_cache`]); 0 = the k nearest
+    /// everywhere. Wider kernels are smoother but carry the ratio's
+    /// horizontal smoothing further (docs/accuracy.md).
+    pub floor_cache_k: usize,
     /// Cameras follow the truncated forward peak as real scattering: the
     /// ray is deflected at the peak's scattering rate by an angle drawn from
     /// it, and the march's extinction drops by that rate, so the estimate is
@@ -141,6 +147,13 @@ impl Truncation {
 /// The in-scatter cache's default kernel, in photons (see
 /// [`MarchSettings::cache_k`]).
 pub const CACHE_K: usize = 4000;
+
+/// The floor cache's default kernel, in photons (see
+/// [`MarchSettings::floor_cache_k`]): on the harbour at 256² 250 and 4000
+/// photons give 3.7 % and 3.5 % per-pixel noise (the k nearest: 4.9 %), but
+/// 4000's 35 m kernel shifts the shallowest 30 m of floor by −1 to −4 %
+/// against the k nearest, 250's by under ±1.3 % (docs/accuracy.md).
+pub const FLOOR_CACHE_K: usize = 500;
 
 /// The cameras' default truncation angle with peak deflection, degrees:
 /// on the harbour scene 60° halves the per-pixel noise of 20° for 1.5× the
@@ -207,6 +220,7 @@ impl Default for MarchSettings {
             sun_next_event: true,
             beam_k: 300,
             cache_k: CACHE_K,
+            floor_cache_k: FLOOR_CACHE_K,
             peak_deflection: true,
             camera_truncation_deg: CAMERA_TRUNCATION_DEG,
         }
@@ -776,6 +790,7 @@ impl<'a> Marcher<'a> {
         m.irradiance(
             self.wrap(p),
             h.normal,
+            h.solid == crate::render::geometry::SolidId::Bottom,
             s.k * FLOOR_K_FACTOR,
             s.max_radius,
             self.widths_nm,
