@@ -30,8 +30,12 @@ use crate::render::photon::StoredPhoton;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Depth bins of the profile, m.
+/// Depth bins of the profile, m, where the floor's depths span less than
+/// [`MAX_BINS`] of them.
 const BIN_M: f64 = 0.25;
+/// Depth bins at most: each bin's fit may reach over all of them when the
+/// photons are few, so the profile's cost grows as their square.
+const MAX_BINS: usize = 512;
 /// Photons a bin's fit for one band is drawn from, at least (neighbour
 /// bins are added until there are this many).
 const MIN_PER_BAND: usize = 1000;
@@ -65,6 +69,8 @@ pub struct FloorCacheInputs<'a> {
 /// The floor's area, by depth bin and by grid cell.
 struct FloorArea {
     min_depth: f64,
+    /// The depth bins' width, m.
+    bin_m: f64,
     /// m² of floor per depth bin.
     by_bin: Vec<f64>,
     /// Every sample's (x, y), depth and area, m².
@@ -99,14 +105,16 @@ impl FloorArea {
         if !(lo_d.is_finite() && hi_d.is_finite() && hi_d >= lo_d) {
             return None;
         }
-        let bins = (((hi_d - lo_d) / BIN_M) as usize + 1).min(100_000);
+        let bin_m = BIN_M.max((hi_d - lo_d) / (MAX_BINS - 1) as f64);
+        let bins = (((hi_d - lo_d) / bin_m) as usize + 1).min(MAX_BINS);
         let mut by_bin = vec![0.0; bins];
         for s in &samples {
-            spread(&mut by_bin, (s.1 - lo_d) / BIN_M, s.3 / BIN_M, s.2);
+            spread(&mut by_bin, (s.1 - lo_d) / bin_m, s.3 / bin_m, s.2);
         }
         let samples = samples.into_iter().map(|s| (s.0, s.1, s.2)).collect();
         Some(FloorArea {
             min_depth: lo_d,
+            bin_m,
             by_bin,
             samples,
         })
@@ -138,8 +146,8 @@ fn spread(by_bin: &mut [f64], u: f64, w: f64, area: f64) {
     }
 }
 
-fn bin_of(depth: f64, min_depth: f64, bins: usize) -> usize {
-    (((depth - min_depth) / BIN_M).max(0.0) as usize).min(bins - 1)
+fn bin_of(depth: f64, area: &FloorArea) -> usize {
+    (((depth - area.min_depth) / area.bin_m).max(0.0) as usize).min(area.by_bin.len() - 1)
 }
 
 /// Per band, the floor's mean irradiance at each depth bin, W m⁻² (band
@@ -155,6 +163,7 @@ fn bin_of(depth: f64, min_depth: f64, bins: usize) -> usize {
 /// take back.
 struct Profile {
     min_depth: f64,
+    bin_m: f64,
     /// [bin][band].
     per_band: Vec<Vec<f64>>,
     /// [bin]: the sum over bands.
@@ -173,7 +182,7 @@ impl Profile {
         let bins = area.by_bin.len();
         let mut flux = vec![vec![BinFlux::default(); nb]; bins];
         for (p, depth) in photons {
-            let i = bin_of(*depth, area.min_depth, bins);
+            let i = bin_of(*depth, area);
             if let Some(f) = flux[i].get_mut(p.band as usize) {
                 f.flux += p.flux as f64;
                 f.count += 1;
@@ -187,7 +196,7 @@ impl Profile {
                         let rows: Vec<(f64, f64, f64)> = (lo..=hi)
                             .map(|j| {
                                 (
-                                    (j as f64 - i as f64) * BIN_M,
+                                    (j as f64 - i as f64) * area.bin_m,
                                     flux[j][b].flux,
                                     area.by_bin[j],
                                 )
@@ -201,6 +210,7 @@ impl Profile {
         let total = per_band.iter().map(|e| e.iter().sum()).collect();
         Profile {
             min_depth: area.min_depth,
+            bin_m: area.bin_m,
             per_band,
             total,
         }
@@ -209,7 +219,7 @@ impl Profile {
     /// The bins about `depth` and the weight of the deeper one.
     fn at(&self, depth: f64) -> (usize, usize, f64) {
         let last = self.total.len() - 1;
-        let u = ((depth - self.min_depth) / BIN_M - 0.5).clamp(0.0, last as f64);
+        let u = ((depth - self.min_depth) / self.bin_m - 0.5).clamp(0.0, last as f64);
         let i = (u as usize).min(last);
         ((i), (i + 1).min(last), u - i as f64)
     }
@@ -510,6 +520,59 @@ mod tests {
                     "{z:.2} m, band {b}: mean error {mean:+.4}, standard error {se:.4}"
                 );
             }
+        }
+    }
+
+    /// A floor plunging from 10 m to 5 km and back across 200 m (slopes far
+    /// past the 0.05 clamp of its normal) with 3000 photons over 31 bands:
+    /// the profile keeps to [`MAX_BINS`] bins, builds in a moment, reads
+    /// back finite and non-negative values everywhere, and what it reads,
+    /// summed over the floor's area, is the photons' flux per band within
+    /// 2 % (the profile and the ratio share the area's normalisation;
+    /// measured −0.3 %).
+    #[test]
+    fn a_plunging_floor_with_few_photons_stays_finite_and_keeps_the_flux() {
+        let side = 200.0;
+        let depth = |x: f64| 2505.0 - 2495.0 * (std::f64::consts::TAU * x / side).cos();
+        let floor = move |x: f64, _y: f64| {
+            let s =
+                2495.0 * std::f64::consts::TAU / side * (std::f64::consts::TAU * x / side).sin();
+            (depth(x), 1.0 / (1.0 + s * s).sqrt())
+        };
+        let nb = 31;
+        let mut rng = Rng::new(3, 0);
+        let photons: Vec<StoredPhoton> = (0..3000)
+            .map(|i| {
+                let x = (rng.next_f64() - 0.5) * side;
+                let y = (rng.next_f64() - 0.5) * side;
+                let p = DVec3::new(x, y, -depth(x));
+                StoredPhoton::new(p, DVec3::ZERO, DVec3::Z, 1.0, (i % nb) as u16)
+            })
+            .collect();
+        let inputs = FloorCacheInputs {
+            floor: &floor,
+            area_center: [0.0, 0.0],
+            area_side: side,
+            origin: DVec3::ZERO,
+            nb,
+            k: 500,
+        };
+        let start = std::time::Instant::now();
+        let c = FloorCaches::build(&photons, &inputs).unwrap();
+        assert!(start.elapsed().as_secs_f64() < 30.0);
+        assert!(c.all.profile.total.len() <= MAX_BINS);
+        let area = FloorArea::sample(&inputs, (10.0, 5000.0)).unwrap();
+        let mut held = vec![0.0; nb];
+        let mut out = vec![0.0; nb];
+        for (xy, d, a) in &area.samples {
+            c.all
+                .irradiance(DVec3::new(xy[0], xy[1], -d), &vec![1.0; nb], &mut out);
+            assert!(out.iter().all(|v| v.is_finite() && *v >= 0.0), "{out:?}");
+            held.iter_mut().zip(&out).for_each(|(h, o)| *h += o * a);
+        }
+        for (b, h) in held.iter().enumerate() {
+            let want = photons.iter().filter(|p| p.band as usize == b).count() as f64;
+            assert!((h / want - 1.0).abs() < 0.02, "band {b}: {h:.1} of {want}");
         }
     }
 }
