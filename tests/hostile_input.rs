@@ -343,6 +343,35 @@ fn scenes_read_only_inside_their_own_tree_unless_allowed() {
     assert_eq!(run(&["--allow-path", elsewhere.to_str().unwrap()]), Some(0));
 }
 
+/// A mesh linked in from outside the scene's tree is refused with the way
+/// to allow it, and not with a "did you mean" of its own name.
+#[test]
+fn a_mesh_linked_from_outside_is_refused_without_suggesting_itself() {
+    let t = tempfile::tempdir().unwrap();
+    let (home, elsewhere) = (t.path().join("scene"), t.path().join("assets"));
+    std::fs::create_dir_all(&home).unwrap();
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let glb = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lang_examples/pier.glb");
+    std::fs::copy(glb, elsewhere.join("pier.glb")).unwrap();
+    std::os::unix::fs::symlink(elsewhere.join("pier.glb"), home.join("pier.glb")).unwrap();
+    let path = home.join("scene.shoal");
+    let text = format!(
+        "{}\nobject pier = mesh(\"pier.glb\", material = lambertian(0.25))\n",
+        slab_with_a("0.1 /m")
+    );
+    std::fs::write(&path, text).unwrap();
+    let c = shoal::compile_file(&path, &[]);
+    let shown = c.render_diagnostics();
+    assert!(
+        has_error(&c, "shoal::mesh::read", "outside the folders"),
+        "{shown}"
+    );
+    assert!(shown.contains("--allow-path"), "{shown}");
+    assert!(!shown.contains("did you mean"), "{shown}");
+    let allowed = shoal::compile_file_allowing(&path, &[], std::slice::from_ref(&elsewhere));
+    assert!(!allowed.has_errors(), "{}", allowed.render_diagnostics());
+}
+
 /// The renderer builds meshes from the bytes the compiler read through the
 /// resolver (it reads nothing again), and a scene rebuilt from JSON, which
 /// has only the mesh's hash, refuses a file that changed since it compiled.

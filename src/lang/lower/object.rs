@@ -172,7 +172,10 @@ impl Lower<'_, '_> {
                     .into_iter()
                     .filter(|n| {
                         let l = n.to_lowercase();
-                        l.ends_with(".glb") || l.ends_with(".gltf")
+                        (l.ends_with(".glb") || l.ends_with(".gltf"))
+                            // The file itself, there but refused (a link out
+                            // of the allowed folders): no name to suggest.
+                            && Some(n.as_str()) != name.as_deref()
                     })
                     .collect();
                 let close = name
