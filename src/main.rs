@@ -310,7 +310,8 @@ enum BenchCmd {
     Accuracy {
         file: PathBuf,
         /// KNOB=V1,V2,… with KNOB one of photons, search, step, blur,
-        /// boundary, expansion, truncation, deflection, kernel, perband, sun, beam, paths,
+        /// boundary, expansion, truncation, deflection, kernel, perband, sun, beam, cache,
+        /// floor_cache, paths,
         /// target, target_analog, upwelling, lwpeak, lwcone, photons_deltam (repeatable; one curve per knob)
         #[arg(long = "sweep", value_name = "KNOB=VALUES")]
         sweeps: Vec<String>,
