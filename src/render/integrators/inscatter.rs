@@ -24,9 +24,9 @@
 //! - g = S / T(ẑ): the in-scatter toward the zenith with every photon's own
 //!   band's phase function over that of the reference band T uses, so that
 //!   g·T(ω) is exact toward ẑ and carries T's angular shape elsewhere;
-//! - per band, its share q_j of S, from a kernel twice as wide (a band's
-//!   photons are 1/31 of all; the colour of the light changes more slowly
-//!   than its brightness).
+//! - per band, its share q_j of S, from a kernel four times as wide (a
+//!   band's photons are 1/31 of all; the colour of the light changes more
+//!   slowly than its brightness).
 //!
 //! A band's in-scatter toward ω is g·T(ω)·q_j. Cells are trilinearly
 //! interpolated; depth levels are closer near the surface, where the
@@ -51,9 +51,12 @@ const LEVELS: usize = 48;
 /// extinction.
 const SURFACE_TAU: f64 = 0.1;
 /// Binomial [1 2 1]/4 passes per axis of the brightness kernel; the colour
-/// kernel has four times as many (twice as wide).
+/// kernel has sixteen times as many (four times as wide: on the harbour at
+/// 256² per-pixel noise 3.6 % → 3.1 % at 550 nm for at most 0.4 % of colour
+/// carried across the shelf; eight times as wide, 2.9 % for 1 %;
+/// docs/accuracy.md).
 const PASSES: usize = 2;
-const SHAPE_PASSES: usize = 4 * PASSES;
+const SHAPE_PASSES: usize = 16 * PASSES;
 /// Columns per side at most.
 const MAX_SIDE: usize = 256;
 /// Bytes the cache may hold.
