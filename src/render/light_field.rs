@@ -143,26 +143,6 @@ pub fn camera_sources(
     (beams, None)
 }
 
-/// The floor's depth and the vertical part of its normal at (x, y): the
-/// bathymetry's, or a flat bottom's; None without a floor.
-type FloorDepth = Box<dyn Fn(f64, f64) -> (f64, f64) + Sync>;
-
-fn floor_depth(column: &medium::Column) -> Option<FloorDepth> {
-    match (&column.solids.floor, &column.bottom) {
-        (Some(f), _) => {
-            let f = f.clone();
-            Some(Box::new(move |x, y| {
-                (f.depth_at(x, y), f.normal_at(x, y).z)
-            }))
-        }
-        (None, Some(b)) => {
-            let d = b.0;
-            Some(Box::new(move |_, _| (d, 1.0)))
-        }
-        _ => None,
-    }
-}
-
 /// Whether the floor's own points read the floor cache: asked for
 /// (`floor_cache_k` > 0) and no lamp in the scene, whose pools on the floor
 /// are narrower than the cache's kernel.
@@ -547,18 +527,19 @@ pub fn trace_light_reusing(
             map = Some(Arc::new(built));
         }
         if needs_surface {
-            let floor = floor_depth(&column);
-            let cache = floor
-                .as_ref()
-                .filter(|_| floor_cache_wanted(&lights, &settings))
-                .map(|f| floor_cache::FloorCacheInputs {
-                    floor: f.as_ref(),
+            let floor =
+                |x: f64, y: f64| (column.floor_depth_at(x, y), column.floor_normal_z_at(x, y));
+            let has_floor = column.solids.floor.is_some() || column.bottom.is_some();
+            let cache = (has_floor && floor_cache_wanted(&lights, &settings)).then_some(
+                floor_cache::FloorCacheInputs {
+                    floor: &floor,
                     area_center: area.center_m,
                     area_side: area.side_m,
                     origin,
                     nb,
                     k: settings.march.floor_cache_k,
-                });
+                },
+            );
             surface_map = Some(Arc::new(
                 timer
                     .time("map_build", || {

@@ -80,6 +80,25 @@ impl Column {
             .get_or_init(|| crate::render::upwelling::UpwellingTables::new(self))
     }
 
+    /// The floor's depth at (x, y), m: the shaped floor's, or a flat
+    /// bottom's; infinite without a bottom.
+    pub fn floor_depth_at(&self, x: f64, y: f64) -> f64 {
+        match (&self.solids.floor, &self.bottom) {
+            (Some(f), _) => f.depth_at(x, y),
+            (None, Some(b)) => b.0,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// The vertical component of the floor's upward normal at (x, y): 1 for
+    /// a flat bottom (or none).
+    pub fn floor_normal_z_at(&self, x: f64, y: f64) -> f64 {
+        self.solids
+            .floor
+            .as_ref()
+            .map_or(1.0, |f| f.normal_at(x, y).z)
+    }
+
     /// The slab containing `depth`; at a boundary, the one a photon moving
     /// down (or up) enters.
     pub fn slab_index(&self, depth: f64, going_down: bool) -> usize {

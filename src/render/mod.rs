@@ -374,7 +374,11 @@ pub fn sense(
         .map_or((0, 0), |m| (m.len(), m.memory_bytes()));
     let mut passes = records(plan, &timer, lf.map.is_some());
     if let (Some(c), Some(p)) = (
-        lf.surface_map.as_deref().and_then(|m| m.cache(false)),
+        // The cache the floor's points read: without the sun's own photons
+        // where its beam comes by next-event estimation.
+        lf.surface_map
+            .as_deref()
+            .and_then(|m| m.cache(settings.march.sun_next_event)),
         passes
             .iter_mut()
             .find(|p| p.name == Pass::SurfacePhotonMap.name() && p.ran),

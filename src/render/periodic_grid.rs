@@ -46,9 +46,11 @@ impl PeriodicGrid {
         }
     }
 
-    /// The four cells around (x, y) and their bilinear weights (summing to
-    /// 1), wrapped; `None` for a point that is not finite.
-    pub fn tent(&self, x: f64, y: f64) -> Option<([usize; 4], [f64; 4])> {
+    /// The columns [x0, x1] and rows [y0, y1] about (x, y), wrapped, and
+    /// the fractions [fx, fy] of the way from x0 to x1 and y0 to y1 (the
+    /// bilinear weights of the second of each); `None` for a point that is
+    /// not finite.
+    pub fn corners(&self, x: f64, y: f64) -> Option<([usize; 2], [usize; 2], [f64; 2])> {
         let n = self.n;
         let gx = (x - self.lo[0]) / self.cell - 0.5;
         let gy = (y - self.lo[1]) / self.cell - 0.5;
@@ -59,7 +61,14 @@ impl PeriodicGrid {
         let (fx, fy) = (gx - x0, gy - y0);
         let wrap = |i: f64| i.rem_euclid(n as f64) as usize % n;
         let (x0, y0) = (wrap(x0), wrap(y0));
-        let (x1, y1) = ((x0 + 1) % n, (y0 + 1) % n);
+        Some(([x0, (x0 + 1) % n], [y0, (y0 + 1) % n], [fx, fy]))
+    }
+
+    /// The four cells around (x, y) and their bilinear weights (summing to
+    /// 1), wrapped; `None` for a point that is not finite.
+    pub fn tent(&self, x: f64, y: f64) -> Option<([usize; 4], [f64; 4])> {
+        let n = self.n;
+        let ([x0, x1], [y0, y1], [fx, fy]) = self.corners(x, y)?;
         let c = |x: usize, y: usize| y * n + x;
         Some((
             [c(x0, y0), c(x1, y0), c(x0, y1), c(x1, y1)],

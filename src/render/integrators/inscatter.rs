@@ -35,7 +35,7 @@
 
 use crate::render::integrators::march::CappedTable;
 use crate::render::medium::Column;
-use crate::render::periodic_grid::{blur, kernel_area_cells2};
+use crate::render::periodic_grid::{PeriodicGrid, blur, kernel_area_cells2};
 use crate::render::photon::StoredPhoton;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -64,11 +64,8 @@ const MAX_BYTES: f64 = 256.0e6;
 
 /// The in-scatter cache (see the module doc).
 pub struct InScatterCache {
-    /// Columns per side of the periodic area, and their width, m.
-    n: usize,
-    cell: f64,
-    /// World (x, y) of the area's low corner.
-    lo: [f64; 2],
+    /// The columns over the periodic area.
+    cols: PeriodicGrid,
     /// Depths of the levels, m, from 0, increasing.
     levels: Vec<f64>,
     nb: usize,
@@ -90,8 +87,8 @@ pub struct InScatterCache {
 impl std::fmt::Debug for InScatterCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("InScatterCache")
-            .field("columns", &self.n)
-            .field("cell_m", &self.cell)
+            .field("columns", &self.cols.n)
+            .field("cell_m", &self.cols.cell)
             .field("levels", &self.levels.len())
             .finish()
     }
@@ -147,23 +144,22 @@ impl InScatterCache {
         let reach = if c_top > 0.0 { 1.0 / c_top } else { deepest };
         let near = used.iter().filter(|p| depth_of(p) <= reach).count().max(1);
         let per_m2 = near as f64 / (side * side);
-        let area_per_cell2 = kernel_area_cells2(PASSES);
-        let width = (inputs.k.max(1) as f64 / (area_per_cell2 * per_m2)).sqrt();
         let per_cell = (DIR_FLOATS + nb) as f64 * 4.0 * levels.len() as f64;
         let by_bytes = (MAX_BYTES / per_cell).sqrt().floor() as usize;
-        let n = ((side / width).round() as usize).clamp(4, MAX_SIDE.min(by_bytes.max(4)));
-        let cell = side / n as f64;
-        let lo = [
-            inputs.area_center[0] - side / 2.0,
-            inputs.area_center[1] - side / 2.0,
-        ];
+        let cols = PeriodicGrid::for_kernel(
+            inputs.area_center,
+            side,
+            inputs.k,
+            per_m2,
+            PASSES,
+            (4, MAX_SIDE.min(by_bytes.max(4))),
+        );
+        let n = cols.n;
         let ref_band = nb / 2;
         let ref_tables: Vec<Vec<f64>> = inputs.tables.iter().map(|t| t.row(ref_band)).collect();
         let bin_dir = bin_directions();
         let grid = Grid {
-            n,
-            cell,
-            lo,
+            cols,
             levels: &levels,
         };
         // Each photon's place: columns and weights, level and weight.
@@ -219,11 +215,9 @@ impl InScatterCache {
                     share_out,
                 );
             });
-        let k_built = per_m2 * area_per_cell2 * cell * cell;
+        let k_built = per_m2 * kernel_area_cells2(PASSES) * cols.cell * cols.cell;
         Some(InScatterCache {
-            n,
-            cell,
-            lo,
+            cols,
             levels,
             nb,
             dirs,
@@ -242,13 +236,13 @@ impl InScatterCache {
 
     /// Columns per side, their width (m) and the depth levels.
     pub fn shape(&self) -> (usize, f64, usize) {
-        (self.n, self.cell, self.levels.len())
+        (self.cols.n, self.cols.cell, self.levels.len())
     }
 
     /// The brightness kernel's effective width, m: the side of the square
     /// holding as many photons.
     pub fn kernel_width_m(&self) -> f64 {
-        kernel_area_cells2(PASSES).sqrt() * self.cell
+        self.cols.kernel_width_m(PASSES)
     }
 
     /// The depth step of the levels at `depth`, m.
@@ -278,17 +272,13 @@ impl InScatterCache {
     /// Adds each band's in-scatter at world point `p` toward the direction
     /// `w` was made for (flux sr⁻¹ m⁻³) to `out`.
     pub fn add_in_scatter(&self, p: DVec3, w: &BinWeights, out: &mut [f64]) {
-        let n = self.n;
-        let gx = (p.x - self.lo[0]) / self.cell - 0.5;
-        let gy = (p.y - self.lo[1]) / self.cell - 0.5;
-        if !(gx.is_finite() && gy.is_finite() && p.z.is_finite()) {
+        let n = self.cols.n;
+        let Some(([x0, x1], [y0, y1], [fx, fy])) = self.cols.corners(p.x, p.y) else {
+            return;
+        };
+        if !p.z.is_finite() {
             return;
         }
-        let (x0, y0) = (gx.floor(), gy.floor());
-        let (fx, fy) = (gx - x0, gy - y0);
-        let wrap = |i: f64| i.rem_euclid(n as f64) as usize % n;
-        let (x0, y0) = (wrap(x0), wrap(y0));
-        let (x1, y1) = ((x0 + 1) % n, (y0 + 1) % n);
         let depth = (-p.z).max(0.0);
         let l = &self.levels;
         let j = l.partition_point(|z| *z <= depth).clamp(1, l.len() - 1) - 1;
@@ -422,9 +412,7 @@ fn value_and_slope(table: &[f64], cos: f64) -> (f64, f64) {
 
 /// The grid's geometry.
 struct Grid<'a> {
-    n: usize,
-    cell: f64,
-    lo: [f64; 2],
+    cols: PeriodicGrid,
     levels: &'a [f64],
 }
 
@@ -439,27 +427,15 @@ struct Placed {
 
 impl Grid<'_> {
     fn place(&self, p: DVec3) -> Placed {
-        let n = self.n;
-        let gx = (p.x - self.lo[0]) / self.cell - 0.5;
-        let gy = (p.y - self.lo[1]) / self.cell - 0.5;
-        let (x0, y0) = (gx.floor(), gy.floor());
-        let (fx, fy) = (gx - x0, gy - y0);
-        let wrap = |i: f64| i.rem_euclid(n as f64) as usize % n;
-        let (x0, y0) = (wrap(x0), wrap(y0));
-        let (x1, y1) = ((x0 + 1) % n, (y0 + 1) % n);
+        // A photon off the grid (not finite) deposits nothing.
+        let (cells, w) = self.cols.tent(p.x, p.y).unwrap_or(([0; 4], [0.0; 4]));
         let l = self.levels;
         let depth = (-p.z).max(0.0);
         let j = l.partition_point(|z| *z <= depth).clamp(1, l.len() - 1) - 1;
         let fz = ((depth - l[j]) / (l[j + 1] - l[j])).clamp(0.0, 1.0);
-        let c = |x: usize, y: usize| (y * n + x) as u32;
         Placed {
-            cols: [c(x0, y0), c(x1, y0), c(x0, y1), c(x1, y1)],
-            wxy: [
-                ((1.0 - fx) * (1.0 - fy)) as f32,
-                (fx * (1.0 - fy)) as f32,
-                ((1.0 - fx) * fy) as f32,
-                (fx * fy) as f32,
-            ],
+            cols: cells.map(|c| c as u32),
+            wxy: w.map(|v| v as f32),
             level: j,
             fz,
         }
@@ -469,30 +445,23 @@ impl Grid<'_> {
     /// (the floor's depth sampled 4 × 4 times per column).
     fn water_volumes(&self, column: &Column) -> Vec<f64> {
         const SUB: usize = 4;
-        let n = self.n;
-        let floor = |x: f64, y: f64| match (&column.solids.floor, &column.bottom) {
-            (Some(f), _) => f.depth_at(x, y),
-            (None, Some(b)) => b.0,
-            _ => f64::INFINITY,
-        };
+        let PeriodicGrid { n, cell, lo } = self.cols;
         let depths: Vec<[f64; SUB * SUB]> = (0..n * n)
             .into_par_iter()
             .map(|c| {
                 let (ix, iy) = (c % n, c / n);
                 let mut d = [0.0; SUB * SUB];
                 for (s, v) in d.iter_mut().enumerate() {
-                    let x = self.lo[0]
-                        + (ix as f64 + (s % SUB) as f64 / SUB as f64 + 0.125) * self.cell;
-                    let y = self.lo[1]
-                        + (iy as f64 + (s / SUB) as f64 / SUB as f64 + 0.125) * self.cell;
-                    *v = floor(x, y);
+                    let x = lo[0] + (ix as f64 + (s % SUB) as f64 / SUB as f64 + 0.125) * cell;
+                    let y = lo[1] + (iy as f64 + (s / SUB) as f64 / SUB as f64 + 0.125) * cell;
+                    *v = column.floor_depth_at(x, y);
                 }
                 d
             })
             .collect();
         let l = self.levels;
         let nz = l.len();
-        let area = self.cell * self.cell / (SUB * SUB) as f64;
+        let area = cell * cell / (SUB * SUB) as f64;
         let mut out = vec![0.0; nz * n * n];
         out.par_chunks_mut(n * n).enumerate().for_each(|(j, row)| {
             for (v, d) in row.iter_mut().zip(&depths) {

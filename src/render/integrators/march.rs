@@ -151,7 +151,7 @@ pub const CACHE_K: usize = 4000;
 /// The floor cache's default kernel, in photons (see
 /// [`MarchSettings::floor_cache_k`]): on the harbour at 256² 250 and 4000
 /// photons give 3.7 % and 3.5 % per-pixel noise (the k nearest: 4.9 %), but
-/// 4000's 35 m kernel shifts the shallowest 30 m of floor by −1 to −4 %
+/// 4000's 37 m kernel shifts the shallowest 30 m of floor by −1 to −4 %
 /// against the k nearest, 250's by under ±1.3 % (docs/accuracy.md).
 pub const FLOOR_CACHE_K: usize = 500;
 
@@ -646,11 +646,7 @@ impl<'a> Marcher<'a> {
 
     /// The depth of the floor under `p` (infinite without a bottom).
     fn floor_depth(&self, p: DVec3) -> f64 {
-        match (&self.column.solids.floor, &self.column.bottom) {
-            (Some(f), _) => f.depth_at(p.x, p.y),
-            (None, Some(b)) => b.0,
-            _ => f64::INFINITY,
-        }
+        self.column.floor_depth_at(p.x, p.y)
     }
 
     /// The beam radiance estimate of the in-scattered light along the ray
@@ -876,11 +872,7 @@ impl<'a> Marcher<'a> {
         let dx = p.x - self.area_center[0];
         let dy = p.y - self.area_center[1];
         let depth = -p.z;
-        let down = match (&self.column.solids.floor, &self.column.bottom) {
-            (Some(f), _) => f.depth_at(p.x, p.y) - depth,
-            (None, Some(b)) => b.0 - depth,
-            _ => f64::INFINITY,
-        };
+        let down = self.column.floor_depth_at(p.x, p.y) - depth;
         [
             h + dx,
             h - dx,
